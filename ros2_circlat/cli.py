@@ -1,0 +1,99 @@
+"""``circlat``: one command, one subcommand per job.
+
+Every subcommand is an importable function; errors the user can fix print one line
+(``circlat: error: ...``) and exit 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .errors import CirclatError
+
+
+def _train(a):
+    from .train import TrainConfig, train
+
+    cfg = TrainConfig.from_yaml(a.config)
+    for kv in a.set or []:
+        k, _, v = kv.partition("=")
+        import yaml
+        cur = cfg
+        *parents, leaf = k.split(".")
+        for par in parents:
+            cur = getattr(cur, par) if not isinstance(cur, dict) else cur[par]
+        val = yaml.safe_load(v)
+        if isinstance(cur, dict):
+            cur[leaf] = val
+        elif hasattr(cur, leaf):
+            setattr(cur, leaf, val)
+        else:
+            raise CirclatError(f"--set {kv}: {k!r} is not a training setting.")
+    if a.out:
+        cfg.out = a.out
+    path = train(cfg, resume=a.resume, progress=not a.quiet)
+    print(f"wrote {path}")
+
+
+def _evaluate(a):
+    from .evaluate import run_evaluate
+
+    objects = a.objects if a.objects in ("test", "all") else a.objects.split(",")
+    run_evaluate(a.checkpoint, a.data, objects, a.every_rot, a.n_forward, a.plots, a.json)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="circlat", description="Rotation estimation with circular latent spaces.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    t = sub.add_parser("train", help="train the forward network from a YAML config")
+    t.add_argument("--config", required=True, help="training config (see configs/)")
+    t.add_argument("--out", help="checkpoint path (overrides the config's `out`)")
+    t.add_argument("--resume", action="store_true", help="continue from the checkpoint at `out`")
+    t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a setting, e.g. steps=500 or model.R=72")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("evaluate", help="forward and inverse metrics on held-out objects (Tables 1/2)")
+    e.add_argument("--checkpoint", required=True, action="append", help="repeat for one row per fold/camera")
+    e.add_argument("--data", required=True, help="processed pose-set folder")
+    e.add_argument("--objects", default="test", help="'test' (the checkpoint's held-out objects), 'all', or a,b,c")
+    e.add_argument("--every-rot", type=int, help="shift subsampling (default: the training config's)")
+    e.add_argument("--n-forward", type=int, default=256, help="pairs for MSE/SSIM (0 skips the forward metrics)")
+    e.add_argument("--plots", metavar="DIR", help="write PNG plots here")
+    e.add_argument("--json", metavar="FILE", help="write the numbers as JSON")
+    e.set_defaults(func=_evaluate)
+
+    for register in _EXTRA:
+        register(sub)
+    return p
+
+
+_EXTRA: list = []  # other modules' subcommand registrations (data, bag, node, demo, bench)
+
+
+def _register_extras():
+    from . import cli_extra
+
+    _EXTRA[:] = cli_extra.REGISTER
+
+
+def main(argv=None) -> int:
+    try:
+        _register_extras()
+    except ImportError:
+        pass
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except CirclatError as e:
+        print(f"circlat: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("circlat: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

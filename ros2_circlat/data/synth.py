@@ -1,0 +1,169 @@
+"""Synthetic turntable scans in the APC / BigBIRD layout, rendered with pybullet on the CPU.
+
+Five cameras on a quarter arc from nearly horizontal (N1) to overhead (N5) as in the paper's
+Figure 4; objects from ``pybullet_data`` (``random_urdfs`` and some textured meshes) are placed
+off the turntable centre like APC, with varied colours, textures and light. The output is the
+exact layout ``apc-proc`` reads (JPEG images, PBM masks with the object black on white), so the
+whole pipeline runs unchanged on it. Seeded and deterministic. Needs the ``[synth]`` extra.
+"""
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from ..atomic import atomic_dir
+from ..errors import CirclatError
+
+ELEVATIONS_DEG = (10.0, 30.0, 50.0, 70.0, 89.0)  # N1 (front) .. N5 (overhead)
+TEXTURED = ("duck_vhacd.urdf", "teddy_vhacd.urdf", "objects/mug.urdf", "lego/lego.urdf", "jenga/jenga.urdf",
+            "cube_small.urdf", "block.urdf", "domino/domino.urdf")
+TEXTURES = ("checker_blue.png", "cube.png", "duckCM.png", "colors16.png", "checker_grid.jpg")
+
+
+def _pybullet():
+    try:
+        import pybullet as p
+        import pybullet_data
+    except ImportError:
+        raise CirclatError("synth-scans needs pybullet: pip install 'ros2_circlat[synth]' (or pip install pybullet).") from None
+    return p, pybullet_data
+
+
+@dataclass
+class ObjectSpec:
+    name: str
+    urdf: str
+    size_m: float  # largest extent after scaling
+    offset: tuple  # (x, y) from the turntable centre, metres
+    yaw0: float  # initial yaw on the turntable, radians
+    lying: bool  # on its side instead of upright
+    rgba: tuple
+    texture: str | None
+    light_dir: tuple
+    ambient: float
+    diffuse: float
+
+
+def mesh_catalogue() -> list[str]:
+    _, pd = _pybullet()
+    root = Path(pd.getDataPath())
+    rand = sorted(str(p.relative_to(root)) for p in (root / "random_urdfs").glob("*/*.urdf"))
+    tex = [t for t in TEXTURED if (root / t).is_file()]
+    return tex + rand
+
+
+def make_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
+    rng = np.random.default_rng(seed)
+    cat = mesh_catalogue()
+    n_tex = len([c for c in cat if not c.startswith("random_urdfs")])
+    picks = []
+    for i in range(n_objects):
+        if rng.random() < 0.15 and n_tex:
+            picks.append(cat[int(rng.integers(n_tex))])
+        else:
+            picks.append(cat[n_tex + int(rng.integers(len(cat) - n_tex))])
+    specs = []
+    for i, urdf in enumerate(picks):
+        r, th = rng.uniform(0.0, 0.05), rng.uniform(0, 2 * math.pi)
+        ld = rng.normal(size=3)
+        ld[2] = abs(ld[2]) + 1.0
+        specs.append(ObjectSpec(
+            name=f"synth_{i:03d}", urdf=urdf, size_m=float(rng.uniform(0.09, 0.15)),
+            offset=(float(r * math.cos(th)), float(r * math.sin(th))), yaw0=float(rng.uniform(0, 2 * math.pi)),
+            lying=bool(rng.random() < 0.25), rgba=tuple(float(v) for v in (*rng.uniform(0.15, 1.0, 3), 1.0)),
+            texture=(TEXTURES[int(rng.integers(len(TEXTURES)))] if rng.random() < 0.4 else None),
+            light_dir=tuple(float(v) for v in ld), ambient=float(rng.uniform(0.3, 0.7)),
+            diffuse=float(rng.uniform(0.4, 0.9))))
+    return specs
+
+
+def _render_object(args) -> str:
+    spec, out_dir, cameras, poses, width, height = args
+    p, pd = _pybullet()
+    cid = p.connect(p.DIRECT)
+    try:
+        p.setAdditionalSearchPath(pd.getDataPath(), physicsClientId=cid)
+        plane = p.loadURDF("plane.urdf", physicsClientId=cid)
+        p.changeVisualShape(plane, -1, rgbaColor=[0.55, 0.55, 0.5, 1], physicsClientId=cid)
+        body = p.loadURDF(spec.urdf, physicsClientId=cid)
+        lo, hi = p.getAABB(body, physicsClientId=cid)
+        extent = max(h - l for h, l in zip(hi, lo)) or 1.0
+        p.removeBody(body, physicsClientId=cid)
+        body = p.loadURDF(spec.urdf, globalScaling=spec.size_m / extent, physicsClientId=cid)
+        p.changeVisualShape(body, -1, rgbaColor=list(spec.rgba), physicsClientId=cid)
+        for j in range(p.getNumJoints(body, physicsClientId=cid)):
+            p.changeVisualShape(body, j, rgbaColor=list(spec.rgba), physicsClientId=cid)
+        if spec.texture:
+            tex = p.loadTexture(spec.texture, physicsClientId=cid)
+            p.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=cid)
+        tilt = p.getQuaternionFromEuler([math.pi / 2 if spec.lying else 0.0, 0, 0])
+        p.resetBasePositionAndOrientation(body, [0, 0, 0], tilt, physicsClientId=cid)
+        lo, hi = p.getAABB(body, physicsClientId=cid)
+        # turntable frame: the object's own centre sits at `offset`, its lowest point on z=0
+        cx, cy, z0 = (lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, -lo[2]
+        top = hi[2] - lo[2]
+        proj = p.computeProjectionMatrixFOV(32, width / height, 0.02, 3.0)
+        d = Path(out_dir) / spec.name
+        (d / "masks").mkdir(parents=True, exist_ok=True)
+        for a_i in range(poses):
+            a = 2 * math.pi * a_i / poses
+            ca, sa = math.cos(a), math.sin(a)
+            rot = p.getQuaternionFromEuler([0, 0, spec.yaw0 + a])
+            q = p.multiplyTransforms([0, 0, 0], rot, [0, 0, 0], tilt)[1]
+            # place the object's own centre on the rotated offset
+            local = p.multiplyTransforms([0, 0, 0], rot, [-cx, -cy, 0], [0, 0, 0, 1])[0]
+            ox, oy = spec.offset
+            pos = [ca * ox - sa * oy + local[0], sa * ox + ca * oy + local[1], z0]
+            p.resetBasePositionAndOrientation(body, pos, q, physicsClientId=cid)
+            for cam in cameras:
+                view = p.computeViewMatrixFromYawPitchRoll([0, 0, top / 2], 0.62, 0.0, -ELEVATIONS_DEG[cam - 1], 0.0, 2)
+                w, h, rgba, _, seg = p.getCameraImage(
+                    width, height, view, proj, renderer=p.ER_TINY_RENDERER, lightDirection=list(spec.light_dir),
+                    lightAmbientCoeff=spec.ambient, lightDiffuseCoeff=spec.diffuse, lightSpecularCoeff=0.2,
+                    shadow=0, physicsClientId=cid)
+                rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[:, :, :3]
+                mask = np.asarray(seg).reshape(h, w) == body
+                ang = round(a_i * 360 / poses)
+                cv2.imwrite(str(d / f"N{cam}_{ang}.jpg"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_JPEG_QUALITY, 92])
+                cv2.imwrite(str(d / "masks" / f"N{cam}_{ang}_mask.pbm"), np.where(mask, 0, 255).astype(np.uint8))
+    finally:
+        p.disconnect(cid)
+    return spec.name
+
+
+def render_scans(dst, n_objects: int = 10, cameras="1-5", poses: int = 120, width: int = 320, height: int = 256,
+                 seed: int = 0, workers: int | None = None, overwrite: bool = False, progress: bool = True) -> Path:
+    """Render ``n_objects`` turntable scans into dst/ (atomic: dst appears only when complete)."""
+    from .apc import parse_cameras
+
+    cams = parse_cameras(cameras)
+    if poses < 2 or 360 % poses and poses != 120:
+        pass
+    specs = make_specs(n_objects, seed)
+    workers = workers or min(len(specs), os.cpu_count() or 1)
+    with atomic_dir(dst, overwrite=overwrite) as tmp:
+        jobs = [(s, str(tmp), cams, poses, width, height) for s in specs]
+        bar = tqdm(total=len(jobs), desc="render", disable=not progress)
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as ex:
+                for _ in ex.map(_render_object, jobs):
+                    bar.update(1)
+        else:
+            for j in jobs:
+                _render_object(j)
+                bar.update(1)
+        bar.close()
+        (tmp / "synth.yaml").write_text(yaml.safe_dump({
+            "generator": "ros2_circlat synth-scans", "seed": seed, "poses": poses, "cameras": [f"N{c}" for c in cams],
+            "elevations_deg": {f"N{c}": ELEVATIONS_DEG[c - 1] for c in cams}, "image_size": [width, height],
+            "objects": [asdict(s) for s in specs]}, sort_keys=False))
+    return Path(dst)

@@ -1,0 +1,169 @@
+"""Evaluate checkpoints on held-out objects: ``circlat evaluate`` (Tables 1 and 2 of the paper).
+
+Forward network: MSE and SSIM of both outputs (x~ and x~^alpha). Inverse network: E_2pi (eq. 8),
+E_pi (eq. 9), plus the median absolute error, the share within 5/10/15 degrees and the
+180-degree flip rate. One row per checkpoint (fold or camera), then Mean.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .angles import angle_error_summary, shift_to_angle
+from .checkpoint import load_checkpoint, to_tensor
+from .data.poseset import PairSampler, PoseSet, load_poseset
+from .errors import CirclatError
+from .inverse import estimate_from_similarity
+from .model import ForwardNetwork, circular_similarity
+
+
+@torch.inference_mode()
+def encode_objects(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, batch: int = 256) -> np.ndarray:
+    """Latents of every pose of the given objects: (len(objects), poses, R)."""
+    dev = next(model.parameters()).device
+    imgs = ps.images[objects].reshape(-1, *ps.images.shape[2:])
+    out = [model.encode(to_tensor(imgs[i:i + batch]).to(dev)).cpu() for i in range(0, len(imgs), batch)]
+    return torch.cat(out).numpy().reshape(len(objects), ps.n_poses, -1)
+
+
+def inverse_on_pairs(latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int,
+                     chunk: int = 65536):
+    """Eq. 7 on (object row oi, pose p, pose shift s) pairs; returns (alpha, alpha_hat, InverseResult parts)."""
+    alpha = shift_to_angle(s, poses)
+    yaw, amb = [], []
+    for i in range(0, len(p), chunk):
+        sl = slice(i, i + chunk)
+        zr = torch.from_numpy(latents[oi[sl], p[sl]])
+        zc = torch.from_numpy(latents[oi[sl], (p[sl] + s[sl]) % poses])
+        res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64))
+        yaw.append(res.yaw)
+        amb.append(res.ambiguous)
+    return alpha, np.concatenate(yaw), np.concatenate(amb)
+
+
+def quick_inverse_eval(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, every_rot: int = 1) -> dict:
+    lat = encode_objects(model, ps, objects)
+    smp = PairSampler(ps, np.arange(len(objects)), every_rot)
+    oi, p, s = smp.all_pairs()
+    alpha, yaw, _ = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
+    return angle_error_summary(alpha, yaw)
+
+
+@torch.inference_mode()
+def forward_metrics(model: ForwardNetwork, ps: PoseSet, o, p, s, n: int = 256, seed: int = 0) -> dict:
+    """MSE and SSIM of x~ = d(e(x)) and x~^alpha = d(S_r e(x)) on up to n random pairs ([0, 1] images)."""
+    from skimage.metrics import structural_similarity
+
+    R, P = model.cfg.R, ps.n_poses
+    if np.any((np.asarray(s) * R) % P):
+        raise CirclatError(f"pose shifts of a {P}-pose set are not whole latent shifts of R={R}.")
+    rng = np.random.default_rng(seed)
+    pick = rng.choice(len(o), size=min(n, len(o)), replace=False)
+    o, p, s = o[pick], p[pick], s[pick]
+    dev = next(model.parameters()).device
+    x = to_tensor(ps.images[o, p]).to(dev)
+    y = to_tensor(ps.images[o, (p + s) % P]).to(dev)
+    x_rec, x_rot, _ = model(x, torch.from_numpy(s * R // P).to(dev))
+    res = {}
+    for name, pred, target in (("rec", x_rec, x), ("rot", x_rot, y)):
+        res[f"mse_{name}"] = float(((pred - target) ** 2).mean())
+        a = pred.permute(0, 2, 3, 1).cpu().numpy()
+        b = target.permute(0, 2, 3, 1).cpu().numpy()
+        res[f"ssim_{name}"] = float(np.mean([structural_similarity(ai, bi, channel_axis=2, data_range=1.0)
+                                             for ai, bi in zip(a, b)]))
+    return res
+
+
+def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test", every_rot: int | None = None,
+                        n_forward: int = 256, keep_latents: bool = False) -> dict:
+    """One table row: forward and inverse metrics of one checkpoint on held-out objects.
+
+    ``objects``: "test" (the checkpoint's own held-out objects), "all", or a list of names.
+    """
+    model, ck = load_checkpoint(ckpt_path)
+    meta, tcfg = ck.get("meta", {}), ck.get("train_config", {})
+    ps = ps.resized(model.cfg.image_size, model.cfg.channels)
+    if objects == "test":
+        names = [n for n in meta.get("test_objects", []) if n in ps.objects]
+        if not names:
+            raise CirclatError(f"none of checkpoint {ckpt_path}'s test objects are in pose set {ps.name!r}; "
+                               f"pass --objects all to evaluate on every object.")
+    elif objects == "all":
+        names = list(ps.objects)
+    else:
+        names = list(objects)
+    idx = ps.object_indices(names)
+    every = every_rot or int(tcfg.get("every_rot", 1))
+    lat = encode_objects(model, ps, idx)
+    oi, p, s = PairSampler(ps, np.arange(len(idx)), every).all_pairs()
+    alpha, yaw, amb = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
+    row = {"label": meta.get("label") or Path(ckpt_path).stem, "checkpoint": str(ckpt_path), "objects": names,
+           **angle_error_summary(alpha, yaw), "ambiguous_rate": float(amb.mean())}
+    if n_forward > 0 and not np.any((s * model.cfg.R) % ps.n_poses):
+        row.update(forward_metrics(model, ps, idx[oi], p, s, n_forward))
+    row["history"] = meta.get("history", [])
+    row["_errors"] = np.degrees(np.abs((yaw - alpha + math.pi) % (2 * math.pi) - math.pi))
+    if keep_latents:
+        row["_latents"], row["_images"] = lat, ps.images[idx]
+    return row
+
+
+COLUMNS = [("mse_rec", "MSE x"), ("ssim_rec", "SSIM x"), ("mse_rot", "MSE x^a"), ("ssim_rot", "SSIM x^a"),
+           ("E_2pi", "E_2pi"), ("E_pi", "E_pi"), ("median_deg", "median deg"), ("within_5", "<=5 deg"),
+           ("within_10", "<=10 deg"), ("within_15", "<=15 deg"), ("flip_rate", "flip rate")]
+
+
+def mean_row(rows: list[dict]) -> dict:
+    out = {"label": "Mean"}
+    for k, _ in COLUMNS:
+        vals = [r[k] for r in rows if k in r]
+        if vals:
+            out[k] = float(np.mean(vals))
+    return out
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """Tables 1/2 layout: forward metrics, then rotation angle metrics; one row each, then Mean."""
+    cols = [(k, h) for k, h in COLUMNS if any(k in r for r in rows)]
+    lines = ["| | " + " | ".join(h for _, h in cols) + " |", "|---|" + "---|" * len(cols)]
+    for r in rows + ([mean_row(rows)] if len(rows) > 1 else []):
+        cells = []
+        for k, _ in cols:
+            v = r.get(k)
+            cells.append("" if v is None else (f"{v:.2f}" if k == "median_deg" else f"{v:.4f}"))
+        lines.append(f"| {r['label']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def public(row: dict) -> dict:
+    return {k: v for k, v in row.items() if not k.startswith("_")}
+
+
+def run_evaluate(checkpoints: list[str], data: str, objects="test", every_rot=None, n_forward=256,
+                 plots: str | None = None, json_path: str | None = None, log=print) -> list[dict]:
+    ps = load_poseset(data)
+    rows = [evaluate_checkpoint(c, ps, objects, every_rot, n_forward, keep_latents=bool(plots)) for c in checkpoints]
+    log(markdown_table(rows))
+    result = {"data": str(data), "rows": [public(r) for r in rows]}
+    if len(rows) > 1:
+        result["mean"] = mean_row(rows)
+    if json_path:
+        from .atomic import atomic_file
+        with atomic_file(json_path, "w") as f:
+            json.dump(result, f, indent=2)
+        log(f"wrote {json_path}")
+    if plots:
+        from . import plots as P
+        d = Path(plots)
+        d.mkdir(parents=True, exist_ok=True)
+        for r in rows:
+            tag = str(r["label"]).replace(" ", "_")
+            P.loss_curves(r["history"], d / f"loss_{tag}.png", title=str(r["label"]))
+            P.error_histogram(r["_errors"], d / f"errors_{tag}.png", title=str(r["label"]))
+            P.latent_figure(r["_images"][0], r["_latents"][0], d / f"latent_{tag}.png", title=f"{r['label']}: {r['objects'][0]}")
+        log(f"wrote plots to {d}")
+    return rows

@@ -1,0 +1,78 @@
+"""The inverse network (eq. 7) and what a robot needs beyond the paper.
+
+g(x, x^alpha) = argmax_r cos(e(x^alpha), S_r e(x)) -- eq. 7 says argmin because the paper's
+code minimised Keras' cosine *loss*. Beyond the paper: a sub-bin estimate from a parabola
+through the peak and its two neighbours, a confidence (peak similarity and its margin over the
+best shift away from the peak), and a flag when the best shift and the one R/2 away nearly tie
+(the 180-degree ambiguity of symmetric objects).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .angles import fold_half_pi, shift_to_angle, wrap_pi
+from .model import circular_similarity
+
+
+@dataclass
+class InverseResult:
+    """One entry per pair; all arrays have shape (b,)."""
+
+    shift: np.ndarray  # integer argmax r of eq. 7
+    shift_subbin: np.ndarray  # fractional shift from peak interpolation
+    yaw: np.ndarray  # rotation from reference to current, radians in [-pi, pi)
+    grasp: np.ndarray  # pi-folded grasp angle, radians in [-pi/2, pi/2)
+    peak: np.ndarray  # cosine similarity at the peak, in [-1, 1]
+    margin: np.ndarray  # peak minus the best similarity at least 2 bins away
+    ambiguous: np.ndarray  # bool: peak and the shift R/2 away nearly tie
+    similarity: np.ndarray  # (b, R) all cosine similarities
+
+    def __len__(self):
+        return len(self.shift)
+
+
+def inverse_estimate(z_ref, z_cur, subbin: bool = True, ambiguity_margin: float = 0.05) -> InverseResult:
+    """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs)."""
+    z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
+    z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
+    if z_ref.ndim == 1:
+        z_ref, z_cur = z_ref[None], z_cur[None]
+    sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
+    return estimate_from_similarity(sim, subbin=subbin, ambiguity_margin=ambiguity_margin)
+
+
+def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_margin: float = 0.05) -> InverseResult:
+    b, R = sim.shape
+    rows = np.arange(b)
+    k = sim.argmax(axis=1)
+    s0 = sim[rows, k]
+    sm = sim[rows, (k - 1) % R]
+    sp = sim[rows, (k + 1) % R]
+    frac = np.zeros(b)
+    if subbin:
+        den = sm - 2.0 * s0 + sp
+        ok = den < -1e-12
+        frac[ok] = np.clip(0.5 * (sm[ok] - sp[ok]) / den[ok], -0.5, 0.5)
+    d = np.abs((np.arange(R)[None, :] - k[:, None] + R // 2) % R - R // 2)
+    away = np.where(d >= 2, sim, -np.inf)
+    runner_up = away.max(axis=1) if R > 4 else np.full(b, -1.0)
+    opp = np.stack([sim[rows, (k + R // 2 + j) % R] for j in (-1, 0, 1)], 1).max(1)
+    r_hat = k + frac
+    yaw = wrap_pi(shift_to_angle(r_hat, R))
+    return InverseResult(shift=k, shift_subbin=r_hat % R, yaw=yaw, grasp=fold_half_pi(yaw), peak=s0,
+                         margin=s0 - runner_up, ambiguous=(s0 - opp) < ambiguity_margin, similarity=sim)
+
+
+def brute_force_similarity(z_ref: np.ndarray, z_cur: np.ndarray) -> np.ndarray:
+    """Eq. 7's similarities by explicit rolling: the reference the FFT path is tested against."""
+    z_ref = z_ref - z_ref.mean(1, keepdims=True)
+    z_cur = z_cur - z_cur.mean(1, keepdims=True)
+    R = z_ref.shape[1]
+    out = np.empty((z_ref.shape[0], R))
+    for r in range(R):
+        s = np.roll(z_ref, r, axis=1)
+        out[:, r] = (s * z_cur).sum(1) / (np.linalg.norm(s, axis=1) * np.linalg.norm(z_cur, axis=1))
+    return out

@@ -1,0 +1,247 @@
+"""The circular-latent model of Plebe & Da Lio, section 4: encoder, shift, decoder, losses.
+
+- encoder e_phi: image (b, c, h, w) -> circular latent z (b, R)
+- shift operator S_r (eq. 1): rolls z by r places, (S_r z)_i = z_(i - r mod R)
+- decoder d_theta: z -> image, shared by both outputs of the forward network (eqs. 3-5)
+- loss: eq. 6, plus an optional latent shift-consistency term (weight 0 = the paper's model)
+
+A checkpoint stores this module's :class:`ModelConfig` as a plain dict next to the weights, so
+``load_checkpoint(path)`` alone rebuilds the model (see ``checkpoint.py``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .errors import CirclatError
+
+PRESETS = ("fast", "paper")
+
+
+@dataclass
+class ModelConfig:
+    R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
+    image_size: int = 64  # square model input in pixels; inputs are cropped/resized to it
+    channels: int = 3  # 3 = RGB, 1 = grey; other inputs are converted
+    preset: str = "fast"  # "fast": BatchNorm conv encoder for CPUs; "paper": section 6.1
+    width: int = 32  # fast preset: channels of the first conv layer (doubled per stage)
+    hidden: int = 256  # fast preset: dense layer width on both sides of the latent
+    paper_dense: tuple = (448, 128)  # paper preset: the two dense layers before the latent
+    batchnorm: bool = True  # paper preset only: the paper's Keras model had none
+    input_fit: str = "center_crop"  # "center_crop" to a square then resize, or "resize"
+    norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
+    norm_std: tuple = (0.25, 0.25, 0.25)
+
+    def __post_init__(self):
+        self.paper_dense = tuple(self.paper_dense)
+        self.norm_mean = tuple(float(v) for v in self.norm_mean)
+        self.norm_std = tuple(float(v) for v in self.norm_std)
+        if self.preset not in PRESETS:
+            raise CirclatError(f"model preset {self.preset!r} is unknown; use one of {PRESETS}.")
+        if self.R < 4:
+            raise CirclatError(f"R={self.R} is too small; the circular latent needs R >= 4.")
+        if self.channels not in (1, 3):
+            raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
+        if self.input_fit not in ("center_crop", "resize"):
+            raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
+        div = 16 if self.preset == "paper" else 8
+        if self.image_size % div or self.image_size < 2 * div:
+            raise CirclatError(
+                f"image_size={self.image_size} does not suit the {self.preset!r} preset; "
+                f"use a multiple of {div} of at least {2 * div} (e.g. 64 or 128).")
+        if len(self.norm_mean) != self.channels or len(self.norm_std) != self.channels:
+            self.norm_mean = (self.norm_mean[0],) * self.channels
+            self.norm_std = (self.norm_std[0],) * self.channels
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ModelConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise CirclatError(f"model config has unknown keys {sorted(unknown)}; known: {sorted(known)}.")
+        return cls(**d)
+
+
+# --------------------------------------------------------------------------- shift, eq. 1
+def shift_matrix(R: int, n: int = 1) -> torch.Tensor:
+    """Eq. 1 literally: the R x R down-shift permutation matrix raised to the power n."""
+    S = torch.zeros(R, R)
+    S[torch.arange(1, R), torch.arange(0, R - 1)] = 1.0
+    S[0, R - 1] = 1.0
+    return torch.linalg.matrix_power(S, n % R) if n % R else torch.eye(R)
+
+
+def shift(z: torch.Tensor, r) -> torch.Tensor:
+    """S_r z (eq. 1) as a gather, not a matrix product: (S_r z)_i = z_(i - r mod R).
+
+    z: (b, R); r: int or (b,) integer tensor of shifts.
+    """
+    b, R = z.shape
+    r = torch.as_tensor(r, device=z.device).long().reshape(-1)
+    if r.numel() == 1:
+        r = r.expand(b)
+    idx = (torch.arange(R, device=z.device)[None, :] - r[:, None]) % R
+    return z.gather(1, idx)
+
+
+def circular_similarity(z_ref: torch.Tensor, z_cur: torch.Tensor, centre: bool = True) -> torch.Tensor:
+    """Cosine similarity of z_cur with every shift S_r z_ref, all R at once (the core of eq. 7).
+
+    Returns (b, R) with entry r = cos(z_cur, S_r z_ref). The circular cross-correlation
+    sum_i z_cur[i] z_ref[i - r] comes from one FFT pair; norms are shift-invariant. Latents are
+    mean-centred first: a constant component is shift-invariant and carries no angle.
+    """
+    if centre:
+        z_ref = z_ref - z_ref.mean(dim=1, keepdim=True)
+        z_cur = z_cur - z_cur.mean(dim=1, keepdim=True)
+    R = z_ref.shape[1]
+    corr = torch.fft.irfft(torch.fft.rfft(z_cur, dim=1) * torch.conj(torch.fft.rfft(z_ref, dim=1)), n=R, dim=1)
+    norm = z_ref.norm(dim=1, keepdim=True) * z_cur.norm(dim=1, keepdim=True)
+    return corr / norm.clamp_min(1e-8)
+
+
+# --------------------------------------------------------------------------- networks
+def _conv_bn(cin, cout, stride):
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+def _deconv_bn(cin, cout):
+    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class FastEncoder(nn.Module):
+    """BatchNorm conv encoder: stride-2 stages down to 4x4, then two dense layers to R."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        n = int(round(math.log2(cfg.image_size // 4)))
+        chans = [cfg.channels] + [min(cfg.width * 2 ** i, 256) for i in range(n)]
+        self.conv = nn.Sequential(*[_conv_bn(chans[i], chans[i + 1], 2) for i in range(n)])
+        self.flat = chans[-1] * 16
+        self.dense = nn.Sequential(nn.Linear(self.flat, cfg.hidden, bias=False), nn.BatchNorm1d(cfg.hidden),
+                                   nn.ReLU(inplace=True), nn.Linear(cfg.hidden, cfg.R))
+
+    def forward(self, x):
+        return self.dense(self.conv(x).flatten(1))
+
+
+class FastDecoder(nn.Module):
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        n = int(round(math.log2(cfg.image_size // 4)))
+        chans = [min(cfg.width * 2 ** i, 256) for i in range(n)][::-1]
+        self.c0 = chans[0]
+        self.dense = nn.Sequential(nn.Linear(cfg.R, cfg.hidden), nn.ReLU(inplace=True),
+                                   nn.Linear(cfg.hidden, self.c0 * 16), nn.ReLU(inplace=True))
+        ups = [_deconv_bn(chans[i], chans[i + 1]) for i in range(n - 1)]
+        ups.append(nn.ConvTranspose2d(chans[-1], cfg.channels, 4, 2, 1))
+        self.up = nn.Sequential(*ups)
+
+    def forward(self, z):
+        return torch.sigmoid(self.up(self.dense(z).view(-1, self.c0, 4, 4)))
+
+
+class PaperEncoder(nn.Module):
+    """Section 6.1: two conv layers alternated with max-pooling, then three dense layers."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        bn = cfg.batchnorm
+        self.conv = nn.Sequential(
+            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *( [nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4),
+            nn.Conv2d(32, 64, 3, 1, 1), *( [nn.BatchNorm2d(64)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4))
+        s = cfg.image_size // 16
+        d1, d2 = cfg.paper_dense
+        layers = [nn.Linear(64 * s * s, d1)] + ([nn.BatchNorm1d(d1)] if bn else []) + [nn.ReLU(inplace=True),
+                  nn.Linear(d1, d2)] + ([nn.BatchNorm1d(d2)] if bn else []) + [nn.ReLU(inplace=True), nn.Linear(d2, cfg.R)]
+        self.dense = nn.Sequential(*layers)
+
+    def forward(self, x):
+        return self.dense(self.conv(x).flatten(1))
+
+
+class PaperDecoder(nn.Module):
+    """Section 6.1: three dense layers followed by three deconvolution layers (x4, x2, x2)."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.s = cfg.image_size // 16
+        d1, d2 = cfg.paper_dense
+        self.dense = nn.Sequential(nn.Linear(cfg.R, d2), nn.ReLU(inplace=True), nn.Linear(d2, d1), nn.ReLU(inplace=True),
+                                   nn.Linear(d1, 64 * self.s * self.s), nn.ReLU(inplace=True))
+        self.up = nn.Sequential(nn.ConvTranspose2d(64, 32, 4, 4), nn.ReLU(inplace=True),
+                                nn.ConvTranspose2d(32, 16, 4, 2, 1), nn.ReLU(inplace=True),
+                                nn.ConvTranspose2d(16, cfg.channels, 4, 2, 1))
+
+    def forward(self, z):
+        return torch.sigmoid(self.up(self.dense(z).view(-1, 64, self.s, self.s)))
+
+
+class ForwardNetwork(nn.Module):
+    """f(x, r) = [d(e(x)), d(S_r e(x))] (eqs. 3-5); ``encoder`` alone is the inverse network's half."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.cfg = cfg
+        enc, dec = (FastEncoder, FastDecoder) if cfg.preset == "fast" else (PaperEncoder, PaperDecoder)
+        self.encoder = enc(cfg)
+        self.decoder = dec(cfg)
+        self.register_buffer("mean", torch.tensor(cfg.norm_mean).view(1, -1, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(cfg.norm_std).view(1, -1, 1, 1), persistent=False)
+
+    def normalise(self, x01: torch.Tensor) -> torch.Tensor:
+        return (x01 - self.mean) / self.std
+
+    def encode(self, x01: torch.Tensor) -> torch.Tensor:
+        """e_phi: images in [0, 1], (b, c, h, w) -> circular latents (b, R)."""
+        return self.encoder(self.normalise(x01))
+
+    def forward(self, x01: torch.Tensor, r):
+        """Eqs. 3-5. Returns (x~, x~^(alpha), z) with x~ images in [0, 1]."""
+        z = self.encode(x01)
+        both = self.decoder(torch.cat([z, shift(z, r)], 0))
+        x_rec, x_rot = both.split(z.shape[0], 0)
+        return x_rec, x_rot, z
+
+
+def parameter_count(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters() if p.requires_grad)
+
+
+@dataclass
+class LossWeights:
+    lambda_1: float = 0.5  # eq. 6: weight of the reconstruction of x
+    lambda_2: float = 0.5  # eq. 6: weight of the prediction of x^(alpha)
+    lambda_shift: float = 0.0  # shift-consistency cross-entropy; 0 = the paper's model
+    temperature: float = 0.1  # softmax temperature over the R cosine similarities
+
+
+def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor, r: torch.Tensor,
+                 w: LossWeights) -> dict[str, torch.Tensor]:
+    """Eq. 6 (+ optional shift-consistency term); returns the total and each part.
+
+    The shift-consistency term is a cross-entropy over the R similarities cos(e(x^alpha), S_k e(x))
+    with the true shift r as the class: it asks the encoder directly for what eq. 7 reads out.
+    """
+    x_rec, x_pred, z = model(x01, r)
+    mse_rec = F.mse_loss(x_rec, x01)
+    mse_rot = F.mse_loss(x_pred, x_rot01)
+    total = w.lambda_1 * mse_rec + w.lambda_2 * mse_rot
+    out = {"mse_rec": mse_rec.detach(), "mse_rot": mse_rot.detach()}
+    if w.lambda_shift > 0:
+        z_rot = model.encode(x_rot01)
+        logits = circular_similarity(z, z_rot) / w.temperature
+        ce = F.cross_entropy(logits, r)
+        total = total + w.lambda_shift * ce
+        out["shift_ce"] = ce.detach()
+    out["loss"] = total
+    return out

@@ -1,0 +1,189 @@
+"""Train the forward network (eq. 6, optionally with shift consistency): ``circlat train``.
+
+A YAML config names the data (a processed pose set, or ``procedural``), the object fold, the
+model (:class:`ModelConfig`), the loss weights (:class:`LossWeights`) and the optimiser. Runs
+show a progress bar, validate on the held-out objects, write checkpoints atomically and can
+``--resume``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from tqdm import tqdm
+
+from .checkpoint import load_checkpoint, read_checkpoint, save_checkpoint, to_tensor
+from .data.poseset import PairSampler, PoseSet, load_poseset
+from .data.procedural import make_procedural
+from .errors import CirclatError
+from .model import ForwardNetwork, LossWeights, ModelConfig, forward_loss, parameter_count
+
+
+@dataclass
+class TrainConfig:
+    data: str = "procedural"  # a pose-set folder, or "procedural" for the built-in shapes
+    procedural: dict = field(default_factory=lambda: {"n_objects": 12, "poses": 36, "size": 32, "seed": 0})
+    fold: int = 0  # which of the pose set's object folds is held out for testing
+    label: str = ""  # row label in evaluation tables (e.g. "Iter 1", "N5"); default from fold/camera
+    model: dict = field(default_factory=dict)  # ModelConfig fields; R defaults to the pose count
+    loss: dict = field(default_factory=dict)  # LossWeights fields
+    every_rot: int = 1  # the paper's shift subsampling: r in range(0, R, every_rot)
+    batch_size: int = 64
+    lr: float = 1e-3
+    lr_schedule: str = "cosine"  # "cosine" decays to 5% of lr over `steps`; "constant"
+    weight_decay: float = 0.0
+    steps: int = 2000
+    max_minutes: float | None = None  # stop early (and checkpoint) after this wall time
+    augment: dict = field(default_factory=lambda: {"translate": 0.0, "jitter": 0.0})
+    device: str = "cpu"
+    threads: int | None = None
+    seed: int = 0
+    out: str = "runs/model.pt"
+    ckpt_every: int = 500
+    eval_every: int = 250
+
+    @classmethod
+    def from_yaml(cls, path) -> "TrainConfig":
+        path = Path(path)
+        if not path.is_file():
+            raise CirclatError(f"config file {path} does not exist.")
+        try:
+            d = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as e:
+            raise CirclatError(f"config file {path} is not valid YAML: {e}") from None
+        if not isinstance(d, dict):
+            raise CirclatError(f"config file {path} must hold a mapping of settings.")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise CirclatError(f"config file {path}: unknown keys {unknown}; known keys: {sorted(known)}.")
+        cfg = cls(**d)
+        base = path.parent
+        if cfg.data != "procedural" and not Path(cfg.data).is_absolute() and not Path(cfg.data).exists():
+            if (base / cfg.data).exists():
+                cfg.data = str(base / cfg.data)
+        return cfg
+
+
+def load_data(cfg: TrainConfig) -> PoseSet:
+    if cfg.data == "procedural":
+        return make_procedural(**cfg.procedural)
+    return load_poseset(cfg.data)
+
+
+def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
+    m = dict(cfg.model)
+    m.setdefault("R", ps.n_poses)
+    m.setdefault("image_size", ps.size)
+    m.setdefault("channels", ps.channels)
+    mc = ModelConfig.from_dict(m)
+    if mc.R != ps.n_poses:
+        raise CirclatError(f"model R={mc.R} but the pose set {ps.name!r} has {ps.n_poses} poses; training pairs "
+                           f"need one latent shift per pose step, so set model.R to {ps.n_poses}.")
+    return mc
+
+
+def augment_pair(x: torch.Tensor, y: torch.Tensor, aug: dict, gen: torch.Generator):
+    """Shared colour jitter and translation of both images of a pair (b, c, h, w) in [0, 1]."""
+    b = x.shape[0]
+    j = float(aug.get("jitter", 0.0))
+    if j > 0:
+        gain = 1 + (torch.rand(b, x.shape[1], 1, 1, generator=gen) * 2 - 1) * j
+        x, y = (x * gain).clamp_(0, 1), (y * gain).clamp_(0, 1)
+    t = float(aug.get("translate", 0.0))
+    if t > 0:
+        m = max(1, int(round(t * x.shape[-1])))
+        dx, dy = torch.randint(-m, m + 1, (2,), generator=gen).tolist()
+        x, y = torch.roll(x, (dy, dx), (2, 3)), torch.roll(y, (dy, dx), (2, 3))
+    return x, y
+
+
+def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
+    """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history."""
+    from .evaluate import quick_inverse_eval
+
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    device = cfg.device
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        log("warning: CUDA is not available; training on the CPU.")
+        device = "cpu"
+    torch.manual_seed(cfg.seed)
+    ps = load_data(cfg)
+    mc = build_model_config(cfg, ps)
+    ps = ps.resized(mc.image_size, mc.channels)
+    train_idx, test_idx = ps.split(cfg.fold)
+    weights = LossWeights(**cfg.loss)
+    model = ForwardNetwork(mc).to(device)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    out = Path(cfg.out)
+    step, history, elapsed0 = 0, [], 0.0
+    if resume and out.exists():
+        ck = read_checkpoint(out)
+        model.load_state_dict(ck["state_dict"])
+        if "optimizer" in ck:
+            opt.load_state_dict(ck["optimizer"])
+        step = int(ck["step"])
+        history = list(ck["meta"].get("history", []))
+        elapsed0 = float(ck["meta"].get("train_seconds", 0.0))
+        log(f"resumed {out} at step {step}")
+    sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step)
+    gen = torch.Generator().manual_seed(cfg.seed + step)
+    label = cfg.label or (ps.meta.get("camera") or (f"Iter {cfg.fold + 1}" if len(ps.folds) > 1 else ps.name))
+    meta = {"dataset": ps.name, "data": str(cfg.data), "fold": cfg.fold, "label": label,
+            "camera": ps.meta.get("camera"), "train_objects": [ps.objects[i] for i in train_idx],
+            "test_objects": [ps.objects[i] for i in test_idx], "poses": ps.n_poses,
+            "parameters": parameter_count(model)}
+    tcfg = asdict(cfg)
+
+    def lr_at(s):
+        if cfg.lr_schedule == "constant":
+            return cfg.lr
+        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(s, cfg.steps) / cfg.steps)))
+
+    def checkpoint(s):
+        meta.update(history=history, train_seconds=elapsed0 + time.perf_counter() - t0)
+        save_checkpoint(out, model, tcfg, s, opt, meta)
+
+    t0 = time.perf_counter()
+    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="train", dynamic_ncols=True)
+    running = {}
+    model.train()
+    while step < cfg.steps:
+        for g in opt.param_groups:
+            g["lr"] = lr_at(step)
+        xa, xb, r = sampler.sample(cfg.batch_size)
+        x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
+        x, y = augment_pair(x, y, cfg.augment, gen)
+        parts = forward_loss(model, x, y, torch.from_numpy(r).to(device), weights)
+        opt.zero_grad(set_to_none=True)
+        parts["loss"].backward()
+        opt.step()
+        step += 1
+        for k, v in parts.items():
+            fv = float(v.detach())
+            running[k] = 0.9 * running.get(k, fv) + 0.1 * fv
+        bar.update(1)
+        bar.set_postfix({k: f"{v:.4f}" for k, v in running.items()})
+        done = step >= cfg.steps
+        timed_out = cfg.max_minutes is not None and (time.perf_counter() - t0) / 60 >= cfg.max_minutes
+        if step % cfg.eval_every == 0 or done or timed_out:
+            model.eval()
+            val = quick_inverse_eval(model, ps, test_idx, cfg.every_rot)
+            model.train()
+            history.append({"step": step, "time": round(elapsed0 + time.perf_counter() - t0, 2),
+                            **{k: round(v, 6) for k, v in running.items()},
+                            "val_E_2pi": round(val["E_2pi"], 6), "val_E_pi": round(val["E_pi"], 6)})
+            bar.write(f"step {step}: loss {running['loss']:.4f}  val E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}")
+        if step % cfg.ckpt_every == 0 or done or timed_out:
+            checkpoint(step)
+        if timed_out:
+            bar.write(f"stopping after {cfg.max_minutes} min (max_minutes) at step {step}")
+            break
+    bar.close()
+    return out

@@ -1,0 +1,55 @@
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "ros2_circlat"
+
+
+def tree(src):
+    """data_files entries that install every file under src/ to share/<pkg>/src/..."""
+    dirs = sorted({os.path.dirname(f) for f in glob(src + "/**/*", recursive=True) if os.path.isfile(f)})
+    return [(os.path.join("share", package_name, d), [f for f in glob(d + "/*") if os.path.isfile(f)]) for d in dirs]
+
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/configs", glob("configs/*.yaml")),
+    ] + tree("models") + tree("bags"),
+    package_data={package_name: ["data/*.yaml"]},
+    python_requires=">=3.10",
+    install_requires=[
+        "setuptools",
+        "torch",  # install step pins torch==2.13.0 (CPU wheel); an unpinned torch pulls CUDA
+        "numpy",
+        "opencv-python-headless",
+        "scikit-image",
+        "tqdm",
+        "PyYAML",
+        "matplotlib",
+        "rosbags>=0.11",
+    ],
+    extras_require={
+        "synth": ["pybullet"],
+        "ros": ["ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp"],
+        "test": ["pytest", "mcap", "mcap-ros2-support"],
+    },
+    zip_safe=True,
+    maintainer="ros2_circlat maintainers",
+    maintainer_email="maintainers@ros2-circlat.invalid",
+    description="Object rotation and grasp-angle estimation with circular latent spaces (ROS 2 Jazzy).",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "circlat = ros2_circlat.cli:main",
+            "circlat_node = ros2_circlat.node:main",
+        ],
+    },
+)

@@ -1,0 +1,24 @@
+import os
+from pathlib import Path
+
+import pytest
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+COIL20 = Path(os.environ.get("CIRCLAT_COIL20", SHARED / "data" / "coil-20"))
+REAL_BAGS = Path(os.environ.get("CIRCLAT_REAL_BAGS", SHARED / "data" / "rosbag2-real"))
+
+needs_coil20 = pytest.mark.skipif(not COIL20.is_dir(), reason=f"{COIL20} not present (opt-in real-data test)")
+needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir(), reason=f"{REAL_BAGS} not present (opt-in)")
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tmp_path_factory):
+    """A tiny model trained for a few hundred steps on procedural shapes (~10 s), shared by tests."""
+    from ros2_circlat.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
+    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+                      model={"image_size": 32, "width": 16, "hidden": 128}, loss={"lambda_shift": 1.0},
+                      batch_size=32, lr=2e-3, steps=300, eval_every=150, ckpt_every=300, out=str(out), seed=0)
+    train(cfg, progress=False, log=lambda *a: None)
+    return out

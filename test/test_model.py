@@ -1,0 +1,119 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ros2_circlat.angles import e_2pi, e_pi, fold_half_pi, wrap_pi, angle_error_summary
+from ros2_circlat.errors import CirclatError
+from ros2_circlat.inverse import brute_force_similarity, inverse_estimate
+from ros2_circlat.model import (ForwardNetwork, LossWeights, ModelConfig, circular_similarity, forward_loss,
+                                parameter_count, shift, shift_matrix)
+
+
+@pytest.mark.parametrize("R", [5, 72, 120])
+def test_shift_equals_matrix_power(R):
+    z = torch.randn(3, R)
+    for r in [0, 1, 2, R - 1, R // 2]:
+        S = shift_matrix(R, r)
+        assert torch.allclose(shift(z, r), z @ S.T)
+    assert torch.equal(shift(z, R), z)  # S_R is the identity
+    assert torch.allclose(shift_matrix(R, R), torch.eye(R))
+    a, b = 3, R - 1
+    assert torch.equal(shift(shift(z, b), a), shift(z, a + b))  # S_a S_b = S_(a+b)
+    assert torch.allclose(shift_matrix(R, a) @ shift_matrix(R, b), shift_matrix(R, a + b))
+
+
+def test_shift_per_sample():
+    z = torch.randn(4, 10)
+    r = torch.tensor([0, 1, 5, 9])
+    out = shift(z, r)
+    for i in range(4):
+        assert torch.equal(out[i], torch.roll(z[i], int(r[i])))
+
+
+@pytest.mark.parametrize("R", [8, 72, 121])
+def test_fft_similarity_equals_brute_force(R):
+    rng = np.random.default_rng(R)
+    a, b = rng.normal(size=(6, R)) + 3.0, rng.normal(size=(6, R))
+    fft = circular_similarity(torch.tensor(a), torch.tensor(b)).numpy()
+    assert np.allclose(fft, brute_force_similarity(a, b), atol=1e-9)
+
+
+def test_inverse_recovers_exact_shift_and_subbin():
+    R = 72
+    rng = np.random.default_rng(0)
+    z = torch.tensor(rng.normal(size=(5, R)), dtype=torch.float32)
+    r = torch.tensor([0, 3, 36, 50, 71])
+    res = inverse_estimate(z, shift(z, r))
+    assert np.array_equal(res.shift, r.numpy())
+    assert np.allclose(res.peak, 1.0, atol=1e-5)
+    assert np.all(np.abs(wrap_pi(res.yaw - 2 * np.pi * r.numpy() / R)) <= 0.5 * 2 * np.pi / R)
+    # a smooth latent shifted by a fractional amount: sub-bin estimate beats the integer one
+    i = np.arange(R)
+    smooth = lambda c: np.exp(np.cos(2 * np.pi * (i - c) / R) * 4)
+    res = inverse_estimate(smooth(10.0)[None], smooth(10.0 + 7.4)[None])
+    assert res.shift[0] == 7 and abs(res.shift_subbin[0] - 7.4) < 0.15
+
+
+def test_ambiguity_flag_and_margin():
+    R = 40
+    i = np.arange(R)
+    sym = np.cos(2 * 2 * np.pi * i / R)  # period R/2: a 180-degree symmetric latent
+    res = inverse_estimate(sym[None], np.roll(sym, 5)[None])
+    assert res.ambiguous[0]
+    rng = np.random.default_rng(1)
+    z = rng.normal(size=R)
+    res = inverse_estimate(z[None], np.roll(z, 5)[None])
+    assert not res.ambiguous[0] and res.margin[0] > 0.2
+
+
+def test_metrics_at_known_points():
+    assert e_2pi(math.pi, 0) == pytest.approx(1.0)
+    assert e_pi(math.pi / 2, 0) == pytest.approx(1.0)
+    assert e_pi(math.pi, 0) == pytest.approx(0.0, abs=1e-12)
+    assert e_2pi(0, 0) == 0 and e_pi(0, 0) == 0
+    assert e_2pi(0.1, 2 * math.pi + 0.1) == pytest.approx(0.0, abs=1e-12)
+    s = angle_error_summary([0, 0, 0, 0], [0, math.pi, 0.05, -0.2])
+    assert s["flip_rate"] == 0.25 and s["within_5"] == 0.5
+
+
+def test_angle_wrapping():
+    assert wrap_pi(math.pi) == pytest.approx(-math.pi)
+    assert wrap_pi(-math.pi) == pytest.approx(-math.pi)
+    assert fold_half_pi(math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert fold_half_pi(math.pi + 0.3) == pytest.approx(0.3)
+    a = np.linspace(-10, 10, 101)
+    assert np.all((wrap_pi(a) >= -math.pi) & (wrap_pi(a) < math.pi))
+    assert np.all((fold_half_pi(a) >= -math.pi / 2) & (fold_half_pi(a) < math.pi / 2))
+
+
+def test_paper_preset_size():
+    m = ForwardNetwork(ModelConfig(R=72, image_size=128, preset="paper", batchnorm=False))
+    assert 3.5e6 < parameter_count(m) < 4.1e6  # "3.8 million trainable parameters" (section 6.1)
+
+
+@pytest.mark.parametrize("preset,size", [("fast", 32), ("paper", 32), ("fast", 64)])
+def test_forward_shapes_and_loss(preset, size):
+    cfg = ModelConfig(R=12, image_size=size, channels=3, preset=preset)
+    m = ForwardNetwork(cfg)
+    x, y = torch.rand(4, 3, size, size), torch.rand(4, 3, size, size)
+    r = torch.tensor([0, 1, 5, 11])
+    x_rec, x_rot, z = m(x, r)
+    assert x_rec.shape == x.shape and x_rot.shape == x.shape and z.shape == (4, 12)
+    out = forward_loss(m, x, y, r, LossWeights(lambda_shift=0.0))
+    assert "shift_ce" not in out
+    manual = 0.5 * ((x_rec - x) ** 2).mean() + 0.5 * ((x_rot - y) ** 2).mean()
+    assert torch.allclose(out["loss"], manual)  # eq. 6
+    out = forward_loss(m, x, y, r, LossWeights(lambda_shift=1.0))
+    assert out["shift_ce"] > 0
+    out["loss"].backward()
+
+
+def test_bad_model_config_is_explained():
+    with pytest.raises(CirclatError, match="preset"):
+        ModelConfig(preset="huge")
+    with pytest.raises(CirclatError, match="image_size"):
+        ModelConfig(image_size=50)
+    with pytest.raises(CirclatError, match="unknown keys"):
+        ModelConfig.from_dict({"R": 8, "colour": 3})

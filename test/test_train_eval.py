@@ -1,0 +1,79 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from ros2_circlat.checkpoint import Estimator, load_checkpoint, save_checkpoint
+from ros2_circlat.cli import main
+from ros2_circlat.data.procedural import make_procedural
+from ros2_circlat.errors import CirclatError
+from ros2_circlat.evaluate import evaluate_checkpoint
+
+
+def test_tiny_model_beats_chance_on_unseen_shapes(tiny_checkpoint):
+    ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
+    row = evaluate_checkpoint(tiny_checkpoint, ps, "test", n_forward=32)
+    assert set(row["objects"]).isdisjoint(load_checkpoint(tiny_checkpoint)[1]["meta"]["train_objects"])
+    assert row["E_pi"] < 0.15 and row["E_2pi"] < 0.15, row  # chance: 0.5 and 1/3
+    assert 0 < row["mse_rec"] < 0.1 and row["ssim_rot"] > 0
+
+
+def test_checkpoint_round_trip_is_identical(tiny_checkpoint, tmp_path):
+    model, ck = load_checkpoint(tiny_checkpoint)
+    x = torch.rand(3, 3, 32, 32)
+    save_checkpoint(tmp_path / "copy.pt", model, ck["train_config"], ck["step"], meta=ck["meta"])
+    again, _ = load_checkpoint(tmp_path / "copy.pt")
+    with torch.inference_mode():
+        for a, b in zip(model(x, 2), again(x, 2)):
+            assert torch.equal(a, b)
+    assert not list(tmp_path.glob(".*tmp"))  # atomic write leaves no temporary behind
+
+
+def test_estimator_accepts_any_image_size(tiny_checkpoint):
+    est = Estimator(tiny_checkpoint)
+    ps = make_procedural(n_objects=12, poses=36, size=64, seed=0)
+    o = ps.object_indices(load_checkpoint(tiny_checkpoint)[1]["meta"]["test_objects"])[0]
+    res = est.estimate([ps.images[o, 0], ps.images[o, 0][:, :, 0]], [ps.images[o, 9], ps.images[o, 9][:, :, 0]])
+    assert abs(np.degrees(res.yaw[0]) - 90) < 15
+
+
+def test_bad_checkpoint_is_explained(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CirclatError, match="bad.pt"):
+        load_checkpoint(bad)
+    with pytest.raises(CirclatError, match="does not exist"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_cli_train_then_evaluate(tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("data: procedural\nprocedural: {n_objects: 8, poses: 24, size: 32, seed: 1, k_folds: 4}\n"
+                   "model: {image_size: 32, width: 8, hidden: 64}\nloss: {lambda_shift: 1.0}\n"
+                   f"steps: 40\nbatch_size: 16\neval_every: 20\nckpt_every: 20\nout: {tmp_path / 'm.pt'}\n")
+    assert main(["train", "--config", str(cfg), "--quiet"]) == 0
+    assert main(["train", "--config", str(cfg), "--quiet", "--resume", "--set", "steps=60"]) == 0
+    assert load_checkpoint(tmp_path / "m.pt")[1]["step"] == 60
+    assert main(["data", "procedural", str(tmp_path / "ds"), "--objects", "8", "--poses", "24", "--size", "32",
+                 "--seed", "1"]) == 0
+    capsys.readouterr()
+    rc = main(["evaluate", "--checkpoint", str(tmp_path / "m.pt"), "--checkpoint", str(tmp_path / "m.pt"),
+               "--data", str(tmp_path / "ds"), "--json", str(tmp_path / "r.json"), "--plots", str(tmp_path / "plots"),
+               "--n-forward", "16"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "| Mean |" in out and "E_2pi" in out and "SSIM x^a" in out
+    res = json.loads((tmp_path / "r.json").read_text())
+    assert len(res["rows"]) == 2 and 0 <= res["mean"]["E_pi"] <= 1
+    assert {p.name.split("_")[0] for p in (tmp_path / "plots").glob("*.png")} == {"loss", "errors", "latent"}
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    (tmp_path / "bad.yaml").write_text("steps: [1,\n")
+    assert main(["train", "--config", str(tmp_path / "bad.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "Traceback" not in err
+    (tmp_path / "unk.yaml").write_text("stepz: 3\n")
+    assert main(["train", "--config", str(tmp_path / "unk.yaml")]) == 2
+    assert "stepz" in capsys.readouterr().err

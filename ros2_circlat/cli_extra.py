@@ -123,3 +123,91 @@ def register_data(sub):
 
 
 REGISTER = [register_data]
+
+
+# --------------------------------------------------------------------------- bag
+def _bag_make(a):
+    from .bag.write import make_bag, resolve_source
+
+    ps = resolve_source(a.src, a.camera)
+    make_bag(ps, a.dst, a.pairs, a.rate, a.compress, a.seed, a.objects, a.frame_id, a.size,
+             a.reference_topic, a.current_topic, a.truth_topic, a.overwrite)
+    print(f"wrote {a.dst}: {a.pairs} pairs at {a.rate} Hz from {ps.name}")
+
+
+def _bag_info(a):
+    from .bag.info import bag_info, format_info
+
+    info = bag_info(a.bag)
+    print(json.dumps(info, indent=2) if a.json else format_info(info))
+
+
+def _bag_play(a):
+    from .bag.play import main_play
+
+    main_play(a)
+
+
+def _bag_evaluate(a):
+    from .bag.evaluate import evaluate_bag, format_summary
+
+    s = evaluate_bag(a.bag, a.checkpoint, reference_topic=a.reference_topic, current_topic=a.current_topic,
+                     truth_topic=a.truth_topic)
+    print(format_summary(s))
+    if a.json:
+        from .atomic import atomic_file
+        with atomic_file(a.json, "w") as f:
+            json.dump(s, f, indent=2)
+    print(json.dumps(s))
+
+
+def _topic_args(p):
+    from .bag import topics as T
+
+    p.add_argument("--reference-topic", default=T.REFERENCE)
+    p.add_argument("--current-topic", default=T.CURRENT)
+    p.add_argument("--truth-topic", default=T.TRUTH)
+
+
+def register_bag(sub):
+    b = sub.add_parser("bag", help="rosbag2 tools: make, info, play, evaluate")
+    bs = b.add_subparsers(dest="bag_cmd", required=True)
+    m = bs.add_parser("make", help="APC-proc set (or raw APC-layout scans) -> MCAP rosbag2 bag of pairs")
+    m.add_argument("src")
+    m.add_argument("dst")
+    m.add_argument("--camera", default="N5")
+    m.add_argument("--pairs", type=int, default=100)
+    m.add_argument("--rate", type=float, default=5.0, help="pairs per second")
+    m.add_argument("--compress", choices=["zstd", "none"], default="none", help="MCAP chunk compression")
+    m.add_argument("--objects", default="test", help="'test' (held-out objects), 'all', or a,b,c")
+    m.add_argument("--size", type=int, help="resize images to this side (default: keep)")
+    m.add_argument("--frame-id", default="circlat_camera")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--overwrite", action="store_true")
+    _topic_args(m)
+    m.set_defaults(func=_bag_make)
+
+    i = bs.add_parser("info", help="topics, types, counts, duration, storage of any rosbag2 bag")
+    i.add_argument("bag")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=_bag_info)
+
+    p = bs.add_parser("play", help="publish a bag over DDS with its recorded QoS (ros2 bag play stand-in)")
+    p.add_argument("bag")
+    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument("--loop", action="store_true")
+    p.add_argument("--topics", nargs="+")
+    p.add_argument("--clock", action="store_true", help="also publish /clock")
+    p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
+                   help="wait up to S seconds for a subscriber on every topic before playing")
+    p.set_defaults(func=_bag_play)
+
+    e = bs.add_parser("evaluate", help="estimator over a bag's pairs (no DDS) vs its ground truth")
+    e.add_argument("bag")
+    e.add_argument("--checkpoint", required=True)
+    e.add_argument("--json", metavar="FILE")
+    _topic_args(e)
+    e.set_defaults(func=_bag_evaluate)
+
+
+REGISTER.append(register_bag)

@@ -56,7 +56,7 @@ def mask_path(src: Path, obj: str, cam: int, angle: int) -> Path:
 def read_mask(path: Path, polarity: str = "auto") -> np.ndarray:
     """Boolean object mask. BigBIRD-style PBMs draw the object black on white; ``auto`` takes the
     value that covers less of the image border as the object."""
-    m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
     if m is None:
         raise CirclatError(f"mask {path} is missing or not a readable PBM image.")
     dark = m < 128
@@ -111,7 +111,7 @@ def process_object(src: Path, obj: str, cam: int, angles: list[int], size: int, 
     out = np.empty((len(angles), size, size, 3), np.uint8)
     for i, a in enumerate(angles):
         ip = image_path(src, obj, cam, a)
-        im = cv2.imread(str(ip), cv2.IMREAD_COLOR)
+        im = cv2.imread(str(ip), cv2.IMREAD_COLOR) if ip.is_file() else None
         if im is None:
             raise CirclatError(f"image {ip} is missing or not a readable JPEG.")
         if im.shape[:2] != masks[i].shape:

@@ -1,0 +1,39 @@
+"""``circlat bag info``: topics, types, counts, duration and storage of any rosbag2 bag."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .read import custom_data, open_bag
+
+
+def bag_info(path) -> dict:
+    with open_bag(path) as r:
+        topics = [{"topic": c.topic, "type": c.msgtype, "count": c.msgcount,
+                   "serialization": getattr(c.ext, "serialization_format", "")} for c in r.connections]
+        info = {"path": str(path), "duration_s": r.duration / 1e9 if r.message_count else 0.0,
+                "start_ns": r.start_time if r.message_count else None, "end_ns": r.end_time if r.message_count else None,
+                "messages": r.message_count, "compression": f"{r.compression_mode or 'none'} {r.compression_format or ''}".strip(),
+                "ros_distro": r.ros_distro, "topics": topics}
+    import yaml
+    meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    info["storage"] = meta.get("storage_identifier")
+    info["version"] = meta.get("version")
+    info["files"] = list(meta.get("relative_file_paths") or [])
+    info["custom_data_keys"] = sorted(custom_data(path))
+    return info
+
+
+def format_info(info: dict) -> str:
+    lines = [f"Bag:          {info['path']}", f"Version:      {info['version']}",
+             f"Storage:      {info['storage']} ({', '.join(info['files'])})",
+             f"Compression:  {info['compression']}", f"Duration:     {info['duration_s']:.3f} s",
+             f"Messages:     {info['messages']}"]
+    if info.get("ros_distro"):
+        lines.append(f"ROS distro:   {info['ros_distro']}")
+    w = max([len(t["topic"]) for t in info["topics"]] + [5])
+    lines.append("Topics:")
+    for t in info["topics"]:
+        lines.append(f"  {t['topic']:<{w}}  {t['type']:<40}  {t['count']:>7}  {t['serialization']}")
+    if info["custom_data_keys"]:
+        lines.append(f"Custom data:  {', '.join(info['custom_data_keys'])}")
+    return "\n".join(lines)

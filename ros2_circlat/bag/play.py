@@ -1,0 +1,116 @@
+"""``circlat bag play``: publish a bag's messages through rclpy at their recorded spacing.
+
+A stand-in for ``ros2 bag play`` where rosbag2 is not installed (ROS from pip). Each topic is
+published with the QoS recorded in the bag's ``offered_qos_profiles``; ``--clock`` also
+publishes /clock; ``--loop`` repeats; Ctrl-C stops cleanly. Messages go out still serialized.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+from ..errors import CirclatError
+from .read import iter_messages, open_bag
+
+
+def message_class(msgtype: str):
+    pkg, kind, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise CirclatError(f"message type {msgtype} is not installed in this ROS environment.") from None
+
+
+def rclpy_qos(profiles):
+    """The first recorded rosbags Qos -> rclpy QoSProfile (keep-last 10 reliable if none/unknown)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    q = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                   history=HistoryPolicy.KEEP_LAST)
+    if profiles:
+        p = profiles[0]
+        if p.reliability.name in ("RELIABLE", "BEST_EFFORT"):
+            q.reliability = ReliabilityPolicy[p.reliability.name]
+        if p.durability.name in ("VOLATILE", "TRANSIENT_LOCAL"):
+            q.durability = DurabilityPolicy[p.durability.name]
+        if p.history.name == "KEEP_LAST" and p.depth > 0:
+            q.depth = p.depth
+        elif p.history.name == "KEEP_ALL":
+            q.history = HistoryPolicy.KEEP_ALL
+    return q
+
+
+def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None, clock: bool = False,
+         wait_subscribers: float = 0.0, node=None, stop=None, log=print) -> int:
+    """Publish the bag; returns the number of messages published. ``stop``: a callable that ends play early.
+
+    With ``node`` given (tests, the demo) publishers are created on it; else a node of its own
+    is created in the global context, which must already be initialised.
+    """
+    import rclpy
+
+    if rate <= 0:
+        raise CirclatError(f"--rate {rate} must be positive.")
+    own = node is None
+    if own:
+        node = rclpy.create_node("circlat_bag_player")
+    path = Path(path)
+    pubs, sent = {}, 0
+    try:
+        with open_bag(path) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            if not conns:
+                raise CirclatError(f"bag {path} has none of the topics {topics}.")
+            for c in conns:
+                if c.topic not in pubs:
+                    pubs[c.topic] = node.create_publisher(message_class(c.msgtype), c.topic,
+                                                          rclpy_qos(c.ext.offered_qos_profiles))
+            clock_pub = None
+            if clock:
+                from rosgraph_msgs.msg import Clock
+                clock_pub = node.create_publisher(Clock, "/clock", 10)
+            deadline = time.monotonic() + wait_subscribers
+            while wait_subscribers and time.monotonic() < deadline and not all(
+                    p.get_subscription_count() > 0 for p in pubs.values()):
+                time.sleep(0.02)
+            while True:
+                t_bag0, t_wall0 = None, time.monotonic()
+                for conn, t, raw in iter_messages(reader, {c.topic for c in conns}):
+                    if stop is not None and stop():
+                        return sent
+                    if t_bag0 is None:
+                        t_bag0 = t
+                    delay = t_wall0 + (t - t_bag0) / 1e9 / rate - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                    if clock_pub is not None:
+                        from rosgraph_msgs.msg import Clock
+                        from builtin_interfaces.msg import Time
+                        clock_pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
+                    pubs[conn.topic].publish(bytes(raw))
+                    sent += 1
+                if not loop:
+                    break
+    except KeyboardInterrupt:
+        log(f"stopped after {sent} messages")
+    finally:
+        if own:
+            node.destroy_node()
+    return sent
+
+
+def main_play(args) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init()
+    try:
+        n = play(args.bag, args.rate, args.loop, args.topics, args.clock, args.wait_subscribers)
+        print(f"published {n} messages from {args.bag}")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

@@ -1,0 +1,109 @@
+"""Read rosbag2 bags (MCAP or sqlite3, split or not, compressed or not) with clear errors.
+
+``open_bag`` turns every low-level failure into a :class:`CirclatError` naming the bag;
+``iter_triples`` yields synchronised (reference, current, truth) pairs from a bag made by
+``circlat bag make`` (or any bag with two image topics and a QuaternionStamped truth).
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import yaml
+
+from ..errors import CirclatError
+from ..imgcodec import decode_image
+from . import topics as T
+
+
+@contextlib.contextmanager
+def open_bag(path):
+    """A rosbags Reader, opened; errors name the bag and the problem."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.rosbag2.errors import ReaderError
+
+    path = Path(path)
+    if not path.exists():
+        raise CirclatError(f"bag {path} does not exist.")
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise CirclatError(f"{path} is not a rosbag2 bag: it has no metadata.yaml.")
+    try:
+        reader = Reader(path)
+        reader.open()
+    except ReaderError as e:
+        raise CirclatError(f"bag {path} cannot be read: {e}") from None
+    except (OSError, ValueError, KeyError, yaml.YAMLError) as e:
+        raise CirclatError(f"bag {path} cannot be read ({type(e).__name__}: {e}).") from None
+    try:
+        yield reader
+    finally:
+        with contextlib.suppress(Exception):
+            reader.close()
+
+
+def iter_messages(reader, topics=None):
+    """(connection, timestamp_ns, rawdata) in log-time order; corrupt data raises CirclatError."""
+    from rosbags.rosbag2.errors import ReaderError
+
+    conns = [c for c in reader.connections if topics is None or c.topic in topics]
+    try:
+        yield from reader.messages(connections=conns)
+    except (ReaderError, ValueError, KeyError, OSError, EOFError) as e:
+        raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e}") from None
+    except Exception as e:  # decompressors and struct raise their own kinds on garbage
+        if type(e).__name__ in ("error", "ZstdError", "struct.error"):
+            raise CirclatError(f"bag {reader.path} is corrupt or truncated: {e}") from None
+        raise
+
+
+def custom_data(path) -> dict:
+    meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return meta.get("custom_data") or {}
+
+
+@dataclass
+class Triple:
+    stamp_ns: int
+    reference: np.ndarray  # (h, w, c) uint8 RGB or grey
+    current: np.ndarray
+    yaw: float | None  # true relative yaw, radians
+    record: dict  # object, camera, poses (from custom_data) where known
+
+
+def quaternion_yaw(q) -> float:
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT,
+                 truth_topic: str = T.TRUTH) -> Iterator[Triple]:
+    """Pairs synchronised by header stamp; the truth is optional (None when absent)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    path = Path(path)
+    records = {}
+    with contextlib.suppress(Exception):
+        records = {r["stamp_ns"]: r for r in json.loads(custom_data(path).get(T.PAIRS_KEY, "[]"))}
+    with open_bag(path) as reader:
+        have = {c.topic for c in reader.connections}
+        for t in (reference_topic, current_topic):
+            if t not in have:
+                raise CirclatError(f"bag {path} has no topic {t} (topics: {sorted(have)}).")
+        with_truth = truth_topic in have
+        pending: dict[int, dict] = {}
+        for conn, _, raw in iter_messages(reader, {reference_topic, current_topic, truth_topic}):
+            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            slot = pending.setdefault(stamp, {})
+            if conn.topic == truth_topic:
+                slot["yaw"] = quaternion_yaw(msg.quaternion)
+            else:
+                slot["ref" if conn.topic == reference_topic else "cur"] = decode_image(msg)
+            if "ref" in slot and "cur" in slot and ("yaw" in slot or not with_truth):
+                del pending[stamp]
+                yield Triple(stamp, slot["ref"], slot["cur"], slot.get("yaw"), records.get(stamp, {}))

@@ -1,0 +1,20 @@
+"""Default topic names, message types and the QoS a camera driver offers (REP 2003)."""
+from __future__ import annotations
+
+REFERENCE = "/circlat/reference/image_raw"
+CURRENT = "/circlat/current/image_raw"
+TRUTH = "/circlat/truth/relative_yaw"
+IMAGE_TYPE = "sensor_msgs/msg/Image"
+TRUTH_TYPE = "geometry_msgs/msg/QuaternionStamped"
+PAIRS_KEY = "circlat.pairs"  # custom_data: JSON list of per-pair records (object, camera, poses, yaw)
+INFO_KEY = "circlat.info"  # custom_data: JSON dict (dataset, camera, topics, seed)
+
+
+def camera_qos():
+    """Reliable, volatile, keep-last 10: what camera drivers offer."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(history=QosHistory.KEEP_LAST, depth=10, reliability=QosReliability.RELIABLE,
+               durability=QosDurability.VOLATILE, deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
+               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)

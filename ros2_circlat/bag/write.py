@@ -1,0 +1,111 @@
+"""``circlat bag make``: image pairs of unseen objects -> a rosbag2 bag (version 9, MCAP, Jazzy).
+
+Each pair is two sensor_msgs/Image (rgb8) on the reference and current topics and a
+geometry_msgs/QuaternionStamped with the true relative yaw about z, all three with one header
+stamp. Per-pair records (object, camera, poses, yaw) go to the bag's ``custom_data``
+(key ``circlat.pairs``, JSON). The bag is written under a temporary name and renamed when done.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..angles import wrap_pi
+from ..data.poseset import PoseSet, load_poseset
+from ..errors import CirclatError
+from ..imgcodec import image_fields
+from . import topics as T
+
+START_NS = 1_700_000_000 * 10**9  # a fixed epoch start keeps bags reproducible
+
+
+def resolve_source(src, camera: str = "N5") -> PoseSet:
+    """A pose set folder, an apc-proc output (DST/N{c}/), or raw APC-layout scans (run apc-proc)."""
+    src = Path(src)
+    cam = camera.upper() if camera.upper().startswith("N") else f"N{camera}"
+    if (src / "manifest.yaml").is_file():
+        return load_poseset(src)
+    if (src / cam / "manifest.yaml").is_file():
+        return load_poseset(src / cam)
+    if src.is_dir() and any(src.glob(f"*/{cam}_0.jpg")):
+        from ..data.apc import build_apc_proc
+
+        return build_apc_proc(src, cam, progress=False)[int(cam[1:])]
+    raise CirclatError(f"{src} is neither a pose set, an apc-proc folder with {cam}/, nor APC-layout scans "
+                       f"with */{cam}_0.jpg.")
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: str | None = None, seed: int = 0,
+             objects: str = "test", frame_id: str = "circlat_camera", size: int | None = None,
+             reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT, truth_topic: str = T.TRUTH,
+             overwrite: bool = False, progress: bool = True) -> Path:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.typesys import Stores, get_typestore
+
+    dst = Path(dst)
+    if dst.exists() and not overwrite:
+        raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
+    if rate <= 0:
+        raise CirclatError(f"--rate {rate} must be positive.")
+    if size:
+        ps = ps.resized(size)
+    names = ps.folds[0] if objects == "test" and ps.folds else (list(ps.objects) if objects in ("all", "test") else objects.split(","))
+    idx = ps.object_indices(names)
+    rng = np.random.default_rng(seed)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    Image, Header, Time = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
+    qos = [T.camera_qos()]
+    tmpdir = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent if dst.parent.exists() else None))
+    tmp = tmpdir / dst.name
+    records = []
+    camera = ps.meta.get("camera") or ""
+    try:
+        w = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress == "zstd":
+            w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        elif compress not in (None, "", "none"):
+            raise CirclatError(f"--compress {compress!r}: use zstd or none.")
+        with w:
+            c_ref = w.add_connection(reference_topic, T.IMAGE_TYPE, typestore=ts, offered_qos_profiles=qos)
+            c_cur = w.add_connection(current_topic, T.IMAGE_TYPE, typestore=ts, offered_qos_profiles=qos)
+            c_tru = w.add_connection(truth_topic, T.TRUTH_TYPE, typestore=ts, offered_qos_profiles=qos)
+            for i in tqdm(range(pairs), desc="bag make", disable=not progress):
+                o = int(idx[rng.integers(len(idx))])
+                p = int(rng.integers(ps.n_poses))
+                s = int(rng.integers(ps.n_poses))
+                yaw = float(wrap_pi(2 * math.pi * s / ps.n_poses))
+                t = START_NS + int(round(i * 1e9 / rate))
+                hdr = Header(stamp=Time(sec=t // 10**9, nanosec=t % 10**9), frame_id=frame_id)
+                for conn, pose in ((c_ref, p), (c_cur, (p + s) % ps.n_poses)):
+                    f = image_fields(ps.images[o, pose], "rgb8")
+                    f["data"] = np.frombuffer(f["data"], np.uint8)
+                    w.write(conn, t, ts.serialize_cdr(Image(header=hdr, **f), T.IMAGE_TYPE))
+                qx, qy, qz, qw = yaw_quaternion(yaw)
+                q = Quat(x=qx, y=qy, z=qz, w=qw)
+                w.write(c_tru, t, ts.serialize_cdr(QS(header=hdr, quaternion=q), T.TRUTH_TYPE))
+                records.append({"stamp_ns": t, "object": ps.objects[o], "camera": camera, "reference_pose": p,
+                                "current_pose": (p + s) % ps.n_poses, "yaw": yaw})
+            w.set_custom_data(T.PAIRS_KEY, json.dumps(records, separators=(",", ":")))
+            w.set_custom_data(T.INFO_KEY, json.dumps({
+                "dataset": ps.name, "camera": camera, "poses": ps.n_poses, "seed": seed, "rate_hz": rate,
+                "objects": names, "reference_topic": reference_topic, "current_topic": current_topic,
+                "truth_topic": truth_topic, "yaw_convention": "rotation from reference to current about the "
+                "turntable axis, positive in the direction of increasing pose index"}))
+        if dst.exists():
+            shutil.rmtree(dst)
+        tmp.rename(dst)
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
+    return dst

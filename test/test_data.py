@@ -1,0 +1,148 @@
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from conftest import COIL20, needs_coil20
+from ros2_circlat.cli import main
+from ros2_circlat.data.apc import build_apc_proc, mask_path, read_mask, square_crop_box, write_apc_proc
+from ros2_circlat.data.coil import build_coil_proc, detect_naming, scan_coil
+from ros2_circlat.data.poseset import PairSampler, load_poseset, make_folds
+from ros2_circlat.data.procedural import make_procedural, random_shape, rotate_about_centre
+from ros2_circlat.errors import CirclatError
+
+
+def write_coil_like(d, naming="angle", objects=(3, 7, 11, 12), size=48):
+    d.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    for o in objects:
+        base = cv2.cvtColor(random_shape(size, rng), cv2.COLOR_RGB2BGR)
+        for i in range(72):
+            key = i * 5 if naming == "angle" else i
+            cv2.imwrite(str(d / f"obj{o}__{key}.png"), np.roll(base, i, axis=1))
+    return d
+
+
+@pytest.mark.parametrize("naming", ["angle", "index"])
+def test_coil_proc_layout_and_rotation(tmp_path, naming):
+    src = write_coil_like(tmp_path / "coil", naming)
+    assert detect_naming(scan_coil(src)) == naming
+    canon = tmp_path / "canon.yaml"
+    canon.write_text("obj3: 10\nobj7: 0\nobj11: 355\nobj12: 40\n")
+    ps = build_coil_proc(src, canonical=str(canon), size=64, progress=False)
+    assert ps.images.shape == (4, 72, 64, 64, 3) and ps.objects == ["obj3", "obj7", "obj11", "obj12"]
+    assert len(ps.folds) == 4 and sorted(sum(ps.folds, [])) == sorted(ps.objects)
+    for k in (1, 9, 18, 40):  # pose k is the canonical pose rotated by 5k degrees
+        expect = rotate_about_centre(ps.images[0, 0], 5 * k).astype(float)
+        got = ps.images[0, k].astype(float)
+        inside = cv2.circle(np.zeros((64, 64), np.uint8), (32, 32), 26, 1, -1).astype(bool)
+        assert np.abs(got - expect)[inside].mean() < 12
+        other = rotate_about_centre(ps.images[0, 0], 5 * k + 20).astype(float)
+        assert np.abs(got - other)[inside].mean() > np.abs(got - expect)[inside].mean()
+    dst = tmp_path / "out"
+    assert main(["data", "coil-proc", str(src), str(dst), "--canonical", str(canon), "--size", "32"]) == 0
+    back = load_poseset(dst)
+    assert back.images.shape == (4, 72, 32, 32, 3)
+    assert len(list((dst / "images" / "obj3").glob("*.png"))) == 72
+
+
+def test_coil_proc_errors(tmp_path, capsys):
+    assert main(["data", "coil-proc", str(tmp_path / "nope"), str(tmp_path / "o")]) == 2
+    assert "nope" in capsys.readouterr().err
+    src = write_coil_like(tmp_path / "c", "angle", objects=(5,))
+    # the default COIL-100 map asks for 24 objects this folder lacks
+    with pytest.raises(CirclatError, match="have no images"):
+        build_coil_proc(src, progress=False)
+
+
+@pytest.fixture(scope="module")
+def tiny_scan(tmp_path_factory):
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.synth import render_scans
+
+    d = tmp_path_factory.mktemp("scan") / "scan"
+    render_scans(d, n_objects=3, cameras="1,5", poses=12, width=160, height=128, seed=3, workers=1, progress=False)
+    return d
+
+
+def test_synth_scan_layout_and_masks(tiny_scan):
+    objs = sorted(p.name for p in tiny_scan.iterdir() if p.is_dir())
+    assert objs == ["synth_000", "synth_001", "synth_002"]
+    for o in objs:
+        for cam in (1, 5):
+            for a in range(0, 360, 30):
+                im = cv2.imread(str(tiny_scan / o / f"N{cam}_{a}.jpg"))
+                assert im is not None and im.shape == (128, 160, 3)
+                m = read_mask(mask_path(tiny_scan, o, cam, a))
+                assert 20 < m.sum() < m.size * 0.6  # the object is there and is not the background
+    assert (tiny_scan / "synth.yaml").is_file()
+
+
+def test_synth_is_deterministic(tiny_scan, tmp_path):
+    from ros2_circlat.data.synth import render_scans
+
+    again = render_scans(tmp_path / "again", n_objects=3, cameras="5", poses=12, width=160, height=128, seed=3,
+                         workers=1, progress=False)
+    a = cv2.imread(str(tiny_scan / "synth_001" / "N5_60.jpg"))
+    b = cv2.imread(str(again / "synth_001" / "N5_60.jpg"))
+    assert np.array_equal(a, b)
+
+
+def test_apc_proc_crop_keeps_every_masked_pixel(tiny_scan, tmp_path):
+    sets = build_apc_proc(tiny_scan, "N1,N5", size=64, poses=12, n_test=1, progress=False)
+    assert set(sets) == {1, 5}
+    for cam, ps in sets.items():
+        assert ps.images.shape == (3, 12, 64, 64, 3) and len(ps.folds[0]) == 1
+        for o in ps.objects:
+            masks = [read_mask(mask_path(tiny_scan, o, cam, a)) for a in range(0, 360, 30)]
+            x0, y0, side = square_crop_box(masks, 0.05)
+            for m in masks:
+                ys, xs = np.nonzero(m)
+                assert xs.min() >= x0 and xs.max() < x0 + side and ys.min() >= y0 and ys.max() < y0 + side
+        # erased background: image corners are the background colour
+        assert ps.images[:, :, :3, :3].max() == 0
+    out = write_apc_proc(sets, tmp_path / "apc")
+    assert load_poseset(out / "N5").images.shape == (3, 12, 64, 64, 3)
+
+
+def test_apc_proc_bad_inputs(tiny_scan, tmp_path, capsys):
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_scan, bad)
+    mask_path(bad, "synth_001", 5, 30).unlink()
+    with pytest.raises(CirclatError, match=r"N5_30_mask\.pbm"):
+        build_apc_proc(bad, "N5", poses=12, progress=False)
+    report = {}
+    sets = build_apc_proc(bad, "N5", poses=12, skip_missing=True, report=report, n_test=1, progress=False)
+    assert sets[5].objects == ["synth_000", "synth_002"] and len(report["skipped"]) == 1
+    shutil.copy(mask_path(tiny_scan, "synth_001", 5, 30), mask_path(bad, "synth_001", 5, 30))
+    (bad / "synth_002" / "N5_60.jpg").write_bytes(b"garbage")
+    with pytest.raises(CirclatError, match=r"N5_60\.jpg"):
+        build_apc_proc(bad, "N5", poses=12, progress=False, skip_missing=False)
+    rc = main(["data", "apc-proc", str(bad), str(tmp_path / "out"), "--camera", "N5"])
+    assert rc == 2 and not (tmp_path / "out").exists()  # nothing half-written left behind
+    assert not list(tmp_path.glob(".out*"))
+    assert "N5_" in capsys.readouterr().err
+
+
+def test_folds_and_pairs():
+    names = [f"o{i}" for i in range(24)]
+    folds = make_folds(names, 4, seed=0)
+    assert len(folds) == 4 and all(len(f) == 6 for f in folds) and sorted(sum(folds, [])) == sorted(names)
+    assert make_folds(names, 1, seed=1, n_test=7)[0] != make_folds(names, 1, seed=2, n_test=7)[0]
+    ps = make_procedural(n_objects=6, poses=24, size=16)
+    train, test = ps.split(0)
+    assert set(train).isdisjoint(test) and len(train) + len(test) == 6
+    smp = PairSampler(ps, train, every_rot=4)
+    assert len(smp) == len(train) * 24 * 6
+    x, y, r = smp.sample(50)
+    assert set(r.tolist()) <= set(range(0, 24, 4))
+    o, p, s = smp.all_pairs()
+    assert len(o) == len(smp)
+
+
+@needs_coil20
+def test_coil_proc_on_real_coil20(tmp_path):
+    ps = build_coil_proc(COIL20, objects=["obj1", "obj2", "obj3", "obj4"], size=64, progress=False)
+    assert ps.meta["naming"] == "index" and ps.images.shape == (4, 72, 64, 64, 1)
+    assert ps.images[0, 0].max() > 100

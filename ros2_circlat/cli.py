@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", metavar="FILE", help="write the numbers as JSON")
     e.set_defaults(func=_evaluate)
 
+    sub.add_parser("node", help="run the ROS 2 node (arguments after `node` go to rclpy: --ros-args -p k:=v)")
     for register in _EXTRA:
         register(sub)
     return p
@@ -79,6 +80,11 @@ def _register_extras():
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["node"]:  # everything after `node` belongs to rclpy (--ros-args -p ..., --params-file)
+        from . import node
+
+        return node.main(["circlat_node"] + argv[1:])
     try:
         _register_extras()
     except ImportError:

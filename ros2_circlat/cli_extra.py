@@ -211,3 +211,27 @@ def register_bag(sub):
 
 
 REGISTER.append(register_bag)
+
+
+# --------------------------------------------------------------------------- library
+def _library_build(a):
+    from .checkpoint import Estimator
+    from .library import library_from_folder, save_library
+
+    lib = library_from_folder(Estimator(a.checkpoint), a.images, a.pose)
+    save_library(lib, a.out)
+    print(f"wrote {a.out}: {len(lib['names'])} objects, R={lib['R']}")
+
+
+def register_library(sub):
+    lb = sub.add_parser("library", help="object library for the node's library mode (section 4)")
+    ls = lb.add_subparsers(dest="library_cmd", required=True)
+    b = ls.add_parser("build", help="encode each object's default-pose image")
+    b.add_argument("--checkpoint", required=True)
+    b.add_argument("--images", required=True, help="a pose-set folder, or a folder of <object>.png images")
+    b.add_argument("--pose", type=int, default=0, help="pose-set input: which pose is the default")
+    b.add_argument("--out", required=True, help="library file (.npz)")
+    b.set_defaults(func=_library_build)
+
+
+REGISTER.append(register_library)

@@ -22,3 +22,17 @@ def tiny_checkpoint(tmp_path_factory):
                       batch_size=32, lr=2e-3, steps=300, eval_every=150, ckpt_every=300, out=str(out), seed=0)
     train(cfg, progress=False, log=lambda *a: None)
     return out
+
+
+def pytest_configure(config):
+    # each test run gets its own DDS domain and stays on this host, so parallel runs never meet
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+
+
+@pytest.fixture(scope="session")
+def procedural_set():
+    from ros2_circlat.data.procedural import make_procedural
+
+    return make_procedural(n_objects=12, poses=36, size=32, seed=0)

@@ -1,0 +1,24 @@
+# Every parameter of circlat_node with its default. Use with
+#   ros2 run ros2_circlat circlat_node --ros-args --params-file config/circlat_node.yaml
+#   circlat node --ros-args --params-file config/circlat_node.yaml
+circlat_node:
+  ros__parameters:
+    model_path: ""               # "" = the shipped model (models/circlat_n5.pt); any checkpoint works
+    device: cpu                  # cpu or cuda (falls back to cpu with a warning)
+    threads: 0                   # torch CPU threads, 0 = torch default
+    mode: pair                   # pair | reference | library
+    reference_topic: /circlat/reference/image_raw
+    current_topic: /circlat/current/image_raw
+    transport: raw               # raw (sensor_msgs/Image) or compressed (<topic>/compressed)
+    reliable: false              # false = SensorData QoS (best effort); true = reliable
+    qos_depth: 5
+    queue_size: 10               # pairing queue per topic
+    slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
+    confidence_threshold: -1.0   # [runtime] peak cosine below this: yaw not published
+    ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin
+    angle_offset: 0.0            # [runtime] radians added to the yaw
+    axis_sign: 1                 # [runtime] +1 / -1
+    axis: z                      # axis of the published quaternions
+    library_path: ""             # library mode: .npz from `circlat library build`
+    object_id: ""                # [runtime] library mode: the object in view
+    diagnostics_period: 1.0

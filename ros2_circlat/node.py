@@ -1,0 +1,368 @@
+"""The ROS 2 perception node: paired images in, yaw and grasp angle out.
+
+Only decoding, pairing and publishing live here; the estimate is :class:`Estimator` (the
+inverse network, eq. 7). Callbacks decode and pair; one worker thread runs the model on the
+newest pair only, and pairs it could not get to are counted as dropped. See README "Topics".
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from sensor_msgs.msg import CompressedImage, Image
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import Trigger
+
+from .angles import fold_half_pi, wrap_pi
+from .errors import CirclatError
+from .imgcodec import ImageDecodeError, decode_compressed, decode_image
+from .pairing import StampPairer
+
+RUNTIME = ("slop", "confidence_threshold", "angle_offset", "axis_sign", "object_id", "ambiguity_margin")
+
+
+def default_model_path() -> str:
+    """The shipped model: the source tree's models/, else the installed share/ros2_circlat/models/."""
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "models" / "circlat_n5.pt",
+                 Path(sys.prefix) / "share" / "ros2_circlat" / "models" / "circlat_n5.pt"):
+        if cand.is_file():
+            return str(cand)
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return str(Path(get_package_share_directory("ros2_circlat")) / "models" / "circlat_n5.pt")
+    except Exception:
+        return str(here.parent / "models" / "circlat_n5.pt")
+
+
+def _axis_quaternion(axis: str, angle: float):
+    s, c = math.sin(angle / 2), math.cos(angle / 2)
+    return {"x": (s, 0.0, 0.0, c), "y": (0.0, s, 0.0, c), "z": (0.0, 0.0, s, c)}[axis]
+
+
+def _stamp_ns(header) -> int:
+    return header.stamp.sec * 10**9 + header.stamp.nanosec
+
+
+class CirclatNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("circlat_node", **kwargs)
+        d = self._declare
+        d("model_path", default_model_path(), "trained checkpoint (.pt); carries R, input size and normalisation")
+        d("device", "cpu", "cpu or cuda (falls back to cpu with a warning)")
+        d("threads", 0, "torch CPU threads (0 = torch default)", IntegerRange(from_value=0, to_value=256, step=1))
+        d("mode", "pair", "pair | reference | library")
+        d("reference_topic", "/circlat/reference/image_raw", "reference image topic")
+        d("current_topic", "/circlat/current/image_raw", "current image topic")
+        d("transport", "raw", "raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage)")
+        d("reliable", False, "subscribe reliable instead of SensorData (best effort)")
+        d("qos_depth", 5, "subscription queue depth", IntegerRange(from_value=1, to_value=1000, step=1))
+        d("queue_size", 10, "pairing queue per topic", IntegerRange(from_value=1, to_value=1000, step=1))
+        d("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)",
+          FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0))
+        d("confidence_threshold", -1.0, "estimates with a lower peak cosine similarity are not published",
+          FloatingPointRange(from_value=-1.0, to_value=1.0, step=0.0))
+        d("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
+          FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0))
+        d("angle_offset", 0.0, "radians added to every yaw", FloatingPointRange(from_value=-math.pi, to_value=math.pi, step=0.0))
+        d("axis_sign", 1, "+1 or -1: direction of positive yaw", IntegerRange(from_value=-1, to_value=1, step=2))
+        d("axis", "z", "rotation axis of the published quaternions: x, y or z")
+        d("library_path", "", "library mode: object library (.npz) from `circlat library build`")
+        d("object_id", "", "library mode: which library object the current image shows")
+        d("diagnostics_period", 1.0, "seconds between /diagnostics messages",
+          FloatingPointRange(from_value=0.05, to_value=60.0, step=0.0))
+        p = {n: self.get_parameter(n).value for n in self._names}
+        if not p["model_path"]:
+            p["model_path"] = default_model_path()
+        self.p = p
+        if p["mode"] not in ("pair", "reference", "library"):
+            raise CirclatError(f"parameter mode={p['mode']!r}: use pair, reference or library.")
+        if p["axis"] not in ("x", "y", "z"):
+            raise CirclatError(f"parameter axis={p['axis']!r}: use x, y or z.")
+        if p["transport"] not in ("raw", "compressed"):
+            raise CirclatError(f"parameter transport={p['transport']!r}: use raw or compressed.")
+
+        import torch
+        from .checkpoint import Estimator
+
+        if p["threads"] > 0:
+            torch.set_num_threads(p["threads"])
+        device = p["device"]
+        if device.startswith("cuda") and not torch.cuda.is_available():
+            self.get_logger().warning("CUDA is not available; running the model on the CPU.")
+            device = "cpu"
+        self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"])
+        self.get_logger().info(f"loaded {p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} px, "
+                               f"{self.estimator.cfg.preset}) on {device}; mode {p['mode']}")
+        self.library = None
+        if p["mode"] == "library":
+            from .library import load_library
+
+            if not p["library_path"]:
+                raise CirclatError("mode library needs the parameter library_path (build one with `circlat library build`).")
+            self.library = load_library(p["library_path"], self.estimator.R)
+
+        self.pairer = StampPairer(p["slop"], p["queue_size"])
+        self.lock = threading.Lock()
+        self.cond = threading.Condition(self.lock)
+        self.latest = None  # newest pair waiting for the model
+        self.reference = None  # reference mode: (stamp, latent)
+        self.capture_next = False
+        self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
+                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "estimator_errors": 0}
+        self.arrivals = {"reference": deque(maxlen=200), "current": deque(maxlen=200)}
+        self.latency_ms = deque(maxlen=500)
+
+        if p["reliable"]:
+            qos = QoSProfile(depth=p["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
+        else:
+            qos = QoSProfile(depth=p["qos_depth"], reliability=qos_profile_sensor_data.reliability,
+                             durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
+        msg_type = Image if p["transport"] == "raw" else CompressedImage
+        suffix = "" if p["transport"] == "raw" else "/compressed"
+        overrides = QoSOverridingOptions.with_default_policies()
+        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix, lambda m: self._on_image("current", m),
+                                                qos, qos_overriding_options=overrides)
+        if p["mode"] != "library":
+            self.sub_ref = self.create_subscription(msg_type, p["reference_topic"] + suffix,
+                                                    lambda m: self._on_image("reference", m), qos,
+                                                    qos_overriding_options=overrides)
+        out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_rot = self.create_publisher(QuaternionStamped, "/circlat/rotation", out_qos)
+        self.pub_grasp_q = self.create_publisher(QuaternionStamped, "/circlat/grasp", out_qos)
+        self.pub_yaw = self.create_publisher(Float64, "/circlat/yaw", out_qos)
+        self.pub_grasp = self.create_publisher(Float64, "/circlat/grasp_angle", out_qos)
+        self.pub_conf = self.create_publisher(Vector3Stamped, "/circlat/confidence", out_qos)
+        self.pub_amb = self.create_publisher(Bool, "/circlat/ambiguous", out_qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        self.running = True
+        self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
+        self.worker.start()
+
+    # ------------------------------------------------------------------ parameters
+    def _declare(self, name, default, description, rng=None):
+        self._names = getattr(self, "_names", [])
+        self._names.append(name)
+        # start-up-only parameters are refused in the set-parameters callback with a reason
+        desc = ParameterDescriptor(description=description)
+        if isinstance(rng, FloatingPointRange):
+            desc.floating_point_range = [rng]
+        elif isinstance(rng, IntegerRange):
+            desc.integer_range = [rng]
+        self.declare_parameter(name, default, desc)
+
+    def _on_set_parameters(self, params):
+        for prm in params:
+            if prm.name.startswith("qos_overrides."):
+                continue
+            if prm.name not in RUNTIME:
+                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start-up only; restart the node to change it.")
+            v = prm.value
+            if prm.name == "slop" and not (isinstance(v, float) and 0.0 <= v <= 10.0):
+                return SetParametersResult(successful=False, reason="slop must be a float in [0, 10] seconds.")
+            if prm.name == "confidence_threshold" and not (isinstance(v, float) and -1.0 <= v <= 1.0):
+                return SetParametersResult(successful=False, reason="confidence_threshold must be a float in [-1, 1].")
+            if prm.name == "ambiguity_margin" and not (isinstance(v, float) and 0.0 <= v <= 2.0):
+                return SetParametersResult(successful=False, reason="ambiguity_margin must be a float in [0, 2].")
+            if prm.name == "angle_offset" and not (isinstance(v, float) and math.isfinite(v) and abs(v) <= math.pi):
+                return SetParametersResult(successful=False, reason="angle_offset must be a finite float in [-pi, pi].")
+            if prm.name == "axis_sign" and v not in (-1, 1):
+                return SetParametersResult(successful=False, reason="axis_sign must be 1 or -1.")
+            if prm.name == "object_id" and self.library is not None and v and v not in self.library["names"]:
+                return SetParametersResult(successful=False, reason=f"object_id {v!r} is not in the library.")
+        with self.lock:
+            for prm in params:
+                if prm.name in RUNTIME:
+                    self.p[prm.name] = prm.value
+                    if prm.name == "slop":
+                        self.pairer.set_slop(prm.value)
+                    if prm.name == "ambiguity_margin":
+                        self.estimator.ambiguity_margin = prm.value
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_image(self, side: str, msg):
+        t_rx = time.monotonic()
+        self.arrivals[side].append(t_rx)
+        try:
+            img = decode_image(msg) if isinstance(msg, Image) else decode_compressed(msg)
+        except ImageDecodeError as e:
+            with self.lock:
+                self.counters["decode_errors"] += 1
+                self.counters[f"errors_{e.kind}"] += 1
+            self.get_logger().warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
+            return
+        stamp = _stamp_ns(msg.header)
+        with self.lock:
+            mode = self.p["mode"]
+            if mode == "pair":
+                pair = self.pairer.add(side, stamp, img)
+                if pair is None:
+                    return
+                job = ("pair", msg.header, pair[1], pair[2], t_rx)
+            elif side == "reference":
+                self.reference_img = img
+                self.reference = None
+                self._reference_pending = img
+                return
+            else:
+                if self.capture_next:
+                    self.capture_next = False
+                    self._reference_pending = img
+                    self.capture_done.set()
+                    return
+                job = (mode, msg.header, None, img, t_rx)
+            if self.latest is not None:
+                self.counters["pairs_dropped"] += 1
+            self.latest = job
+            self.cond.notify()
+
+    def _on_capture(self, request, response):
+        if self.p["mode"] != "reference":
+            response.success, response.message = False, f"capture_reference only works in mode reference (mode is {self.p['mode']})."
+            return response
+        self.capture_done = threading.Event()
+        with self.lock:
+            self.capture_next = True
+        response.success = True
+        response.message = "the next current image becomes the reference"
+        return response
+
+    # ------------------------------------------------------------------ inference
+    def _work(self):
+        while True:
+            with self.cond:
+                while self.running and self.latest is None:
+                    self.cond.wait(0.5)
+                if not self.running:
+                    return
+                job, self.latest = self.latest, None
+                pending = getattr(self, "_reference_pending", None)
+                self._reference_pending = None
+            try:
+                self._process(job, pending)
+            except Exception as e:  # the node keeps serving whatever one pair does
+                with self.lock:
+                    self.counters["estimator_errors"] += 1
+                self.get_logger().error(f"estimation failed: {type(e).__name__}: {e}", throttle_duration_sec=5.0)
+
+    def _process(self, job, pending_reference):
+        mode, header, ref_img, cur_img, t_rx = job
+        from .inverse import inverse_estimate
+
+        if mode == "pair":
+            z = self.estimator.encode([ref_img, cur_img])
+            z_ref, z_cur = z[:1], z[1:]
+        elif mode == "reference":
+            if pending_reference is not None:
+                self.reference = self.estimator.encode([pending_reference])
+            if self.reference is None:
+                return
+            z_ref, z_cur = self.reference, self.estimator.encode([cur_img])
+        else:
+            oid = self.p["object_id"]
+            if not oid:
+                self.get_logger().warning("library mode: set the parameter object_id", throttle_duration_sec=5.0)
+                return
+            z_ref = self.library["latents"][self.library["names"].index(oid)][None]
+            z_cur = self.estimator.encode([cur_img])
+        res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin)
+        peak, margin, amb = float(res.peak[0]), float(res.margin[0]), bool(res.ambiguous[0])
+        with self.lock:
+            p = dict(self.p)
+        conf = Vector3Stamped()
+        conf.header = header
+        conf.vector.x, conf.vector.y, conf.vector.z = peak, margin, 1.0 if amb else 0.0
+        self.pub_conf.publish(conf)
+        self.pub_amb.publish(Bool(data=amb))
+        if peak < p["confidence_threshold"]:
+            with self.lock:
+                self.counters["low_confidence"] += 1
+                self.counters["pairs_processed"] += 1
+            return
+        yaw = float(wrap_pi(p["axis_sign"] * float(res.yaw[0]) + p["angle_offset"]))
+        grasp = float(fold_half_pi(yaw))
+        for pub, ang in ((self.pub_rot, yaw), (self.pub_grasp_q, grasp)):
+            q = QuaternionStamped()
+            q.header = header
+            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = _axis_quaternion(p["axis"], ang)
+            pub.publish(q)
+        self.pub_yaw.publish(Float64(data=yaw))
+        self.pub_grasp.publish(Float64(data=grasp))
+        with self.lock:
+            self.counters["pairs_processed"] += 1
+            self.latency_ms.append((time.monotonic() - t_rx) * 1e3)
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self) -> dict:
+        with self.lock:
+            c = dict(self.counters)
+            c["unpaired_dropped"] = self.pairer.unpaired_dropped
+            c["late_dropped"] = self.pairer.late_dropped
+            lat = np.array(self.latency_ms) if self.latency_ms else None
+        now = time.monotonic()
+        for side, q in self.arrivals.items():
+            recent = [t for t in q if now - t < 5.0]
+            c[f"{side}_rate_hz"] = round(len(recent) / 5.0, 3) if recent else 0.0
+        c["latency_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat is not None else float("nan")
+        c["latency_p95_ms"] = round(float(np.percentile(lat, 95)), 3) if lat is not None else float("nan")
+        return c
+
+    def _publish_diagnostics(self):
+        c = self.diagnostics()
+        st = DiagnosticStatus(name="circlat_node: rotation estimator", hardware_id=self.p["model_path"])
+        bad = c["decode_errors"] or c["estimator_errors"]
+        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        st.message = "malformed input seen" if bad else "ok"
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in c.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    def destroy_node(self):
+        with self.cond:
+            self.running = False
+            self.cond.notify_all()
+        if self.worker.is_alive():
+            self.worker.join(timeout=5.0)
+        return super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = CirclatNode()
+        rclpy.spin(node)
+    except CirclatError as e:
+        print(f"circlat_node: error: {e}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

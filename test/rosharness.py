@@ -1,0 +1,80 @@
+"""A real-DDS test harness: the node under test and a peer node in one isolated rclpy context."""
+from __future__ import annotations
+
+import threading
+import time
+
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+class Harness:
+    def __init__(self, params: dict):
+        from ros2_circlat.node import CirclatNode
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = CirclatNode(context=self.ctx,
+                                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.peer = rclpy.create_node("circlat_test_peer", context=self.ctx)
+        self.ex = MultiThreadedExecutor(num_threads=4, context=self.ctx)
+        self.ex.add_node(self.node)
+        self.ex.add_node(self.peer)
+        self.received: dict[str, list] = {}
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        try:
+            self.ex.spin()
+        except Exception:
+            pass
+
+    def collect(self, msg_type, topic, depth=1000):
+        self.received[topic] = []
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.peer.create_subscription(msg_type, topic, lambda m: self.received[topic].append(m), qos)
+
+    def publisher(self, msg_type, topic):
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        pub = self.peer.create_publisher(msg_type, topic, qos)
+        return pub
+
+    def wait_matched(self, pubs, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if all(p.get_subscription_count() > 0 for p in pubs):
+                time.sleep(0.3)  # let the reverse discovery settle too
+                return True
+            time.sleep(0.05)
+        raise TimeoutError("the node's subscriptions were not discovered")
+
+    def wait_for(self, cond, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def close(self):
+        self.ex.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.peer.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+        self.thread.join(timeout=5.0)
+
+
+def image_msg(img, stamp_ns, encoding="rgb8", frame_id="cam"):
+    from sensor_msgs.msg import Image
+
+    from ros2_circlat.imgcodec import image_fields
+
+    f = image_fields(img, encoding)
+    m = Image(height=f["height"], width=f["width"], encoding=f["encoding"], is_bigendian=f["is_bigendian"],
+              step=f["step"], data=f["data"])
+    m.header.stamp.sec, m.header.stamp.nanosec = stamp_ns // 10**9, stamp_ns % 10**9
+    m.header.frame_id = frame_id
+    return m

@@ -1,0 +1,195 @@
+"""Topic-level tests of the node over real DDS (Fast DDS, localhost, own domain)."""
+import math
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from rosharness import Harness, image_msg  # noqa: E402
+from ros2_circlat.angles import wrap_pi  # noqa: E402
+from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+
+REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
+
+
+def quat_yaw(q):
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+@pytest.fixture
+def harness_factory(tiny_checkpoint):
+    made = []
+
+    def make(**params):
+        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
+                     "diagnostics_period": 0.2, **params})
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()
+
+
+def held_out(tiny_checkpoint, procedural_set):
+    names = load_checkpoint(tiny_checkpoint)[1]["meta"]["test_objects"]
+    return procedural_set.object_indices(names)
+
+
+def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory()
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Float64, "/circlat/grasp_angle")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ps, objs = procedural_set, held_out(tiny_checkpoint, procedural_set)
+    rng = np.random.default_rng(0)
+    truth = {}
+    for i in range(24):
+        o, p, s = int(objs[i % len(objs)]), int(rng.integers(36)), int(rng.integers(36))
+        t = 1_000_000_000 + i * 50_000_000
+        truth[t] = float(wrap_pi(2 * math.pi * s / 36))
+        ref.publish(image_msg(ps.images[o, p], t))
+        cur.publish(image_msg(ps.images[o, (p + s) % 36], t, encoding="bgr8"))
+        # one pair at a time, so that none is dropped for being behind
+        assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) >= i + 1)
+    got = h.received["/circlat/rotation"]
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
+    assert sorted(stamps) == sorted(truth)  # outputs carry the inputs' stamps
+    err = np.degrees(np.abs([wrap_pi(quat_yaw(m.quaternion) - truth[s]) for m, s in zip(got, stamps)]))
+    assert np.median(err) < 10 and np.mean(err < 20) > 0.8, err
+    assert all(-math.pi / 2 <= m.data < math.pi / 2 for m in h.received["/circlat/grasp_angle"])
+    assert h.wait_for(lambda: len(h.received["/circlat/confidence"]) >= 24)
+    assert all(-1.0 <= m.vector.x <= 1.0 + 1e-6 for m in h.received["/circlat/confidence"])
+    d = h.node.diagnostics()
+    assert d["pairs_processed"] == 24 and d["pairs_dropped"] == 0 and d["decode_errors"] == 0
+
+
+def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, procedural_set, tmp_path):
+    from ros2_circlat.bag.play import play
+    from ros2_circlat.bag.read import iter_triples
+    from ros2_circlat.bag.write import make_bag
+
+    bag = make_bag(procedural_set, tmp_path / "pairs", pairs=15, rate=20.0, progress=False)
+    truth = {t.stamp_ns: t.yaw for t in iter_triples(bag)}
+    h = harness_factory()
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    sent = play(bag, rate=1.0, node=h.peer, wait_subscribers=10.0)
+    assert sent == 45
+    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) >= 15)
+    got = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: quat_yaw(m.quaternion)
+           for m in h.received["/circlat/rotation"]}
+    assert set(got) == set(truth)
+    err = np.degrees(np.abs([wrap_pi(got[t] - truth[t]) for t in truth]))
+    assert np.median(err) < 10
+
+
+def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory(mode="reference")
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    o = int(held_out(tiny_checkpoint, procedural_set)[0])
+    ims = procedural_set.images[o]
+    ref.publish(image_msg(ims[0], 1))
+    time.sleep(0.3)
+    for k, s in enumerate((3, 9, 18)):
+        cur.publish(image_msg(ims[s], 10 + k))
+        time.sleep(0.15)
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 3)
+    est = np.degrees([m.data for m in h.received["/circlat/yaw"]])
+    assert np.all(np.abs(wrap_pi(np.radians(est - [30, 90, 180]))) < math.radians(20)), est
+    cli = h.peer.create_client(Trigger, "/circlat_node/capture_reference")
+    assert cli.wait_for_service(timeout_sec=5.0)
+    fut = cli.call_async(Trigger.Request())
+    assert h.wait_for(fut.done, 5.0) and fut.result().success
+    cur.publish(image_msg(ims[9], 100))  # becomes the new reference: no output
+    time.sleep(0.3)
+    cur.publish(image_msg(ims[18], 101))  # 90 degrees from the new reference
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 4)
+    assert len(h.received["/circlat/yaw"]) == 4
+    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][-1].data - math.pi / 2))) < 20
+
+
+def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory()
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    ref.publish(image_msg(ims[0], 5)); cur.publish(image_msg(ims[6], 5))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    r = h.node.set_parameters([Parameter("angle_offset", value=0.5), Parameter("axis_sign", value=-1)])
+    assert all(x.successful for x in r)
+    ref.publish(image_msg(ims[0], 6)); cur.publish(image_msg(ims[6], 6))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 2)
+    a, b = (m.data for m in h.received["/circlat/yaw"])
+    assert abs(wrap_pi(b - (-a + 0.5))) < 1e-6  # took effect immediately
+    bad = h.node.set_parameters([Parameter("slop", value=-1.0)])[0]
+    assert not bad.successful and "slop" in bad.reason
+    ro = h.node.set_parameters([Parameter("model_path", value="/x.pt")])[0]
+    assert not ro.successful and "restart" in ro.reason
+    assert h.node.set_parameters([Parameter("slop", value=0.02)])[0].successful
+    ref.publish(image_msg(ims[0], 7_000_000_000)); cur.publish(image_msg(ims[6], 7_010_000_000))  # 10 ms apart
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 3)
+
+
+def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory()
+    h.collect(Float64, "/circlat/yaw")
+    h.collect(DiagnosticArray, "/diagnostics")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    n = 1000
+    for i in range(n):
+        m = image_msg(procedural_set.images[0, 0], 2 + i)
+        m.encoding = "yuv422_weird"
+        ref.publish(m)
+        m = image_msg(procedural_set.images[0, 0], 2 + i)
+        m.step = 3  # smaller than a row
+        cur.publish(m)
+        m = image_msg(procedural_set.images[0, 0], 2 + i)
+        m.data = bytes(m.data)[: len(m.data) // 2]
+        ref.publish(m)
+        if i % 100 == 99:  # bounded bursts, so no subscription queue overflows before the node reads it
+            assert h.wait_for(lambda: h.node.diagnostics()["decode_errors"] >= 3 * (i + 1), timeout=30)
+    d = h.node.diagnostics()
+    assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n
+    ims = procedural_set.images[0]
+    ref.publish(image_msg(ims[0], 10**10)); cur.publish(image_msg(ims[3], 10**10))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)  # still serving
+    assert h.wait_for(lambda: any(kv.key == "decode_errors" and int(kv.value) >= 3 * n
+                                  for a in h.received["/diagnostics"] for s in a.status for kv in s.values))
+
+
+def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory(queue_size=5)
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[0]
+    for i in range(8):  # references nobody pairs: the queue of 5 overflows
+        ref.publish(image_msg(ims[0], 100 + i))
+    time.sleep(0.3)
+    ref.publish(image_msg(ims[0], 1000)); cur.publish(image_msg(ims[2], 1000))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    cur.publish(image_msg(ims[2], 500))  # older than the last pair: late
+    assert h.wait_for(lambda: h.node.diagnostics()["late_dropped"] == 1)
+    d = h.node.diagnostics()
+    assert d["unpaired_dropped"] == 8  # 3 overflowed, 5 superseded by the pair at 1000
+    # a burst far faster than inference: only the newest pairs are processed, the rest counted
+    for i in range(60):
+        t = 2000 + i
+        ref.publish(image_msg(ims[0], t)); cur.publish(image_msg(ims[5], t))
+    assert h.wait_for(lambda: (lambda d: d["pairs_processed"] + d["pairs_dropped"] == 61)(h.node.diagnostics()), 30)
+    assert h.node.diagnostics()["pairs_processed"] >= 2

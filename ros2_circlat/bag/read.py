@@ -47,17 +47,33 @@ def open_bag(path):
 
 
 def iter_messages(reader, topics=None):
-    """(connection, timestamp_ns, rawdata) in log-time order; corrupt data raises CirclatError."""
+    """(connection, timestamp_ns, rawdata) in log-time order per storage file.
+
+    Connections are matched by topic and type, not by their full QoS record: bags written by
+    real rosbag2 may record slightly different QoS in metadata.yaml and in the storage file,
+    which makes ``Reader.messages`` silently skip them.
+    """
     from rosbags.rosbag2.errors import ReaderError
 
-    conns = [c for c in reader.connections if topics is None or c.topic in topics]
+    wanted = {(c.topic, c.msgtype): c for c in reader.connections if topics is None or c.topic in topics}
     try:
-        yield from reader.messages(connections=conns)
+        inner = reader.storage  # the rosbag2 folder reader, which holds one storage per file
+        for storage in inner.storages:
+            conns = {x.id: wanted[(x.topic, x.msgtype)] for x in storage.connections if (x.topic, x.msgtype) in wanted}
+            if not conns:
+                continue
+            chosen = [x for x in storage.connections if x.id in conns]
+            for sconn, t, raw in storage.messages(chosen):
+                if inner.metadata.compression_mode == "message":
+                    from rosbags.rosbag2.reader import zstd
+                    raw = zstd.decompress(raw)
+                yield conns[sconn.id], t, raw
     except (ReaderError, ValueError, KeyError, OSError, EOFError) as e:
         raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e}") from None
-    except Exception as e:  # decompressors and struct raise their own kinds on garbage
-        if type(e).__name__ in ("error", "ZstdError", "struct.error"):
-            raise CirclatError(f"bag {reader.path} is corrupt or truncated: {e}") from None
+    except Exception as e:  # decompressors, sqlite and struct raise their own kinds on garbage
+        if type(e).__module__.split(".")[0] in ("apsw", "struct", "zstd", "compression", "backports", "sqlite3") \
+                or type(e).__name__ in ("error", "ZstdError"):
+            raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e}") from None
         raise
 
 

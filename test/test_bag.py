@@ -1,0 +1,210 @@
+import json
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import REAL_BAGS, needs_real_bags
+from ros2_circlat.bag import topics as T
+from ros2_circlat.bag.info import bag_info
+from ros2_circlat.bag.read import iter_messages, iter_triples, open_bag
+from ros2_circlat.bag.write import make_bag
+from ros2_circlat.cli import main
+from ros2_circlat.errors import CirclatError
+
+
+@pytest.fixture(scope="module")
+def small_set():
+    from ros2_circlat.data.procedural import make_procedural
+
+    return make_procedural(n_objects=6, poses=24, size=32, seed=4, k_folds=3)
+
+
+@pytest.fixture(scope="module")
+def bag(small_set, tmp_path_factory):
+    return make_bag(small_set, tmp_path_factory.mktemp("b") / "pairs", pairs=12, rate=10.0, seed=1, progress=False)
+
+
+def test_metadata_is_rosbag2_v9_mcap_with_qos(bag):
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["message_count"] == 36
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert set(topics) == {T.REFERENCE, T.CURRENT, T.TRUTH}
+    for t in topics.values():
+        assert t["message_count"] == 12
+        qos = t["topic_metadata"]["offered_qos_profiles"]
+        qos = yaml.safe_load(qos) if isinstance(qos, str) else qos
+        q = qos[0]  # rosbag2 v9 writes the policies by name
+        assert (q["reliability"], q["durability"], q["history"], q["depth"]) == ("reliable", "volatile", "keep_last", 10)
+    assert meta["duration"]["nanoseconds"] == pytest.approx(1.1e9, abs=1e6)  # 12 pairs at 10 Hz
+    assert T.PAIRS_KEY in meta["custom_data"]
+
+
+def test_round_trip_is_bit_exact(bag, small_set):
+    records = json.loads(yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+                         ["custom_data"][T.PAIRS_KEY])
+    triples = list(iter_triples(bag))
+    assert len(triples) == 12
+    for tr, rec in zip(triples, records):
+        o = small_set.objects.index(rec["object"])
+        assert tr.stamp_ns == rec["stamp_ns"] and tr.record == rec
+        assert np.array_equal(tr.reference, small_set.images[o, rec["reference_pose"]])
+        assert np.array_equal(tr.current, small_set.images[o, rec["current_pose"]])
+        assert tr.yaw == pytest.approx(rec["yaw"], abs=1e-12)
+        s = (rec["current_pose"] - rec["reference_pose"]) % 24
+        assert math.isclose(math.cos(tr.yaw), math.cos(2 * math.pi * s / 24), abs_tol=1e-9)
+    assert {r["object"] for r in records} <= set(small_set.folds[0])  # only unseen objects
+
+
+@pytest.mark.parametrize("compress", [None, "zstd"])
+def test_mcap_library_reads_it_independently(small_set, tmp_path, compress):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    b = make_bag(small_set, tmp_path / "b", pairs=5, compress=compress, progress=False)
+    files = list(b.glob("*.mcap"))
+    assert len(files) == 1
+    ref = {t.stamp_ns: t.reference for t in iter_triples(b)}
+    seen = {}
+    with open(files[0], "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            seen.setdefault(channel.topic, []).append(message.log_time)
+            if channel.topic == T.REFERENCE:
+                st = decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec
+                assert decoded.encoding == "rgb8"
+                img = np.frombuffer(bytes(decoded.data), np.uint8).reshape(decoded.height, decoded.width, 3)
+                assert np.array_equal(img, ref[st])
+            if channel.topic == T.TRUTH:
+                assert schema.name == "geometry_msgs/msg/QuaternionStamped"
+    assert {k: len(v) for k, v in seen.items()} == {T.REFERENCE: 5, T.CURRENT: 5, T.TRUTH: 5}
+    assert all(np.all(np.diff(v) > 0) for v in seen.values())
+
+
+def test_writer_is_atomic_and_refuses_overwrite(small_set, tmp_path, monkeypatch):
+    make_bag(small_set, tmp_path / "b", pairs=2, progress=False)
+    with pytest.raises(CirclatError, match="already exists"):
+        make_bag(small_set, tmp_path / "b", pairs=2, progress=False)
+    import ros2_circlat.bag.write as W
+
+    calls = {"n": 0}
+    real = W.image_fields
+
+    def flaky(*a, **k):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise KeyboardInterrupt  # as if the user pressed Ctrl-C mid-write
+        return real(*a, **k)
+
+    monkeypatch.setattr(W, "image_fields", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        make_bag(small_set, tmp_path / "c", pairs=10, progress=False)
+    assert not (tmp_path / "c").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]  # no temporary left behind
+
+
+def test_info_and_errors(bag, tmp_path, capsys):
+    info = bag_info(bag)
+    assert info["storage"] == "mcap" and info["messages"] == 36 and info["version"] == 9
+    assert main(["bag", "info", str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert T.REFERENCE in out and "sensor_msgs/msg/Image" in out and "1.100 s" in out
+    (tmp_path / "empty").mkdir()
+    assert main(["bag", "info", str(tmp_path / "empty")]) == 2
+    assert "not a rosbag2 bag" in capsys.readouterr().err
+    # a truncated storage file
+    import shutil
+
+    cut = tmp_path / "cut"
+    shutil.copytree(bag, cut)
+    f = next(cut.glob("*.mcap"))
+    f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    with pytest.raises(CirclatError, match="cut"):
+        list(iter_triples(cut))
+    assert main(["bag", "info", str(cut)]) == 2
+    err = capsys.readouterr().err
+    assert "cut" in err and "Traceback" not in err
+    # garbage
+    junk = tmp_path / "junk"
+    shutil.copytree(bag, junk)
+    next(junk.glob("*.mcap")).write_bytes(b"\x00garbage" * 100)
+    assert main(["bag", "info", str(junk)]) == 2
+    (tmp_path / "badmeta").mkdir()
+    (tmp_path / "badmeta" / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
+    assert main(["bag", "info", str(tmp_path / "badmeta")]) == 2
+    assert "badmeta" in capsys.readouterr().err
+
+
+@needs_real_bags
+def test_info_on_real_rosbag2_bags():
+    bags = sorted(p for p in REAL_BAGS.iterdir() if (p / "metadata.yaml").is_file())
+    assert bags
+    for b in bags:
+        info = bag_info(b)
+        assert info["messages"] > 0 and info["topics"] and info["storage"] in ("mcap", "sqlite3")
+        with open_bag(b) as r:
+            assert sum(1 for _ in iter_messages(r)) == info["messages"]
+
+
+def test_bag_evaluate_cli(bag, tiny_checkpoint, tmp_path, capsys):
+    assert main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json", str(tmp_path / "e.json")]) == 0
+    out = capsys.readouterr().out
+    assert "E_2pi" in out and "| 12 |" in out
+    res = json.loads((tmp_path / "e.json").read_text())
+    assert res["n"] == 12 and 0 <= res["E_pi"] <= 1
+
+
+def test_bag_make_cli_from_raw_scans(tmp_path, capsys):
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.synth import render_scans
+
+    scans = render_scans(tmp_path / "scans", n_objects=3, cameras="5", poses=120, width=96, height=80, seed=2,
+                         workers=1, progress=False)
+    assert main(["bag", "make", str(scans), str(tmp_path / "bag"), "--camera", "N5", "--pairs", "4",
+                 "--compress", "zstd", "--size", "64"]) == 0
+    triples = list(iter_triples(tmp_path / "bag"))
+    assert len(triples) == 4 and triples[0].reference.shape == (64, 64, 3)
+    assert triples[0].record["camera"] == "N5"
+
+
+def test_play_delivers_in_order_over_dds(bag):
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Image
+    from geometry_msgs.msg import QuaternionStamped
+
+    from ros2_circlat.bag.play import play
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("play_test", context=ctx)
+        got = {T.REFERENCE: [], T.CURRENT: [], T.TRUTH: []}
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        for topic, typ in ((T.REFERENCE, Image), (T.CURRENT, Image), (T.TRUTH, QuaternionStamped)):
+            node.create_subscription(typ, topic, lambda m, t=topic: got[t].append(
+                m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        th = threading.Thread(target=ex.spin, daemon=True)
+        th.start()
+        player = rclpy.create_node("player", context=ctx)
+        t0 = time.monotonic()
+        assert play(bag, rate=2.0, node=player, wait_subscribers=10.0, clock=True) == 36
+        played = time.monotonic() - t0
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and sum(map(len, got.values())) < 36:
+            time.sleep(0.05)
+        expect = [t.stamp_ns for t in iter_triples(bag)]
+        for topic in got:
+            assert got[topic] == expect  # every message, in recorded order
+        assert played >= 1.1 / 2.0 * 0.9  # recorded spacing at rate 2
+        ex.shutdown(timeout_sec=2)
+        player.destroy_node()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -235,3 +235,64 @@ def register_library(sub):
 
 
 REGISTER.append(register_library)
+
+
+# --------------------------------------------------------------------------- demo
+def _demo(a):
+    from .demo import main_demo
+
+    main_demo(a)
+
+
+def register_demo(sub):
+    d = sub.add_parser("demo", help="the shipped model on the sample bag, over DDS, with a summary")
+    d.add_argument("--model", help="checkpoint (default: models/circlat_n5.pt)")
+    d.add_argument("--bag", help="bag of pairs (default: bags/synth_n5_pairs)")
+    d.add_argument("--rate", type=float, default=1.0, help="playback rate multiplier")
+    d.add_argument("--plots", metavar="DIR", help="save true-vs-estimated and pair PNGs here")
+    d.add_argument("--timeout", type=float, default=180.0)
+    d.set_defaults(func=_demo)
+
+
+REGISTER.append(register_demo)
+
+
+# --------------------------------------------------------------------------- bench
+def _bench_accuracy(a):
+    from .bench.accuracy import main_accuracy
+
+    main_accuracy(a)
+
+
+def _bench_speed(a):
+    from .bench.speed import main_speed
+
+    main_speed(a)
+
+
+def register_bench(sub):
+    b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), speed")
+    bs = b.add_subparsers(dest="bench_cmd", required=True)
+    a = bs.add_parser("accuracy", help="train+evaluate five methods on one split with one time budget each")
+    a.add_argument("--data", required=True, nargs="+", help="pose-set folder(s), or an apc-proc root with --camera")
+    a.add_argument("--camera", help="with an apc-proc root: N1,N5")
+    a.add_argument("--budget", type=float, default=3.0, help="training minutes per trained method")
+    a.add_argument("--size", type=int, default=64, help="model input size")
+    a.add_argument("--pairs", type=int, default=2000, help="test pairs per dataset")
+    a.add_argument("--methods", help=f"comma list of {','.join(('paper', 'ours', 'siamese', 'polar-corr', 'moments'))}")
+    a.add_argument("--workdir", default="runs/bench")
+    a.add_argument("--seed", type=int, default=0)
+    a.add_argument("--json", metavar="FILE")
+    a.set_defaults(func=_bench_accuracy)
+    s = bs.add_parser("speed", help="encoder, inverse-network and end-to-end node latency")
+    s.add_argument("--checkpoint", help="default: the shipped model")
+    s.add_argument("--repeats", type=int, default=50)
+    s.add_argument("--rates", default="10,30,60")
+    s.add_argument("--duration", type=float, default=5.0)
+    s.add_argument("--threads", type=int)
+    s.add_argument("--no-node", action="store_true", help="skip the DDS end-to-end part")
+    s.add_argument("--json", metavar="FILE")
+    s.set_defaults(func=_bench_speed)
+
+
+REGISTER.append(register_bench)

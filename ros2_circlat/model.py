@@ -20,7 +20,7 @@ import torch.nn.functional as F
 
 from .errors import CirclatError
 
-PRESETS = ("fast", "paper")
+PRESETS = ("fast", "paper", "polar")
 
 
 @dataclass
@@ -28,7 +28,8 @@ class ModelConfig:
     R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
     image_size: int = 64  # square model input in pixels; inputs are cropped/resized to it
     channels: int = 3  # 3 = RGB, 1 = grey; other inputs are converted
-    preset: str = "fast"  # "fast": BatchNorm conv encoder for CPUs; "paper": section 6.1
+    preset: str = "fast"  # "fast": BatchNorm conv encoder; "paper": section 6.1; "polar": rotation-equivariant
+    polar_sign: int = 1  # polar preset: +1 if the pose index turns counter-clockwise in the image, else -1
     width: int = 32  # fast preset: channels of the first conv layer (doubled per stage)
     hidden: int = 256  # fast preset: dense layer width on both sides of the latent
     paper_dense: tuple = (448, 128)  # paper preset: the two dense layers before the latent
@@ -45,6 +46,8 @@ class ModelConfig:
             raise CirclatError(f"model preset {self.preset!r} is unknown; use one of {PRESETS}.")
         if self.R < 4:
             raise CirclatError(f"R={self.R} is too small; the circular latent needs R >= 4.")
+        if self.polar_sign not in (1, -1):
+            raise CirclatError(f"polar_sign={self.polar_sign}; use 1 or -1.")
         if self.channels not in (1, 3):
             raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
         if self.input_fit not in ("center_crop", "resize"):
@@ -186,13 +189,58 @@ class PaperDecoder(nn.Module):
         return torch.sigmoid(self.up(self.dense(z).view(-1, 64, self.s, self.s)))
 
 
+def _circ_conv(cin, cout, stride=(1, 1)):
+    """3x3 conv, circular along the angle axis (dim 2), zero-padded along the radius (dim 3)."""
+    class CircConv(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.conv = nn.Conv2d(cin, cout, 3, stride, 0, bias=False)
+            self.bn = nn.BatchNorm2d(cout)
+
+        def forward(self, x):
+            x = F.pad(F.pad(x, (0, 0, 1, 1), mode="circular"), (1, 1, 0, 0))
+            return F.relu(self.bn(self.conv(x)), inplace=True)
+    return CircConv()
+
+
+class PolarEncoder(nn.Module):
+    """Beyond the paper: an encoder whose circular latent is a shift of itself under rotation by
+    construction. The image is resampled on a polar grid about its centre (2R angles x size/2
+    radii), so a rotation by 2 pi k / R is a circular shift by 2k rows; convolutions circular in
+    angle, a stride 2 in angle and pooling over the radius keep that, giving S_k of the latent
+    (eq. 1) exactly for in-plane rotations. Training then only has to make the latent distinctive
+    (and, for off-axis views, approximately equivariant)."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        A, nr = 2 * cfg.R, cfg.image_size // 2
+        th = cfg.polar_sign * 2 * math.pi * torch.arange(A) / A
+        rad = (torch.arange(nr) + 0.5) / nr
+        gx = rad[None, :] * torch.cos(th)[:, None]
+        gy = -rad[None, :] * torch.sin(th)[:, None]  # image y points down: -sin gives counter-clockwise
+        self.register_buffer("grid", torch.stack([gx, gy], -1)[None], persistent=False)  # (1, A, nr, 2)
+        w = cfg.width
+        self.conv = nn.Sequential(_circ_conv(cfg.channels, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
+                                  _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
+        self.head = nn.Sequential(nn.Conv1d(8 * w, cfg.hidden // 2, 1, bias=False), nn.BatchNorm1d(cfg.hidden // 2),
+                                  nn.ReLU(inplace=True), nn.Conv1d(cfg.hidden // 2, 1, 1))
+
+    def forward(self, x):
+        polar = F.grid_sample(x, self.grid.expand(x.shape[0], -1, -1, -1), mode="bilinear",
+                              padding_mode="zeros", align_corners=False)
+        f = self.conv(polar)  # (b, c, R, r')
+        f = torch.cat([f.mean(3), f.amax(3)], 1)  # pool over the radius: (b, 2c, R)
+        return self.head(f)[:, 0]
+
+
 class ForwardNetwork(nn.Module):
     """f(x, r) = [d(e(x)), d(S_r e(x))] (eqs. 3-5); ``encoder`` alone is the inverse network's half."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
-        enc, dec = (FastEncoder, FastDecoder) if cfg.preset == "fast" else (PaperEncoder, PaperDecoder)
+        enc, dec = {"fast": (FastEncoder, FastDecoder), "paper": (PaperEncoder, PaperDecoder),
+                    "polar": (PolarEncoder, FastDecoder)}[cfg.preset]
         self.encoder = enc(cfg)
         self.decoder = dec(cfg)
         self.register_buffer("mean", torch.tensor(cfg.norm_mean).view(1, -1, 1, 1), persistent=False)

@@ -103,6 +103,22 @@ def augment_pair(x: torch.Tensor, y: torch.Tensor, aug: dict, gen: torch.Generat
     return x, y
 
 
+def detect_polar_sign(mc: ModelConfig, ps: PoseSet, train_idx: np.ndarray, seed: int = 0) -> int:
+    """Which way the pose index turns in the image: the untrained polar encoder is already
+    shift-equivariant, so the sign whose inverse estimates fit the training poses better wins."""
+    from dataclasses import replace
+
+    from .evaluate import quick_inverse_eval
+
+    objs = train_idx[:8]
+    scores = {}
+    for sign in (1, -1):
+        torch.manual_seed(seed)
+        m = ForwardNetwork(replace(mc, polar_sign=sign)).eval()
+        scores[sign] = quick_inverse_eval(m, ps, objs, every_rot=max(1, ps.n_poses // 12))["E_2pi"]
+    return 1 if scores[1] <= scores[-1] else -1
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
     """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history."""
     from .evaluate import quick_inverse_eval
@@ -119,6 +135,10 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     ps = ps.resized(mc.image_size, mc.channels)
     train_idx, test_idx = ps.split(cfg.fold)
     weights = LossWeights(**cfg.loss)
+    if mc.preset == "polar" and "polar_sign" not in cfg.model and not resume:
+        mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
+        log(f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
+            f"(polar_sign={mc.polar_sign}, detected on training objects)")
     model = ForwardNetwork(mc).to(device)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     out = Path(cfg.out)

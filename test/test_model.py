@@ -93,7 +93,7 @@ def test_paper_preset_size():
     assert 3.5e6 < parameter_count(m) < 4.1e6  # "3.8 million trainable parameters" (section 6.1)
 
 
-@pytest.mark.parametrize("preset,size", [("fast", 32), ("paper", 32), ("fast", 64)])
+@pytest.mark.parametrize("preset,size", [("fast", 32), ("paper", 32), ("fast", 64), ("polar", 32)])
 def test_forward_shapes_and_loss(preset, size):
     cfg = ModelConfig(R=12, image_size=size, channels=3, preset=preset)
     m = ForwardNetwork(cfg)
@@ -117,3 +117,19 @@ def test_bad_model_config_is_explained():
         ModelConfig(image_size=50)
     with pytest.raises(CirclatError, match="unknown keys"):
         ModelConfig.from_dict({"R": 8, "colour": 3})
+
+
+def test_polar_encoder_is_rotation_equivariant_by_construction():
+    from ros2_circlat.checkpoint import to_tensor
+    from ros2_circlat.data.procedural import make_procedural
+
+    ps = make_procedural(n_objects=3, poses=24, size=64, seed=2)
+    torch.manual_seed(0)
+    m = ForwardNetwork(ModelConfig(R=24, image_size=64, preset="polar", width=8, hidden=32)).eval()
+    with torch.inference_mode():
+        z = m.encode(to_tensor(ps.images[0]))  # 24 rotations of one object, untrained encoder
+    for k in (1, 5, 12, 23):
+        rel = (shift(z[:1], k) - z[k:k + 1]).norm() / z[:1].norm()
+        assert rel < 0.1  # a rotation by 2 pi k / R is S_k of the latent (up to resampling)
+    res = inverse_estimate(z[:1].repeat(23, 1), z[1:])
+    assert np.array_equal(res.shift, np.arange(1, 24))

@@ -1,0 +1,137 @@
+"""``circlat bench accuracy``: five methods, one dataset and object split, one time budget each.
+
+1. paper-faithful model (eq. 6 only, ``paper`` encoder preset)
+2. our default model (polar encoder + latent shift-consistency term)
+3. siamese CNN regressor (section 4.1), from scratch, comparable parameter count
+4. polar phase correlation (no training)
+5. principal-axis angle from image moments (pi-periodic: E_pi only)
+
+Prints a Markdown table in the layout of the paper's Table 3 and writes JSON.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..angles import angle_error_summary, shift_to_angle
+from ..checkpoint import to_tensor
+from ..data.poseset import PairSampler, load_poseset
+from ..evaluate import evaluate_checkpoint
+from ..train import TrainConfig, train
+from .baselines import moments_angle, polar_phase_correlation, train_siamese
+
+METHODS = ("paper", "ours", "siamese", "polar-corr", "moments")
+LABELS = {"paper": "Circular latent, paper-faithful (eq. 6, paper preset)",
+          "ours": "Circular latent, ours (polar encoder + shift consistency)",
+          "siamese": "Siamese CNN regressor (sec. 4.1, from scratch)",
+          "polar-corr": "Polar phase correlation (no training)",
+          "moments": "Principal axis from moments (no training)"}
+
+
+def eval_pairs(ps, test_idx, n_pairs: int, seed: int):
+    smp = PairSampler(ps, test_idx, 1, seed)
+    o, p, s = smp.all_pairs()
+    rng = np.random.default_rng(seed)
+    pick = rng.choice(len(o), size=min(n_pairs, len(o)), replace=False)
+    return o[pick], p[pick], s[pick]
+
+
+def run_classical(fn, ps, o, p, s):
+    t0 = time.perf_counter()
+    est = np.array([fn(ps.images[oi, pi], ps.images[oi, (pi + si) % ps.n_poses]) for oi, pi, si in zip(o, p, s)])
+    return est, (time.perf_counter() - t0) / len(o) * 1e3
+
+
+def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2000, seed: int = 0,
+                  methods=METHODS, workdir: str = "runs/bench", progress: bool = True, log=print) -> dict:
+    ps_full = load_poseset(data)
+    label = ps_full.meta.get("camera") or ps_full.name
+    ps = ps_full.resized(size)
+    train_idx, test_idx = ps.split(0)
+    o, p, s = eval_pairs(ps, test_idx, n_pairs, seed)
+    alpha = shift_to_angle(s, ps.n_poses)
+    results = {}
+    wd = Path(workdir) / label
+    for m in methods:
+        log(f"[{label}] {m} ...")
+        if m in ("paper", "ours"):
+            model = {"preset": "paper", "batchnorm": True, "paper_dense": [448, 128]} if m == "paper" else \
+                {"preset": "polar", "width": 16, "hidden": 256}
+            model.update(R=ps.n_poses, image_size=size)
+            cfg = TrainConfig(data=str(data), model=model, loss={"lambda_shift": 0.0 if m == "paper" else 1.0},
+                              every_rot=1, steps=10**7, max_minutes=budget_min, lr=1e-3, lr_schedule="constant",
+                              eval_every=10**9, ckpt_every=10**9, out=str(wd / f"{m}.pt"), seed=seed, label=label)
+            t0 = time.perf_counter()
+            ck = train(cfg, progress=progress, log=lambda *a: None)
+            t_train = time.perf_counter() - t0
+            row = evaluate_checkpoint(ck, ps_full, "test", every_rot=max(1, ps.n_poses // 60), n_forward=0)
+            from ..checkpoint import Estimator
+            est = Estimator(ck)
+            x = [ps.images[oi, pi] for oi, pi in zip(o[:64], p[:64])]
+            t1 = time.perf_counter()
+            for _ in range(3):
+                est.estimate(x[:1], x[1:2])
+            t_inf = (time.perf_counter() - t1) / 3 * 1e3
+            results[m] = {"E_2pi": row["E_2pi"], "E_pi": row["E_pi"], "median_deg": row["median_deg"],
+                          "flip_rate": row["flip_rate"], "parameters": int(sum(v.numel() for v in est.model.parameters())),
+                          "train_s": t_train, "infer_ms_per_pair": t_inf}
+        elif m == "siamese":
+            net, info = train_siamese(ps, train_idx, budget_min, seed=seed)
+            t1 = time.perf_counter()
+            est = []
+            for i in range(0, len(o), 256):
+                sl = slice(i, i + 256)
+                est.append(net.angle(to_tensor(ps.images[o[sl], p[sl]]), to_tensor(ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses])))
+            est = np.concatenate(est)
+            t_inf = (time.perf_counter() - t1) / len(o) * 1e3
+            a = angle_error_summary(alpha, est)
+            results[m] = {**{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
+                          "parameters": info["parameters"], "train_s": info["train_seconds"], "infer_ms_per_pair": t_inf}
+        else:
+            fn = polar_phase_correlation if m == "polar-corr" else moments_angle
+            src = ps_full  # the classical methods see the full-resolution images
+            est, t_inf = run_classical(fn, src, o, p, s)
+            a = angle_error_summary(alpha, est)
+            results[m] = {**{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
+                          "parameters": 0, "train_s": 0.0, "infer_ms_per_pair": t_inf}
+            if m == "moments":
+                results[m]["E_2pi"] = None  # pi-periodic: E_2pi is meaningless
+    return {"label": label, "data": str(data), "test_objects": [ps.objects[i] for i in test_idx], "results": results}
+
+
+def table(runs: list[dict]) -> str:
+    head = "| method | " + " | ".join(f"{r['label']} E_2pi | {r['label']} E_pi" for r in runs) + \
+           " | parameters | train s | infer ms/pair |"
+    lines = [head, "|---|" + "---|---|" * len(runs) + "---|---|---|"]
+    methods = [m for m in METHODS if m in runs[0]["results"]]
+    for m in methods:
+        cells = []
+        for r in runs:
+            v = r["results"][m]
+            cells += ["n/a" if v["E_2pi"] is None else f"{v['E_2pi']:.4f}", f"{v['E_pi']:.4f}"]
+        v0 = runs[0]["results"][m]
+        lines.append(f"| {LABELS[m]} | " + " | ".join(cells) +
+                     f" | {v0['parameters']:,} | {v0['train_s']:.0f} | {v0['infer_ms_per_pair']:.2f} |")
+    return "\n".join(lines)
+
+
+def main_accuracy(a) -> None:
+    datas = []
+    for d in a.data:
+        p = Path(d)
+        if a.camera and not (p / "manifest.yaml").is_file():
+            datas += [str(p / c) for c in a.camera.split(",")]
+        else:
+            datas.append(d)
+    methods = a.methods.split(",") if a.methods else METHODS
+    runs = [bench_dataset(d, a.budget, a.size, a.pairs, a.seed, methods, a.workdir) for d in datas]
+    print(table(runs))
+    if a.json:
+        from ..atomic import atomic_file
+        with atomic_file(a.json, "w") as f:
+            json.dump({"budget_min": a.budget, "torch_threads": torch.get_num_threads(), "runs": runs}, f, indent=2)
+        print(f"wrote {a.json}")

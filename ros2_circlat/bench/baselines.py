@@ -1,0 +1,131 @@
+"""Baselines a robotics engineer would otherwise pick, on the same pairs as the model.
+
+- polar phase correlation (no training): centre on the object, warpPolar, circular
+  cross-correlation along the angle axis (1-degree bins), then resolve the 180-degree case in
+  the image domain by comparing the reference rotated by both candidates with the current image;
+- principal-axis angle from image moments (pi-periodic: scored with E_pi only);
+- a siamese CNN regressor as in the paper's section 4.1, trained from scratch (sin, cos; MSE).
+
+Angles follow the datasets' convention: positive = counter-clockwise in the image.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import cv2
+import numpy as np
+import torch
+import torch.nn as nn
+
+from ..angles import wrap_pi
+from ..checkpoint import to_tensor
+from ..data.procedural import rotate_about_centre
+from ..model import FastEncoder, ModelConfig, parameter_count
+
+
+def _grey(img: np.ndarray) -> np.ndarray:
+    g = img[:, :, 0] if img.ndim == 3 and img.shape[2] == 1 else (cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img)
+    return g.astype(np.float32)
+
+
+def object_centre(img: np.ndarray, threshold: float = 10.0) -> tuple[float, float]:
+    """Centroid of the object mask (pixels brighter than the erased background), else of intensity."""
+    g = _grey(img)
+    m = (g > threshold).astype(np.float32)
+    w = m if m.sum() > 10 else g
+    M = cv2.moments(w)
+    if M["m00"] <= 0:
+        return (g.shape[1] - 1) / 2, (g.shape[0] - 1) / 2
+    return M["m10"] / M["m00"], M["m01"] / M["m00"]
+
+
+def polar_phase_correlation(ref: np.ndarray, cur: np.ndarray, bins: int = 360, resolve_flip: bool = True,
+                            centre: str = "object") -> float:
+    """Relative in-plane rotation (radians, counter-clockwise positive) from ref to cur."""
+    g1, g2 = _grey(ref), _grey(cur)
+    h, w = g1.shape
+    if centre == "object":
+        c1, c2 = object_centre(ref), object_centre(cur)
+    else:
+        c1 = c2 = ((w - 1) / 2, (h - 1) / 2)
+    rmax = min(h, w) / 2
+    nr = int(rmax)
+    # warpPolar: rows are angles measured clockwise on the display (y points down)
+    p1 = cv2.warpPolar(g1, (nr, bins), c1, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)
+    p2 = cv2.warpPolar(g2, (nr, bins), c2, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)
+    p1 = p1 - p1.mean()
+    p2 = p2 - p2.mean()
+    F1, F2 = np.fft.rfft(p1, axis=0), np.fft.rfft(p2, axis=0)
+    corr = np.fft.irfft((F2 * np.conj(F1)).sum(axis=1), n=bins)
+    k = int(np.argmax(corr))
+    a = -2 * math.pi * k / bins  # clockwise rows -> counter-clockwise angle
+    if resolve_flip:
+        scores = []
+        for cand in (a, a + math.pi):
+            M = cv2.getRotationMatrix2D(c1, math.degrees(cand), 1.0)
+            M[:, 2] += np.array(c2) - np.array(c1)
+            rot = cv2.warpAffine(g1, M, (w, h))
+            scores.append(float(np.corrcoef(rot.ravel(), g2.ravel())[0, 1]) if rot.std() > 0 and g2.std() > 0 else 0.0)
+        if scores[1] > scores[0]:
+            a += math.pi
+    return float(wrap_pi(a))
+
+
+def principal_axis(img: np.ndarray) -> float:
+    """Orientation of the principal axis (radians, counter-clockwise), defined modulo pi."""
+    g = _grey(img)
+    m = (g > 10).astype(np.float32)
+    M = cv2.moments(m if m.sum() > 10 else g)
+    return -0.5 * math.atan2(2 * M["mu11"], M["mu20"] - M["mu02"])
+
+
+def moments_angle(ref: np.ndarray, cur: np.ndarray) -> float:
+    return float(wrap_pi(principal_axis(cur) - principal_axis(ref)))
+
+
+class SiameseRegressor(nn.Module):
+    """Section 4.1: one encoder on both images, two dense layers, output (sin a, cos a)."""
+
+    def __init__(self, image_size: int = 64, channels: int = 3, width: int = 32, feat: int = 128, hidden: int = 256):
+        super().__init__()
+        self.cfg = ModelConfig(R=feat, image_size=image_size, channels=channels, width=width, hidden=hidden)
+        self.encoder = FastEncoder(self.cfg)
+        self.head = nn.Sequential(nn.Linear(2 * feat, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, 2))
+
+    def forward(self, a, b):
+        fa, fb = self.encoder((a - 0.5) / 0.25), self.encoder((b - 0.5) / 0.25)
+        return self.head(torch.cat([fa, fb], 1))
+
+    def angle(self, a, b) -> np.ndarray:
+        with torch.inference_mode():
+            out = self(a, b)
+        return np.arctan2(out[:, 0].numpy(), out[:, 1].numpy())
+
+
+def train_siamese(ps, train_idx, minutes: float, every_rot: int = 1, batch: int = 64, lr: float = 1e-3,
+                  seed: int = 0, max_steps: int | None = None, **kw) -> tuple[SiameseRegressor, dict]:
+    from ..data.poseset import PairSampler
+
+    torch.manual_seed(seed)
+    model = SiameseRegressor(ps.size, ps.channels, **kw)
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    smp = PairSampler(ps, train_idx, every_rot, seed)
+    t0, step = time.perf_counter(), 0
+    model.train()
+    while (time.perf_counter() - t0) / 60 < minutes and (max_steps is None or step < max_steps):
+        xa, xb, r = smp.sample(batch)
+        a = torch.from_numpy(2 * np.pi * r / ps.n_poses).float()
+        target = torch.stack([torch.sin(a), torch.cos(a)], 1)
+        loss = ((model(to_tensor(xa), to_tensor(xb)) - target) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        step += 1
+    model.eval()
+    return model, {"steps": step, "train_seconds": time.perf_counter() - t0, "parameters": parameter_count(model)}
+
+
+def check_rotation(img: np.ndarray, deg: float) -> np.ndarray:
+    """An exact in-plane rotation about the image centre (what the baseline tests use)."""
+    return rotate_about_centre(img, deg)

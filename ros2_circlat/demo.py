@@ -1,0 +1,157 @@
+"""``circlat demo``: the shipped model on the sample bag, end to end over DDS.
+
+Starts the node (in this process, its own DDS context) on the shipped model, replays the sample
+bag into it with the bag player, collects the node's outputs, prints one line per pair and a
+summary table, and optionally saves plots. Exits non-zero if the node answers nothing.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .angles import angle_error_summary, wrap_pi
+from .errors import CirclatError
+
+
+def default_bag_path() -> str:
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "bags" / "synth_n5_pairs", Path(sys.prefix) / "share" / "ros2_circlat" / "bags" / "synth_n5_pairs"):
+        if (cand / "metadata.yaml").is_file():
+            return str(cand)
+    return str(here.parent / "bags" / "synth_n5_pairs")
+
+
+def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,
+             timeout: float = 120.0, log=print) -> dict:
+    import rclpy
+    from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from .bag.play import play
+    from .bag.read import iter_triples
+    from .node import CirclatNode, default_model_path
+
+    model = model or default_model_path()
+    bag = bag or default_bag_path()
+    if not Path(model).is_file():
+        raise CirclatError(f"model {model} does not exist; train one (see models/README.md) or pass --model.")
+    triples = {t.stamp_ns: t for t in iter_triples(bag)}
+    if not triples:
+        raise CirclatError(f"bag {bag} holds no pairs.")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    out: dict[int, dict] = {}
+    sent_at: dict[int, float] = {}
+    lock = threading.Lock()
+    try:
+        node = CirclatNode(context=ctx, parameter_overrides=[Parameter("model_path", value=model),
+                                                             Parameter("reliable", value=True)])
+        peer = rclpy.create_node("circlat_demo", context=ctx)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_rot(m):
+            st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+            q = m.quaternion
+            with lock:
+                out.setdefault(st, {})["yaw"] = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+                out[st]["t_rx"] = time.monotonic()
+
+        def on_conf(m):
+            st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+            with lock:
+                out.setdefault(st, {}).update(peak=m.vector.x, margin=m.vector.y, ambiguous=m.vector.z > 0.5)
+
+        peer.create_subscription(QuaternionStamped, "/circlat/rotation", on_rot, qos)
+        peer.create_subscription(Vector3Stamped, "/circlat/confidence", on_conf, qos)
+        ex = MultiThreadedExecutor(num_threads=3, context=ctx)
+        ex.add_node(node)
+        ex.add_node(peer)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+        player = rclpy.create_node("circlat_demo_player", context=ctx)
+        log(f"model {model}\nbag   {bag} ({len(triples)} pairs)\n")
+        log(f"{'stamp':>6} {'object':<10} {'true':>7} {'est':>7} {'grasp':>7} {'conf':>6} {'err':>6}")
+        bar = tqdm(total=len(triples), desc="pairs", leave=False)
+        printed = set()
+
+        def report_new():
+            with lock:
+                ready = [s for s, v in out.items() if "yaw" in v and "peak" in v and s not in printed]
+            for s in sorted(ready):
+                printed.add(s)
+                v, t = out[s], triples.get(s)
+                if t is None:
+                    continue
+                err = abs(math.degrees(wrap_pi(v["yaw"] - t.yaw)))
+                grasp = math.degrees((v["yaw"] + math.pi / 2) % math.pi - math.pi / 2)
+                bar.write(f"{len(printed):>6} {t.record.get('object', '?'):<10} {math.degrees(t.yaw):>7.1f} "
+                          f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['peak']:>6.3f} {err:>6.1f}"
+                          + ("  (180-degree ambiguous)" if v.get("ambiguous") else ""))
+                bar.update(1)
+
+        done = threading.Event()
+
+        def player_thread():
+            play(bag, rate=rate, node=player, wait_subscribers=10.0, topics=None)
+            done.set()
+
+        th = threading.Thread(target=player_thread, daemon=True)
+        t_start = time.monotonic()
+        th.start()
+        while time.monotonic() - t_start < timeout:
+            report_new()
+            if done.is_set() and len(printed) >= len(triples):
+                break
+            if done.is_set() and time.monotonic() - t_start > 0 and not th.is_alive():
+                # give the last pairs a moment after playback ends
+                deadline = time.monotonic() + 5.0
+                while time.monotonic() < deadline and len(printed) < len(triples):
+                    report_new()
+                    time.sleep(0.05)
+                break
+            time.sleep(0.05)
+        report_new()
+        bar.close()
+        diag = node.diagnostics()
+        ex.shutdown(timeout_sec=2.0)
+        node.destroy_node()
+        player.destroy_node()
+        peer.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    got = [s for s in triples if s in out and "yaw" in out[s]]
+    if not got:
+        raise CirclatError("the node published no estimates; check the model and the bag topics.")
+    truth = np.array([triples[s].yaw for s in got])
+    est = np.array([out[s]["yaw"] for s in got])
+    summ = angle_error_summary(truth, est)
+    summ.update(pairs_sent=len(triples), pairs_answered=len(got), latency_p50_ms=diag["latency_p50_ms"],
+                latency_p95_ms=diag["latency_p95_ms"], pairs_dropped=diag["pairs_dropped"],
+                decode_errors=diag["decode_errors"])
+    log("\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms | latency p95 ms |")
+    log("|---|---|---|---|---|---|---|---|---|")
+    log(f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
+        f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['latency_p50_ms']:.1f} | {summ['latency_p95_ms']:.1f} |")
+    if plots:
+        from . import plots as P
+
+        d = Path(plots)
+        P.true_vs_estimated(truth, est, d / "true_vs_estimated.png", f"demo: E_pi {summ['E_pi']:.4f}")
+        P.pair_gallery([(triples[s].reference, triples[s].current, triples[s].yaw, out[s]["yaw"]) for s in got[:6]],
+                       d / "pairs.png")
+        log(f"wrote plots to {d}")
+    return summ
+
+
+def main_demo(a) -> None:
+    summ = run_demo(a.model, a.bag, a.rate, a.plots, a.timeout)
+    if summ["pairs_answered"] < summ["pairs_sent"]:
+        print(f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer (dropped or late).")

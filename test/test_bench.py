@@ -1,0 +1,70 @@
+import math
+
+import numpy as np
+import pytest
+
+from ros2_circlat.angles import wrap_pi
+from ros2_circlat.bench.baselines import (check_rotation, moments_angle, polar_phase_correlation,
+                                          train_siamese)
+from ros2_circlat.data.procedural import make_procedural, random_shape
+
+
+@pytest.fixture(scope="module")
+def textured():
+    rng = np.random.default_rng(3)
+    img = random_shape(128, rng)
+    yy, xx = np.mgrid[:128, :128]
+    inside = (xx - 63.5) ** 2 + (yy - 63.5) ** 2 < 45 ** 2
+    img[inside] = np.clip(img[inside].astype(int) + rng.integers(0, 60, (inside.sum(), 3)), 0, 255).astype(np.uint8)
+    return img
+
+
+@pytest.mark.parametrize("deg", [7.0, 45.0, 123.0, 181.0, -90.0, 300.0])
+def test_polar_phase_correlation_recovers_exact_rotation(textured, deg):
+    est = polar_phase_correlation(textured, check_rotation(textured, deg), centre="image")
+    assert abs(math.degrees(wrap_pi(est - math.radians(deg)))) < 1.0
+
+
+def test_moments_recover_rotation_modulo_pi():
+    img = np.zeros((96, 96, 3), np.uint8)
+    img[40:56, 18:78] = 200  # an elongated bar
+    for deg in (20.0, 70.0, 160.0):
+        est = moments_angle(img, check_rotation(img, deg))
+        assert math.sin(est - math.radians(deg)) ** 2 < 1e-3
+
+
+def test_siamese_trains_and_predicts():
+    ps = make_procedural(n_objects=6, poses=12, size=32, seed=1)
+    tr, te = ps.split(0)
+    net, info = train_siamese(ps, tr, minutes=1.0, max_steps=20, width=8, feat=16, hidden=32)
+    assert info["steps"] == 20 and info["parameters"] > 0
+    from ros2_circlat.checkpoint import to_tensor
+
+    a = net.angle(to_tensor(ps.images[te, 0]), to_tensor(ps.images[te, 3]))
+    assert a.shape == (len(te),) and np.all(np.abs(a) <= math.pi)
+
+
+def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
+    from ros2_circlat.cli import main
+
+    assert main(["data", "procedural", str(tmp_path / "ds"), "--objects", "6", "--poses", "16", "--size", "32"]) == 0
+    rc = main(["bench", "accuracy", "--data", str(tmp_path / "ds"), "--budget", "0.05", "--size", "32",
+               "--pairs", "40", "--workdir", str(tmp_path / "w"), "--json", str(tmp_path / "a.json")])
+    assert rc == 0
+    out = capsys.readouterr().out
+    for name in ("paper-faithful", "ours", "Siamese", "Polar phase", "moments"):
+        assert name in out
+    import json
+
+    res = json.loads((tmp_path / "a.json").read_text())["runs"][0]["results"]
+    assert set(res) == {"paper", "ours", "siamese", "polar-corr", "moments"}
+    assert all(0 <= v["E_pi"] <= 1 for v in res.values())
+
+
+def test_speed_bench_runs(tiny_checkpoint, capsys):
+    from ros2_circlat.cli import main
+
+    assert main(["bench", "speed", "--checkpoint", str(tiny_checkpoint), "--repeats", "3", "--rates", "10",
+                 "--duration", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "CPU:" in out and "encoder, batch 1" in out and "R=120" in out and "node end to end, 10 Hz" in out

@@ -38,7 +38,7 @@ setup(
     extras_require={
         "synth": ["pybullet"],
         "ros": ["ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp"],
-        "test": ["pytest", "pytest-timeout", "mcap", "mcap-ros2-support"],
+        "test": ["pytest", "pytest-timeout", "mcap", "mcap-ros2-support", "colcon-core", "colcon-ros", "colcon-python-setup-py"],
     },
     zip_safe=True,
     maintainer="ros2_circlat maintainers",

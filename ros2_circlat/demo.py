@@ -20,11 +20,9 @@ from .errors import CirclatError
 
 
 def default_bag_path() -> str:
-    here = Path(__file__).resolve().parent
-    for cand in (here.parent / "bags" / "synth_n5_pairs", Path(sys.prefix) / "share" / "ros2_circlat" / "bags" / "synth_n5_pairs"):
-        if (cand / "metadata.yaml").is_file():
-            return str(cand)
-    return str(here.parent / "bags" / "synth_n5_pairs")
+    from .node import shipped_file
+
+    return str(shipped_file("bags", "synth_n5_pairs"))
 
 
 def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,

@@ -34,19 +34,26 @@ from .pairing import StampPairer
 RUNTIME = ("slop", "confidence_threshold", "angle_offset", "axis_sign", "object_id", "ambiguity_margin")
 
 
-def default_model_path() -> str:
-    """The shipped model: the source tree's models/, else the installed share/ros2_circlat/models/."""
+def shipped_file(*parts: str) -> Path:
+    """A file shipped with the package: the source tree's copy, else the installed share/ros2_circlat/
+    one (pip or colcon install), else the ament index."""
     here = Path(__file__).resolve().parent
-    for cand in (here.parent / "models" / "circlat_n5.pt",
-                 Path(sys.prefix) / "share" / "ros2_circlat" / "models" / "circlat_n5.pt"):
-        if cand.is_file():
-            return str(cand)
+    cands = [here.parent.joinpath(*parts), Path(sys.prefix, "share", "ros2_circlat", *parts)]
+    cands += [p.joinpath("share", "ros2_circlat", *parts) for p in here.parents]
+    for cand in cands:
+        if cand.exists():
+            return cand
     try:
         from ament_index_python.packages import get_package_share_directory
 
-        return str(Path(get_package_share_directory("ros2_circlat")) / "models" / "circlat_n5.pt")
+        return Path(get_package_share_directory("ros2_circlat"), *parts)
     except Exception:
-        return str(here.parent / "models" / "circlat_n5.pt")
+        return cands[0]
+
+
+def default_model_path() -> str:
+    """The shipped overhead-camera model."""
+    return str(shipped_file("models", "circlat_n5.pt"))
 
 
 def _axis_quaternion(axis: str, angle: float):

@@ -164,7 +164,11 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     def lr_at(s):
         if cfg.lr_schedule == "constant":
             return cfg.lr
-        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(s, cfg.steps) / cfg.steps)))
+        # progress is steps or wall time, whichever runs out first, so budgeted runs still anneal
+        frac = s / cfg.steps
+        if cfg.max_minutes:
+            frac = max(frac, (elapsed0 + time.perf_counter() - t0) / 60 / cfg.max_minutes)
+        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(frac, 1.0))))
 
     def checkpoint(s):
         meta.update(history=history, train_seconds=elapsed0 + time.perf_counter() - t0)

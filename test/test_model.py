@@ -123,7 +123,7 @@ def test_polar_encoder_is_rotation_equivariant_by_construction():
     from ros2_circlat.checkpoint import to_tensor
     from ros2_circlat.data.procedural import make_procedural
 
-    ps = make_procedural(n_objects=3, poses=24, size=64, seed=2)
+    ps = make_procedural(n_objects=4, poses=24, size=64, seed=2)
     torch.manual_seed(0)
     m = ForwardNetwork(ModelConfig(R=24, image_size=64, preset="polar", width=8, hidden=32)).eval()
     with torch.inference_mode():

@@ -33,6 +33,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    from .bag import topics as T
     from .bag.play import play
     from .bag.read import iter_triples
     from .node import CirclatNode, default_model_path
@@ -98,7 +99,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
         done = threading.Event()
 
         def player_thread():
-            play(bag, rate=rate, node=player, wait_subscribers=10.0, topics=None)
+            play(bag, rate=rate, node=player, wait_subscribers=10.0, topics=[T.REFERENCE, T.CURRENT])
             done.set()
 
         th = threading.Thread(target=player_thread, daemon=True)

@@ -24,9 +24,10 @@ from ..evaluate import evaluate_checkpoint
 from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
 
-METHODS = ("paper", "ours", "siamese", "polar-corr", "moments")
+METHODS = ("paper", "ours", "ours-fast", "siamese", "polar-corr", "moments")
 LABELS = {"paper": "Circular latent, paper-faithful (eq. 6, paper preset)",
           "ours": "Circular latent, ours (polar encoder + shift consistency)",
+          "ours-fast": "Circular latent, ours (BatchNorm conv encoder + shift consistency)",
           "siamese": "Siamese CNN regressor (sec. 4.1, from scratch)",
           "polar-corr": "Polar phase correlation (no training)",
           "moments": "Principal axis from moments (no training)"}
@@ -58,12 +59,14 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
     wd = Path(workdir) / label
     for m in methods:
         log(f"[{label}] {m} ...")
-        if m in ("paper", "ours"):
-            model = {"preset": "paper", "batchnorm": True, "paper_dense": [448, 128]} if m == "paper" else \
-                {"preset": "polar", "width": 16, "hidden": 256}
+        if m in ("paper", "ours", "ours-fast"):
+            model = {"paper": {"preset": "paper", "batchnorm": True, "paper_dense": [448, 128]},
+                     "ours": {"preset": "polar", "width": 16, "hidden": 256},
+                     "ours-fast": {"preset": "fast", "width": 32, "hidden": 256}}[m]
             model.update(R=ps.n_poses, image_size=size)
             cfg = TrainConfig(data=str(data), model=model, loss={"lambda_shift": 0.0 if m == "paper" else 1.0},
-                              every_rot=1, steps=10**7, max_minutes=budget_min, lr=1e-3, lr_schedule="constant",
+                              every_rot=1, steps=10**7, max_minutes=budget_min, lr=1e-3 if m == "paper" else 2e-3,
+                              lr_schedule="cosine", augment={"jitter": 0.15},
                               eval_every=10**9, ckpt_every=10**9, out=str(wd / f"{m}.pt"), seed=seed, label=label)
             t0 = time.perf_counter()
             ck = train(cfg, progress=progress, log=lambda *a: None)

@@ -296,3 +296,24 @@ def register_bench(sub):
 
 
 REGISTER.append(register_bench)
+
+
+# --------------------------------------------------------------------------- export
+def _export(a):
+    from .checkpoint import load_checkpoint, save_checkpoint
+
+    model, ck = load_checkpoint(a.checkpoint)
+    save_checkpoint(a.out, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=a.half)
+    import os
+    print(f"wrote {a.out} ({os.path.getsize(a.out) / 1e6:.2f} MB, step {ck.get('step')}, no optimizer state)")
+
+
+def register_export(sub):
+    e = sub.add_parser("export", help="a training checkpoint -> a small shippable one (no optimizer state)")
+    e.add_argument("--checkpoint", required=True)
+    e.add_argument("--out", required=True)
+    e.add_argument("--half", action="store_true", help="store float16 weights")
+    e.set_defaults(func=_export)
+
+
+REGISTER.append(register_export)

@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 import math
 import platform
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -74,15 +76,11 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
     import rclpy
     from geometry_msgs.msg import QuaternionStamped
     from rclpy.executors import MultiThreadedExecutor
-    from rclpy.parameter import Parameter
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
 
-    from ..checkpoint import read_checkpoint
     from ..imgcodec import image_fields
-    from ..node import CirclatNode
 
-    cfg = read_checkpoint(checkpoint)["model_config"]
     s = 128  # what a camera crop would send; the node resizes to the model input
     rng = np.random.default_rng(0)
     img = rng.integers(0, 255, (s, s, 3), dtype=np.uint8)
@@ -91,9 +89,11 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
     for hz in rates:
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
+        # the node runs as its own process, as deployed; this process only publishes and listens
+        proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-p",
+                                 f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            node = CirclatNode(context=ctx, parameter_overrides=[Parameter("model_path", value=checkpoint),
-                                                                 Parameter("reliable", value=True)])
             peer = rclpy.create_node("bench_peer", context=ctx)
             sent, got = {}, {}
             peer.create_subscription(QuaternionStamped, "/circlat/rotation",
@@ -103,12 +103,11 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
             pr = peer.create_publisher(Image, "/circlat/reference/image_raw", qos)
             pc = peer.create_publisher(Image, "/circlat/current/image_raw", qos)
-            ex = MultiThreadedExecutor(num_threads=3, context=ctx)
-            ex.add_node(node)
+            ex = MultiThreadedExecutor(num_threads=2, context=ctx)
             ex.add_node(peer)
             th = threading.Thread(target=ex.spin, daemon=True)
             th.start()
-            t_end = time.monotonic() + 10
+            t_end = time.monotonic() + 30
             while time.monotonic() < t_end and (pr.get_subscription_count() == 0 or pc.get_subscription_count() == 0):
                 time.sleep(0.05)
             time.sleep(0.5)
@@ -126,14 +125,17 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
                     time.sleep(delay)
             time.sleep(1.0)
             lat = np.array([(got[k] - sent[k]) * 1e3 for k in got if k in sent])
-            d = node.diagnostics()
             rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s", "median_ms": float(np.median(lat)) if lat.size else math.nan,
                          "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
-                         "sent": n, "answered": len(lat), "dropped": d["pairs_dropped"] + d["unpaired_dropped"]})
+                         "sent": n, "answered": len(lat), "not_answered": n - len(lat)})
             ex.shutdown(timeout_sec=2)
-            node.destroy_node()
             peer.destroy_node()
         finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
             rclpy.shutdown(context=ctx)
     return rows
 

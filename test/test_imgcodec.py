@@ -76,7 +76,7 @@ def test_pairer_exact_approximate_late_and_bounded():
     pair = p.add("current", 3_000_022, "c")  # 3 ms from the nearest reference: outside the 2 ms slop
     assert pair is None
     p2 = StampPairer(slop_s=0.005)
-    p2.add("reference", 1_000_000, "r")
-    assert p2.add("current", 1_004_000, "c") == (1_004_000, "r", "c")
-    p2.add("reference", 2_000_000, "r2")
-    assert p2.add("current", 2_006_000, "c2") is None  # 6 ms > 5 ms slop
+    p2.add("reference", 1_000_000_000, "r")
+    assert p2.add("current", 1_004_000_000, "c") == (1_004_000_000, "r", "c")  # 4 ms apart
+    p2.add("reference", 2_000_000_000, "r2")
+    assert p2.add("current", 2_006_000_000, "c2") is None  # 6 ms > 5 ms slop

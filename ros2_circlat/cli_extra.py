@@ -22,16 +22,11 @@ def _data_procedural(a):
 def _data_coil(a):
     from .data.coil import build_coil_proc, build_coil_turntable
 
-    objects = a.objects.split(",") if a.objects and a.objects != "all" else None
     if a.turntable:
         ps = build_coil_turntable(a.src, a.size, a.grey, a.seed, a.folds)
     else:
-        canonical = a.canonical
-        if a.objects == "all" and canonical is None:
-            canonical = None
-        ps = build_coil_proc(a.src, a.naming, canonical, objects, a.size, 72, a.folds, a.seed, a.grey)
-        if a.objects == "all" and ps.meta["naming"] == "angle" and not a.canonical:
-            pass
+        objects = a.objects if a.objects in (None, "all") else a.objects.split(",")
+        ps = build_coil_proc(a.src, a.naming, a.canonical, objects, a.size, 72, a.folds, a.seed, a.grey)
     ps.save(a.dst, overwrite=a.overwrite)
     print(f"wrote {a.dst}: {len(ps.objects)} objects x {ps.n_poses} poses, {ps.size} px, "
           f"{len(ps.folds)} folds, naming {ps.meta['naming']}")

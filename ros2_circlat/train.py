@@ -175,7 +175,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         save_checkpoint(out, model, tcfg, s, opt, meta)
 
     t0 = time.perf_counter()
-    bar = tqdm(total=cfg.steps, initial=step, disable=not progress, desc="train", dynamic_ncols=True)
+    bar = tqdm(total=cfg.steps if cfg.steps < 10**6 else None, initial=step, disable=not progress, desc="train",
+               dynamic_ncols=True)
     running = {}
     model.train()
     while step < cfg.steps:

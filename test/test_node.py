@@ -193,3 +193,70 @@ def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint,
         ref.publish(image_msg(ims[0], t)); cur.publish(image_msg(ims[5], t))
     assert h.wait_for(lambda: (lambda d: d["pairs_processed"] + d["pairs_dropped"] == 61)(h.node.diagnostics()), 30)
     assert h.node.diagnostics()["pairs_processed"] >= 2
+
+
+def test_library_mode(harness_factory, tiny_checkpoint, procedural_set, tmp_path):
+    from ros2_circlat.cli import main
+
+    ds = tmp_path / "ds"
+    procedural_set.save(ds)
+    lib = tmp_path / "lib.npz"
+    assert main(["library", "build", "--checkpoint", str(tiny_checkpoint), "--images", str(ds), "--out", str(lib)]) == 0
+    o = int(held_out(tiny_checkpoint, procedural_set)[0])
+    name = procedural_set.objects[o]
+    h = harness_factory(mode="library", library_path=str(lib), object_id=name)
+    h.collect(Float64, "/circlat/yaw")
+    cur = h.publisher(Image, CUR)
+    h.wait_matched([cur])
+    cur.publish(image_msg(procedural_set.images[o, 9], 42))  # 90 degrees from the stored default pose
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][0].data - math.pi / 2))) < 20
+    bad = h.node.set_parameters([Parameter("object_id", value="no_such_object")])[0]
+    assert not bad.successful and "not in the library" in bad.reason
+
+
+def test_compressed_transport(harness_factory, tiny_checkpoint, procedural_set):
+    import cv2
+    from sensor_msgs.msg import CompressedImage
+
+    h = harness_factory(transport="compressed")
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(CompressedImage, REF + "/compressed"), h.publisher(CompressedImage, CUR + "/compressed")
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    for pub, im in ((ref, ims[0]), (cur, ims[6])):
+        m = CompressedImage(format="png", data=cv2.imencode(".png", cv2.cvtColor(im, cv2.COLOR_RGB2BGR))[1].tobytes())
+        m.header.stamp.sec = 3
+        pub.publish(m)
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][0].data - math.pi / 3))) < 20
+    m = CompressedImage(format="jpeg", data=b"garbage")
+    ref.publish(m)
+    assert h.wait_for(lambda: h.node.diagnostics()["errors_truncated"] == 1)
+
+
+def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    params = tmp_path / "p.yaml"
+    params.write_text(f"circlat_node:\n  ros__parameters:\n    model_path: {tiny_checkpoint}\n    mode: reference\n")
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "--params-file", str(params),
+                             "-p", "slop:=0.01"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ))
+    try:
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        peer = rclpy.create_node("probe", context=ctx)
+        cli = peer.create_client(Trigger, "/circlat_node/capture_reference")
+        assert cli.wait_for_service(timeout_sec=30.0)  # reference mode came from the params file
+        fut = cli.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(peer, fut, timeout_sec=10.0)
+        assert fut.result().success
+        peer.destroy_node()
+        rclpy.shutdown(context=ctx)
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=20)
+    assert "mode reference" in out and "Traceback" not in out

@@ -72,7 +72,7 @@ def pad_rotate_resize(img: np.ndarray, deg: float, size: int) -> np.ndarray:
     return out.reshape(size, size, *img.shape[2:])
 
 
-def build_coil_proc(src, naming: str = "auto", canonical: str | None = None, objects: list[str] | None = None,
+def build_coil_proc(src, naming: str = "auto", canonical: str | None = None, objects: list[str] | str | None = None,
                     size: int = 128, poses: int = 72, k_folds: int = 4, seed: int = 0, grey: bool = False,
                     progress: bool = True) -> PoseSet:
     src = Path(src)
@@ -81,7 +81,11 @@ def build_coil_proc(src, naming: str = "auto", canonical: str | None = None, obj
     if naming not in ("angle", "index"):
         raise CirclatError(f"naming {naming!r}: use auto, angle or index.")
     cmap = load_canonical_map(Path(canonical) if canonical else None, naming)
-    names = objects or (sorted(cmap, key=lambda n: int(n[3:])) if cmap else sorted(found, key=lambda n: int(n[3:])))
+    by_number = lambda names: sorted(names, key=lambda n: int(n[3:]))  # noqa: E731
+    if objects == "all":  # every object in SRC; the map's canonical pose where it has one, else the first
+        names = by_number(found)
+    else:
+        names = list(objects) if objects else by_number(cmap if cmap else found)
     missing = [n for n in names if n not in found]
     if missing:
         raise CirclatError(f"objects {missing} have no images in {src}.")

@@ -146,8 +146,8 @@ def render_scans(dst, n_objects: int = 10, cameras="1-5", poses: int = 120, widt
     from .apc import parse_cameras
 
     cams = parse_cameras(cameras)
-    if poses < 2 or 360 % poses and poses != 120:
-        pass
+    if poses < 2:
+        raise CirclatError(f"--poses {poses}: a turntable scan needs at least 2 poses.")
     specs = make_specs(n_objects, seed)
     workers = workers or min(len(specs), os.cpu_count() or 1)
     with atomic_dir(dst, overwrite=overwrite) as tmp:

@@ -129,6 +129,7 @@ class CirclatNode(Node):
         self.latest = None  # newest pair waiting for the model
         self.reference = None  # reference mode: (stamp, latent)
         self.capture_next = False
+        self._reference_pending = None
         self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
                          "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "estimator_errors": 0}
         self.arrivals = {"reference": deque(maxlen=200), "current": deque(maxlen=200)}
@@ -225,15 +226,12 @@ class CirclatNode(Node):
                     return
                 job = ("pair", msg.header, pair[1], pair[2], t_rx)
             elif side == "reference":
-                self.reference_img = img
-                self.reference = None
-                self._reference_pending = img
+                self._reference_pending = img  # encoded by the worker before its next estimate
                 return
             else:
                 if self.capture_next:
                     self.capture_next = False
                     self._reference_pending = img
-                    self.capture_done.set()
                     return
                 job = (mode, msg.header, None, img, t_rx)
             if self.latest is not None:
@@ -245,7 +243,6 @@ class CirclatNode(Node):
         if self.p["mode"] != "reference":
             response.success, response.message = False, f"capture_reference only works in mode reference (mode is {self.p['mode']})."
             return response
-        self.capture_done = threading.Event()
         with self.lock:
             self.capture_next = True
         response.success = True
@@ -261,8 +258,7 @@ class CirclatNode(Node):
                 if not self.running:
                     return
                 job, self.latest = self.latest, None
-                pending = getattr(self, "_reference_pending", None)
-                self._reference_pending = None
+                pending, self._reference_pending = self._reference_pending, None
             try:
                 self._process(job, pending)
             except Exception as e:  # the node keeps serving whatever one pair does

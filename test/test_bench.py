@@ -25,6 +25,17 @@ def test_polar_phase_correlation_recovers_exact_rotation(textured, deg):
     assert abs(math.degrees(wrap_pi(est - math.radians(deg)))) < 1.0
 
 
+def test_polar_phase_correlation_centres_on_the_object(textured):
+    import cv2
+
+    canvas = np.zeros((160, 160, 3), np.uint8)
+    canvas[10:138, 25:153] = textured  # object off the image centre
+    rot = np.zeros_like(canvas)
+    rot[10:138, 25:153] = check_rotation(textured, 60.0)
+    est = polar_phase_correlation(canvas, rot, centre="object")
+    assert abs(math.degrees(wrap_pi(est - math.radians(60.0)))) < 3.0
+
+
 def test_moments_recover_rotation_modulo_pi():
     img = np.zeros((96, 96, 3), np.uint8)
     img[40:56, 18:78] = 200  # an elongated bar

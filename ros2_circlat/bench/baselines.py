@@ -37,7 +37,8 @@ def object_centre(img: np.ndarray, threshold: float = 10.0) -> tuple[float, floa
     M = cv2.moments(w)
     if M["m00"] <= 0:
         return (g.shape[1] - 1) / 2, (g.shape[0] - 1) / 2
-    return M["m10"] / M["m00"], M["m01"] / M["m00"]
+    # plain floats for OpenCV
+    return float(M["m10"] / M["m00"]), float(M["m01"] / M["m00"])
 
 
 def polar_phase_correlation(ref: np.ndarray, cur: np.ndarray, bins: int = 360, resolve_flip: bool = True,
@@ -52,8 +53,10 @@ def polar_phase_correlation(ref: np.ndarray, cur: np.ndarray, bins: int = 360, r
     rmax = min(h, w) / 2
     nr = int(rmax)
     # warpPolar: rows are angles measured clockwise on the display (y points down)
-    p1 = cv2.warpPolar(g1, (nr, bins), c1, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)
-    p2 = cv2.warpPolar(g2, (nr, bins), c2, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)
+    c1, c2 = (float(c1[0]), float(c1[1])), (float(c2[0]), float(c2[1]))
+    # WARP_FILL_OUTLIERS: without it, polar samples beyond the image are left uninitialised
+    p1 = cv2.warpPolar(g1, (nr, bins), c1, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
+    p2 = cv2.warpPolar(g2, (nr, bins), c2, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
     p1 = p1 - p1.mean()
     p2 = p2 - p2.mean()
     F1, F2 = np.fft.rfft(p1, axis=0), np.fft.rfft(p2, axis=0)

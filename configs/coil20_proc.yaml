@@ -9,7 +9,7 @@ every_rot: 4          # the paper's subsampling on COIL-proc (factor 1/4)
 batch_size: 64
 lr: 0.002
 steps: 100000
-max_minutes: 2.5
+max_minutes: 1.5
 augment: {jitter: 0.15}
 eval_every: 200
 ckpt_every: 200

@@ -11,7 +11,7 @@ batch_size: 32
 lr: 0.001
 lr_schedule: constant
 steps: 100000
-max_minutes: 2.5
+max_minutes: 1.5
 eval_every: 200
 ckpt_every: 200
 out: runs/coil20/paper_fold0.pt

@@ -194,12 +194,11 @@ def _circ_conv(cin, cout, stride=(1, 1)):
     class CircConv(nn.Module):
         def __init__(self):
             super().__init__()
-            self.conv = nn.Conv2d(cin, cout, 3, stride, 0, bias=False)
+            self.conv = nn.Conv2d(cin, cout, 3, stride, padding=(0, 1), bias=False)  # zeros along the radius
             self.bn = nn.BatchNorm2d(cout)
 
         def forward(self, x):
-            x = F.pad(F.pad(x, (0, 0, 1, 1), mode="circular"), (1, 1, 0, 0))
-            return F.relu(self.bn(self.conv(x)), inplace=True)
+            return F.relu(self.bn(self.conv(F.pad(x, (0, 0, 1, 1), mode="circular"))), inplace=True)
     return CircConv()
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Table 1 (COIL-proc, 4 folds by object) on COIL-20: the paper-faithful model and ours, 2.5 min each
-# per fold on a CPU. Usage: scripts/table1_coil20.sh COIL20_DIR   (about 25 minutes on 2 cores)
+# Table 1 (COIL-proc, 4 folds by object) on COIL-20: the paper-faithful model and ours, 1.5 min each
+# per fold on a CPU. Usage: scripts/table1_coil20.sh COIL20_DIR   (about 15 minutes on 2 cores)
 set -euo pipefail
 src=${1:?usage: $0 COIL20_DIR}
 [ -d runs/coil20-proc ] || circlat data coil-proc "$src" runs/coil20-proc

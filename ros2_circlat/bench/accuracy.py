@@ -41,10 +41,20 @@ def eval_pairs(ps, test_idx, n_pairs: int, seed: int):
     return o[pick], p[pick], s[pick]
 
 
+def per_pair_ms(fn, ps, o, p, s, n: int = 50) -> float:
+    """Median latency of one pair at batch 1, as the node runs it (all methods timed alike)."""
+    ts = []
+    for oi, pi, si in list(zip(o, p, s))[: n + 5]:
+        a, b = ps.images[oi, pi], ps.images[oi, (pi + si) % ps.n_poses]
+        t0 = time.perf_counter()
+        fn(a, b)
+        ts.append((time.perf_counter() - t0) * 1e3)
+    return float(np.median(ts[5:] if len(ts) > 5 else ts))
+
+
 def run_classical(fn, ps, o, p, s):
-    t0 = time.perf_counter()
     est = np.array([fn(ps.images[oi, pi], ps.images[oi, (pi + si) % ps.n_poses]) for oi, pi, si in zip(o, p, s)])
-    return est, (time.perf_counter() - t0) / len(o) * 1e3
+    return est, per_pair_ms(fn, ps, o, p, s)
 
 
 def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2000, seed: int = 0,
@@ -74,23 +84,18 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
             row = evaluate_checkpoint(ck, ps_full, "test", every_rot=max(1, ps.n_poses // 60), n_forward=0)
             from ..checkpoint import Estimator
             est = Estimator(ck)
-            x = [ps.images[oi, pi] for oi, pi in zip(o[:64], p[:64])]
-            t1 = time.perf_counter()
-            for _ in range(3):
-                est.estimate(x[:1], x[1:2])
-            t_inf = (time.perf_counter() - t1) / 3 * 1e3
+            t_inf = per_pair_ms(lambda a, b: est.estimate([a], [b]), ps, o, p, s)
             results[m] = {"E_2pi": row["E_2pi"], "E_pi": row["E_pi"], "median_deg": row["median_deg"],
                           "flip_rate": row["flip_rate"], "parameters": int(sum(v.numel() for v in est.model.parameters())),
                           "train_s": t_train, "infer_ms_per_pair": t_inf}
         elif m == "siamese":
             net, info = train_siamese(ps, train_idx, budget_min, seed=seed)
-            t1 = time.perf_counter()
             est = []
             for i in range(0, len(o), 256):
                 sl = slice(i, i + 256)
                 est.append(net.angle(to_tensor(ps.images[o[sl], p[sl]]), to_tensor(ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses])))
             est = np.concatenate(est)
-            t_inf = (time.perf_counter() - t1) / len(o) * 1e3
+            t_inf = per_pair_ms(lambda a, b: net.angle(to_tensor(a[None]), to_tensor(b[None])), ps, o, p, s)
             a = angle_error_summary(alpha, est)
             results[m] = {**{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
                           "parameters": info["parameters"], "train_s": info["train_seconds"], "infer_ms_per_pair": t_inf}
@@ -109,7 +114,7 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
 def table(runs: list[dict]) -> str:
     head = "| method | " + " | ".join(f"{r['label']} E_2pi | {r['label']} E_pi" for r in runs) + \
            " | parameters | train s | infer ms/pair |"
-    lines = [head, "|---|" + "---|---|" * len(runs) + "---|---|---|"]
+    lines = [head, "|---|" + "---|---|" * len(runs) + "---|---|---|"]  # train s / infer: first dataset
     methods = [m for m in METHODS if m in runs[0]["results"]]
     for m in methods:
         cells = []

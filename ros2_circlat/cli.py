@@ -95,6 +95,9 @@ def main(argv=None) -> int:
     except CirclatError as e:
         print(f"circlat: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # permissions, full disk, ...: the message names the file
+        print(f"circlat: error: {e.strerror or e} ({e.filename or 'no file name'})", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("circlat: interrupted", file=sys.stderr)
         return 130

@@ -1,7 +1,7 @@
 """``circlat demo``: the shipped model on the sample bag, end to end over DDS.
 
-Starts the node (in this process, its own DDS context) on the shipped model, replays the sample
-bag into it with the bag player, collects the node's outputs, prints one line per pair and a
+Starts the node as its own process (as on a robot) on the shipped model, replays the sample bag
+into it with the bag player over DDS, collects the node's outputs and diagnostics, prints one line per pair and a
 summary table, and optionally saves plots. Exits non-zero if the node answers nothing.
 """
 from __future__ import annotations
@@ -27,16 +27,18 @@ def default_bag_path() -> str:
 
 def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,
              timeout: float = 120.0, log=print) -> dict:
+    import subprocess
+
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
     from rclpy.executors import MultiThreadedExecutor
-    from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from .bag import topics as T
     from .bag.play import play
     from .bag.read import iter_triples
-    from .node import CirclatNode, default_model_path
+    from .node import default_model_path
 
     model = model or default_model_path()
     bag = bag or default_bag_path()
@@ -48,11 +50,13 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     out: dict[int, dict] = {}
-    sent_at: dict[int, float] = {}
     lock = threading.Lock()
+    diag: dict[str, str] = {}
+    # the node runs as its own process, as it would on a robot; this process plays the bag and listens
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-p", f"model_path:={model}",
+                             "-p", "reliable:=true", "-p", "qos_depth:=10", "-p", "diagnostics_period:=0.5"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        node = CirclatNode(context=ctx, parameter_overrides=[Parameter("model_path", value=model),
-                                                             Parameter("reliable", value=True)])
         peer = rclpy.create_node("circlat_demo", context=ctx)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -68,10 +72,16 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
             with lock:
                 out.setdefault(st, {}).update(peak=m.vector.x, margin=m.vector.y, ambiguous=m.vector.z > 0.5)
 
+        def on_diag(m):
+            for st in m.status:
+                if st.name.startswith("circlat_node"):
+                    with lock:
+                        diag.update({kv.key: kv.value for kv in st.values})
+
         peer.create_subscription(QuaternionStamped, "/circlat/rotation", on_rot, qos)
         peer.create_subscription(Vector3Stamped, "/circlat/confidence", on_conf, qos)
-        ex = MultiThreadedExecutor(num_threads=3, context=ctx)
-        ex.add_node(node)
+        peer.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        ex = MultiThreadedExecutor(num_threads=2, context=ctx)
         ex.add_node(peer)
         spin = threading.Thread(target=ex.spin, daemon=True)
         spin.start()
@@ -99,42 +109,44 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
         done = threading.Event()
 
         def player_thread():
-            play(bag, rate=rate, node=player, wait_subscribers=10.0, topics=[T.REFERENCE, T.CURRENT])
+            play(bag, rate=rate, node=player, wait_subscribers=60.0, topics=[T.REFERENCE, T.CURRENT])  # node start-up
             done.set()
 
         th = threading.Thread(target=player_thread, daemon=True)
         t_start = time.monotonic()
         th.start()
-        while time.monotonic() - t_start < timeout:
+        while time.monotonic() - t_start < timeout and not done.is_set():
             report_new()
-            if done.is_set() and len(printed) >= len(triples):
-                break
-            if done.is_set() and time.monotonic() - t_start > 0 and not th.is_alive():
-                # give the last pairs a moment after playback ends
-                deadline = time.monotonic() + 5.0
-                while time.monotonic() < deadline and len(printed) < len(triples):
-                    report_new()
-                    time.sleep(0.05)
-                break
+            time.sleep(0.05)
+        deadline = time.monotonic() + 5.0  # playback ended: give the last pairs a moment
+        while time.monotonic() < deadline and len(printed) < len(triples):
+            report_new()
             time.sleep(0.05)
         report_new()
         bar.close()
-        diag = node.diagnostics()
+        time.sleep(0.6)  # one more diagnostics message
         ex.shutdown(timeout_sec=2.0)
-        node.destroy_node()
         player.destroy_node()
         peer.destroy_node()
     finally:
+        proc.terminate()
+        try:
+            _, err = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
         rclpy.shutdown(context=ctx)
+    if proc.returncode not in (0, -15) and not out:
+        raise CirclatError(f"the node failed to start: {(err or '').strip().splitlines()[-1:] or proc.returncode}")
     got = [s for s in triples if s in out and "yaw" in out[s]]
     if not got:
         raise CirclatError("the node published no estimates; check the model and the bag topics.")
     truth = np.array([triples[s].yaw for s in got])
     est = np.array([out[s]["yaw"] for s in got])
     summ = angle_error_summary(truth, est)
-    summ.update(pairs_sent=len(triples), pairs_answered=len(got), latency_p50_ms=diag["latency_p50_ms"],
-                latency_p95_ms=diag["latency_p95_ms"], pairs_dropped=diag["pairs_dropped"],
-                decode_errors=diag["decode_errors"])
+    summ.update(pairs_sent=len(triples), pairs_answered=len(got),
+                latency_p50_ms=float(diag.get("latency_p50_ms", "nan")), latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
+                pairs_dropped=int(diag.get("pairs_dropped", 0)), decode_errors=int(diag.get("decode_errors", 0)))
     log("\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms | latency p95 ms |")
     log("|---|---|---|---|---|---|---|---|---|")
     log(f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "

@@ -11,9 +11,8 @@ A checkpoint stores this module's :class:`ModelConfig` as a plain dict next to t
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
-import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F

@@ -17,7 +17,7 @@ import torch
 import yaml
 from tqdm import tqdm
 
-from .checkpoint import load_checkpoint, read_checkpoint, save_checkpoint, to_tensor
+from .checkpoint import read_checkpoint, save_checkpoint, to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .data.procedural import make_procedural
 from .errors import CirclatError

@@ -26,7 +26,6 @@ def test_polar_phase_correlation_recovers_exact_rotation(textured, deg):
 
 
 def test_polar_phase_correlation_centres_on_the_object(textured):
-    import cv2
 
     canvas = np.zeros((160, 160, 3), np.uint8)
     canvas[10:138, 25:153] = textured  # object off the image centre

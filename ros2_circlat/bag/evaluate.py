@@ -1,7 +1,6 @@
 """``circlat bag evaluate``: the estimator straight over a bag's pairs (no DDS), against its truth."""
 from __future__ import annotations
 
-import json
 
 import numpy as np
 

@@ -70,10 +70,11 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
             if clock:
                 from rosgraph_msgs.msg import Clock
                 clock_pub = node.create_publisher(Clock, "/clock", 10)
-            deadline = time.monotonic() + wait_subscribers
-            while wait_subscribers and time.monotonic() < deadline and not all(
-                    p.get_subscription_count() > 0 for p in pubs.values()):
-                time.sleep(0.02)
+            if wait_subscribers:
+                deadline = time.monotonic() + wait_subscribers
+                while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+                    time.sleep(0.02)
+                time.sleep(0.5)  # matched on our side; let the subscribers' side of discovery settle too
             while True:
                 t_bag0, t_wall0 = None, time.monotonic()
                 for conn, t, raw in iter_messages(reader, {c.topic for c in conns}):

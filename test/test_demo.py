@@ -1,0 +1,25 @@
+"""The main job end to end: node process + bag player + collector over DDS."""
+import pytest
+
+pytest.importorskip("rclpy")
+
+
+def test_demo_answers_every_pair(tiny_checkpoint, procedural_set, tmp_path, capsys):
+    from ros2_circlat.bag.write import make_bag
+    from ros2_circlat.cli import main
+
+    bag = make_bag(procedural_set, tmp_path / "pairs", pairs=8, rate=5.0, progress=False)
+    rc = main(["demo", "--model", str(tiny_checkpoint), "--bag", str(bag), "--plots", str(tmp_path / "plots"),
+               "--timeout", "120"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "| 8 | 8 |" in out and "E_2pi" in out and "latency p50 ms" in out
+    assert (tmp_path / "plots" / "true_vs_estimated.png").is_file() and (tmp_path / "plots" / "pairs.png").is_file()
+
+
+def test_demo_with_missing_model_is_one_line(tmp_path, capsys):
+    from ros2_circlat.cli import main
+
+    assert main(["demo", "--model", str(tmp_path / "none.pt")]) == 2
+    err = capsys.readouterr().err
+    assert "none.pt" in err and "Traceback" not in err

@@ -65,18 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_evaluate)
 
     sub.add_parser("node", help="run the ROS 2 node (arguments after `node` go to rclpy: --ros-args -p k:=v)")
-    for register in _EXTRA:
+    from .cli_extra import REGISTER  # data, bag, library, demo, bench, export
+
+    for register in REGISTER:
         register(sub)
     return p
-
-
-_EXTRA: list = []  # other modules' subcommand registrations (data, bag, node, demo, bench)
-
-
-def _register_extras():
-    from . import cli_extra
-
-    _EXTRA[:] = cli_extra.REGISTER
 
 
 def main(argv=None) -> int:
@@ -85,10 +78,6 @@ def main(argv=None) -> int:
         from . import node
 
         return node.main(["circlat_node"] + argv[1:])
-    try:
-        _register_extras()
-    except ImportError:
-        pass
     args = build_parser().parse_args(argv)
     try:
         args.func(args)

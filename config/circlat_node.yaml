@@ -13,6 +13,8 @@ circlat_node:
     reliable: false              # false = SensorData QoS (best effort); true = reliable
     qos_depth: 5
     queue_size: 10               # pairing queue per topic
+    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp)
+    crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
     confidence_threshold: -1.0   # [runtime] peak cosine below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin

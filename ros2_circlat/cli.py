@@ -75,6 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["node"]:  # everything after `node` belongs to rclpy (--ros-args -p ..., --params-file)
+        rest = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+        if "-h" in rest or "--help" in rest:  # help without rclpy, torch or the model
+            from .node_params import help_text
+
+            sys.stdout.write(help_text())
+            return 0
         from . import node
 
         return node.main(["circlat_node"] + argv[1:])

@@ -265,6 +265,24 @@ def _bench_speed(a):
     main_speed(a)
 
 
+def _bench_robustness(a):
+    from .bench.robustness import main_robustness
+    from .resources import default_model_path
+
+    models = {}
+    for spec in a.model or []:
+        label, sep, path = spec.partition("=")
+        if not sep or not label or not path:
+            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_n5_robust.pt.")
+        models[label] = path
+    if not models:
+        models = {"default model": str(default_model_path())}
+    fams = [f.strip() for f in a.families.split(",")] if a.families else None
+    if a.pairs < 10:
+        raise CirclatError(f"--pairs {a.pairs}: use at least 10 pairs per level.")
+    main_robustness(a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet)
+
+
 def register_bench(sub):
     b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), speed")
     bs = b.add_subparsers(dest="bench_cmd", required=True)
@@ -279,6 +297,18 @@ def register_bench(sub):
     a.add_argument("--seed", type=int, default=0)
     a.add_argument("--json", metavar="FILE")
     a.set_defaults(func=_bench_accuracy)
+    r = bs.add_parser("robustness", help="every image of a pair perturbed on its own: sweeps, peers, confidence ROC")
+    r.add_argument("--coil", help="COIL-20/100 image folder (objK__i.png): real objects turned in-plane")
+    r.add_argument("--poseset", help="pose-set folder (e.g. runs/apc80/N5): its test objects at their own poses")
+    r.add_argument("--model", action="append", metavar="LABEL=CHECKPOINT",
+                   help="repeatable; the first is the default model (untrained control, confidence); default: shipped")
+    r.add_argument("--pairs", type=int, default=200, help="pairs per perturbation level (same pairs for every method)")
+    r.add_argument("--families", help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,"
+                                      "background,occlusion,robot")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
+    r.add_argument("--quiet", action="store_true")
+    r.set_defaults(func=_bench_robustness)
     s = bs.add_parser("speed", help="encoder, inverse-network and end-to-end node latency")
     s.add_argument("--checkpoint", help="default: the shipped model")
     s.add_argument("--repeats", type=int, default=50)

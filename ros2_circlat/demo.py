@@ -20,7 +20,7 @@ from .errors import CirclatError
 
 
 def default_bag_path() -> str:
-    from .node import shipped_file
+    from .resources import shipped_file
 
     return str(shipped_file("bags", "synth_n5_pairs"))
 
@@ -38,7 +38,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     from .bag import topics as T
     from .bag.play import play
     from .bag.read import iter_triples
-    from .node import default_model_path
+    from .resources import default_model_path
 
     model = model or default_model_path()
     bag = bag or default_bag_path()

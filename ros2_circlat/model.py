@@ -19,7 +19,7 @@ import torch.nn.functional as F
 
 from .errors import CirclatError
 
-PRESETS = ("fast", "paper", "polar")
+PRESETS = ("fast", "paper", "polar", "centred")
 
 
 @dataclass
@@ -27,7 +27,8 @@ class ModelConfig:
     R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
     image_size: int = 64  # square model input in pixels; inputs are cropped/resized to it
     channels: int = 3  # 3 = RGB, 1 = grey; other inputs are converted
-    preset: str = "fast"  # "fast": BatchNorm conv encoder; "paper": section 6.1; "polar": rotation-equivariant
+    preset: str = "fast"  # "fast": BatchNorm conv encoder; "paper": section 6.1; "polar": rotation-equivariant;
+    # "centred": object-centred polar encoder (predicted mask -> centroid, radius -> polar grid)
     polar_sign: int = 1  # polar preset: +1 if the pose index turns counter-clockwise in the image, else -1
     width: int = 32  # fast preset: channels of the first conv layer (doubled per stage)
     hidden: int = 256  # fast preset: dense layer width on both sides of the latent
@@ -36,6 +37,8 @@ class ModelConfig:
     input_fit: str = "center_crop"  # "center_crop" to a square then resize, or "resize"
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)
+    mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
+    polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)
@@ -231,6 +234,90 @@ class PolarEncoder(nn.Module):
         return self.head(f)[:, 0]
 
 
+class MaskHead(nn.Module):
+    """Fully convolutional object mask: (b, c, h, w) -> logits (b, 1, h/2, w/2).
+
+    Stride 2, then dilated 3x3 convolutions (1, 2, 4, 8): a receptive field of the whole 64 px
+    frame with no dense layer, so the mask moves with the object (translation-equivariant away
+    from the border)."""
+
+    def __init__(self, cin: int, w: int):
+        super().__init__()
+        layers = [nn.Conv2d(cin, w, 3, 2, 1, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True)]
+        for d in (1, 2, 4, 8):
+            layers += [nn.Conv2d(w, w, 3, 1, d, dilation=d, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True)]
+        layers.append(nn.Conv2d(w, 1, 1))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, x):
+        return self.net(x)
+
+
+def mask_moments(p: torch.Tensor, eps: float = 1e-3) -> tuple[torch.Tensor, torch.Tensor]:
+    """Soft mask p (b, 1, h, w) in [0, 1] -> centroid (b, 2) in grid_sample units (x right, y down,
+    [-1, 1] at the frame's outer edges) and RMS radius (b,). Both turn and move with the object."""
+    b, _, h, w = p.shape
+    ys = (2 * torch.arange(h, device=p.device, dtype=p.dtype) + 1) / h - 1
+    xs = (2 * torch.arange(w, device=p.device, dtype=p.dtype) + 1) / w - 1
+    m = p[:, 0]
+    tot = m.sum((1, 2)) + eps
+    cx = (m.sum(1) * xs).sum(1) / tot
+    cy = (m.sum(2) * ys).sum(1) / tot
+    var = ((m.sum(1) * (xs[None] - cx[:, None]) ** 2).sum(1) + (m.sum(2) * (ys[None] - cy[:, None]) ** 2).sum(1)) / tot
+    return torch.stack([cx, cy], 1), var.clamp_min(1e-4).sqrt()
+
+
+class CentredPolarEncoder(nn.Module):
+    """Beyond the paper: the polar encoder about the object instead of about the image centre.
+
+    A fully convolutional mask head finds the object (trained on masks and end to end); the mask's
+    centroid c and RMS radius rho (:func:`mask_moments`) place a polar grid of 2R angles x size/2
+    radii reaching ``polar_extent * rho``. The image, normalised per channel by its masked mean and
+    standard deviation (gain, contrast, white balance drop out) and multiplied by the mask (the
+    background drops out), is sampled on that grid together with the mask, then the circular
+    convolutions of :class:`PolarEncoder` give the latent. By construction: a translation moves c
+    with the object (the latent stays), a scale change scales rho (the latent stays), an in-plane
+    rotation about any point turns the grid with the object (the latent shifts, eq. 1).
+
+    (b, c, h, w) normalised images -> (b, R) latents; ``forward(x, aux=True)`` also returns the mask
+    logits (b, 1, h/2, w/2), the centre (b, 2) and the radius (b,).
+    """
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.cfg = cfg
+        A, nr = 2 * cfg.R, cfg.image_size // 2
+        th = cfg.polar_sign * 2 * math.pi * torch.arange(A) / A
+        rad = (torch.arange(nr) + 0.5) / nr
+        unit = torch.stack([rad[None, :] * torch.cos(th)[:, None], -rad[None, :] * torch.sin(th)[:, None]], -1)
+        self.register_buffer("unit", unit[None], persistent=False)  # (1, A, nr, 2)
+        self.mask = MaskHead(cfg.channels, cfg.mask_width)
+        w = cfg.width
+        self.conv = nn.Sequential(_circ_conv(cfg.channels + 1, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
+                                  _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
+        self.head = nn.Sequential(nn.Conv1d(8 * w, cfg.hidden // 2, 1, bias=False), nn.BatchNorm1d(cfg.hidden // 2),
+                                  nn.ReLU(inplace=True), nn.Conv1d(cfg.hidden // 2, 1, 1))
+
+    def forward(self, x, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0):
+        """``teacher`` (b, 1, h, w) true masks, mixed in with ``teacher_weight`` (training warm-up:
+        the polar stack learns on true masks while the mask head learns to find them)."""
+        logits = self.mask(x)
+        p = torch.sigmoid(logits)
+        if teacher is not None and teacher_weight > 0:
+            p = teacher_weight * F.adaptive_avg_pool2d(teacher, p.shape[-2:]) + (1 - teacher_weight) * p
+        centre, radius = mask_moments(p)
+        pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
+        tot = pf.sum((2, 3), keepdim=True) + 1e-3
+        mu = (pf * x).sum((2, 3), keepdim=True) / tot
+        sd = ((pf * (x - mu) ** 2).sum((2, 3), keepdim=True) / tot).clamp_min(1e-4).sqrt()
+        feat = torch.cat([(x - mu) / sd * pf, pf], 1)
+        grid = centre[:, None, None, :] + self.unit * (self.cfg.polar_extent * radius)[:, None, None, None]
+        polar = F.grid_sample(feat, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
+        f = self.conv(polar)  # (b, c, R, r')
+        z = self.head(torch.cat([f.mean(3), f.amax(3)], 1))[:, 0]
+        return (z, logits, centre, radius) if aux else z
+
+
 class ForwardNetwork(nn.Module):
     """f(x, r) = [d(e(x)), d(S_r e(x))] (eqs. 3-5); ``encoder`` alone is the inverse network's half."""
 
@@ -238,7 +325,7 @@ class ForwardNetwork(nn.Module):
         super().__init__()
         self.cfg = cfg
         enc, dec = {"fast": (FastEncoder, FastDecoder), "paper": (PaperEncoder, PaperDecoder),
-                    "polar": (PolarEncoder, FastDecoder)}[cfg.preset]
+                    "polar": (PolarEncoder, FastDecoder), "centred": (CentredPolarEncoder, FastDecoder)}[cfg.preset]
         self.encoder = enc(cfg)
         self.decoder = dec(cfg)
         self.register_buffer("mean", torch.tensor(cfg.norm_mean).view(1, -1, 1, 1), persistent=False)
@@ -269,22 +356,43 @@ class LossWeights:
     lambda_2: float = 0.5  # eq. 6: weight of the prediction of x^(alpha)
     lambda_shift: float = 0.0  # shift-consistency cross-entropy; 0 = the paper's model
     temperature: float = 0.1  # softmax temperature over the R cosine similarities
+    lambda_mask: float = 1.0  # centred preset: binary cross-entropy of the mask head (when masks are given)
 
 
 def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor, r: torch.Tensor,
-                 w: LossWeights) -> dict[str, torch.Tensor]:
+                 w: LossWeights, targets: tuple | None = None, masks: tuple | None = None,
+                 teacher_weight: float = 0.0) -> dict[str, torch.Tensor]:
     """Eq. 6 (+ optional shift-consistency term); returns the total and each part.
 
     The shift-consistency term is a cross-entropy over the R similarities cos(e(x^alpha), S_k e(x))
     with the true shift r as the class: it asks the encoder directly for what eq. 7 reads out.
+    ``targets`` (x, x^alpha) replaces the decoder's targets (eq. 6 on clean views when the inputs are
+    perturbed); ``masks`` (m, m^alpha), (b, 1, h, w) in [0, 1], trains the centred preset's mask head
+    (and, with ``teacher_weight`` > 0, is mixed into the polar grid's mask: the warm-up).
     """
-    x_rec, x_pred, z = model(x01, r)
-    mse_rec = F.mse_loss(x_rec, x01)
-    mse_rot = F.mse_loss(x_pred, x_rot01)
+    if masks is not None and isinstance(model.encoder, CentredPolarEncoder):
+        mm = torch.cat(masks, 0)
+        zz, logits, _, _ = model.encoder(model.normalise(torch.cat([x01, x_rot01], 0)), aux=True, teacher=mm,
+                                         teacher_weight=teacher_weight)
+        z, z_rot = zz.split(x01.shape[0], 0)
+        both = model.decoder(torch.cat([z, shift(z, r)], 0))
+        x_rec, x_pred = both.split(z.shape[0], 0)
+        tgt = F.adaptive_avg_pool2d(mm, logits.shape[-2:])
+        bce = F.binary_cross_entropy_with_logits(logits, tgt)
+    else:
+        x_rec, x_pred, z = model(x01, r)
+        z_rot, bce = None, None
+    t_rec, t_rot = targets if targets is not None else (x01, x_rot01)
+    mse_rec = F.mse_loss(x_rec, t_rec)
+    mse_rot = F.mse_loss(x_pred, t_rot)
     total = w.lambda_1 * mse_rec + w.lambda_2 * mse_rot
     out = {"mse_rec": mse_rec.detach(), "mse_rot": mse_rot.detach()}
+    if bce is not None:
+        total = total + w.lambda_mask * bce
+        out["mask_bce"] = bce.detach()
     if w.lambda_shift > 0:
-        z_rot = model.encode(x_rot01)
+        if z_rot is None:
+            z_rot = model.encode(x_rot01)
         logits = circular_similarity(z, z_rot) / w.temperature
         ce = F.cross_entropy(logits, r)
         total = total + w.lambda_shift * ce

@@ -22,38 +22,18 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from sensor_msgs.msg import CompressedImage, Image
+from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
 from .angles import fold_half_pi, wrap_pi
 from .errors import CirclatError
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
+from .imaging import crop_mask, crop_roi
+from .node_params import PARAMS, RUNTIME, Param, help_text
 from .pairing import StampPairer
+from .resources import default_model_path, shipped_file  # noqa: F401  (re-exported)
 
-RUNTIME = ("slop", "confidence_threshold", "angle_offset", "axis_sign", "object_id", "ambiguity_margin")
-
-
-def shipped_file(*parts: str) -> Path:
-    """A file shipped with the package: the source tree's copy, else the installed share/ros2_circlat/
-    one (pip or colcon install), else the ament index."""
-    here = Path(__file__).resolve().parent
-    cands = [here.parent.joinpath(*parts), Path(sys.prefix, "share", "ros2_circlat", *parts)]
-    cands += [p.joinpath("share", "ros2_circlat", *parts) for p in here.parents]
-    for cand in cands:
-        if cand.exists():
-            return cand
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory("ros2_circlat"), *parts)
-    except Exception:
-        return cands[0]
-
-
-def default_model_path() -> str:
-    """The shipped overhead-camera model."""
-    return str(shipped_file("models", "circlat_n5.pt"))
 
 
 def _axis_quaternion(axis: str, angle: float):
@@ -68,30 +48,8 @@ def _stamp_ns(header) -> int:
 class CirclatNode(Node):
     def __init__(self, **kwargs):
         super().__init__("circlat_node", **kwargs)
-        d = self._declare
-        d("model_path", default_model_path(), "trained checkpoint (.pt); carries R, input size and normalisation")
-        d("device", "cpu", "cpu or cuda (falls back to cpu with a warning)")
-        d("threads", 0, "torch CPU threads (0 = torch default)", IntegerRange(from_value=0, to_value=256, step=1))
-        d("mode", "pair", "pair | reference | library")
-        d("reference_topic", "/circlat/reference/image_raw", "reference image topic")
-        d("current_topic", "/circlat/current/image_raw", "current image topic")
-        d("transport", "raw", "raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage)")
-        d("reliable", False, "subscribe reliable instead of SensorData (best effort)")
-        d("qos_depth", 5, "subscription queue depth", IntegerRange(from_value=1, to_value=1000, step=1))
-        d("queue_size", 10, "pairing queue per topic", IntegerRange(from_value=1, to_value=1000, step=1))
-        d("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)",
-          FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0))
-        d("confidence_threshold", -1.0, "estimates with a lower peak cosine similarity are not published",
-          FloatingPointRange(from_value=-1.0, to_value=1.0, step=0.0))
-        d("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
-          FloatingPointRange(from_value=0.0, to_value=2.0, step=0.0))
-        d("angle_offset", 0.0, "radians added to every yaw", FloatingPointRange(from_value=-math.pi, to_value=math.pi, step=0.0))
-        d("axis_sign", 1, "+1 or -1: direction of positive yaw", IntegerRange(from_value=-1, to_value=1, step=2))
-        d("axis", "z", "rotation axis of the published quaternions: x, y or z")
-        d("library_path", "", "library mode: object library (.npz) from `circlat library build`")
-        d("object_id", "", "library mode: which library object the current image shows")
-        d("diagnostics_period", 1.0, "seconds between /diagnostics messages",
-          FloatingPointRange(from_value=0.05, to_value=60.0, step=0.0))
+        for prm in PARAMS:
+            self._declare(prm)
         p = {n: self.get_parameter(n).value for n in self._names}
         if not p["model_path"]:
             p["model_path"] = default_model_path()
@@ -100,9 +58,12 @@ class CirclatNode(Node):
             raise CirclatError(f"parameter mode={p['mode']!r}: use pair, reference or library.")
         if p["axis"] not in ("x", "y", "z"):
             raise CirclatError(f"parameter axis={p['axis']!r}: use x, y or z.")
-        if p["transport"] not in ("raw", "compressed"):
-            raise CirclatError(f"parameter transport={p['transport']!r}: use raw or compressed.")
+        for prm in PARAMS:
+            if prm.choices and p[prm.name] not in prm.choices:
+                raise CirclatError(f"parameter {prm.name}={p[prm.name]!r}: use one of {', '.join(prm.choices)}.")
 
+        if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
+            raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
         import torch
         from .checkpoint import Estimator
 
@@ -131,7 +92,11 @@ class CirclatNode(Node):
         self.capture_next = False
         self._reference_pending = None
         self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
-                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "estimator_errors": 0}
+                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "estimator_errors": 0,
+                         "crop_missing": 0, "crop_errors": 0}
+        self.rois = {"reference": None, "current": None}  # crop roi: the latest (x, y, w, h) per side
+        # crop mask: each side pairs its image with its mask by stamp before the two sides pair
+        self.mask_pairers = {side: StampPairer(p["slop"], p["queue_size"]) for side in ("reference", "current")}
         self.arrivals = {"reference": deque(maxlen=200), "current": deque(maxlen=200)}
         self.latency_ms = deque(maxlen=500)
 
@@ -149,6 +114,17 @@ class CirclatNode(Node):
             self.sub_ref = self.create_subscription(msg_type, p["reference_topic"] + suffix,
                                                     lambda m: self._on_image("reference", m), qos,
                                                     qos_overriding_options=overrides)
+        sides = {"current": p["current_topic"]} if p["mode"] == "library" else \
+            {"reference": p["reference_topic"], "current": p["current_topic"]}
+        self.crop_subs = []
+        for side, topic in sides.items():
+            if p["crop"] == "roi":
+                self.crop_subs.append(self.create_subscription(
+                    RegionOfInterest, topic + "/roi", lambda m, s=side: self._on_roi(s, m), qos))
+            elif p["crop"] == "mask":
+                self.crop_subs.append(self.create_subscription(
+                    Image, topic + "/mask", lambda m, s=side: self._on_mask(s, m), qos,
+                    qos_overriding_options=overrides))
         out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_rot = self.create_publisher(QuaternionStamped, "/circlat/rotation", out_qos)
         self.pub_grasp_q = self.create_publisher(QuaternionStamped, "/circlat/grasp", out_qos)
@@ -165,16 +141,19 @@ class CirclatNode(Node):
         self.worker.start()
 
     # ------------------------------------------------------------------ parameters
-    def _declare(self, name, default, description, rng=None):
+    def _declare(self, prm: Param):
+        """Declare one row of :data:`node_params.PARAMS` with its description and range."""
         self._names = getattr(self, "_names", [])
-        self._names.append(name)
+        self._names.append(prm.name)
         # start-up-only parameters are refused in the set-parameters callback with a reason
-        desc = ParameterDescriptor(description=description)
-        if isinstance(rng, FloatingPointRange):
-            desc.floating_point_range = [rng]
-        elif isinstance(rng, IntegerRange):
-            desc.integer_range = [rng]
-        self.declare_parameter(name, default, desc)
+        desc = ParameterDescriptor(description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""))
+        if prm.range and isinstance(prm.default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(prm.range[0]), to_value=float(prm.range[1]),
+                                                            step=0.0)]
+        elif prm.range and isinstance(prm.default, int) and not isinstance(prm.default, bool):
+            step = 2 if prm.name == "axis_sign" else 1
+            desc.integer_range = [IntegerRange(from_value=int(prm.range[0]), to_value=int(prm.range[1]), step=step)]
+        self.declare_parameter(prm.name, prm.default, desc)
 
     def _on_set_parameters(self, params):
         for prm in params:
@@ -201,6 +180,8 @@ class CirclatNode(Node):
                     self.p[prm.name] = prm.value
                     if prm.name == "slop":
                         self.pairer.set_slop(prm.value)
+                        for mp in self.mask_pairers.values():
+                            mp.set_slop(prm.value)
                     if prm.name == "ambiguity_margin":
                         self.estimator.ambiguity_margin = prm.value
         return SetParametersResult(successful=True)
@@ -217,14 +198,68 @@ class CirclatNode(Node):
                 self.counters[f"errors_{e.kind}"] += 1
             self.get_logger().warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
             return
-        stamp = _stamp_ns(msg.header)
+        crop = self.p["crop"]
+        if crop == "mask":
+            with self.lock:
+                got = self.mask_pairers[side].add("reference", _stamp_ns(msg.header), (msg.header, img))
+            if got is not None:
+                self._offer_masked(side, got[1], got[2], t_rx)
+            return
+        if crop == "roi":
+            roi = self.rois[side]
+            if roi is None:
+                with self.lock:
+                    self.counters["crop_missing"] += 1  # no ROI yet on this side: the whole frame is used
+            else:
+                try:
+                    img = crop_roi(img, *roi, scale=self.p["crop_scale"])
+                except CirclatError as e:
+                    with self.lock:
+                        self.counters["crop_errors"] += 1
+                    self.get_logger().warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
+                    return
+        self._offer(side, msg.header, img, t_rx)
+
+    def _on_roi(self, side: str, msg):
+        self.rois[side] = (int(msg.x_offset), int(msg.y_offset), int(msg.width), int(msg.height))
+
+    def _on_mask(self, side: str, msg):
+        t_rx = time.monotonic()
+        try:
+            mask = decode_image(msg)
+        except ImageDecodeError as e:
+            with self.lock:
+                self.counters["crop_errors"] += 1
+            self.get_logger().warning(f"dropping a malformed {side} mask: {e}", throttle_duration_sec=5.0)
+            return
+        with self.lock:
+            got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), mask)
+        if got is not None:
+            self._offer_masked(side, got[1], got[2], t_rx)
+
+    def _offer_masked(self, side: str, header_img, mask, t_rx):
+        header, img = header_img
+        try:
+            img = crop_mask(img, mask, self.p["crop_scale"])
+        except CirclatError as e:
+            with self.lock:
+                self.counters["crop_errors"] += 1
+            self.get_logger().warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
+            return
+        self._offer(side, header, img, t_rx)
+
+    def _offer(self, side: str, header, img, t_rx):
+        """One decoded (and cropped) image into pairing; the newest complete job waits for the worker."""
+        stamp = _stamp_ns(header)
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
-                pair = self.pairer.add(side, stamp, img)
+                pair = self.pairer.add(side, stamp, (header, img))
                 if pair is None:
                     return
-                job = ("pair", msg.header, pair[1], pair[2], t_rx)
+                (_, ref_img), (cur_header, cur_img) = pair[1], pair[2]
+                # outputs carry the current image's header, whichever image completed the pair
+                job = ("pair", cur_header, ref_img, cur_img, t_rx)
             elif side == "reference":
                 self._reference_pending = img  # encoded by the worker before its next estimate
                 return
@@ -233,7 +268,7 @@ class CirclatNode(Node):
                     self.capture_next = False
                     self._reference_pending = img
                     return
-                job = (mode, msg.header, None, img, t_rx)
+                job = (mode, header, None, img, t_rx)
             if self.latest is not None:
                 self.counters["pairs_dropped"] += 1
             self.latest = job
@@ -349,7 +384,16 @@ class CirclatNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else args)
+    user = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in user or "--help" in user:
+        sys.stdout.write(help_text())
+        return 0
+    if user:
+        print(f"circlat_node: error: unknown arguments {' '.join(user)!r}; node options go after --ros-args "
+              f"(e.g. --ros-args -p mode:=reference); see circlat_node --help.", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
     node = None
     try:
         node = CirclatNode()

@@ -40,6 +40,15 @@ class TrainConfig:
     steps: int = 2000
     max_minutes: float | None = None  # stop early (and checkpoint) after this wall time
     augment: dict = field(default_factory=lambda: {"translate": 0.0, "jitter": 0.0})
+    # Independent per-image perturbations (data/perturb.py Perturbation fields, or "train" for its
+    # TRAIN preset); empty = the paper's pairs of clean pose-set images.
+    perturb: dict | str = field(default_factory=dict)
+    # Randomised pairs: canvas pad factor, extra in-plane rotations, pose direction (+1/-1/"auto")
+    sources: dict = field(default_factory=lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"})
+    val_objects: int = 0  # training objects held out for validation (0: validate on the test objects)
+    # centred preset warm-up: true masks place the polar grid for the first `teacher[0]` share of the
+    # steps, then fade out linearly until `teacher[1]` (the mask head learns meanwhile)
+    teacher: tuple = (0.0, 0.0)
     device: str = "cpu"
     threads: int | None = None
     seed: int = 0
@@ -119,6 +128,60 @@ def detect_polar_sign(mc: ModelConfig, ps: PoseSet, train_idx: np.ndarray, seed:
     return 1 if scores[1] <= scores[-1] else -1
 
 
+def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
+    """Which way the pose index turns on the display (+1 counter-clockwise), from the classical
+    polar correlation (no training) on clean pairs a tenth of a turn apart."""
+    from .bench.baselines import polar_phase_correlation
+
+    q = max(1, ps.n_poses // 10)
+    votes = [np.sign(polar_phase_correlation(ps.images[o, p], ps.images[o, (p + q) % ps.n_poses], resolve_flip=False))
+             for o in objects[:6] for p in range(0, ps.n_poses, max(1, ps.n_poses // 4))]
+    return 1 if np.sum(votes) >= 0 else -1
+
+
+def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print):
+    """RandomisedPairs over the training objects, and a fixed validation batch (robot level,
+    training textures) over the validation objects."""
+    from .data.perturb import ROBOT, TRAIN, Perturbation, RandomisedPairs
+    from .data.textures import make_sources, texture_bank
+
+    pert = TRAIN if cfg.perturb == "train" else Perturbation.from_dict(cfg.perturb)
+    src = {"pad": 1.6, "inplane": True, "pose_sign": "auto", **cfg.sources}
+    unknown = sorted(set(src) - {"pad", "inplane", "pose_sign"})
+    if unknown:
+        raise CirclatError(f"sources has unknown keys {unknown}; known keys: ['inplane', 'pad', 'pose_sign'].")
+    sign = src["pose_sign"]
+    if sign == "auto":
+        sign = detect_pose_sign(ps, train_idx) if ps.n_poses > 1 else 1
+        log(f"randomised pairs: pose index turns {'counter-' if sign > 0 else ''}clockwise on the display")
+
+    def sources(objs):  # uint8 canvases: 60 objects x 120 poses stay under 1 GB
+        imgs = ps.images[objs].reshape(-1, *ps.images.shape[2:])
+        si, sm = make_sources(imgs, pad=float(src["pad"]))
+        si, sm = (si * 255).round().to(torch.uint8), (sm * 255).round().to(torch.uint8)
+        return si.view(len(objs), ps.n_poses, *si.shape[1:]), sm.view(len(objs), ps.n_poses, *sm.shape[1:])
+
+    ti, tm = sources(train_idx)
+    bank = texture_bank("train", size=256, seed=seed)
+    train_pairs = RandomisedPairs(ti, tm, mc.R, mc.image_size, pert, bank, seed, int(sign), bool(src["inplane"]),
+                                  cfg.every_rot)
+    vi, vm = sources(val_idx)
+    val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
+    x, y, r, _, _ = val.sample(256)
+    return train_pairs, (x, y, r)
+
+
+@torch.no_grad()
+def randomised_eval(model: ForwardNetwork, val) -> dict:
+    from .angles import angle_error_summary, shift_to_angle
+    from .inverse import inverse_estimate
+
+    x, y, r = val
+    dev = next(model.parameters()).device
+    res = inverse_estimate(model.encode(x.to(dev)).cpu(), model.encode(y.to(dev)).cpu())
+    return angle_error_summary(shift_to_angle(r.numpy(), model.cfg.R), res.yaw)
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
     """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history."""
     from .evaluate import quick_inverse_eval
@@ -134,6 +197,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     mc = build_model_config(cfg, ps)
     ps = ps.resized(mc.image_size, mc.channels)
     train_idx, test_idx = ps.split(cfg.fold)
+    val_idx = test_idx
+    if cfg.val_objects:
+        train_idx, val_idx = train_idx[:-cfg.val_objects], train_idx[-cfg.val_objects:]
     weights = LossWeights(**cfg.loss)
     if mc.preset == "polar" and "polar_sign" not in cfg.model and not resume:
         mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
@@ -153,11 +219,15 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         elapsed0 = float(ck["meta"].get("train_seconds", 0.0))
         log(f"resumed {out} at step {step}")
     sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step)
+    randomised = val_pairs = None
+    if cfg.perturb:
+        randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log)
     gen = torch.Generator().manual_seed(cfg.seed + step)
     label = cfg.label or (ps.meta.get("camera") or (f"Iter {cfg.fold + 1}" if len(ps.folds) > 1 else ps.name))
     meta = {"dataset": ps.name, "data": str(cfg.data), "fold": cfg.fold, "label": label,
             "camera": ps.meta.get("camera"), "train_objects": [ps.objects[i] for i in train_idx],
             "test_objects": [ps.objects[i] for i in test_idx], "poses": ps.n_poses,
+            "val_objects": [ps.objects[i] for i in val_idx],
             "parameters": parameter_count(model)}
     tcfg = asdict(cfg)
 
@@ -182,10 +252,21 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     while step < cfg.steps:
         for g in opt.param_groups:
             g["lr"] = lr_at(step)
-        xa, xb, r = sampler.sample(cfg.batch_size)
-        x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
-        x, y = augment_pair(x, y, cfg.augment, gen)
-        parts = forward_loss(model, x, y, torch.from_numpy(r).to(device), weights)
+        if randomised is not None:
+            x, y, rr, masks, clean = randomised.sample(cfg.batch_size)
+            mv = lambda t: tuple(v.to(device) for v in t)  # noqa: E731
+            t0s, t1s = (float(v) for v in cfg.teacher)
+            frac = step / cfg.steps
+            if cfg.max_minutes:
+                frac = max(frac, (elapsed0 + time.perf_counter() - t0) / 60 / cfg.max_minutes)
+            tw = 1.0 if frac < t0s else max(0.0, (t1s - frac) / max(1e-9, t1s - t0s))
+            parts = forward_loss(model, x.to(device), y.to(device), rr.to(device), weights, targets=mv(clean),
+                                 masks=mv(masks), teacher_weight=tw)
+        else:
+            xa, xb, r = sampler.sample(cfg.batch_size)
+            x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
+            x, y = augment_pair(x, y, cfg.augment, gen)
+            parts = forward_loss(model, x, y, torch.from_numpy(r).to(device), weights)
         opt.zero_grad(set_to_none=True)
         parts["loss"].backward()
         opt.step()
@@ -199,7 +280,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         timed_out = cfg.max_minutes is not None and (time.perf_counter() - t0) / 60 >= cfg.max_minutes
         if step % cfg.eval_every == 0 or done or timed_out:
             model.eval()
-            val = quick_inverse_eval(model, ps, test_idx, cfg.every_rot)
+            val = (randomised_eval(model, val_pairs) if val_pairs is not None
+                   else quick_inverse_eval(model, ps, val_idx, cfg.every_rot))
             model.train()
             history.append({"step": step, "time": round(elapsed0 + time.perf_counter() - t0, 2),
                             **{k: round(v, 6) for k, v in running.items()},

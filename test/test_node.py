@@ -16,7 +16,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from rosharness import Harness, image_msg  # noqa: E402
 from ros2_circlat.angles import wrap_pi  # noqa: E402
-from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+from ros2_circlat.checkpoint import Estimator, load_checkpoint  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
 
@@ -108,8 +108,10 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
         cur.publish(image_msg(ims[s], 10 + k))
         time.sleep(0.15)
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 3)
-    est = np.degrees([m.data for m in h.received["/circlat/yaw"]])
-    assert np.all(np.abs(wrap_pi(np.radians(est - [30, 90, 180]))) < math.radians(20)), est
+    est = np.array([m.data for m in h.received["/circlat/yaw"]])
+    # the node publishes exactly what the estimator computes offline against the one reference
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[3], ims[9], ims[18]]).yaw
+    assert np.allclose(wrap_pi(est - expected), 0, atol=1e-5), (np.degrees(est), np.degrees(expected))
     cli = h.peer.create_client(Trigger, "/circlat_node/capture_reference")
     assert cli.wait_for_service(timeout_sec=5.0)
     fut = cli.call_async(Trigger.Request())
@@ -119,7 +121,8 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     cur.publish(image_msg(ims[18], 101))  # 90 degrees from the new reference
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 4)
     assert len(h.received["/circlat/yaw"]) == 4
-    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][-1].data - math.pi / 2))) < 20
+    expected = Estimator(tiny_checkpoint).estimate([ims[9]], [ims[18]]).yaw[0]  # against the new reference
+    assert abs(wrap_pi(h.received["/circlat/yaw"][-1].data - expected)) < 1e-5
 
 
 def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
@@ -215,7 +218,9 @@ def test_library_mode(harness_factory, tiny_checkpoint, procedural_set, tmp_path
     h.wait_matched([cur])
     cur.publish(image_msg(procedural_set.images[o, 9], 42))  # 90 degrees from the stored default pose
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][0].data - math.pi / 2))) < 20
+    # the node publishes exactly what the estimator computes offline against the stored default pose
+    expected = Estimator(tiny_checkpoint).estimate([procedural_set.images[o, 0]], [procedural_set.images[o, 9]]).yaw[0]
+    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
     bad = h.node.set_parameters([Parameter("object_id", value="no_such_object")])[0]
     assert not bad.successful and "not in the library" in bad.reason
 

@@ -132,3 +132,46 @@ def train_siamese(ps, train_idx, minutes: float, every_rot: int = 1, batch: int 
 def check_rotation(img: np.ndarray, deg: float) -> np.ndarray:
     """An exact in-plane rotation about the image centre (what the baseline tests use)."""
     return rotate_about_centre(img, deg)
+
+
+def _hann2(h: int, w: int) -> np.ndarray:
+    return np.outer(np.hanning(h), np.hanning(w)).astype(np.float32)
+
+
+def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360) -> float:
+    """Fourier-Mellin rotation estimate (radians, counter-clockwise positive), no training.
+
+    The FFT magnitude ignores translation; on a log-polar grid about the zero frequency a rotation
+    is a shift along the angle axis and a scale change a shift along log-radius, so one 2-D phase
+    correlation of the two log-polar magnitude spectra gives both. The magnitude of a real image's
+    spectrum is symmetric (period pi): the 180-degree case is resolved in the image domain by
+    undoing each candidate rotation and scale and phase-correlating the translation; the candidate
+    with the stronger translation peak wins.
+    """
+    g1, g2 = _grey(ref), _grey(cur)
+    h, w = g1.shape
+    win = _hann2(h, w)
+    ys, xs = np.mgrid[0:h, 0:w]
+    r2 = ((ys - h / 2) / h) ** 2 + ((xs - w / 2) / w) ** 2
+    hp = (1.0 - np.cos(np.pi * np.clip(np.sqrt(r2) * 2, 0, 1))).astype(np.float32)  # high-pass emphasis
+
+    def logpolar(g):
+        mag = np.abs(np.fft.fftshift(np.fft.fft2((g - g.mean()) * win))).astype(np.float32) * hp
+        lp = cv2.warpPolar(np.log1p(mag), (w // 2, bins), (w / 2, h / 2), min(h, w) / 2,
+                           cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
+        lp = lp - lp.mean(axis=0, keepdims=True)  # the radial profile is the same at every angle
+        return lp * np.hanning(lp.shape[1])[None, :].astype(np.float32)  # periodic in angle, not in radius
+
+    lp1, lp2 = logpolar(g1), logpolar(g2)
+    (dx, dy), _ = cv2.phaseCorrelate(lp1.astype(np.float64), lp2.astype(np.float64))
+    a = -2 * math.pi * dy / bins  # warpPolar rows turn clockwise on the display
+    scale = math.exp(dx * math.log(min(h, w) / 2) / (w // 2))  # spectrum scales by 1/s
+    s_img = 1.0 / scale
+    best, best_a = -np.inf, a
+    for cand in (a, a + math.pi):
+        M = cv2.getRotationMatrix2D((w / 2, h / 2), math.degrees(cand), s_img)
+        rot = cv2.warpAffine(g1, M, (w, h))
+        _, resp = cv2.phaseCorrelate((rot * win).astype(np.float64), (g2 * win).astype(np.float64))
+        if resp > best:
+            best, best_a = resp, cand
+    return float(wrap_pi(best_a))

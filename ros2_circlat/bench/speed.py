@@ -141,7 +141,7 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
 
 
 def main_speed(a) -> None:
-    from ..node import default_model_path
+    from ..resources import default_model_path
 
     ck = a.checkpoint or default_model_path()
     if a.threads:

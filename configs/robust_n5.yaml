@@ -1,0 +1,25 @@
+# The default model: object-centred polar encoder, trained with every image perturbed on its own.
+# Data:  circlat data synth-scans runs/scans80 --objects 80 --cameras 5 --poses 120 --seed 0
+#        circlat data apc-proc runs/scans80 runs/apc80 --camera N5 --n-test 20
+# Train: circlat train --config configs/robust_n5.yaml      (45 min on 2 CPU cores)
+data: runs/apc80/N5
+fold: 0
+label: N5-robust
+val_objects: 5        # held out of the 60 training objects; the 20 test objects are never seen
+model: {preset: centred, R: 120, image_size: 64, width: 16, hidden: 256, mask_width: 16, polar_extent: 2.0}
+loss: {lambda_1: 0.5, lambda_2: 0.5, lambda_shift: 1.0, temperature: 0.1, lambda_mask: 1.0}
+perturb: train        # data/perturb.py TRAIN: offset 15 %, scale 25 %, light, white balance, noise, blur,
+                      # training textures / flat colours, 2 distractors, occlusion up to 20 %, grey 30 %
+sources: {pad: 1.6, inplane: true, pose_sign: auto}
+every_rot: 1
+teacher: [0.3, 0.55]  # true masks place the polar grid for the first 30 % of training, fading out by 55 %
+batch_size: 48
+lr: 0.002
+lr_schedule: cosine
+steps: 2600
+max_minutes: 45       # the cosine schedule anneals by steps or time, whichever runs out first
+seed: 0
+threads: 2
+out: runs/robust_n5/model.pt
+ckpt_every: 200
+eval_every: 200

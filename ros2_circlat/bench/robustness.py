@@ -1,0 +1,327 @@
+"""``circlat bench robustness``: accuracy when each image of a pair is perturbed on its own.
+
+Data the project has: real COIL-20 objects turned in-plane by continuous angles (never trained
+on), and the synthetic N5 test objects at their own turntable poses. Every perturbation family of
+:func:`..data.perturb.sweep_families` is swept in magnitude; every method sees the same pairs:
+
+- circular-latent checkpoints (the default model, any ``--model LABEL=PATH``), scored with eq. 7
+  as written (integer argmax of the plain cosine) and, in their own columns, with the sub-bin
+  readout (mean-centred latents, parabolic peak) that the node publishes;
+- the same architecture untrained (random weights): what the design gives without learning;
+- polar phase correlation about the object's centroid, Fourier-Mellin, principal axis (moments).
+
+Writes a Markdown table, JSON, sensitivity curves (E_pi against magnitude, one line per method) and
+the confidence ROC of the default model on the robot level (AUROC for "within 10 degrees", error of
+the kept pairs at 90 % and 50 % coverage).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..angles import angle_error_summary, shift_to_angle, wrap_pi
+from ..checkpoint import fit_image, load_checkpoint, to_tensor
+from ..data.perturb import render, sweep_families, to_uint8
+from ..data.textures import make_sources, texture_bank
+from ..errors import CirclatError
+from ..inverse import estimate_from_similarity
+from ..model import ForwardNetwork, circular_similarity
+from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
+
+FRAME = 128  # rendered frame side in pixels (what a camera crop would hand the node)
+
+
+@dataclass
+class PairSet:
+    """uint8 pairs (n, S, S, c) and the true rotation from reference to current (radians)."""
+
+    ref: np.ndarray
+    cur: np.ndarray
+    alpha: np.ndarray
+
+
+def coil_sources(src: str, views: tuple = (0, 18, 36, 54)) -> tuple[torch.Tensor, torch.Tensor]:
+    """Real COIL-20 objects (``objK__i.png``), several turntable views each as in-plane sources,
+    padded 2x as COIL-proc does: (n, 3, 256, 256) premultiplied and masks."""
+    src = Path(src)
+    ims = []
+    for k in range(1, 101):
+        for v in views:
+            f = src / f"obj{k}__{v}.png"
+            if f.is_file():
+                g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+                ims.append(np.repeat(g[:, :, None], 3, 2))
+    if not ims:
+        raise CirclatError(f"{src} holds no COIL images objK__i.png.")
+    size = max(max(i.shape[:2]) for i in ims)
+    ims = [cv2.resize(i, (size, size)) for i in ims]
+    return make_sources(np.stack(ims), pad=2.0)
+
+
+def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) -> PairSet:
+    """In-plane pairs at continuous angles: base angle U(0, 2 pi), relative angle U(-pi, pi)."""
+    si, sm = sources
+    g = torch.Generator().manual_seed(seed)
+    j = torch.randint(len(si), (n,), generator=g)
+    t = torch.rand(n, generator=g) * 2 * math.pi
+    alpha = (torch.rand(n, generator=g) * 2 - 1) * math.pi
+    a = render(si[j], sm[j], t, p, 2 * size, g, backgrounds, (si, sm))
+    b = render(si[j], sm[j], t + alpha, p, 2 * size, g, backgrounds, (si, sm))
+    pool = torch.nn.functional.avg_pool2d
+    return PairSet(to_uint8(pool(a.images, 2), p.jpeg), to_uint8(pool(b.images, 2), p.jpeg), alpha.double().numpy())
+
+
+def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int = 1, size: int = FRAME) -> PairSet:
+    """Turntable pairs of the given objects' own poses (pose p -> p + q), a shared continuous
+    in-plane base angle, every image perturbed on its own."""
+    g = torch.Generator().manual_seed(seed)
+    P = ps.n_poses
+    o = objects[torch.randint(len(objects), (n,), generator=g).numpy()]
+    p1 = torch.randint(P, (n,), generator=g).numpy()
+    q = torch.randint(P, (n,), generator=g).numpy()
+    t = torch.rand(n, generator=g) * 2 * math.pi
+    ia, ma = make_sources(ps.images[o, p1], pad=1.6)
+    ib, mb = make_sources(ps.images[o, (p1 + q) % P], pad=1.6)
+    a = render(ia, ma, t, p, 2 * size, g, backgrounds, (ia, ma))
+    b = render(ib, mb, t, p, 2 * size, g, backgrounds, (ia, ma))
+    pool = torch.nn.functional.avg_pool2d
+    alpha = wrap_pi(pose_sign * shift_to_angle(q, P))
+    return PairSet(to_uint8(pool(a.images, 2), p.jpeg), to_uint8(pool(b.images, 2), p.jpeg), alpha)
+
+
+# --------------------------------------------------------------------------- methods
+class LatentMethod:
+    """A circular-latent encoder: eq. 7 as written and the sub-bin readout, plus the peak confidence."""
+
+    def __init__(self, model: ForwardNetwork):
+        self.model = model.eval()
+        self.cfg = model.cfg
+
+    @torch.inference_mode()
+    def encode(self, imgs: np.ndarray, batch: int = 256) -> torch.Tensor:
+        out = []
+        for i in range(0, len(imgs), batch):
+            x = np.stack([fit_image(im, self.cfg) for im in imgs[i:i + batch]])
+            out.append(self.model.encode(to_tensor(x)))
+        return torch.cat(out)
+
+    def __call__(self, pairs: PairSet) -> dict:
+        zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
+        R = self.cfg.R
+        plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
+        eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
+        res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64))
+        return {"eq7": eq7, "subbin": res.yaw, "confidence": res.peak}
+
+
+def classical(fn):
+    def run(pairs: PairSet) -> dict:
+        return {"eq7": np.array([fn(a, b) for a, b in zip(pairs.ref, pairs.cur)])}
+    return run
+
+
+def untrained_like(model: ForwardNetwork, seed: int = 0) -> ForwardNetwork:
+    torch.manual_seed(seed)
+    return ForwardNetwork(model.cfg).eval()
+
+
+# --------------------------------------------------------------------------- scoring
+def auroc(score: np.ndarray, positive: np.ndarray) -> float:
+    """Area under the ROC curve (Mann-Whitney U with ties counted half)."""
+    pos, neg = score[positive], score[~positive]
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
+    ranks = np.empty(len(order))
+    allv = np.concatenate([pos, neg])[order]
+    r = np.arange(1, len(order) + 1, dtype=np.float64)
+    # average ranks over ties
+    _, inv, counts = np.unique(allv, return_inverse=True, return_counts=True)
+    sums = np.bincount(inv, weights=r)
+    ranks[order] = (sums / counts)[inv]
+    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
+    k = max(1, int(round(keep * len(conf))))
+    idx = np.argsort(-conf)[:k]
+    return angle_error_summary(alpha[idx], yaw[idx])
+
+
+def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, seed: int = 0,
+                   families: list[str] | None = None, control: bool = True, out: str | None = None,
+                   progress: bool = True, log=print) -> dict:
+    """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
+    the first is the default model (its untrained control and confidence are reported)."""
+    fams = sweep_families()
+    if families:
+        unknown = sorted(set(families) - set(fams))
+        if unknown:
+            raise CirclatError(f"unknown perturbation families {unknown}; known: {sorted(fams)}.")
+        fams = {k: v for k, v in fams.items() if k in families or k == "clean"}
+    methods: dict = {}
+    for i, (label, path) in enumerate(models.items()):
+        model, _ = load_checkpoint(path)
+        methods[label] = LatentMethod(model)
+        if i == 0 and control:
+            methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed))
+    methods["polar correlation"] = classical(polar_phase_correlation)
+    methods["Fourier-Mellin"] = classical(fourier_mellin)
+    methods["moments"] = classical(moments_angle)
+    bank = texture_bank("test")
+    results: dict = {"n_pairs": n_pairs, "seed": seed, "frame_px": FRAME, "models": dict(models), "datasets": {}}
+    first = next(iter(models), None)
+    for dname, dpath in datasets.items():
+        if dname == "coil20":
+            srcs = coil_sources(dpath)
+            make = lambda p, s: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
+        else:
+            from ..data.poseset import load_poseset
+            from ..train import detect_pose_sign
+
+            ps = load_poseset(dpath)
+            _, test_idx = ps.split(0)
+            sign = detect_pose_sign(ps, test_idx)
+            make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(ps, t, p, n_pairs, s, bank, sg)  # noqa: E731
+        rows = []
+        levels = [(f, lab, p) for f, lv in fams.items() for lab, p in lv]
+        bar = tqdm(levels, desc=f"robustness {dname}", disable=not progress, dynamic_ncols=True)
+        for li, (fam, lab, p) in enumerate(bar):
+            pairs = make(p, seed + 1000 * li)
+            row = {"family": fam, "level": lab, "perturbation": p.to_dict(), "methods": {}}
+            for mname, fn in methods.items():
+                t0 = time.perf_counter()
+                est = fn(pairs)
+                ms = (time.perf_counter() - t0) * 1e3 / len(pairs.alpha)
+                entry = {"eq7": angle_error_summary(pairs.alpha, est["eq7"]), "ms_per_pair": ms}
+                if "subbin" in est:
+                    entry["subbin"] = angle_error_summary(pairs.alpha, est["subbin"])
+                if mname == first and "confidence" in est:
+                    ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
+                    entry["confidence"] = {"auroc_within_10": auroc(est["confidence"], ok),
+                                           "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
+                                           "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5)}
+                    if fam == "robot":
+                        row["_roc"] = (est["confidence"], ok)
+                row["methods"][mname] = entry
+            rows.append(row)
+        results["datasets"][dname] = rows
+    if out:
+        write_outputs(results, Path(out))
+    return results
+
+
+def _cell(e: dict, key: str = "eq7") -> str:
+    s = e.get(key)
+    return "-" if s is None else f"{s['E_2pi']:.4f} / {s['E_pi']:.4f}"
+
+
+def markdown(results: dict) -> str:
+    lines = []
+    for dname, rows in results["datasets"].items():
+        names = list(rows[0]["methods"])
+        heads = []
+        for m in names:
+            heads.append(f"{m} eq. 7")
+            if "subbin" in rows[0]["methods"][m]:
+                heads.append(f"{m} sub-bin")
+        lines += [f"### {dname}: E_2pi / E_pi, {results['n_pairs']} pairs per level, seed {results['seed']}", "",
+                  "| family | level | " + " | ".join(heads) + " |", "|---|---|" + "---|" * len(heads)]
+        for r in rows:
+            cells = []
+            for m in names:
+                cells.append(_cell(r["methods"][m]))
+                if "subbin" in r["methods"][m]:
+                    cells.append(_cell(r["methods"][m], "subbin"))
+            lines.append(f"| {r['family']} | {r['level']} | " + " | ".join(cells) + " |")
+        conf = [(r["family"], r["level"], e["confidence"]) for r in rows for e in r["methods"].values() if "confidence" in e]
+        if conf:
+            lines += ["", "Confidence (peak cosine) of the first model, sub-bin readout: AUROC for 'within 10 deg', "
+                      "E_pi of the kept pairs at 90 % / 50 % coverage", "",
+                      "| family | level | AUROC | E_pi keep 90 % | E_pi keep 50 % |", "|---|---|---|---|---|"]
+            for fam, lev, c in conf:
+                lines.append(f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['keep_90']['E_pi']:.4f} | "
+                             f"{c['keep_50']['E_pi']:.4f} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_outputs(results: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..atomic import atomic_file
+
+    out.mkdir(parents=True, exist_ok=True)
+    rocs = {}
+    for dname, rows in results["datasets"].items():
+        for r in rows:
+            if "_roc" in r:
+                rocs[dname] = r.pop("_roc")
+    with atomic_file(out / "robustness.json", "w") as f:
+        json.dump(results, f, indent=1)
+    with atomic_file(out / "robustness.md", "w") as f:
+        f.write(markdown(results))
+    for dname, rows in results["datasets"].items():
+        fams = [f for f in dict.fromkeys(r["family"] for r in rows) if f not in ("clean", "robot")]
+        names = list(rows[0]["methods"])
+        cols = 4
+        nrow = math.ceil(len(fams) / cols)
+        fig, axes = plt.subplots(nrow, cols, figsize=(4 * cols, 3.2 * nrow), squeeze=False)
+        clean = rows[0]
+        for ax, fam in zip(axes.ravel(), fams):
+            sel = [clean] + [r for r in rows if r["family"] == fam]
+            for m in names:
+                key = "subbin" if "subbin" in clean["methods"][m] else "eq7"
+                ax.plot(range(len(sel)), [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel], marker="o", label=m)
+            ax.set_xticks(range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7, ha="right")
+            ax.set_yscale("log")
+            ax.set_title(fam)
+            ax.set_ylabel("E_pi")
+        for ax in axes.ravel()[len(fams):]:
+            ax.axis("off")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle(f"{dname}: E_pi against perturbation magnitude (latent methods: sub-bin readout)")
+        fig.tight_layout()
+        fig.savefig(out / f"sensitivity_{dname}.png", dpi=90)
+        plt.close(fig)
+    if rocs:
+        fig, ax = plt.subplots(figsize=(4.5, 4))
+        for dname, (score, ok) in rocs.items():
+            order = np.argsort(-score)
+            tp = np.cumsum(ok[order]) / max(1, ok.sum())
+            fp = np.cumsum(~ok[order]) / max(1, (~ok).sum())
+            ax.plot(np.r_[0, fp], np.r_[0, tp], label=f"{dname} (AUROC {auroc(score, ok):.3f})")
+        ax.plot([0, 1], [0, 1], "k:", lw=0.8)
+        ax.set_xlabel("false positive rate")
+        ax.set_ylabel("true positive rate ('within 10 deg')")
+        ax.set_title("confidence ROC, robot level")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "confidence_roc.png", dpi=90)
+        plt.close(fig)
+
+
+def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str], n_pairs: int, seed: int,
+                    families: list[str] | None, out: str, progress: bool = True) -> dict:
+    datasets = {}
+    if coil:
+        datasets["coil20"] = coil
+    if poseset:
+        datasets["synth-n5"] = poseset
+    if not datasets:
+        raise CirclatError("give --coil and/or --poseset: the data to perturb.")
+    res = run_robustness(datasets, models, n_pairs, seed, families, out=out, progress=progress)
+    print(markdown(res))
+    print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")
+    return res

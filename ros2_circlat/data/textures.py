@@ -1,0 +1,116 @@
+"""Background textures and object sources for :mod:`.perturb`.
+
+Textures are real photographs that ``skimage.data`` ships (no download), split so that the bench
+never shows a model a background it was trained on:
+
+- ``TEST_TEXTURES`` (bench): brick, grass, gravel, coffee, rocket;
+- ``TRAIN_TEXTURES`` (training): the other shipped photographs, plus procedural textures
+  (random sinusoid gratings, blobs and noise in random colours).
+"""
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import torch
+
+from ..errors import CirclatError
+
+TEST_TEXTURES = ("brick", "grass", "gravel", "coffee", "rocket")
+TRAIN_TEXTURES = ("camera", "astronaut", "chelsea", "coins", "moon", "page", "text", "immunohistochemistry",
+                  "retina", "colorwheel", "cell", "clock", "hubble_deep_field", "checkerboard")
+
+
+def _load(name: str, size: int) -> np.ndarray:
+    import skimage.data
+
+    try:
+        im = np.asarray(getattr(skimage.data, name)())
+    except Exception as e:  # a name missing from this scikit-image version, or one that needs a download
+        raise CirclatError(f"texture {name!r} is not available from skimage.data ({type(e).__name__}).") from None
+    if im.dtype != np.uint8:
+        im = (255 * (im.astype(np.float64) - im.min()) / max(1e-9, float(np.ptp(im)))).astype(np.uint8)
+    if im.ndim == 2:
+        im = np.repeat(im[:, :, None], 3, 2)
+    im = im[:, :, :3]
+    s = min(im.shape[:2])
+    y0, x0 = (im.shape[0] - s) // 2, (im.shape[1] - s) // 2
+    return cv2.resize(np.ascontiguousarray(im[y0:y0 + s, x0:x0 + s]), (size, size), interpolation=cv2.INTER_AREA)
+
+
+def procedural_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
+    """(n, size, size, 3) uint8: gratings, blobs and noise at random scales and colours."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32) / size
+    out = np.empty((n, size, size, 3), np.uint8)
+    for i in range(n):
+        acc = np.zeros((size, size, 3), np.float32)
+        for _ in range(rng.integers(2, 6)):
+            kind = rng.integers(3)
+            col = rng.random(3).astype(np.float32)
+            if kind == 0:
+                f, a = rng.uniform(2, 30), rng.uniform(0, math.pi)
+                v = 0.5 + 0.5 * np.sin(2 * math.pi * f * (xx * math.cos(a) + yy * math.sin(a)) + rng.uniform(0, 6.3))
+            elif kind == 1:
+                g = rng.random((int(rng.integers(4, 32)),) * 2).astype(np.float32)
+                v = cv2.resize(g, (size, size), interpolation=cv2.INTER_CUBIC).clip(0, 1)
+            else:
+                v = cv2.GaussianBlur(rng.random((size, size)).astype(np.float32), (0, 0), rng.uniform(0.5, 3))
+                v = (v - v.min()) / max(1e-6, float(np.ptp(v)))
+            acc += v[:, :, None] * col[None, None]
+        acc = acc / max(1e-6, float(acc.max()))
+        out[i] = (255 * acc).astype(np.uint8)
+    return out
+
+
+def texture_bank(split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0) -> torch.Tensor:
+    """(n, 3, size, size) float [0, 1] texture bank of the ``train`` or ``test`` split."""
+    if split == "test":
+        ims = [_load(n, size) for n in TEST_TEXTURES]
+    elif split == "train":
+        ims = [_load(n, size) for n in TRAIN_TEXTURES] + list(procedural_textures(n_procedural, size, seed))
+    else:
+        raise CirclatError(f"texture split {split!r}; use 'train' or 'test'.")
+    return torch.from_numpy(np.stack(ims)).permute(0, 3, 1, 2).float() / 255.0
+
+
+def object_mask(img: np.ndarray, threshold: int = 12) -> np.ndarray:
+    """Mask of an object on an erased (black) background: threshold, close, fill holes. (h, w) uint8 0/1."""
+    g = img.max(axis=2) if img.ndim == 3 else img
+    m = (g > threshold).astype(np.uint8)
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    cnts, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros_like(m)
+    if cnts:
+        big = [c for c in cnts if cv2.contourArea(c) >= 0.002 * m.size] or [max(cnts, key=cv2.contourArea)]
+        cv2.drawContours(filled, big, -1, 1, thickness=-1)
+    return filled
+
+
+def make_sources(images: np.ndarray, pad: float = 1.0, size: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Object images on black (n, h, w, c) uint8 -> premultiplied sources (n, c, S, S) and masks (n, 1, S, S).
+
+    ``pad`` > 1 places each image on a black canvas ``pad`` times larger (so rotations and offsets
+    keep the object in frame); ``size`` resizes the canvas.
+    """
+    out_i, out_m = [], []
+    for im in images:
+        if im.ndim == 2:
+            im = im[:, :, None]
+        m = object_mask(im)
+        h, w = m.shape
+        H = int(round(max(h, w) * pad))
+        canvas = np.zeros((H, H, im.shape[2]), np.uint8)
+        mc = np.zeros((H, H), np.uint8)
+        y0, x0 = (H - h) // 2, (H - w) // 2
+        canvas[y0:y0 + h, x0:x0 + w] = im * m[:, :, None]
+        mc[y0:y0 + h, x0:x0 + w] = m
+        if size and size != H:
+            canvas = cv2.resize(canvas, (size, size), interpolation=cv2.INTER_AREA).reshape(size, size, -1)
+            mc = cv2.resize(mc.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA)
+        out_i.append(canvas)
+        out_m.append(mc.astype(np.float32))
+    imgs = torch.from_numpy(np.stack(out_i)).permute(0, 3, 1, 2).float() / 255.0
+    masks = torch.from_numpy(np.stack(out_m))[:, None].float()
+    return imgs * masks, masks

@@ -1,0 +1,52 @@
+"""Crops around the object for the node's ``crop`` modes (no ROS import).
+
+The default model finds the object anywhere in its frame, but it sees the frame at 64 px: on a
+wide camera image the object must first be cut out. A region of interest (x, y, w, h) or a mask
+gives the object's place; the crop is a square of ``scale`` times the object's longer side about
+its centre (the ROI's centre, or the mask's centroid), zero-padded where it leaves the image.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import CirclatError
+
+
+def crop_square(img: np.ndarray, cx: float, cy: float, side: float) -> np.ndarray:
+    """The square of ``side`` pixels centred on (cx, cy) (pixel-centre coordinates), zeros outside."""
+    s = max(1, int(round(side)))
+    x0 = int(round(cx - s / 2 + 0.5))
+    y0 = int(round(cy - s / 2 + 0.5))
+    h, w = img.shape[:2]
+    out = np.zeros((s, s) + img.shape[2:], img.dtype)
+    sx0, sy0 = max(0, x0), max(0, y0)
+    sx1, sy1 = min(w, x0 + s), min(h, y0 + s)
+    if sx1 > sx0 and sy1 > sy0:
+        out[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0] = img[sy0:sy1, sx0:sx1]
+    return out
+
+
+def crop_roi(img: np.ndarray, x: int, y: int, w: int, h: int, scale: float = 2.0) -> np.ndarray:
+    """Crop about a sensor_msgs/RegionOfInterest (x_offset, y_offset, width, height).
+    A zero-size ROI (the message's 'full image' meaning) returns the image unchanged."""
+    if w <= 0 or h <= 0:
+        return img
+    H, W = img.shape[:2]
+    if x >= W or y >= H:
+        raise CirclatError(f"ROI ({x}, {y}, {w}, {h}) lies outside the {W}x{H} image.")
+    return crop_square(img, x + w / 2 - 0.5, y + h / 2 - 0.5, scale * max(w, h))
+
+
+def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarray:
+    """Erase the background (mask == 0) and crop about the mask's centroid, side ``scale`` times the
+    mask's bounding-box longer side. Raises CirclatError for an empty or mismatched mask."""
+    m = mask[:, :, 0] if mask.ndim == 3 else mask
+    if m.shape != img.shape[:2]:
+        raise CirclatError(f"mask is {m.shape[1]}x{m.shape[0]}, the image {img.shape[1]}x{img.shape[0]}.")
+    on = m > 0
+    ys, xs = np.nonzero(on)
+    if len(xs) == 0:
+        raise CirclatError("mask is empty: no object pixel.")
+    side = scale * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+    erased = img * on.reshape(on.shape + (1,) * (img.ndim - 2)).astype(img.dtype)
+    return crop_square(erased, float(xs.mean()), float(ys.mean()), side)

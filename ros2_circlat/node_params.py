@@ -1,0 +1,98 @@
+"""Every parameter of ``circlat_node`` in one table: the node declares from it, ``--help`` prints it,
+and the tests hold ``config/circlat_node.yaml`` and the README to it. No ROS import here, so help
+never loads rclpy, torch or the model.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: object
+    description: str
+    range: tuple | None = None  # (low, high) for numbers
+    choices: tuple | None = None  # allowed strings
+    runtime: bool = False  # may change while the node runs (`ros2 param set`)
+
+    @property
+    def type_name(self) -> str:
+        return {bool: "bool", int: "int", float: "float", str: "string"}[type(self.default)]
+
+    def allowed(self) -> str:
+        if self.choices:
+            return " | ".join(self.choices)
+        if self.range:
+            lo, hi = self.range
+            return f"[{lo:g}, {hi:g}]" if isinstance(lo, float) else f"[{lo}, {hi}]"
+        return ""
+
+
+PARAMS: tuple[Param, ...] = (
+    Param("model_path", "", "trained checkpoint (.pt); '' = the shipped default model; the file carries R, "
+          "input size and normalisation"),
+    Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
+    Param("threads", 0, "torch CPU threads (0 = torch default)", range=(0, 256)),
+    Param("mode", "pair", "pair: both topics; reference: every current image against the last reference; "
+          "library: against a stored object's default pose", choices=("pair", "reference", "library")),
+    Param("reference_topic", "/circlat/reference/image_raw", "reference image topic"),
+    Param("current_topic", "/circlat/current/image_raw", "current image topic"),
+    Param("transport", "raw", "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage)",
+          choices=("raw", "compressed")),
+    Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
+    Param("qos_depth", 5, "subscription queue depth", range=(1, 1000)),
+    Param("queue_size", 10, "pairing queue per topic", range=(1, 1000)),
+    Param("crop", "none", "where the object is: none (the model finds it in the frame), roi "
+          "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
+          "<image topic>/mask, paired by stamp; also erases the background)", choices=("none", "roi", "mask")),
+    Param("crop_scale", 2.0, "crop mode: side of the square crop in units of the ROI's or mask's longer side",
+          range=(1.0, 8.0)),
+    Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
+    Param("confidence_threshold", -1.0, "estimates with a lower peak cosine similarity are not published",
+          range=(-1.0, 1.0), runtime=True),
+    Param("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
+          range=(0.0, 2.0), runtime=True),
+    Param("angle_offset", 0.0, "radians added to every yaw", range=(-math.pi, math.pi), runtime=True),
+    Param("axis_sign", 1, "+1 or -1: direction of positive yaw", range=(-1, 1), runtime=True),
+    Param("axis", "z", "rotation axis of the published quaternions", choices=("x", "y", "z")),
+    Param("library_path", "", "library mode: object library (.npz) from `circlat library build`"),
+    Param("object_id", "", "library mode: which library object the current image shows", runtime=True),
+    Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),
+)
+
+BY_NAME = {p.name: p for p in PARAMS}
+RUNTIME = tuple(p.name for p in PARAMS if p.runtime)
+
+USAGE = """\
+usage: circlat_node [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r FROM:=TO ...]]
+       circlat node  [-h] [--ros-args ...]          (the same node)
+       ros2 run ros2_circlat circlat_node [--ros-args ...]
+
+Paired images in (reference and current view of one object), the rotation between them out
+(yaw, pi-folded grasp angle, confidence, ambiguity, diagnostics). Every option goes after
+--ros-args, as for any ROS 2 node:
+
+  circlat_node --ros-args -p mode:=reference -p slop:=0.02
+  circlat_node --ros-args --params-file config/circlat_node.yaml
+  circlat_node --ros-args -r /circlat/current/image_raw:=/camera/image_raw
+
+Parameters (type, default, allowed values; [runtime] = `ros2 param set` works while it runs):
+"""
+
+
+def help_text() -> str:
+    lines = [USAGE]
+    for p in PARAMS:
+        d = repr(p.default) if isinstance(p.default, str) else str(p.default).lower() if isinstance(p.default, bool) else p.default
+        allowed = p.allowed()
+        head = f"  {p.name} ({p.type_name}, default {d}{', ' + allowed if allowed else ''})"
+        lines.append(head + ("  [runtime]" if p.runtime else ""))
+        lines.append(f"      {p.description}")
+    return "\n".join(lines) + "\n"
+
+
+def yaml_defaults() -> dict:
+    """{name: default} as written in config/circlat_node.yaml."""
+    return {p.name: p.default for p in PARAMS}

@@ -1,0 +1,32 @@
+"""Files shipped with the package (models, bags, configs), found in the source tree or an install.
+
+No ROS import here: benchmarks and tools find the shipped model without loading rclpy.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DEFAULT_MODEL = "circlat_n5.pt"
+
+
+def shipped_file(*parts: str) -> Path:
+    """A file shipped with the package: the source tree's copy, else the installed share/ros2_circlat/
+    one (pip or colcon install), else the ament index."""
+    here = Path(__file__).resolve().parent
+    cands = [here.parent.joinpath(*parts), Path(sys.prefix, "share", "ros2_circlat", *parts)]
+    cands += [p.joinpath("share", "ros2_circlat", *parts) for p in here.parents]
+    for cand in cands:
+        if cand.exists():
+            return cand
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("ros2_circlat"), *parts)
+    except Exception:
+        return cands[0]
+
+
+def default_model_path() -> str:
+    """The shipped default model (see models/README.md)."""
+    return str(shipped_file("models", DEFAULT_MODEL))

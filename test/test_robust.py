@@ -1,0 +1,189 @@
+"""The robustness slice: perturbation renderer, textures, the centred polar encoder's invariances,
+Fourier-Mellin, the robustness bench and its scoring. References are built by hand or by OpenCV,
+never by the code under test."""
+import math
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from ros2_circlat.angles import wrap_pi
+from ros2_circlat.bench.baselines import fourier_mellin
+from ros2_circlat.bench.robustness import auroc, coverage_errors
+from ros2_circlat.data.perturb import Perturbation, gaussian_blur, render, rotation_affine, sweep_families, to_uint8
+from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
+from ros2_circlat.model import CentredPolarEncoder, ForwardNetwork, ModelConfig, mask_moments, shift
+
+
+def dot_source(x: int, y: int, size: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
+    img = torch.zeros(1, 3, size, size)
+    img[0, :, y, x] = 1.0
+    return img, (img[:, :1] > 0).float()
+
+
+def peak(img: torch.Tensor) -> tuple[int, int]:
+    a = img[0, 0]
+    i = int(torch.argmax(a))
+    return i % a.shape[1], i // a.shape[1]  # (x, y)
+
+
+# --------------------------------------------------------------------------- renderer geometry
+def test_rotation_affine_identity_is_identity():
+    th = rotation_affine(torch.zeros(1), torch.zeros(1, 2), torch.ones(1))
+    assert torch.allclose(th, torch.tensor([[[1.0, 0, 0], [0, 1.0, 0]]]))
+
+
+def test_render_turns_counter_clockwise_and_offsets_by_frame_share():
+    g = torch.Generator().manual_seed(0)
+    src, m = dot_source(48, 32)  # pixel centres relative to the frame centre 31.5: (+16.5, +0.5)
+    v = render(src, m, torch.tensor([math.pi / 2]), Perturbation(), 64, g)
+    # counter-clockwise on the display by 90 degrees (y down): (x, y) -> (y, -x) = (+0.5, -16.5)
+    x, y = peak(v.images)
+    assert (x, y) == (32, 15), (x, y)
+    # an offset of 25 % of the frame per axis moves the object by 16 px in x and y
+    p = Perturbation(offset=0.25)
+    g = torch.Generator().manual_seed(1)
+    off = (torch.rand(1, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1) * 0.25 * 2
+    v = render(src, m, torch.zeros(1), p, 64, g)
+    x, y = peak(v.images)
+    ex, ey = 48 + off[0, 0].item() * 32, 32 + off[0, 1].item() * 32
+    assert abs(x - ex) <= 1 and abs(y - ey) <= 1, ((x, y), (ex, ey))
+
+
+def test_render_clean_view_and_black_background_match_opencv_rotation():
+    img = np.zeros((64, 64, 3), np.uint8)
+    cv2.rectangle(img, (20, 26), (44, 38), (200, 120, 60), -1)
+    src, m = make_sources(img[None])
+    v = render(src, m, torch.tensor([math.radians(30.0)]), Perturbation(), 64, torch.Generator().manual_seed(0), clean=True)
+    M = cv2.getRotationMatrix2D((31.5, 31.5), 30.0, 1.0)  # OpenCV: positive = counter-clockwise on the display
+    ref = cv2.warpAffine(img, M, (64, 64), flags=cv2.INTER_LINEAR)
+    got = to_uint8(v.images)[0]
+    assert np.abs(got.astype(int) - ref.astype(int)).mean() < 2.0  # only edge pixels differ (bilinear)
+    assert torch.allclose(v.images, v.clean)
+
+
+def test_photometric_perturbations_are_independent_per_image_and_seeded():
+    src, m = make_sources(np.full((2, 32, 32, 3), 128, np.uint8))
+    p = Perturbation(gain=0.4, noise=6.0)
+    a = render(src, m, torch.zeros(2), p, 32, torch.Generator().manual_seed(3)).images
+    b = render(src, m, torch.zeros(2), p, 32, torch.Generator().manual_seed(3)).images
+    assert torch.equal(a, b)  # same seed, same views
+    assert abs(a[0].mean() - a[1].mean()) > 1e-3  # two images, two gains
+
+
+def test_gaussian_blur_matches_opencv():
+    rng = np.random.default_rng(0)
+    img = rng.random((1, 1, 32, 32)).astype(np.float32)
+    ours = gaussian_blur(torch.from_numpy(img), torch.tensor([1.5]))[0, 0].numpy()
+    ref = cv2.GaussianBlur(img[0, 0], (11, 11), 1.5, borderType=cv2.BORDER_REPLICATE)
+    assert np.abs(ours - ref).max() < 2e-3
+
+
+def test_sweep_families_cover_the_issue():
+    fams = sweep_families()
+    assert [lv for lv, _ in fams["offset"]] == ["1 %", "2 %", "5 %", "10 %", "20 %"]
+    robot = fams["robot"][0][1]
+    assert (robot.offset, robot.scale, robot.noise, robot.background) == (0.10, 0.15, 6.0, "texture")
+    assert {"scale", "light", "white balance", "noise", "blur", "jpeg", "background", "occlusion"} <= set(fams)
+
+
+# --------------------------------------------------------------------------- textures, masks
+def test_texture_splits_are_disjoint_and_load():
+    assert not set(TEST_TEXTURES) & set(TRAIN_TEXTURES)
+    bank = texture_bank("test", size=64)
+    assert bank.shape == (len(TEST_TEXTURES), 3, 64, 64) and 0.05 < float(bank.mean()) < 0.95
+
+
+def test_object_mask_fills_holes_and_drops_specks():
+    img = np.zeros((40, 40), np.uint8)
+    cv2.circle(img, (20, 20), 10, 255, -1)
+    cv2.circle(img, (20, 20), 3, 0, -1)  # a dark hole inside the object
+    img[8, 32] = 255  # a speck
+    m = object_mask(img)
+    assert m[20, 20] == 1 and m[8, 32] == 0 and m[20, 31] == 0 and m[20, 29] == 1
+
+
+# --------------------------------------------------------------------------- the centred encoder
+@pytest.fixture(scope="module")
+def centred():
+    torch.manual_seed(0)
+    cfg = ModelConfig(R=72, image_size=64, preset="centred", width=8, hidden=32, mask_width=8)
+    return ForwardNetwork(cfg).eval()
+
+
+def blob_image(dx: int = 0, dy: int = 0, gain: float = 1.0):
+    img = np.zeros((64, 64, 3), np.uint8)
+    cv2.ellipse(img, (30 + dx, 33 + dy), (13, 6), 20, 0, 360, (int(180 * gain), int(90 * gain), int(40 * gain)), -1)
+    cv2.circle(img, (38 + dx, 30 + dy), 4, (int(250 * gain), int(250 * gain), int(250 * gain)), -1)
+    return img
+
+
+def encode_with_mask(model, img):
+    """The latent with the true mask placing the polar grid, mean-centred as eq. 7 compares it."""
+    x = torch.from_numpy(img).permute(2, 0, 1)[None].float() / 255
+    m = torch.from_numpy((img.max(2) > 0).astype(np.float32))[None, None]
+    with torch.no_grad():
+        z = model.encoder(model.normalise(x), teacher=m, teacher_weight=1.0)
+    return (z - z.mean()) / (z - z.mean()).norm()
+
+
+def test_mask_moments_known_values():
+    p = torch.zeros(1, 1, 4, 4)
+    p[0, 0, 0, 3] = 1.0  # one pixel, top right: centre (0.75, -0.75) in [-1, 1] units, radius 0
+    c, r = mask_moments(p, eps=0.0)
+    assert torch.allclose(c, torch.tensor([[0.75, -0.75]])) and r.item() == pytest.approx(0.01)  # clamp floor
+    p[0, 0, 3, 0] = 1.0  # and bottom left: centre 0, RMS radius sqrt(2) * 0.75
+    c, r = mask_moments(p, eps=0.0)
+    assert torch.allclose(c, torch.zeros(1, 2), atol=1e-6) and r.item() == pytest.approx(0.75 * math.sqrt(2))
+
+
+def test_centred_encoder_translation_invariant(centred):
+    z0 = encode_with_mask(centred, blob_image())
+    for dx, dy in ((8, -6), (-10, 4)):  # even shifts: the mask head's stride-2 grid moves with the object
+        z = encode_with_mask(centred, blob_image(dx, dy))
+        assert torch.allclose(z, z0, atol=5e-4), (dx, dy, float((z - z0).abs().max()))  # measured 1.1e-4
+
+
+def test_centred_encoder_rotation_shifts_latent(centred):
+    img = blob_image(5, -3)
+    z0 = encode_with_mask(centred, img)
+    z90 = encode_with_mask(centred, np.ascontiguousarray(np.rot90(img)))  # counter-clockwise on the display
+    assert torch.allclose(z90, shift(z0, 72 // 4), atol=1e-4), float((z90 - shift(z0, 18)).abs().max())
+
+
+def test_centred_encoder_gain_invariant(centred):
+    z0 = encode_with_mask(centred, blob_image())
+    z = encode_with_mask(centred, blob_image(gain=0.6))
+    assert float((z - z0).abs().max()) < 1e-4  # measured 2.9e-5: uint8 rounding of the darker copy
+
+
+# --------------------------------------------------------------------------- Fourier-Mellin
+def test_fourier_mellin_known_rotations_with_scale_and_shift():
+    import skimage.data
+
+    obj = cv2.resize(skimage.data.astronaut(), (96, 96), interpolation=cv2.INTER_AREA)
+    canvas = np.zeros((192, 192, 3), np.uint8)
+    canvas[48:144, 48:144] = obj
+    for deg, s, dx in ((10, 1.0, 0), (-40, 1.1, 12), (100, 0.9, -8), (170, 1.0, 5)):
+        M = cv2.getRotationMatrix2D((96, 96), deg, s)
+        M[:, 2] += (dx, 4)
+        cur = cv2.warpAffine(canvas, M, (192, 192))
+        est = math.degrees(fourier_mellin(canvas, cur))
+        assert abs(math.degrees(wrap_pi(math.radians(est - deg)))) < 0.6, (deg, est)  # measured <= 0.2
+
+
+# --------------------------------------------------------------------------- scoring
+def test_auroc_known_values():
+    assert auroc(np.array([0.9, 0.8, 0.1]), np.array([True, True, False])) == 1.0
+    assert auroc(np.array([0.1, 0.9]), np.array([True, False])) == 0.0
+    assert auroc(np.array([0.5, 0.5]), np.array([True, False])) == 0.5  # a tie counts half
+    assert auroc(np.array([0.9, 0.3, 0.6, 0.2]), np.array([True, True, False, False])) == 0.75
+
+
+def test_coverage_keeps_the_most_confident():
+    alpha = np.zeros(4)
+    yaw = np.radians([0.0, 90.0, 0.0, 90.0])
+    conf = np.array([0.9, 0.1, 0.8, 0.2])
+    assert coverage_errors(alpha, yaw, conf, 0.5)["E_pi"] == 0.0
+    assert coverage_errors(alpha, yaw, conf, 1.0)["E_pi"] == pytest.approx(0.5)

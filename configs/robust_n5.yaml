@@ -6,13 +6,13 @@ data: runs/apc80/N5
 fold: 0
 label: N5-robust
 val_objects: 5        # held out of the 60 training objects; the 20 test objects are never seen
-model: {preset: centred, R: 120, image_size: 64, width: 16, hidden: 256, mask_width: 16, polar_extent: 2.0}
+model: {preset: centred, R: 120, image_size: 64, width: 16, hidden: 256, mask_width: 24, polar_extent: 2.0}
 loss: {lambda_1: 0.5, lambda_2: 0.5, lambda_shift: 1.0, temperature: 0.1, lambda_mask: 1.0}
 perturb: train        # data/perturb.py TRAIN: offset 15 %, scale 25 %, light, white balance, noise, blur,
                       # training textures / flat colours, 2 distractors, occlusion up to 20 %, grey 30 %
 sources: {pad: 1.6, inplane: true, pose_sign: auto}
 every_rot: 1
-teacher: [0.3, 0.55]  # true masks place the polar grid for the first 30 % of training, fading out by 55 %
+teacher: [0.25, 0.5]  # true masks place the polar grid for the first 25 % of training, fading out by 50 %
 batch_size: 48
 lr: 0.002
 lr_schedule: cosine

@@ -63,6 +63,16 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
     return model.to(device).eval(), ckpt
 
 
+def square_crop(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
+    """The part of the image the model sees: the centred square (``center_crop``) or all of it."""
+    h, w = img.shape[:2]
+    if cfg.input_fit == "center_crop" and h != w:
+        s = min(h, w)
+        y0, x0 = (h - s) // 2, (w - s) // 2
+        return img[y0:y0 + s, x0:x0 + s]
+    return img
+
+
 def fit_image(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
     """Any uint8 image (h, w), (h, w, 1|3|4) -> the model's (size, size, channels) uint8 input.
 
@@ -98,12 +108,17 @@ def to_tensor(batch_uint8: np.ndarray) -> torch.Tensor:
 class Estimator:
     """The inverse network on raw images: fit to the checkpoint's input, encode, eq. 7."""
 
-    def __init__(self, checkpoint: str | os.PathLike, device: str = "cpu", ambiguity_margin: float = 0.05):
-        self.model, self.ckpt = load_checkpoint(checkpoint, device)
+    def __init__(self, checkpoint: str | os.PathLike | None, device: str = "cpu", ambiguity_margin: float = 0.05,
+                 model: ForwardNetwork | None = None):
+        if model is None:
+            self.model, self.ckpt = load_checkpoint(checkpoint, device)
+        else:  # an in-memory model (benchmarks, the untrained control)
+            self.model, self.ckpt = model.to(device).eval(), {}
         self.cfg = self.model.cfg
         self.device = device
         self.ambiguity_margin = ambiguity_margin
-        self.path = str(checkpoint)
+        # the confidence reads the similarities at the temperature the shift-consistency loss used
+        self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
 
     @property
     def R(self) -> int:
@@ -112,10 +127,27 @@ class Estimator:
     @torch.inference_mode()
     def encode(self, images) -> np.ndarray:
         """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R)."""
-        batch = np.stack([fit_image(np.asarray(im), self.cfg) for im in images])
-        return self.model.encode(to_tensor(batch).to(self.device)).cpu().numpy()
+        images = [np.asarray(im) for im in images]
+        x = to_tensor(np.stack([fit_image(im, self.cfg) for im in images])).to(self.device)
+        if self.cfg.preset == "centred" and self.cfg.zoom > 0:
+            x = self._zoomed(images, x)
+        return self.model.encode(x).cpu().numpy()
+
+    def _zoomed(self, images, x):
+        """The centred preset's second pass: find the object at the model's input size, then cut it out
+        of the original image (full resolution) at a fixed size relative to its mask radius."""
+        from .imaging import crop_square
+
+        _, _, centre, radius = self.model.encoder(self.model.normalise(x), aux=True)
+        out = []
+        for im, c, r in zip(images, centre.cpu().numpy(), radius.cpu().numpy()):
+            sq = square_crop(im, self.cfg)
+            S = sq.shape[0]
+            side = max(8.0, self.cfg.zoom * float(r) * S)
+            out.append(fit_image(crop_square(sq, (c[0] + 1) * S / 2 - 0.5, (c[1] + 1) * S / 2 - 0.5, side), self.cfg))
+        return to_tensor(np.stack(out)).to(self.device)
 
     def estimate(self, reference_images, current_images) -> InverseResult:
         z = self.encode(list(reference_images) + list(current_images))
         n = len(z) // 2
-        return inverse_estimate(z[:n], z[n:], ambiguity_margin=self.ambiguity_margin)
+        return inverse_estimate(z[:n], z[n:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)

@@ -280,7 +280,8 @@ def _bench_robustness(a):
     fams = [f.strip() for f in a.families.split(",")] if a.families else None
     if a.pairs < 10:
         raise CirclatError(f"--pairs {a.pairs}: use at least 10 pairs per level.")
-    main_robustness(a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet)
+    main_robustness(a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet,
+                    coil_objects=a.coil_objects)
 
 
 def register_bench(sub):
@@ -299,6 +300,7 @@ def register_bench(sub):
     a.set_defaults(func=_bench_accuracy)
     r = bs.add_parser("robustness", help="every image of a pair perturbed on its own: sweeps, peers, confidence ROC")
     r.add_argument("--coil", help="COIL-20/100 image folder (objK__i.png): real objects turned in-plane")
+    r.add_argument("--coil-objects", help="COIL object numbers, e.g. 11-20 (those a model never saw); default all")
     r.add_argument("--poseset", help="pose-set folder (e.g. runs/apc80/N5): its test objects at their own poses")
     r.add_argument("--model", action="append", metavar="LABEL=CHECKPOINT",
                    help="repeatable; the first is the default model (untrained control, confidence); default: shipped")
@@ -328,15 +330,27 @@ def _export(a):
     from .checkpoint import load_checkpoint, save_checkpoint
 
     model, ck = load_checkpoint(a.checkpoint)
+    for kv in a.set or []:  # inference-side model settings only: the weights stay as trained
+        k, sep, v = kv.partition("=")
+        if not sep or k not in INFERENCE_FIELDS:
+            raise CirclatError(f"--set {kv!r}: export can set {', '.join(INFERENCE_FIELDS)} (as KEY=VALUE).")
+        try:
+            setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
+        except ValueError:
+            raise CirclatError(f"--set {kv!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
     save_checkpoint(a.out, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=a.half)
     import os
     print(f"wrote {a.out} ({os.path.getsize(a.out) / 1e6:.2f} MB, step {ck.get('step')}, no optimizer state)")
+
+
+INFERENCE_FIELDS = ("zoom",)
 
 
 def register_export(sub):
     e = sub.add_parser("export", help="a training checkpoint -> a small shippable one (no optimizer state)")
     e.add_argument("--checkpoint", required=True)
     e.add_argument("--out", required=True)
+    e.add_argument("--set", action="append", metavar="KEY=VALUE", help="inference setting, e.g. zoom=4")
     e.add_argument("--half", action="store_true", help="store float16 weights")
     e.set_defaults(func=_export)
 

@@ -70,7 +70,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
         def on_conf(m):
             st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
             with lock:
-                out.setdefault(st, {}).update(peak=m.vector.x, margin=m.vector.y, ambiguous=m.vector.z > 0.5)
+                out.setdefault(st, {}).update(confidence=m.vector.x, peak=m.vector.y, ambiguous=m.vector.z > 0.5)
 
         def on_diag(m):
             for st in m.status:
@@ -88,7 +88,8 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
         player = rclpy.create_node("circlat_demo_player", context=ctx)
         log(f"model {model}\nbag   {bag} ({len(triples)} pairs)\n")
         log(f"{'stamp':>6} {'object':<10} {'true':>7} {'est':>7} {'grasp':>7} {'conf':>6} {'err':>6}")
-        bar = tqdm(total=len(triples), desc="pairs", leave=False)
+        # a progress bar only on a terminal: in a log it would interleave redraws with the pair lines
+        bar = tqdm(total=len(triples), desc="pairs", leave=False, disable=not sys.stderr.isatty())
         printed = set()
 
         def report_new():
@@ -102,7 +103,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
                 err = abs(math.degrees(wrap_pi(v["yaw"] - t.yaw)))
                 grasp = math.degrees((v["yaw"] + math.pi / 2) % math.pi - math.pi / 2)
                 bar.write(f"{len(printed):>6} {t.record.get('object', '?'):<10} {math.degrees(t.yaw):>7.1f} "
-                          f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['peak']:>6.3f} {err:>6.1f}"
+                          f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['confidence']:>6.3f} {err:>6.1f}"
                           + ("  (180-degree ambiguous)" if v.get("ambiguous") else ""))
                 bar.update(1)
 

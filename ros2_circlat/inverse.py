@@ -29,22 +29,41 @@ class InverseResult:
     margin: np.ndarray  # peak minus the best similarity at least 2 bins away
     ambiguous: np.ndarray  # bool: peak and the shift R/2 away nearly tie
     similarity: np.ndarray  # (b, R) all cosine similarities
+    confidence: np.ndarray  # posterior mass within `within_deg` of the estimate, in [0, 1]
 
     def __len__(self):
         return len(self.shift)
 
 
-def inverse_estimate(z_ref, z_cur, subbin: bool = True, ambiguity_margin: float = 0.05) -> InverseResult:
+def inverse_estimate(z_ref, z_cur, subbin: bool = True, ambiguity_margin: float = 0.05, temperature: float = 0.1,
+                     within_deg: float = 10.0) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs)."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
         z_ref, z_cur = z_ref[None], z_cur[None]
     sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
-    return estimate_from_similarity(sim, subbin=subbin, ambiguity_margin=ambiguity_margin)
+    return estimate_from_similarity(sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature,
+                                    within_deg=within_deg)
 
 
-def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_margin: float = 0.05) -> InverseResult:
+def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, within_deg: float = 10.0) -> np.ndarray:
+    """Confidence: the mass of softmax(sim / temperature) within ``within_deg`` of the peak shift k.
+
+    The shift-consistency loss trains exactly this softmax (a cross-entropy over the R shifts at the
+    same temperature), so it reads as the probability that the estimate is within ``within_deg``; a
+    180-degree rival or a flat similarity curve lowers it, as does a peak that is merely high.
+    """
+    b, R = sim.shape
+    logits = sim / temperature
+    p = np.exp(logits - logits.max(1, keepdims=True))
+    p /= p.sum(1, keepdims=True)
+    d = np.abs((np.arange(R)[None, :] - k[:, None] + R // 2) % R - R // 2) * 360.0 / R
+    return (p * (d <= within_deg)).sum(1)
+
+
+def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_margin: float = 0.05,
+                             temperature: float = 0.1, within_deg: float = 10.0) -> InverseResult:
     b, R = sim.shape
     rows = np.arange(b)
     k = sim.argmax(axis=1)
@@ -63,7 +82,8 @@ def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_mar
     r_hat = k + frac
     yaw = wrap_pi(shift_to_angle(r_hat, R))
     return InverseResult(shift=k, shift_subbin=r_hat % R, yaw=yaw, grasp=fold_half_pi(yaw), peak=s0,
-                         margin=s0 - runner_up, ambiguous=(s0 - opp) < ambiguity_margin, similarity=sim)
+                         margin=s0 - runner_up, ambiguous=(s0 - opp) < ambiguity_margin, similarity=sim,
+                         confidence=posterior_mass(sim, k, temperature, within_deg))
 
 
 def brute_force_similarity(z_ref: np.ndarray, z_cur: np.ndarray) -> np.ndarray:

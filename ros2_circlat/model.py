@@ -39,6 +39,8 @@ class ModelConfig:
     norm_std: tuple = (0.25, 0.25, 0.25)
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
+    zoom: float = 0.0  # centred preset, inference: 0 = one pass; k > 0 = a second pass on the original image
+    # cropped about the first pass's mask centroid, side k x RMS radius (see checkpoint.Estimator)
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)
@@ -237,14 +239,14 @@ class PolarEncoder(nn.Module):
 class MaskHead(nn.Module):
     """Fully convolutional object mask: (b, c, h, w) -> logits (b, 1, h/2, w/2).
 
-    Stride 2, then dilated 3x3 convolutions (1, 2, 4, 8): a receptive field of the whole 64 px
+    Stride 2, then dilated 3x3 convolutions (1, 2, 4, 8, 1): a receptive field of the whole 64 px
     frame with no dense layer, so the mask moves with the object (translation-equivariant away
     from the border)."""
 
     def __init__(self, cin: int, w: int):
         super().__init__()
         layers = [nn.Conv2d(cin, w, 3, 2, 1, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True)]
-        for d in (1, 2, 4, 8):
+        for d in (1, 2, 4, 8, 1):
             layers += [nn.Conv2d(w, w, 3, 1, d, dilation=d, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True)]
         layers.append(nn.Conv2d(w, 1, 1))
         self.net = nn.Sequential(*layers)
@@ -300,12 +302,20 @@ class CentredPolarEncoder(nn.Module):
 
     def forward(self, x, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0):
         """``teacher`` (b, 1, h, w) true masks, mixed in with ``teacher_weight`` (training warm-up:
-        the polar stack learns on true masks while the mask head learns to find them)."""
+        the polar stack learns on true masks while the mask head learns to find them).
+
+        The mask head is trained by its own losses only (mask cross-entropy, centre and radius): the
+        polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
+        mask (a faint uniform mask is the old image-centred polar grid again)."""
         logits = self.mask(x)
         p = torch.sigmoid(logits)
+        centre_pred, radius_pred = mask_moments(p)
+        p = p.detach()
         if teacher is not None and teacher_weight > 0:
             p = teacher_weight * F.adaptive_avg_pool2d(teacher, p.shape[-2:]) + (1 - teacher_weight) * p
-        centre, radius = mask_moments(p)
+            centre, radius = mask_moments(p)
+        else:
+            centre, radius = centre_pred.detach(), radius_pred.detach()
         pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
         tot = pf.sum((2, 3), keepdim=True) + 1e-3
         mu = (pf * x).sum((2, 3), keepdim=True) / tot
@@ -315,7 +325,7 @@ class CentredPolarEncoder(nn.Module):
         polar = F.grid_sample(feat, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
         f = self.conv(polar)  # (b, c, R, r')
         z = self.head(torch.cat([f.mean(3), f.amax(3)], 1))[:, 0]
-        return (z, logits, centre, radius) if aux else z
+        return (z, logits, centre_pred, radius_pred) if aux else z
 
 
 class ForwardNetwork(nn.Module):
@@ -356,7 +366,8 @@ class LossWeights:
     lambda_2: float = 0.5  # eq. 6: weight of the prediction of x^(alpha)
     lambda_shift: float = 0.0  # shift-consistency cross-entropy; 0 = the paper's model
     temperature: float = 0.1  # softmax temperature over the R cosine similarities
-    lambda_mask: float = 1.0  # centred preset: binary cross-entropy of the mask head (when masks are given)
+    lambda_mask: float = 1.0  # centred preset: weight of the mask head's losses (when masks are given)
+    lambda_geom: float = 0.1  # centred preset: mask centre error (px) + 10 |log radius ratio|, inside lambda_mask
 
 
 def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor, r: torch.Tensor,
@@ -372,24 +383,29 @@ def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor
     """
     if masks is not None and isinstance(model.encoder, CentredPolarEncoder):
         mm = torch.cat(masks, 0)
-        zz, logits, _, _ = model.encoder(model.normalise(torch.cat([x01, x_rot01], 0)), aux=True, teacher=mm,
-                                         teacher_weight=teacher_weight)
+        zz, logits, c_pred, r_pred = model.encoder(model.normalise(torch.cat([x01, x_rot01], 0)), aux=True,
+                                                   teacher=mm, teacher_weight=teacher_weight)
         z, z_rot = zz.split(x01.shape[0], 0)
         both = model.decoder(torch.cat([z, shift(z, r)], 0))
         x_rec, x_pred = both.split(z.shape[0], 0)
         tgt = F.adaptive_avg_pool2d(mm, logits.shape[-2:])
         bce = F.binary_cross_entropy_with_logits(logits, tgt)
+        c_true, r_true = mask_moments(tgt)
+        # centre error in pixels of the model input, radius as a log ratio (both scale-free)
+        geom = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean() + \
+            10 * (torch.log(r_pred) - torch.log(r_true)).abs().mean()
     else:
         x_rec, x_pred, z = model(x01, r)
-        z_rot, bce = None, None
+        z_rot, bce, geom = None, None, None
     t_rec, t_rot = targets if targets is not None else (x01, x_rot01)
     mse_rec = F.mse_loss(x_rec, t_rec)
     mse_rot = F.mse_loss(x_pred, t_rot)
     total = w.lambda_1 * mse_rec + w.lambda_2 * mse_rot
     out = {"mse_rec": mse_rec.detach(), "mse_rot": mse_rot.detach()}
     if bce is not None:
-        total = total + w.lambda_mask * bce
+        total = total + w.lambda_mask * (bce + w.lambda_geom * geom)
         out["mask_bce"] = bce.detach()
+        out["centre_px"] = geom.detach()
     if w.lambda_shift > 0:
         if z_rot is None:
             z_rot = model.encode(x_rot01)

@@ -321,16 +321,17 @@ class CirclatNode(Node):
                 return
             z_ref = self.library["latents"][self.library["names"].index(oid)][None]
             z_cur = self.estimator.encode([cur_img])
-        res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin)
-        peak, margin, amb = float(res.peak[0]), float(res.margin[0]), bool(res.ambiguous[0])
+        res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin,
+                               temperature=self.estimator.temperature)
+        peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
         with self.lock:
             p = dict(self.p)
         conf = Vector3Stamped()
         conf.header = header
-        conf.vector.x, conf.vector.y, conf.vector.z = peak, margin, 1.0 if amb else 0.0
+        conf.vector.x, conf.vector.y, conf.vector.z = confidence, peak, 1.0 if amb else 0.0
         self.pub_conf.publish(conf)
         self.pub_amb.publish(Bool(data=amb))
-        if peak < p["confidence_threshold"]:
+        if not confidence >= p["confidence_threshold"]:
             with self.lock:
                 self.counters["low_confidence"] += 1
                 self.counters["pairs_processed"] += 1

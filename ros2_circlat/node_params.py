@@ -50,7 +50,8 @@ PARAMS: tuple[Param, ...] = (
     Param("crop_scale", 2.0, "crop mode: side of the square crop in units of the ROI's or mask's longer side",
           range=(1.0, 8.0)),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
-    Param("confidence_threshold", -1.0, "estimates with a lower peak cosine similarity are not published",
+    Param("confidence_threshold", -1.0, "estimates with a lower confidence (/circlat/confidence x, the "
+          "probability of being within 10 degrees) are not published",
           range=(-1.0, 1.0), runtime=True),
     Param("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
           range=(0.0, 2.0), runtime=True),
@@ -96,3 +97,14 @@ def help_text() -> str:
 def yaml_defaults() -> dict:
     """{name: default} as written in config/circlat_node.yaml."""
     return {p.name: p.default for p in PARAMS}
+
+
+def markdown_table() -> str:
+    """The README's parameter table (the test suite holds the README to this text)."""
+    rows = ["| parameter | type | default | allowed | runtime | description |", "|---|---|---|---|---|---|"]
+    for p in PARAMS:
+        d = repr(p.default) if isinstance(p.default, str) else str(p.default).lower() if isinstance(p.default, bool) \
+            else str(p.default)
+        rows.append(f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
+                    f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |")
+    return "\n".join(rows) + "\n"

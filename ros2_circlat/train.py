@@ -49,6 +49,10 @@ class TrainConfig:
     # centred preset warm-up: true masks place the polar grid for the first `teacher[0]` share of the
     # steps, then fade out linearly until `teacher[1]` (the mask head learns meanwhile)
     teacher: tuple = (0.0, 0.0)
+    # randomised pairs: extra in-plane sources from real COIL images, e.g. {src: DIR, objects: "1-10",
+    # share: 0.5} (share of each batch); the other COIL objects stay unseen for the benchmark
+    coil: dict = field(default_factory=dict)
+    init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     device: str = "cpu"
     threads: int | None = None
     seed: int = 0
@@ -165,10 +169,37 @@ def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, 
     bank = texture_bank("train", size=256, seed=seed)
     train_pairs = RandomisedPairs(ti, tm, mc.R, mc.image_size, pert, bank, seed, int(sign), bool(src["inplane"]),
                                   cfg.every_rot)
+    if cfg.coil:
+        from .data.textures import coil_sources, parse_objects
+
+        unknown = sorted(set(cfg.coil) - {"src", "objects", "share"})
+        if unknown or "src" not in cfg.coil:
+            raise CirclatError(f"coil needs src (a COIL image folder), optional objects and share; got {sorted(cfg.coil)}.")
+        ci, cm = coil_sources(cfg.coil["src"], objects=parse_objects(str(cfg.coil.get("objects", "")) or None))
+        ci, cm = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
+        coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1, 1, True, 1)
+        train_pairs = MixedPairs([(train_pairs, 1 - float(cfg.coil.get("share", 0.5))),
+                                  (coil_pairs, float(cfg.coil.get("share", 0.5)))])
+        log(f"randomised pairs: {len(ci)} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
     vi, vm = sources(val_idx)
     val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
     x, y, r, _, _ = val.sample(256)
     return train_pairs, (x, y, r)
+
+
+class MixedPairs:
+    """Batches drawn from several randomised pair samplers in fixed shares."""
+
+    def __init__(self, parts):
+        self.parts = parts
+
+    def sample(self, b: int):
+        sizes = [int(round(b * w)) for _, w in self.parts]
+        sizes[0] += b - sum(sizes)
+        got = [smp.sample(n) for (smp, _), n in zip(self.parts, sizes) if n > 0]
+        cat = lambda i: torch.cat([g[i] for g in got])  # noqa: E731
+        pair = lambda i, j: torch.cat([g[i][j] for g in got])  # noqa: E731
+        return cat(0), cat(1), cat(2), (pair(3, 0), pair(3, 1)), (pair(4, 0), pair(4, 1))
 
 
 @torch.no_grad()
@@ -206,6 +237,12 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         log(f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
             f"(polar_sign={mc.polar_sign}, detected on training objects)")
     model = ForwardNetwork(mc).to(device)
+    if cfg.init_from and not resume:
+        init = read_checkpoint(cfg.init_from)
+        if ModelConfig.from_dict(init["model_config"]).to_dict() != mc.to_dict():
+            raise CirclatError(f"init_from {cfg.init_from}: its model config differs from this one's.")
+        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in init["state_dict"].items()})
+        log(f"initialised from {cfg.init_from} (step {init['step']})")
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     out = Path(cfg.out)
     step, history, elapsed0 = 0, [], 0.0

@@ -7,8 +7,10 @@ SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 COIL20 = Path(os.environ.get("CIRCLAT_COIL20", SHARED / "data" / "coil-20"))
 REAL_BAGS = Path(os.environ.get("CIRCLAT_REAL_BAGS", SHARED / "data" / "rosbag2-real"))
 
-needs_coil20 = pytest.mark.skipif(not COIL20.is_dir(), reason=f"{COIL20} not present (opt-in real-data test)")
-needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir(), reason=f"{REAL_BAGS} not present (opt-in)")
+# Where ../shared is absent the real-data tests skip; under CI=true they run, and fail, instead.
+IN_CI = os.environ.get("CI", "").lower() == "true"
+needs_coil20 = pytest.mark.skipif(not COIL20.is_dir() and not IN_CI, reason=f"{COIL20} not present (opt-in real-data test)")
+needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir() and not IN_CI, reason=f"{REAL_BAGS} not present (opt-in)")
 
 
 @pytest.fixture(scope="session")

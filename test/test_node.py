@@ -274,3 +274,73 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
         proc.terminate()
         out, _ = proc.communicate(timeout=20)
     assert "mode reference" in out and "Traceback" not in out
+
+
+def wide_frame(img, x0, y0, h=96, w=128):
+    """The object image pasted at (x0, y0) of a larger black camera frame."""
+    f = np.zeros((h, w, 3), np.uint8)
+    f[y0:y0 + img.shape[0], x0:x0 + img.shape[1]] = img
+    return f
+
+
+def test_crop_roi_mode_cuts_the_object_out_of_wide_frames(harness_factory, tiny_checkpoint, procedural_set):
+    from sensor_msgs.msg import RegionOfInterest
+
+    h = harness_factory(crop="roi", crop_scale=1.0)
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    rref, rcur = h.publisher(RegionOfInterest, REF + "/roi"), h.publisher(RegionOfInterest, CUR + "/roi")
+    h.wait_matched([ref, cur, rref, rcur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    rref.publish(RegionOfInterest(x_offset=70, y_offset=20, width=32, height=32))
+    rcur.publish(RegionOfInterest(x_offset=5, y_offset=50, width=32, height=32))
+    time.sleep(0.3)
+    ref.publish(image_msg(wide_frame(ims[0], 70, 20), 7))
+    cur.publish(image_msg(wide_frame(ims[6], 5, 50), 7))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    # a square ROI at crop_scale 1 is exactly the pasted image: the estimate of the bare images
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[6]]).yaw[0]
+    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
+    assert h.node.diagnostics()["crop_missing"] == 0
+
+
+def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory(crop="mask", crop_scale=1.0)
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    mref, mcur = h.publisher(Image, REF + "/mask"), h.publisher(Image, CUR + "/mask")
+    h.wait_matched([ref, cur, mref, mcur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+
+    def mask(x0, y0):
+        m = np.zeros((96, 128), np.uint8)
+        m[y0:y0 + 32, x0:x0 + 32] = 255
+        return m
+
+    mref.publish(image_msg(mask(70, 20), 9, encoding="mono8"))  # mask before its image
+    ref.publish(image_msg(wide_frame(ims[0], 70, 20), 9))
+    cur.publish(image_msg(wide_frame(ims[9], 5, 50), 9))
+    time.sleep(0.2)
+    mcur.publish(image_msg(mask(5, 50), 9, encoding="mono8"))  # mask after its image
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
+    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
+    mref.publish(image_msg(np.zeros((96, 128), np.uint8), 10, encoding="mono8"))  # empty mask: counted, no output
+    ref.publish(image_msg(wide_frame(ims[0], 70, 20), 10))
+    assert h.wait_for(lambda: h.node.diagnostics()["crop_errors"] == 1, 5.0)
+
+
+def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoint, procedural_set):
+    h = harness_factory(slop=0.05)
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    cur.publish(image_msg(ims[3], 2_000_000_000, frame_id="cam_current"))
+    time.sleep(0.2)
+    ref.publish(image_msg(ims[0], 2_010_000_000, frame_id="cam_reference"))  # completes the pair, within slop
+    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
+    for m in (h.received["/circlat/rotation"][0], h.received["/circlat/confidence"][0]):
+        assert m.header.frame_id == "cam_current"
+        assert (m.header.stamp.sec, m.header.stamp.nanosec) == (2, 0)

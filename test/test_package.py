@@ -20,15 +20,71 @@ def test_package_xml_and_layout():
     assert "script_dir=$base/lib/ros2_circlat" in cfg and "install_scripts=$base/lib/ros2_circlat" in cfg
 
 
-def test_shipped_node_params_cover_every_parameter():
+def test_shipped_node_params_and_readme_follow_the_parameter_table():
     import yaml
 
-    params = yaml.safe_load((ROOT / "config" / "circlat_node.yaml").read_text())["circlat_node"]["ros__parameters"]
-    src = (ROOT / "ros2_circlat" / "node.py").read_text()
-    import re
+    from ros2_circlat.node_params import PARAMS, yaml_defaults
 
-    declared = set(re.findall(r'^\s+d\("(\w+)"', src, re.M))
-    assert declared == set(params)
+    params = yaml.safe_load((ROOT / "config" / "circlat_node.yaml").read_text())["circlat_node"]["ros__parameters"]
+    assert params == yaml_defaults()  # same names, same defaults, same types
+    from ros2_circlat.node_params import markdown_table
+
+    readme = (ROOT / "README.md").read_text()
+    missing = [p.name for p in PARAMS if f"`{p.name}`" not in readme]
+    assert not missing, f"README does not list {missing}"
+    assert markdown_table() in readme  # the README's table is the node's table, verbatim
+
+
+def _graph_names_while(cmd, timeout=15.0):
+    """Run cmd; meanwhile a probe node watches the ROS graph. -> (completed process, seconds, names seen)."""
+    import threading
+    import time
+
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    probe = rclpy.create_node("help_probe", context=ctx)
+    seen, done = set(), threading.Event()
+
+    def watch():
+        while not done.is_set():
+            seen.update(n for n, _ in probe.get_node_names_and_namespaces())
+            time.sleep(0.02)
+
+    t = threading.Thread(target=watch, daemon=True)
+    t.start()
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    finally:
+        dt = time.monotonic() - t0
+        time.sleep(0.5)  # a participant that had started would still be announced
+        done.set()
+        t.join()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)
+    return proc, dt, seen
+
+
+@pytest.mark.parametrize("cmd", [["-m", "ros2_circlat.cli", "node", "--help"], ["-m", "ros2_circlat.node", "-h"]])
+def test_node_help_prints_every_parameter_and_starts_no_node(cmd):
+    pytest.importorskip("rclpy")
+    from ros2_circlat.node_params import PARAMS
+
+    proc, dt, seen = _graph_names_while([sys.executable] + cmd)
+    assert proc.returncode == 0, proc.stderr
+    assert dt < 10.0 and "circlat_node" not in seen
+    for p in PARAMS:
+        assert f"  {p.name} (" in proc.stdout
+    assert "--ros-args" in proc.stdout and "[runtime]" in proc.stdout and "loaded" not in proc.stdout + proc.stderr
+
+
+def test_node_unknown_argument_is_one_line_error():
+    proc = subprocess.run([sys.executable, "-m", "ros2_circlat.node", "--bogus"], capture_output=True, text=True,
+                          timeout=30)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "circlat_node: error: unknown arguments '--bogus'" in proc.stderr and "--ros-args" in proc.stderr
 
 
 @pytest.mark.skipif(shutil.which("colcon") is None and not (Path(sys.prefix) / "bin" / "colcon").exists(),

@@ -187,3 +187,106 @@ def test_coverage_keeps_the_most_confident():
     conf = np.array([0.9, 0.1, 0.8, 0.2])
     assert coverage_errors(alpha, yaw, conf, 0.5)["E_pi"] == 0.0
     assert coverage_errors(alpha, yaw, conf, 1.0)["E_pi"] == pytest.approx(0.5)
+
+
+# --------------------------------------------------------------------------- learning under perturbation
+@pytest.fixture(scope="module")
+def tiny_centred(tmp_path_factory):
+    """A tiny centred model trained on procedural shapes with every image offset and scaled on its own."""
+    from ros2_circlat.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("centred") / "tiny_centred.pt"
+    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+                      model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
+                      loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
+                      perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2}, sources={"pad": 1.6},
+                      teacher=(0.3, 0.6), batch_size=32, lr=3e-3, steps=TINY_STEPS, eval_every=10**6,
+                      ckpt_every=10**6, out=str(out), seed=0, threads=2)
+    train(cfg, progress=False, log=lambda *a: None)
+    return out
+
+
+TINY_STEPS = 250
+MEASURED_TINY_E_PI = 0.0002  # E_pi 2.0e-4, median 0.52 deg (control: 0.358) on unseen shapes, this repo's CPU
+
+
+def score_under(ckpt, perturbation, control=False, n=300):
+    from ros2_circlat.bench.robustness import LatentMethod, poseset_pairs, untrained_like
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.procedural import make_procedural
+    from ros2_circlat.angles import angle_error_summary
+
+    model, ck = load_checkpoint(ckpt)
+    ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
+    test_idx = ps.object_indices(ck["meta"]["test_objects"])
+    pairs = poseset_pairs(ps, test_idx, perturbation, n, seed=7, backgrounds=None, size=64)
+    est = LatentMethod(untrained_like(model) if control else model)(pairs)
+    return angle_error_summary(pairs.alpha, est["subbin"])
+
+
+def test_tiny_centred_model_beats_chance_under_offset_and_scale(tiny_centred):
+    p = Perturbation(offset=0.10, scale=0.15)
+    trained = score_under(tiny_centred, p)
+    control = score_under(tiny_centred, p, control=True)
+    assert trained["E_pi"] < MEASURED_TINY_E_PI * 3, trained
+    assert control["E_pi"] > 0.3, control  # the design alone (untrained mask head) is near chance (0.5)
+    assert trained["median_deg"] < 1.6 and trained["flip_rate"] < 0.01, trained
+
+
+def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, procedural_set, tmp_path, capsys):
+    """The command end to end on COIL-named images of procedural shapes (no ../shared needed)."""
+    import json
+
+    from ros2_circlat.cli import main
+
+    coil = tmp_path / "coil"
+    coil.mkdir()
+    for k in range(4):
+        cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
+    out = tmp_path / "rb"
+    rc = main(["bench", "robustness", "--coil", str(coil), "--coil-objects", "2-4", "--model", f"tiny={tiny_checkpoint}",
+               "--pairs", "12", "--families", "offset,robot", "--out", str(out), "--quiet"])
+    assert rc == 0
+    res = json.loads((out / "robustness.json").read_text())
+    rows = res["datasets"]["coil20"]
+    assert [r["family"] for r in rows] == ["clean"] + ["offset"] * 5 + ["robot"]
+    assert list(rows[0]["methods"]) == ["tiny", "tiny untrained", "polar correlation", "Fourier-Mellin", "moments"]
+    # the classical polar correlation on clean in-plane pairs about the object: exact to its 1-degree bins
+    assert rows[0]["methods"]["polar correlation"]["eq7"]["median_deg"] < 0.6
+    assert "confidence" in rows[-1]["methods"]["tiny"] and res["coil_objects"] == [2, 3, 4]
+    for f in ("robustness.md", "sensitivity_coil20.png", "confidence_roc.png"):
+        assert (out / f).is_file()
+    md = (out / "robustness.md").read_text()
+    assert "| robot | robot |" in md and "tiny sub-bin" in md and "AUROC" in md
+    assert main(["bench", "robustness", "--coil", str(coil), "--model", "bad", "--out", str(out)]) == 2
+    assert "LABEL=CHECKPOINT" in capsys.readouterr().err
+
+
+def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path, capsys):
+    from ros2_circlat.checkpoint import Estimator, load_checkpoint
+    from ros2_circlat.cli import main
+
+    out = tmp_path / "z.pt"
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "zoom=4"]) == 0
+    model, _ = load_checkpoint(out)
+    assert model.cfg.zoom == 4.0
+    est = Estimator(out)
+    img = np.zeros((64, 64, 3), np.uint8)
+    cv2.circle(img, (40, 24), 9, (200, 80, 30), -1)
+    assert est.encode([img]).shape == (1, model.cfg.R)
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "R=3"]) == 2
+    assert "export can set zoom" in capsys.readouterr().err
+
+
+def test_confidence_is_the_softmax_mass_near_the_peak():
+    from ros2_circlat.inverse import posterior_mass
+
+    R = 36  # 10-degree bins: "within 10 degrees" is the peak and its two neighbours
+    sim = np.zeros((2, R))
+    sim[0, 5] = 1.0  # one sharp peak
+    sim[1, 5] = sim[1, 23] = 1.0  # the same peak and a 180-degree rival
+    e, T = math.e, 0.1
+    p_peak = e ** 10 / (e ** 10 + (R - 1))
+    got = posterior_mass(sim, np.array([5, 5]), temperature=T, within_deg=10.0)
+    assert got[0] == pytest.approx(p_peak + 2 / (e ** 10 + R - 1))
+    assert got[1] == pytest.approx((e ** 10 + 2) / (2 * e ** 10 + R - 2))  # about one half

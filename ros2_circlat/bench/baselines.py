@@ -138,7 +138,7 @@ def _hann2(h: int, w: int) -> np.ndarray:
     return np.outer(np.hanning(h), np.hanning(w)).astype(np.float32)
 
 
-def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360) -> float:
+def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360, band: float = 1.0) -> float:
     """Fourier-Mellin rotation estimate (radians, counter-clockwise positive), no training.
 
     The FFT magnitude ignores translation; on a log-polar grid about the zero frequency a rotation
@@ -157,7 +157,7 @@ def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360) -> float:
 
     def logpolar(g):
         mag = np.abs(np.fft.fftshift(np.fft.fft2((g - g.mean()) * win))).astype(np.float32) * hp
-        lp = cv2.warpPolar(np.log1p(mag), (w // 2, bins), (w / 2, h / 2), min(h, w) / 2,
+        lp = cv2.warpPolar(np.log1p(mag), (w // 2, bins), (w / 2, h / 2), band * min(h, w) / 2,
                            cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
         lp = lp - lp.mean(axis=0, keepdims=True)  # the radial profile is the same at every angle
         return lp * np.hanning(lp.shape[1])[None, :].astype(np.float32)  # periodic in angle, not in radius
@@ -165,7 +165,7 @@ def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360) -> float:
     lp1, lp2 = logpolar(g1), logpolar(g2)
     (dx, dy), _ = cv2.phaseCorrelate(lp1.astype(np.float64), lp2.astype(np.float64))
     a = -2 * math.pi * dy / bins  # warpPolar rows turn clockwise on the display
-    scale = math.exp(dx * math.log(min(h, w) / 2) / (w // 2))  # spectrum scales by 1/s
+    scale = math.exp(dx * math.log(band * min(h, w) / 2) / (w // 2))  # spectrum scales by 1/s
     s_img = 1.0 / scale
     best, best_a = -np.inf, a
     for cand in (a, a + math.pi):

@@ -28,9 +28,9 @@ import torch
 from tqdm import tqdm
 
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
-from ..checkpoint import fit_image, load_checkpoint, to_tensor
+from ..checkpoint import Estimator, load_checkpoint
 from ..data.perturb import render, sweep_families, to_uint8
-from ..data.textures import make_sources, texture_bank
+from ..data.textures import coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
 from ..inverse import estimate_from_similarity
 from ..model import ForwardNetwork, circular_similarity
@@ -46,24 +46,6 @@ class PairSet:
     ref: np.ndarray
     cur: np.ndarray
     alpha: np.ndarray
-
-
-def coil_sources(src: str, views: tuple = (0, 18, 36, 54)) -> tuple[torch.Tensor, torch.Tensor]:
-    """Real COIL-20 objects (``objK__i.png``), several turntable views each as in-plane sources,
-    padded 2x as COIL-proc does: (n, 3, 256, 256) premultiplied and masks."""
-    src = Path(src)
-    ims = []
-    for k in range(1, 101):
-        for v in views:
-            f = src / f"obj{k}__{v}.png"
-            if f.is_file():
-                g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
-                ims.append(np.repeat(g[:, :, None], 3, 2))
-    if not ims:
-        raise CirclatError(f"{src} holds no COIL images objK__i.png.")
-    size = max(max(i.shape[:2]) for i in ims)
-    ims = [cv2.resize(i, (size, size)) for i in ims]
-    return make_sources(np.stack(ims), pad=2.0)
 
 
 def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) -> PairSet:
@@ -99,27 +81,26 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
 
 # --------------------------------------------------------------------------- methods
 class LatentMethod:
-    """A circular-latent encoder: eq. 7 as written and the sub-bin readout, plus the peak confidence."""
+    """A circular-latent encoder run as the node runs it (:class:`Estimator`): eq. 7 as written and the
+    sub-bin readout, plus the peak confidence."""
 
-    def __init__(self, model: ForwardNetwork):
-        self.model = model.eval()
+    def __init__(self, model: ForwardNetwork, temperature: float = 0.1):
+        self.est = Estimator(None, model=model)
         self.cfg = model.cfg
+        self.temperature = temperature
 
-    @torch.inference_mode()
     def encode(self, imgs: np.ndarray, batch: int = 256) -> torch.Tensor:
-        out = []
-        for i in range(0, len(imgs), batch):
-            x = np.stack([fit_image(im, self.cfg) for im in imgs[i:i + batch]])
-            out.append(self.model.encode(to_tensor(x)))
-        return torch.cat(out)
+        return torch.from_numpy(np.concatenate([self.est.encode(list(imgs[i:i + batch]))
+                                                for i in range(0, len(imgs), batch)]))
 
     def __call__(self, pairs: PairSet) -> dict:
         zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
-        res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64))
-        return {"eq7": eq7, "subbin": res.yaw, "confidence": res.peak}
+        res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64),
+                                       temperature=self.temperature)
+        return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
 
 def classical(fn):
@@ -158,7 +139,7 @@ def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
 
 def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, seed: int = 0,
                    families: list[str] | None = None, control: bool = True, out: str | None = None,
-                   progress: bool = True, log=print) -> dict:
+                   progress: bool = True, log=print, coil_objects: list[int] | None = None) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control and confidence are reported)."""
     fams = sweep_families()
@@ -169,19 +150,21 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
         fams = {k: v for k, v in fams.items() if k in families or k == "clean"}
     methods: dict = {}
     for i, (label, path) in enumerate(models.items()):
-        model, _ = load_checkpoint(path)
-        methods[label] = LatentMethod(model)
+        model, ck = load_checkpoint(path)
+        temp = float((ck.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
+        methods[label] = LatentMethod(model, temp)
         if i == 0 and control:
-            methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed))
+            methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
     methods["polar correlation"] = classical(polar_phase_correlation)
     methods["Fourier-Mellin"] = classical(fourier_mellin)
     methods["moments"] = classical(moments_angle)
     bank = texture_bank("test")
-    results: dict = {"n_pairs": n_pairs, "seed": seed, "frame_px": FRAME, "models": dict(models), "datasets": {}}
+    results: dict = {"n_pairs": n_pairs, "seed": seed, "frame_px": FRAME, "models": dict(models), "datasets": {},
+                     "coil_objects": coil_objects or "all"}
     first = next(iter(models), None)
     for dname, dpath in datasets.items():
         if dname == "coil20":
-            srcs = coil_sources(dpath)
+            srcs = coil_sources(dpath, objects=coil_objects)
             make = lambda p, s: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
         else:
             from ..data.poseset import load_poseset
@@ -207,6 +190,7 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
                 if mname == first and "confidence" in est:
                     ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
                     entry["confidence"] = {"auroc_within_10": auroc(est["confidence"], ok),
+                                           "auroc_peak_within_10": auroc(est["peak"], ok),
                                            "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
                                            "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5)}
                     if fam == "robot":
@@ -244,12 +228,14 @@ def markdown(results: dict) -> str:
             lines.append(f"| {r['family']} | {r['level']} | " + " | ".join(cells) + " |")
         conf = [(r["family"], r["level"], e["confidence"]) for r in rows for e in r["methods"].values() if "confidence" in e]
         if conf:
-            lines += ["", "Confidence (peak cosine) of the first model, sub-bin readout: AUROC for 'within 10 deg', "
-                      "E_pi of the kept pairs at 90 % / 50 % coverage", "",
-                      "| family | level | AUROC | E_pi keep 90 % | E_pi keep 50 % |", "|---|---|---|---|---|"]
+            lines += ["", "Confidence of the first model (the published one: posterior mass within 10 deg; and the "
+                      "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
+                      "E_pi of the most confident 90 % / 50 % of the pairs", "",
+                      "| family | level | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
+                      "|---|---|---|---|---|---|"]
             for fam, lev, c in conf:
-                lines.append(f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['keep_90']['E_pi']:.4f} | "
-                             f"{c['keep_50']['E_pi']:.4f} |")
+                lines.append(f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
+                             f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -313,7 +299,7 @@ def write_outputs(results: dict, out: Path) -> None:
 
 
 def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str], n_pairs: int, seed: int,
-                    families: list[str] | None, out: str, progress: bool = True) -> dict:
+                    families: list[str] | None, out: str, progress: bool = True, coil_objects: str | None = None) -> dict:
     datasets = {}
     if coil:
         datasets["coil20"] = coil
@@ -321,7 +307,8 @@ def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str
         datasets["synth-n5"] = poseset
     if not datasets:
         raise CirclatError("give --coil and/or --poseset: the data to perturb.")
-    res = run_robustness(datasets, models, n_pairs, seed, families, out=out, progress=progress)
+    res = run_robustness(datasets, models, n_pairs, seed, families, out=out, progress=progress,
+                         coil_objects=parse_objects(coil_objects))
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")
     return res

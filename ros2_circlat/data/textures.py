@@ -10,6 +10,7 @@ never shows a model a background it was trained on:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -114,3 +115,36 @@ def make_sources(images: np.ndarray, pad: float = 1.0, size: int | None = None) 
     imgs = torch.from_numpy(np.stack(out_i)).permute(0, 3, 1, 2).float() / 255.0
     masks = torch.from_numpy(np.stack(out_m))[:, None].float()
     return imgs * masks, masks
+
+
+def parse_objects(spec: str | None) -> list[int] | None:
+    """'11-20' or '1,3,5-7' -> object numbers; None -> all."""
+    if not spec:
+        return None
+    out = []
+    try:
+        for part in spec.split(","):
+            a, _, b = part.partition("-")
+            out += list(range(int(a), int(b or a) + 1))
+    except ValueError:
+        raise CirclatError(f"object list {spec!r}: use numbers and ranges such as 11-20 or 1,3,5-7.") from None
+    return out
+
+
+def coil_sources(src: str, views: tuple = (0, 18, 36, 54), objects: list[int] | None = None
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Real COIL-20 objects (``objK__i.png``), several turntable views each as in-plane sources,
+    padded 2x as COIL-proc does: (n, 3, 256, 256) premultiplied and masks."""
+    src = Path(src)
+    ims = []
+    for k in objects or range(1, 101):
+        for v in views:
+            f = src / f"obj{k}__{v}.png"
+            if f.is_file():
+                g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+                ims.append(np.repeat(g[:, :, None], 3, 2))
+    if not ims:
+        raise CirclatError(f"{src} holds no COIL images objK__i.png.")
+    size = max(max(i.shape[:2]) for i in ims)
+    ims = [cv2.resize(i, (size, size)) for i in ims]
+    return make_sources(np.stack(ims), pad=2.0)

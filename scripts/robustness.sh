@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Reproduce the default model and docs/robustness (about 90 minutes on 2 CPU cores).
+# Usage: scripts/robustness.sh COIL20_DIR
+set -euo pipefail
+COIL=${1:?usage: scripts/robustness.sh COIL20_DIR}
+circlat data synth-scans runs/scans80 --objects 80 --cameras 5 --poses 120 --seed 0          # 2 min
+circlat data apc-proc runs/scans80 runs/apc80 --camera N5 --n-test 20                        # 1 min
+circlat train --config configs/robust_n5.yaml                                                 # stage 1
+circlat train --config configs/robust_n5_stage2.yaml --set coil.src="$COIL"                   # stage 2
+circlat export --checkpoint runs/robust_n5_stage2/model.pt --out models/circlat_robust.pt --set zoom=4
+circlat train --config configs/synth_n5_paper.yaml                                            # paper preset
+circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \
+    --model default=models/circlat_robust.pt --model "overhead polar (old default)"=models/circlat_n5.pt \
+    --model "paper preset"=runs/paper_n5/model.pt --pairs 200 --out docs/robustness

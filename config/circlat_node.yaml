@@ -3,7 +3,7 @@
 #   circlat node --ros-args --params-file config/circlat_node.yaml
 circlat_node:
   ros__parameters:
-    model_path: ""               # "" = the shipped model (models/circlat_n5.pt); any checkpoint works
+    model_path: ""               # "" = the shipped default (models/circlat_robust.pt); any checkpoint works
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
     threads: 0                   # torch CPU threads, 0 = torch default
     mode: pair                   # pair | reference | library

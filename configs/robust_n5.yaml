@@ -1,7 +1,8 @@
 # The default model: object-centred polar encoder, trained with every image perturbed on its own.
 # Data:  circlat data synth-scans runs/scans80 --objects 80 --cameras 5 --poses 120 --seed 0
 #        circlat data apc-proc runs/scans80 runs/apc80 --camera N5 --n-test 20
-# Train: circlat train --config configs/robust_n5.yaml      (45 min on 2 CPU cores)
+# Train: circlat train --config configs/robust_n5.yaml      (25 min on 2 CPU cores), then
+#        circlat train --config configs/robust_n5_stage2.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0
 label: N5-robust
@@ -16,8 +17,9 @@ teacher: [0.25, 0.5]  # true masks place the polar grid for the first 25 % of tr
 batch_size: 48
 lr: 0.002
 lr_schedule: cosine
-steps: 2600
-max_minutes: 45       # the cosine schedule anneals by steps or time, whichever runs out first
+steps: 2600          # the length of the cosine schedule (and of the teacher fade) ...
+stop_after: 1400     # ... of which stage 1 runs the first 1400 steps; stage 2 takes over
+# (the shipped run budgeted 45 min of wall time instead, which ran 3 % ahead of the step count)
 seed: 0
 threads: 2
 out: runs/robust_n5/model.pt

@@ -16,8 +16,7 @@ every_rot: 1
 batch_size: 48
 lr: 0.001
 lr_schedule: cosine
-steps: 2000
-max_minutes: 40
+steps: 2000         # 35 min on 2 CPU cores
 seed: 1
 threads: 2
 out: runs/robust_n5_stage2/model.pt

@@ -241,7 +241,7 @@ def _demo(a):
 
 def register_demo(sub):
     d = sub.add_parser("demo", help="the shipped model on the sample bag, over DDS, with a summary")
-    d.add_argument("--model", help="checkpoint (default: models/circlat_n5.pt)")
+    d.add_argument("--model", help="checkpoint (default: the shipped models/circlat_robust.pt)")
     d.add_argument("--bag", help="bag of pairs (default: bags/synth_n5_pairs)")
     d.add_argument("--rate", type=float, default=1.0, help="playback rate multiplier")
     d.add_argument("--plots", metavar="DIR", help="save true-vs-estimated and pair PNGs here")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-DEFAULT_MODEL = "circlat_n5.pt"
+DEFAULT_MODEL = "circlat_robust.pt"  # see models/README.md; circlat_n5.pt is the earlier overhead model
 
 
 def shipped_file(*parts: str) -> Path:

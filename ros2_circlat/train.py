@@ -39,6 +39,7 @@ class TrainConfig:
     weight_decay: float = 0.0
     steps: int = 2000
     max_minutes: float | None = None  # stop early (and checkpoint) after this wall time
+    stop_after: int | None = None  # stop (and checkpoint) at this step of a `steps`-long schedule
     augment: dict = field(default_factory=lambda: {"translate": 0.0, "jitter": 0.0})
     # Independent per-image perturbations (data/perturb.py Perturbation fields, or "train" for its
     # TRAIN preset); empty = the paper's pairs of clean pose-set images.
@@ -314,7 +315,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         bar.update(1)
         bar.set_postfix({k: f"{v:.4f}" for k, v in running.items()})
         done = step >= cfg.steps
-        timed_out = cfg.max_minutes is not None and (time.perf_counter() - t0) / 60 >= cfg.max_minutes
+        timed_out = (cfg.max_minutes is not None and (time.perf_counter() - t0) / 60 >= cfg.max_minutes) or \
+            (cfg.stop_after is not None and step >= cfg.stop_after)
         if step % cfg.eval_every == 0 or done or timed_out:
             model.eval()
             val = (randomised_eval(model, val_pairs) if val_pairs is not None
@@ -327,7 +329,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         if step % cfg.ckpt_every == 0 or done or timed_out:
             checkpoint(step)
         if timed_out:
-            bar.write(f"stopping after {cfg.max_minutes} min (max_minutes) at step {step}")
+            bar.write(f"stopping at step {step} (max_minutes {cfg.max_minutes}, stop_after {cfg.stop_after})")
             break
     bar.close()
     return out

@@ -290,3 +290,20 @@ def test_confidence_is_the_softmax_mass_near_the_peak():
     got = posterior_mass(sim, np.array([5, 5]), temperature=T, within_deg=10.0)
     assert got[0] == pytest.approx(p_peak + 2 / (e ** 10 + R - 1))
     assert got[1] == pytest.approx((e ** 10 + 2) / (2 * e ** 10 + R - 2))  # about one half
+
+
+def test_atomic_writes_get_ordinary_permissions(tmp_path):
+    import os
+
+    from ros2_circlat.atomic import atomic_dir, atomic_file
+
+    old = os.umask(0o022)
+    try:
+        with atomic_file(tmp_path / "f.bin") as f:
+            f.write(b"x")
+        with atomic_dir(tmp_path / "d") as d:
+            (d / "a").write_text("a")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "f.bin").stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
+    assert (tmp_path / "d").stat().st_mode & 0o777 == 0o755

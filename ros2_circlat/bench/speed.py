@@ -49,7 +49,11 @@ def encoder_rows(checkpoint: str, repeats: int) -> list[dict]:
         rows.append({"what": f"encoder, batch {b} ({'1 image' if b == 1 else 'one pair'})", "median_ms": med, "p95_ms": p95})
     imgs = list(rng.integers(0, 255, (2, s, s, c), dtype=np.uint8))
     med, p95 = timeit(lambda: est.estimate(imgs[:1], imgs[1:]), repeats)
-    rows.append({"what": "pair estimate (2 encodes + eq. 7)", "median_ms": med, "p95_ms": p95})
+    rows.append({"what": f"pair estimate (2 encodes + eq. 7), {s} px inputs", "median_ms": med, "p95_ms": p95})
+    frames = list(rng.integers(0, 255, (2, 128, 128, c), dtype=np.uint8))
+    med, p95 = timeit(lambda: est.estimate(frames[:1], frames[1:]), repeats)
+    rows.append({"what": "pair estimate from 128 px frames (resize to the input included)", "median_ms": med,
+                 "p95_ms": p95})
     big = list(rng.integers(0, 255, (128, s, s, c), dtype=np.uint8))
     med, _ = timeit(lambda: est.estimate(big[:64], big[64:]), max(3, repeats // 10))
     rows.append({"what": "batched throughput, 64 pairs", "median_ms": med, "p95_ms": float("nan"),

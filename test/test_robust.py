@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from conftest import COIL20, needs_coil20
 
 from ros2_circlat.angles import wrap_pi
 from ros2_circlat.bench.baselines import fourier_mellin
@@ -307,3 +308,23 @@ def test_atomic_writes_get_ordinary_permissions(tmp_path):
         os.umask(old)
     assert (tmp_path / "f.bin").stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
     assert (tmp_path / "d").stat().st_mode & 0o777 == 0o755
+
+
+@needs_coil20
+def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
+    """models/circlat_robust.pt on COIL-20 objects it never saw (11-20), each image offset by up to
+    10 % of the frame and scaled by up to 15 % on its own, test textures never involved."""
+    from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    srcs = coil_sources(str(COIL20), objects=list(range(11, 21)))
+    pairs = coil_pairs(srcs, Perturbation(offset=0.10, scale=0.15), 60, 11, None)
+    s = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
+    assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
+
+
+MEASURED_SHIPPED_E_PI = 0.00049  # measured: E_pi 4.9e-4, median 0.70 deg, no flip (60 pairs, seed 11)

@@ -273,7 +273,7 @@ def _bench_robustness(a):
     for spec in a.model or []:
         label, sep, path = spec.partition("=")
         if not sep or not label or not path:
-            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_n5_robust.pt.")
+            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_robust.pt.")
         models[label] = path
     if not models:
         models = {"default model": str(default_model_path())}

@@ -206,6 +206,16 @@ def _circ_conv(cin, cout, stride=(1, 1)):
     return CircConv()
 
 
+def _polar_stack(cin: int, w: int, hidden: int) -> tuple[nn.Sequential, nn.Sequential]:
+    """The polar encoders' convolutions (b, cin, 2R, r) -> (b, 4w, R, r') and their 1x1 head on the
+    radius-pooled features (b, 8w, R) -> (b, 1, R)."""
+    conv = nn.Sequential(_circ_conv(cin, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
+                         _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
+    head = nn.Sequential(nn.Conv1d(8 * w, hidden // 2, 1, bias=False), nn.BatchNorm1d(hidden // 2),
+                         nn.ReLU(inplace=True), nn.Conv1d(hidden // 2, 1, 1))
+    return conv, head
+
+
 class PolarEncoder(nn.Module):
     """Beyond the paper: an encoder whose circular latent is a shift of itself under rotation by
     construction. The image is resampled on a polar grid about its centre (2R angles x size/2
@@ -222,11 +232,7 @@ class PolarEncoder(nn.Module):
         gx = rad[None, :] * torch.cos(th)[:, None]
         gy = -rad[None, :] * torch.sin(th)[:, None]  # image y points down: -sin gives counter-clockwise
         self.register_buffer("grid", torch.stack([gx, gy], -1)[None], persistent=False)  # (1, A, nr, 2)
-        w = cfg.width
-        self.conv = nn.Sequential(_circ_conv(cfg.channels, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
-                                  _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
-        self.head = nn.Sequential(nn.Conv1d(8 * w, cfg.hidden // 2, 1, bias=False), nn.BatchNorm1d(cfg.hidden // 2),
-                                  nn.ReLU(inplace=True), nn.Conv1d(cfg.hidden // 2, 1, 1))
+        self.conv, self.head = _polar_stack(cfg.channels, cfg.width, cfg.hidden)
 
     def forward(self, x):
         polar = F.grid_sample(x, self.grid.expand(x.shape[0], -1, -1, -1), mode="bilinear",
@@ -294,11 +300,7 @@ class CentredPolarEncoder(nn.Module):
         unit = torch.stack([rad[None, :] * torch.cos(th)[:, None], -rad[None, :] * torch.sin(th)[:, None]], -1)
         self.register_buffer("unit", unit[None], persistent=False)  # (1, A, nr, 2)
         self.mask = MaskHead(cfg.channels, cfg.mask_width)
-        w = cfg.width
-        self.conv = nn.Sequential(_circ_conv(cfg.channels + 1, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
-                                  _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
-        self.head = nn.Sequential(nn.Conv1d(8 * w, cfg.hidden // 2, 1, bias=False), nn.BatchNorm1d(cfg.hidden // 2),
-                                  nn.ReLU(inplace=True), nn.Conv1d(cfg.hidden // 2, 1, 1))
+        self.conv, self.head = _polar_stack(cfg.channels + 1, cfg.width, cfg.hidden)
 
     def forward(self, x, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0):
         """``teacher`` (b, 1, h, w) true masks, mixed in with ``teacher_weight`` (training warm-up:

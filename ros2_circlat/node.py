@@ -11,7 +11,6 @@ import sys
 import threading
 import time
 from collections import deque
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -32,7 +31,7 @@ from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .imaging import crop_mask, crop_roi
 from .node_params import PARAMS, RUNTIME, Param, help_text
 from .pairing import StampPairer
-from .resources import default_model_path, shipped_file  # noqa: F401  (re-exported)
+from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
 
 
 

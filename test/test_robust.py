@@ -14,7 +14,7 @@ from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import auroc, coverage_errors
 from ros2_circlat.data.perturb import Perturbation, gaussian_blur, render, rotation_affine, sweep_families, to_uint8
 from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
-from ros2_circlat.model import CentredPolarEncoder, ForwardNetwork, ModelConfig, mask_moments, shift
+from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_moments, shift
 
 
 def dot_source(x: int, y: int, size: int = 64) -> tuple[torch.Tensor, torch.Tensor]:

@@ -12,3 +12,10 @@ circlat train --config configs/synth_n5_paper.yaml                              
 circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \
     --model default=models/circlat_robust.pt --model "overhead polar (old default)"=models/circlat_n5.pt \
     --model "paper preset"=runs/paper_n5/model.pt --pairs 200 --out docs/robustness
+# Headline rows repeated with three more seeds; the card quotes their medians.
+for s in 1 2 3; do
+  circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \
+      --model default=models/circlat_robust.pt --model old=models/circlat_n5.pt \
+      --pairs 200 --families robot,offset --seed $s --out runs/rb_seed$s --quiet > /dev/null
+done
+python3 scripts/seed_medians.py runs/rb_seed1 runs/rb_seed2 runs/rb_seed3

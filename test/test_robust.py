@@ -328,3 +328,9 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
 
 
 MEASURED_SHIPPED_E_PI = 0.00049  # measured: E_pi 4.9e-4, median 0.70 deg, no flip (60 pairs, seed 11)
+
+
+def test_fourier_mellin_survives_flat_and_empty_images():
+    flat = np.full((64, 64, 3), 77, np.uint8)  # nothing to correlate: a spurious scale must not break it
+    assert math.isfinite(fourier_mellin(flat, flat))
+    assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))

@@ -165,8 +165,9 @@ def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360, band: floa
     lp1, lp2 = logpolar(g1), logpolar(g2)
     (dx, dy), _ = cv2.phaseCorrelate(lp1.astype(np.float64), lp2.astype(np.float64))
     a = -2 * math.pi * dy / bins  # warpPolar rows turn clockwise on the display
-    scale = math.exp(dx * math.log(band * min(h, w) / 2) / (w // 2))  # spectrum scales by 1/s
-    s_img = 1.0 / scale
+    log_s = dx * math.log(band * min(h, w) / 2) / (w // 2)  # the spectrum scales by 1/s
+    # a peak far along log-radius is spurious (an empty or flat image): keep the scale within 1/2..2
+    s_img = math.exp(-min(max(log_s, -math.log(2.0)), math.log(2.0))) if math.isfinite(log_s) else 1.0
     best, best_a = -np.inf, a
     for cand in (a, a + math.pi):
         M = cv2.getRotationMatrix2D((w / 2, h / 2), math.degrees(cand), s_img)

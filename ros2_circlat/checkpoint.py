@@ -86,11 +86,7 @@ def fit_image(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
         img = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)[:, :, None]
     elif cfg.channels == 3 and img.shape[2] == 1:
         img = np.repeat(img, 3, axis=2)
-    h, w = img.shape[:2]
-    if cfg.input_fit == "center_crop" and h != w:
-        s = min(h, w)
-        y0, x0 = (h - s) // 2, (w - s) // 2
-        img = img[y0:y0 + s, x0:x0 + s]
+    img = square_crop(img, cfg)
     if img.shape[0] != cfg.image_size or img.shape[1] != cfg.image_size:
         shrink = img.shape[0] > cfg.image_size
         img = cv2.resize(np.ascontiguousarray(img), (cfg.image_size, cfg.image_size),

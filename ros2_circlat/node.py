@@ -213,10 +213,7 @@ class CirclatNode(Node):
                 try:
                     img = crop_roi(img, *roi, scale=self.p["crop_scale"])
                 except CirclatError as e:
-                    with self.lock:
-                        self.counters["crop_errors"] += 1
-                    self.get_logger().warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
-                    return
+                    return self._crop_error(f"dropping a {side} image: {e}")
         self._offer(side, msg.header, img, t_rx)
 
     def _on_roi(self, side: str, msg):
@@ -227,10 +224,7 @@ class CirclatNode(Node):
         try:
             mask = decode_image(msg)
         except ImageDecodeError as e:
-            with self.lock:
-                self.counters["crop_errors"] += 1
-            self.get_logger().warning(f"dropping a malformed {side} mask: {e}", throttle_duration_sec=5.0)
-            return
+            return self._crop_error(f"dropping a malformed {side} mask: {e}")
         with self.lock:
             got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), mask)
         if got is not None:
@@ -241,11 +235,13 @@ class CirclatNode(Node):
         try:
             img = crop_mask(img, mask, self.p["crop_scale"])
         except CirclatError as e:
-            with self.lock:
-                self.counters["crop_errors"] += 1
-            self.get_logger().warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
-            return
+            return self._crop_error(f"dropping a {side} image: {e}")
         self._offer(side, header, img, t_rx)
+
+    def _crop_error(self, what: str) -> None:
+        with self.lock:
+            self.counters["crop_errors"] += 1
+        self.get_logger().warning(what, throttle_duration_sec=5.0)
 
     def _offer(self, side: str, header, img, t_rx):
         """One decoded (and cropped) image into pairing; the newest complete job waits for the worker."""

@@ -269,14 +269,18 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             "parameters": parameter_count(model)}
     tcfg = asdict(cfg)
 
-    def lr_at(s):
-        if cfg.lr_schedule == "constant":
-            return cfg.lr
-        # progress is steps or wall time, whichever runs out first, so budgeted runs still anneal
+    def progress_at(s):
+        """Share of the schedule done: steps or wall time, whichever runs out first, so budgeted runs
+        still anneal (the learning rate and the teacher fade both follow it)."""
         frac = s / cfg.steps
         if cfg.max_minutes:
             frac = max(frac, (elapsed0 + time.perf_counter() - t0) / 60 / cfg.max_minutes)
-        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(frac, 1.0))))
+        return frac
+
+    def lr_at(s):
+        if cfg.lr_schedule == "constant":
+            return cfg.lr
+        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(progress_at(s), 1.0))))
 
     def checkpoint(s):
         meta.update(history=history, train_seconds=elapsed0 + time.perf_counter() - t0)
@@ -294,9 +298,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             x, y, rr, masks, clean = randomised.sample(cfg.batch_size)
             mv = lambda t: tuple(v.to(device) for v in t)  # noqa: E731
             t0s, t1s = (float(v) for v in cfg.teacher)
-            frac = step / cfg.steps
-            if cfg.max_minutes:
-                frac = max(frac, (elapsed0 + time.perf_counter() - t0) / 60 / cfg.max_minutes)
+            frac = progress_at(step)
             tw = 1.0 if frac < t0s else max(0.0, (t1s - frac) / max(1e-9, t1s - t0s))
             parts = forward_loss(model, x.to(device), y.to(device), rr.to(device), weights, targets=mv(clean),
                                  masks=mv(masks), teacher_weight=tw)

@@ -283,14 +283,20 @@ def wide_frame(img, x0, y0, h=96, w=128):
     return f
 
 
+def crop_setup(harness_factory, crop, side_type, suffix):
+    """A node in crop mode, yaw collected, publishers of both images and both side inputs, matched."""
+    h = harness_factory(crop=crop, crop_scale=1.0)
+    h.collect(Float64, "/circlat/yaw")
+    pubs = [h.publisher(Image, REF), h.publisher(Image, CUR),
+            h.publisher(side_type, REF + suffix), h.publisher(side_type, CUR + suffix)]
+    h.wait_matched(pubs)
+    return (h, *pubs)
+
+
 def test_crop_roi_mode_cuts_the_object_out_of_wide_frames(harness_factory, tiny_checkpoint, procedural_set):
     from sensor_msgs.msg import RegionOfInterest
 
-    h = harness_factory(crop="roi", crop_scale=1.0)
-    h.collect(Float64, "/circlat/yaw")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    rref, rcur = h.publisher(RegionOfInterest, REF + "/roi"), h.publisher(RegionOfInterest, CUR + "/roi")
-    h.wait_matched([ref, cur, rref, rcur])
+    h, ref, cur, rref, rcur = crop_setup(harness_factory, "roi", RegionOfInterest, "/roi")
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
     rref.publish(RegionOfInterest(x_offset=70, y_offset=20, width=32, height=32))
     rcur.publish(RegionOfInterest(x_offset=5, y_offset=50, width=32, height=32))
@@ -305,11 +311,7 @@ def test_crop_roi_mode_cuts_the_object_out_of_wide_frames(harness_factory, tiny_
 
 
 def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, procedural_set):
-    h = harness_factory(crop="mask", crop_scale=1.0)
-    h.collect(Float64, "/circlat/yaw")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    mref, mcur = h.publisher(Image, REF + "/mask"), h.publisher(Image, CUR + "/mask")
-    h.wait_matched([ref, cur, mref, mcur])
+    h, ref, cur, mref, mcur = crop_setup(harness_factory, "mask", Image, "/mask")
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
 
     def mask(x0, y0):

@@ -47,6 +47,13 @@ class PairSet:
     alpha: np.ndarray
 
 
+def camera_frames(src, mask, rot, p, size: int, gen, backgrounds, distractors) -> np.ndarray:
+    """uint8 views (n, size, size, c): rendered at twice the size and area-averaged (no aliasing),
+    then through JPEG when the perturbation asks for it."""
+    v = render(src, mask, rot, p, 2 * size, gen, backgrounds, distractors)
+    return to_uint8(torch.nn.functional.avg_pool2d(v.images, 2), p.jpeg)
+
+
 def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) -> PairSet:
     """In-plane pairs at continuous angles: base angle U(0, 2 pi), relative angle U(-pi, pi)."""
     si, sm = sources
@@ -54,10 +61,9 @@ def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) ->
     j = torch.randint(len(si), (n,), generator=g)
     t = torch.rand(n, generator=g) * 2 * math.pi
     alpha = (torch.rand(n, generator=g) * 2 - 1) * math.pi
-    a = render(si[j], sm[j], t, p, 2 * size, g, backgrounds, (si, sm))
-    b = render(si[j], sm[j], t + alpha, p, 2 * size, g, backgrounds, (si, sm))
-    pool = torch.nn.functional.avg_pool2d
-    return PairSet(to_uint8(pool(a.images, 2), p.jpeg), to_uint8(pool(b.images, 2), p.jpeg), alpha.double().numpy())
+    a = camera_frames(si[j], sm[j], t, p, size, g, backgrounds, (si, sm))
+    b = camera_frames(si[j], sm[j], t + alpha, p, size, g, backgrounds, (si, sm))
+    return PairSet(a, b, alpha.double().numpy())
 
 
 def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int = 1, size: int = FRAME) -> PairSet:
@@ -71,11 +77,9 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
     t = torch.rand(n, generator=g) * 2 * math.pi
     ia, ma = make_sources(ps.images[o, p1], pad=1.6)
     ib, mb = make_sources(ps.images[o, (p1 + q) % P], pad=1.6)
-    a = render(ia, ma, t, p, 2 * size, g, backgrounds, (ia, ma))
-    b = render(ib, mb, t, p, 2 * size, g, backgrounds, (ia, ma))
-    pool = torch.nn.functional.avg_pool2d
-    alpha = wrap_pi(pose_sign * shift_to_angle(q, P))
-    return PairSet(to_uint8(pool(a.images, 2), p.jpeg), to_uint8(pool(b.images, 2), p.jpeg), alpha)
+    a = camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma))
+    b = camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma))
+    return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)))
 
 
 # --------------------------------------------------------------------------- methods

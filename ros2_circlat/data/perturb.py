@@ -17,7 +17,7 @@ all random draws come from one ``torch.Generator`` so a run is reproducible from
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 
 import cv2
 import numpy as np
@@ -260,10 +260,6 @@ def to_uint8(x: torch.Tensor, jpeg: int = 0) -> np.ndarray:
             out[i] = dec.reshape(im.shape) if im.shape[2] == 1 else dec[:, :, ::-1]
         a = out
     return a
-
-
-def with_background(p: Perturbation, background: str) -> Perturbation:
-    return replace(p, background=background)
 
 
 class RandomisedPairs:

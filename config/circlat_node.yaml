@@ -13,10 +13,13 @@ circlat_node:
     reliable: false              # false = SensorData QoS (best effort); true = reliable
     qos_depth: 5
     queue_size: 10               # pairing queue per topic
+    max_queue_mb: 256            # bound on decoded images waiting to pair, MiB
+    max_pixels: 16777216         # largest image (w x h); compressed: checked before decoding
+    jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp)
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
-    confidence_threshold: -1.0   # [runtime] peak cosine below this: yaw not published
+    confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin
     angle_offset: 0.0            # [runtime] radians added to the yaw
     axis_sign: 1                 # [runtime] +1 / -1

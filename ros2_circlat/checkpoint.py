@@ -40,6 +40,8 @@ def save_checkpoint(path, model: ForwardNetwork, train_config: dict | None = Non
 
 def read_checkpoint(path) -> dict:
     path = Path(path)
+    if path.is_dir():
+        raise CirclatError(f"checkpoint {path} is a directory; pass the .pt file itself.")
     if not path.is_file():
         raise CirclatError(f"checkpoint {path} does not exist.")
     try:
@@ -60,6 +62,10 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
         model.load_state_dict(sd)
     except (KeyError, RuntimeError, TypeError) as e:
         raise CirclatError(f"checkpoint {path} does not match its model config: {str(e)[:300]}") from None
+    bad = [k for k, v in sd.items() if v.is_floating_point() and not torch.isfinite(v).all()]
+    if bad:
+        raise CirclatError(f"checkpoint {path} has non-finite weights in {len(bad)} tensors (first: {bad[0]}); "
+                           "it would publish NaN: retrain or pick an earlier checkpoint.")
     return model.to(device).eval(), ckpt
 
 

@@ -3,6 +3,11 @@
 Works on any object with the Image fields (rclpy messages, rosbags messages): ``height``,
 ``width``, ``encoding``, ``is_bigendian``, ``step``, ``data``. Decoding honours ``step`` row
 padding and ``is_bigendian`` and returns RGB (h, w, 3) or grey (h, w, 1) uint8.
+
+16-bit intensity (``mono16``, 16-bit PNG/TIFF) keeps its high byte. Depth images (``16UC1``,
+``32FC1``: millimetres or metres, not brightness) and any other pixel type are refused with the
+reason, never squeezed into brightness. The declared size is checked against ``max_pixels``
+before a compressed image is decoded (a small PNG can declare 20000 x 20000 pixels).
 """
 from __future__ import annotations
 
@@ -14,9 +19,11 @@ from .errors import CirclatError
 ENCODINGS = {
     "rgb8": (3, 1, "rgb"), "bgr8": (3, 1, "bgr"), "rgba8": (4, 1, "rgba"), "bgra8": (4, 1, "bgra"),
     "mono8": (1, 1, "mono"), "mono16": (1, 2, "mono"),
-    "8UC1": (1, 1, "mono"), "8UC3": (3, 1, "bgr"), "8UC4": (4, 1, "bgra"), "16UC1": (1, 2, "mono"),
+    "8UC1": (1, 1, "mono"), "8UC3": (3, 1, "bgr"), "8UC4": (4, 1, "bgra"),
 }
+DEPTH_ENCODINGS = ("16UC1", "32FC1", "16SC1", "32SC1", "64FC1")
 MAX_SIDE = 16384
+MAX_PIXELS = 4096 * 4096  # the node's default max_pixels
 
 
 class ImageDecodeError(CirclatError):
@@ -37,14 +44,23 @@ def as_bytes(data) -> np.ndarray:
         return np.asarray(data, np.uint8).reshape(-1)
 
 
-def decode_image(msg) -> np.ndarray:
+def _check_size(w: int, h: int, max_pixels: int | None) -> None:
+    if not (0 < h <= MAX_SIDE and 0 < w <= MAX_SIDE):
+        raise ImageDecodeError("size", f"image size {w}x{h} is empty or too large (side limit {MAX_SIDE}).")
+    if max_pixels is not None and w * h > max_pixels:
+        raise ImageDecodeError("size", f"image size {w}x{h} = {w * h} pixels exceeds max_pixels {max_pixels}.")
+
+
+def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     enc = str(msg.encoding)
+    if enc in DEPTH_ENCODINGS:
+        raise ImageDecodeError("encoding", f"encoding {enc!r} is a depth image, not brightness; publish the "
+                                           f"camera's colour or mono image (supported: {', '.join(ENCODINGS)}).")
     if enc not in ENCODINGS:
         raise ImageDecodeError("encoding", f"unsupported encoding {enc!r}; supported: {', '.join(ENCODINGS)}.")
     ch, bpc, order = ENCODINGS[enc]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
-    if not (0 < h <= MAX_SIDE and 0 < w <= MAX_SIDE):
-        raise ImageDecodeError("size", f"image size {w}x{h} is empty or too large.")
+    _check_size(w, h, max_pixels)
     row = w * ch * bpc
     if step < row:
         raise ImageDecodeError("size", f"step {step} is smaller than width*channels*bytes = {row} ({enc}, width {w}).")
@@ -68,18 +84,81 @@ def decode_image(msg) -> np.ndarray:
     return np.ascontiguousarray(img)
 
 
-def decode_compressed(msg) -> np.ndarray:
+def _jpeg_size(b: bytes) -> tuple[int, int]:
+    i = 2
+    while i + 9 < len(b):
+        if b[i] != 0xFF:
+            raise ValueError("bad JPEG marker")
+        marker = b[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # no length field
+            i += 2
+            continue
+        length = int.from_bytes(b[i + 2:i + 4], "big")
+        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # start of frame
+            return int.from_bytes(b[i + 7:i + 9], "big"), int.from_bytes(b[i + 5:i + 7], "big")
+        i += 2 + length
+    raise ValueError("no JPEG frame header")
+
+
+def _tiff_size(b: bytes) -> tuple[int, int]:
+    order = "little" if b[:2] == b"II" else "big"
+    u = lambda off, n: int.from_bytes(b[off:off + n], order)  # noqa: E731
+    ifd = u(4, 4)
+    size = {}
+    for k in range(u(ifd, 2)):
+        e = ifd + 2 + 12 * k
+        tag, typ = u(e, 2), u(e + 2, 2)
+        if tag in (256, 257):
+            size[tag] = u(e + 8, 2) if typ == 3 else u(e + 8, 4)
+    return size[256], size[257]
+
+
+def compressed_size(buf: np.ndarray) -> tuple[int, int]:
+    """(width, height) that a PNG, JPEG, TIFF or BMP stream declares, read from its header alone."""
+    b = buf[:65536].tobytes()
+    try:
+        if b[:8] == b"\x89PNG\r\n\x1a\n" and b[12:16] == b"IHDR":
+            return int.from_bytes(b[16:20], "big"), int.from_bytes(b[20:24], "big")
+        if b[:2] == b"\xff\xd8":
+            return _jpeg_size(b)
+        if b[:4] in (b"II*\x00", b"MM\x00*"):
+            return _tiff_size(buf.tobytes() if len(b) == 65536 else b)
+        if b[:2] == b"BM":
+            return int.from_bytes(b[18:22], "little", signed=True), abs(int.from_bytes(b[22:26], "little", signed=True))
+    except (ValueError, KeyError, IndexError):
+        raise ImageDecodeError("truncated", "compressed image header is malformed.") from None
+    raise ImageDecodeError("truncated", "compressed image cannot be decoded: not a PNG, JPEG, TIFF or BMP stream.")
+
+
+def decode_compressed(msg, max_pixels: int | None = MAX_PIXELS) -> np.ndarray:
     import cv2
 
     buf = as_bytes(msg.data)
-    img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
+    if not buf.size:
+        raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}) has no data.")
+    w, h = compressed_size(buf)
+    _check_size(w, h, max_pixels)
+    try:
+        img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    except cv2.error as e:
+        raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}) cannot be decoded: {str(e)[:120]}") from None
     if img is None:
         raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}, {buf.size} bytes) cannot be decoded.")
     if img.dtype == np.uint16:
         img = (img >> 8).astype(np.uint8)
+    elif img.dtype != np.uint8:
+        raise ImageDecodeError("depth", f"compressed image ({msg.format!r}) holds {img.dtype} pixels; "
+                                        "only 8- or 16-bit unsigned images are brightness.")
     if img.ndim == 2:
         return img[:, :, None]
-    return np.ascontiguousarray(cv2.cvtColor(img[:, :, :3], cv2.COLOR_BGR2RGB))
+    if img.shape[2] == 1:
+        return np.ascontiguousarray(img)
+    if img.shape[2] not in (3, 4):
+        raise ImageDecodeError("depth", f"compressed image ({msg.format!r}) has {img.shape[2]} channels; use 1, 3 or 4.")
+    return np.ascontiguousarray(img[:, :, 2::-1])  # BGR(A) -> RGB
 
 
 def image_fields(img: np.ndarray, encoding: str = "rgb8") -> dict:

@@ -44,6 +44,12 @@ def _stamp_ns(header) -> int:
     return header.stamp.sec * 10**9 + header.stamp.nanosec
 
 
+def _item_bytes(item) -> int:
+    """Bytes held by a pairing-queue item: (header, image) or a mask image."""
+    img = item[1] if isinstance(item, tuple) else item
+    return int(getattr(img, "nbytes", 0))
+
+
 class CirclatNode(Node):
     def __init__(self, **kwargs):
         super().__init__("circlat_node", **kwargs)
@@ -83,7 +89,8 @@ class CirclatNode(Node):
                 raise CirclatError("mode library needs the parameter library_path (build one with `circlat library build`).")
             self.library = load_library(p["library_path"], self.estimator.R)
 
-        self.pairer = StampPairer(p["slop"], p["queue_size"])
+        max_bytes = p["max_queue_mb"] * 2**20
+        self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
         self.lock = threading.Lock()
         self.cond = threading.Condition(self.lock)
         self.latest = None  # newest pair waiting for the model
@@ -91,12 +98,18 @@ class CirclatNode(Node):
         self.capture_next = False
         self._reference_pending = None
         self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
-                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "estimator_errors": 0,
+                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "errors_depth": 0,
+                         "estimator_errors": 0, "non_finite": 0, "callback_errors": 0,
                          "crop_missing": 0, "crop_errors": 0}
+        self.last_problem = {}  # counter -> the last message of that kind, for /diagnostics
+        self.t_start = time.monotonic()
+        self.t_last_pair = None  # when the pairer last completed a job
+        self.history = deque()  # (monotonic time, counters) at each diagnostics tick, the last 5 s
         self.rois = {"reference": None, "current": None}  # crop roi: the latest (x, y, w, h) per side
         # crop mask: each side pairs its image with its mask by stamp before the two sides pair
-        self.mask_pairers = {side: StampPairer(p["slop"], p["queue_size"]) for side in ("reference", "current")}
-        self.arrivals = {"reference": deque(maxlen=200), "current": deque(maxlen=200)}
+        self.mask_pairers = {side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
+                             for side in ("reference", "current")}
+        self.arrivals = {"reference": deque(), "current": deque()}  # arrival times of the last RATE_WINDOW s
         self.latency_ms = deque(maxlen=500)
 
         if p["reliable"]:
@@ -107,11 +120,11 @@ class CirclatNode(Node):
         msg_type = Image if p["transport"] == "raw" else CompressedImage
         suffix = "" if p["transport"] == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
-        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix, lambda m: self._on_image("current", m),
+        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix, self._guarded(lambda m: self._on_image("current", m)),
                                                 qos, qos_overriding_options=overrides)
         if p["mode"] != "library":
             self.sub_ref = self.create_subscription(msg_type, p["reference_topic"] + suffix,
-                                                    lambda m: self._on_image("reference", m), qos,
+                                                    self._guarded(lambda m: self._on_image("reference", m)), qos,
                                                     qos_overriding_options=overrides)
         sides = {"current": p["current_topic"]} if p["mode"] == "library" else \
             {"reference": p["reference_topic"], "current": p["current_topic"]}
@@ -119,10 +132,10 @@ class CirclatNode(Node):
         for side, topic in sides.items():
             if p["crop"] == "roi":
                 self.crop_subs.append(self.create_subscription(
-                    RegionOfInterest, topic + "/roi", lambda m, s=side: self._on_roi(s, m), qos))
+                    RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos))
             elif p["crop"] == "mask":
                 self.crop_subs.append(self.create_subscription(
-                    Image, topic + "/mask", lambda m, s=side: self._on_mask(s, m), qos,
+                    Image, topic + "/mask", self._guarded(lambda m, s=side: self._on_mask(s, m)), qos,
                     qos_overriding_options=overrides))
         out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_rot = self.create_publisher(QuaternionStamped, "/circlat/rotation", out_qos)
@@ -134,7 +147,7 @@ class CirclatNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
         self.running = True
         self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
         self.worker.start()
@@ -186,15 +199,33 @@ class CirclatNode(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ inputs
+    def _guarded(self, callback):
+        """A subscription callback that no exception escapes: whatever one message does is counted."""
+        def run(*args):
+            try:
+                callback(*args)
+            except Exception as e:
+                self._count("callback_errors", f"{type(e).__name__}: {str(e)[:200]}")
+                self.get_logger().error(f"a message could not be handled: {type(e).__name__}: {e}",
+                                        throttle_duration_sec=5.0)
+        return run
+
+    def _count(self, counter: str, problem: str | None = None, *also: str) -> None:
+        with self.lock:
+            for c in (counter, *also):
+                self.counters[c] = self.counters.get(c, 0) + 1
+            if problem is not None:
+                self.last_problem[counter] = problem
+
     def _on_image(self, side: str, msg):
         t_rx = time.monotonic()
-        self.arrivals[side].append(t_rx)
+        with self.lock:
+            self.arrivals[side].append(t_rx)
         try:
-            img = decode_image(msg) if isinstance(msg, Image) else decode_compressed(msg)
+            max_px = self.p["max_pixels"]
+            img = decode_image(msg, max_px) if isinstance(msg, Image) else decode_compressed(msg, max_px)
         except ImageDecodeError as e:
-            with self.lock:
-                self.counters["decode_errors"] += 1
-                self.counters[f"errors_{e.kind}"] += 1
+            self._count("decode_errors", f"{side}: {e}", f"errors_{e.kind}")
             self.get_logger().warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
             return
         crop = self.p["crop"]
@@ -222,7 +253,7 @@ class CirclatNode(Node):
     def _on_mask(self, side: str, msg):
         t_rx = time.monotonic()
         try:
-            mask = decode_image(msg)
+            mask = decode_image(msg, self.p["max_pixels"])
         except ImageDecodeError as e:
             return self._crop_error(f"dropping a malformed {side} mask: {e}")
         with self.lock:
@@ -239,8 +270,7 @@ class CirclatNode(Node):
         self._offer(side, header, img, t_rx)
 
     def _crop_error(self, what: str) -> None:
-        with self.lock:
-            self.counters["crop_errors"] += 1
+        self._count("crop_errors", what)
         self.get_logger().warning(what, throttle_duration_sec=5.0)
 
     def _offer(self, side: str, header, img, t_rx):
@@ -252,6 +282,7 @@ class CirclatNode(Node):
                 pair = self.pairer.add(side, stamp, (header, img))
                 if pair is None:
                     return
+                self.t_last_pair = t_rx
                 (_, ref_img), (cur_header, cur_img) = pair[1], pair[2]
                 # outputs carry the current image's header, whichever image completed the pair
                 job = ("pair", cur_header, ref_img, cur_img, t_rx)
@@ -264,6 +295,7 @@ class CirclatNode(Node):
                     self._reference_pending = img
                     return
                 job = (mode, header, None, img, t_rx)
+                self.t_last_pair = t_rx
             if self.latest is not None:
                 self.counters["pairs_dropped"] += 1
             self.latest = job
@@ -292,8 +324,9 @@ class CirclatNode(Node):
             try:
                 self._process(job, pending)
             except Exception as e:  # the node keeps serving whatever one pair does
-                with self.lock:
-                    self.counters["estimator_errors"] += 1
+                if not self.running or not self.context.ok():
+                    return  # shutting down: the context went while a pair was in flight
+                self._count("estimator_errors", f"{type(e).__name__}: {str(e)[:200]}")
                 self.get_logger().error(f"estimation failed: {type(e).__name__}: {e}", throttle_duration_sec=5.0)
 
     def _process(self, job, pending_reference):
@@ -316,9 +349,15 @@ class CirclatNode(Node):
                 return
             z_ref = self.library["latents"][self.library["names"].index(oid)][None]
             z_cur = self.estimator.encode([cur_img])
+        if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
+            self._count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
+            return
         res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin,
                                temperature=self.estimator.temperature)
         peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
+        if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):
+            self._count("non_finite", "eq. 7 gave a non-finite score (a constant latent?)")
+            return
         with self.lock:
             p = dict(self.p)
         conf = Vector3Stamped()
@@ -345,26 +384,59 @@ class CirclatNode(Node):
             self.latency_ms.append((time.monotonic() - t_rx) * 1e3)
 
     # ------------------------------------------------------------------ diagnostics
+    RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged
+    PROBLEMS = {  # counter -> (level, what it means), most serious first
+        "estimator_errors": ("ERROR", "estimation failing"),
+        "non_finite": ("WARN", "non-finite latents or scores (not published)"),
+        "callback_errors": ("WARN", "messages that could not be handled"),
+        "decode_errors": ("WARN", "malformed images"),
+        "crop_errors": ("WARN", "crop failures"),
+    }
+
     def diagnostics(self) -> dict:
+        now = time.monotonic()
         with self.lock:
             c = dict(self.counters)
             c["unpaired_dropped"] = self.pairer.unpaired_dropped
             c["late_dropped"] = self.pairer.late_dropped
+            c["stamp_resets"] = self.pairer.resets
+            c["queued_mb"] = round(self.pairer.bytes / 2**20, 3)
             lat = np.array(self.latency_ms) if self.latency_ms else None
-        now = time.monotonic()
-        for side, q in self.arrivals.items():
-            recent = [t for t in q if now - t < 5.0]
-            c[f"{side}_rate_hz"] = round(len(recent) / 5.0, 3) if recent else 0.0
+            for side, q in self.arrivals.items():
+                while q and now - q[0] > self.RATE_WINDOW:
+                    q.popleft()
+                span = min(self.RATE_WINDOW, now - self.t_start)
+                c[f"{side}_rate_hz"] = round(len(q) / span, 3) if q and span > 0 else 0.0
         c["latency_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat is not None else float("nan")
         c["latency_p95_ms"] = round(float(np.percentile(lat, 95)), 3) if lat is not None else float("nan")
         return c
 
+    def status(self, c: dict) -> tuple[str, str]:
+        """(level, message) from what changed in the last RATE_WINDOW seconds: the real cause, named."""
+        now = time.monotonic()
+        self.history.append((now, c))
+        while len(self.history) > 1 and now - self.history[0][0] > self.RATE_WINDOW:
+            self.history.popleft()
+        old = self.history[0][1]
+        for key, (level, what) in self.PROBLEMS.items():
+            new = c[key] - old[key] if len(self.history) > 1 else c[key]
+            if new > 0:
+                last = self.last_problem.get(key, "")
+                return level, f"{what}: {new} in the last {self.RATE_WINDOW:g} s (last: {last})"[:400]
+        needs = ("current",) if self.p["mode"] != "pair" else ("reference", "current")
+        arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
+        quiet = self.t_last_pair is None or now - self.t_last_pair > self.RATE_WINDOW
+        if arriving and quiet and now - self.t_start > self.RATE_WINDOW:
+            return "WARN", (f"images arrive but none pair in {self.RATE_WINDOW:g} s: check the stamps of both "
+                            f"topics and slop ({self.p['slop']} s)")
+        return "OK", "ok"
+
     def _publish_diagnostics(self):
         c = self.diagnostics()
+        level, message = self.status(c)
         st = DiagnosticStatus(name="circlat_node: rotation estimator", hardware_id=self.p["model_path"])
-        bad = c["decode_errors"] or c["estimator_errors"]
-        st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
-        st.message = "malformed input seen" if bad else "ok"
+        st.level = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}[level]
+        st.message = message
         st.values = [KeyValue(key=k, value=str(v)) for k, v in c.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -379,6 +451,68 @@ class CirclatNode(Node):
         return super().destroy_node()
 
 
+def startup_error(e: BaseException) -> str:
+    """One line for a start-up failure: which parameter or argument, and what is allowed."""
+    import re
+
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
+
+    from .node_params import BY_NAME
+
+    text = str(e).replace("\n", " ")
+    if isinstance(e, CirclatError):
+        return text
+    if isinstance(e, ParameterException):
+        name = text.rsplit(": ", 1)[-1].strip()
+        prm = BY_NAME.get(name)
+        allowed = f"; {name} takes {'an' if prm.type_name == 'int' else 'a'} {prm.type_name}" + (f" in {prm.allowed()}" if prm and prm.allowed() else "") \
+            if prm else ""
+        if isinstance(e, InvalidParameterTypeException):
+            m = re.search(r"to '(.*)' of type '(\w+)'", text)
+            got = f"{m.group(1)} ({m.group(2).lower()})" if m else "?"
+            return f"parameter {name}={got}: wrong type{allowed}" + \
+                (f" (write {m.group(1)}.0 for a float)" if m and prm and prm.type_name == "float"
+                 and m.group(2) == "INTEGER" else "") + "."
+        if isinstance(e, InvalidParameterValueException):
+            m = re.search(r"value \((.*?)\) for parameter", text)
+            return f"parameter {name}={m.group(1) if m else '?'}: out of range{allowed}."
+        return f"parameter {name}: {text}"
+    if type(e).__name__ == "UnknownROSArgsError":
+        return f"unknown ROS arguments {text}; see circlat_node --help."
+    if type(e).__name__ == "RCLError":
+        text = re.sub(r",? at /\S+:\d+", "", text).replace("failed to initialize rcl: ", "")
+        text = text.replace(". Error: error not set", "")
+        if "parameter override rule" in text and text.rstrip("'. ").endswith(":="):
+            text += " (an empty string is written NAME:='')"
+        return f"ROS arguments: {text.strip()}"
+    if "QoS override" in text:
+        return f"{text} (qos_overrides.<topic>.subscription.reliability: reliable | best_effort; " \
+               "history: keep_last | keep_all; depth: an integer)"
+    return f"{type(e).__name__}: {text}"
+
+
+def _init_quietly(argv) -> None:
+    """rclpy.init, holding back rcl's own "Failed to parse global arguments" log line: on failure the
+    one-line error says it better; on success whatever rcl wrote is passed on to stderr."""
+    import os
+    import tempfile
+
+    with tempfile.TemporaryFile() as held:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=argv)
+        except BaseException:
+            os.dup2(saved, 2)
+            raise
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        sys.stderr.write(held.read().decode(errors="replace"))
+
+
 def main(args=None):
     argv = list(sys.argv if args is None else args)
     user = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
@@ -389,19 +523,23 @@ def main(args=None):
         print(f"circlat_node: error: unknown arguments {' '.join(user)!r}; node options go after --ros-args "
               f"(e.g. --ros-args -p mode:=reference); see circlat_node --help.", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
     node = None
     try:
+        _init_quietly(argv)
         node = CirclatNode()
-        rclpy.spin(node)
-    except CirclatError as e:
-        print(f"circlat_node: error: {e}", file=sys.stderr)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    except Exception as e:  # a start-up mistake is one line naming it, never a traceback
+        print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
+        if rclpy.ok():
+            rclpy.shutdown()
         return 2
+    try:
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()  # stops the inference worker before the context goes
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -44,6 +44,12 @@ PARAMS: tuple[Param, ...] = (
     Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
     Param("qos_depth", 5, "subscription queue depth", range=(1, 1000)),
     Param("queue_size", 10, "pairing queue per topic", range=(1, 1000)),
+    Param("max_queue_mb", 256, "bound on the decoded images waiting in the pairing queues, in MiB (the oldest "
+          "go first)", range=(1, 65536)),
+    Param("max_pixels", 4096 * 4096, "largest image accepted (width x height); a compressed image's declared "
+          "size is checked before it is decoded", range=(1, 16384 * 16384)),
+    Param("jump_tolerance", 1.0, "seconds: a stamp this far before the last pair (a looped bag, a restarted "
+          "driver, a reset sim clock) resets pairing instead of being dropped as late", range=(0.0, 3600.0)),
     Param("crop", "none", "where the object is: none (the model finds it in the frame), roi "
           "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
           "<image topic>/mask, paired by stamp; also erases the background)", choices=("none", "roi", "mask")),

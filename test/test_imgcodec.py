@@ -22,7 +22,7 @@ def test_colour_encodings_round_trip(rgb, enc):
     assert np.array_equal(decode_image(msg(**image_fields(rgb, enc))), rgb)
 
 
-@pytest.mark.parametrize("enc", ["mono8", "8UC1", "mono16", "16UC1"])
+@pytest.mark.parametrize("enc", ["mono8", "8UC1", "mono16"])
 def test_grey_encodings(enc):
     g = np.arange(35, dtype=np.uint8).reshape(7, 5) * 7
     out = decode_image(msg(**image_fields(g, enc)))
@@ -50,6 +50,83 @@ def test_malformed_messages_raise_with_a_kind(rgb, bad, kind):
     with pytest.raises(ImageDecodeError) as e:
         decode_image(msg(**f))
     assert e.value.kind == kind and str(e.value)
+
+
+# hand-built bytes, one 2x1 image per encoding: pixel (10, 20, 30) then (40, 50, 60); grey 0x12, 0xab
+HAND_BUILT = {
+    "rgb8": (bytes([10, 20, 30, 40, 50, 60]), [[10, 20, 30], [40, 50, 60]]),
+    "bgr8": (bytes([30, 20, 10, 60, 50, 40]), [[10, 20, 30], [40, 50, 60]]),
+    "8UC3": (bytes([30, 20, 10, 60, 50, 40]), [[10, 20, 30], [40, 50, 60]]),
+    "rgba8": (bytes([10, 20, 30, 255, 40, 50, 60, 0]), [[10, 20, 30], [40, 50, 60]]),
+    "bgra8": (bytes([30, 20, 10, 255, 60, 50, 40, 0]), [[10, 20, 30], [40, 50, 60]]),
+    "8UC4": (bytes([30, 20, 10, 255, 60, 50, 40, 0]), [[10, 20, 30], [40, 50, 60]]),
+    "mono8": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
+    "8UC1": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
+    "mono16": (bytes([0x99, 0x12, 0x01, 0xab]), [[0x12], [0xab]]),  # little-endian: the high byte is kept
+}
+
+
+@pytest.mark.parametrize("enc", sorted(HAND_BUILT))
+def test_hand_built_bytes_of_every_encoding(enc):
+    data, want = HAND_BUILT[enc]
+    out = decode_image(msg(height=1, width=2, encoding=enc, is_bigendian=0, step=len(data), data=data))
+    assert out.tolist() == [want]
+    assert set(HAND_BUILT) == set(ENCODINGS)  # every supported encoding has its fixture
+
+
+@pytest.mark.parametrize("enc", ["16UC1", "32FC1"])
+def test_depth_images_are_refused_with_the_reason(enc):
+    with pytest.raises(ImageDecodeError, match="depth image") as e:
+        decode_image(msg(height=1, width=2, encoding=enc, is_bigendian=0, step=8, data=bytes(8)))
+    assert e.value.kind == "encoding"
+
+
+def png_bytes(width, height, raw_rows: bytes, colour_type=2, bit_depth=8) -> bytes:
+    """A PNG written from the specification (signature, IHDR, IDAT, IEND with CRCs), not by OpenCV."""
+    import struct
+    import zlib
+
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+
+    ihdr = struct.pack(">IIBBBBB", width, height, bit_depth, colour_type, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw_rows)) + chunk(b"IEND", b"")
+
+
+def test_compressed_hand_built_png():
+    rgb = png_bytes(2, 1, b"\x00" + bytes([10, 20, 30, 40, 50, 60]))  # filter byte 0, then the row
+    assert decode_compressed(msg(format="png", data=rgb)).tolist() == [[[10, 20, 30], [40, 50, 60]]]
+    g16 = png_bytes(2, 1, b"\x00" + bytes([0x12, 0x99, 0xab, 0x01]), colour_type=0, bit_depth=16)  # big-endian
+    assert decode_compressed(msg(format="png", data=g16)).tolist() == [[[0x12], [0xab]]]
+
+
+def test_compressed_size_is_checked_before_decoding():
+    bomb = png_bytes(12000, 12000, b"")  # 60 bytes declaring 144 M pixels
+    with pytest.raises(ImageDecodeError, match="max_pixels") as e:
+        decode_compressed(msg(format="png", data=bomb), max_pixels=4096 * 4096)
+    assert e.value.kind == "size"
+    with pytest.raises(ImageDecodeError, match="side limit"):
+        decode_compressed(msg(format="png", data=png_bytes(20000, 20000, b"")), max_pixels=None)
+    with pytest.raises(ImageDecodeError, match="max_pixels"):
+        decode_image(msg(height=100, width=100, encoding="mono8", is_bigendian=0, step=100, data=bytes(10**4)),
+                     max_pixels=9999)
+
+
+@pytest.mark.parametrize("ext", [".jpg", ".png", ".tiff", ".bmp"])
+def test_compressed_header_sizes(ext):
+    from ros2_circlat.imgcodec import compressed_size
+
+    ok, buf = cv2.imencode(ext, np.zeros((37, 53, 3), np.uint8))
+    assert compressed_size(buf.reshape(-1)) == (53, 37)
+
+
+@pytest.mark.parametrize("dtype", [np.int16, np.int32, np.float32, np.float64])
+def test_compressed_tiff_of_other_pixel_types_is_refused(dtype):
+    ok, tif = cv2.imencode(".tiff", np.ones((4, 5, 3), dtype))
+    assert ok
+    with pytest.raises(ImageDecodeError, match="pixels") as e:
+        decode_compressed(msg(format="tiff", data=tif.tobytes()))
+    assert e.value.kind == "depth"
 
 
 def test_compressed(rgb):
@@ -80,3 +157,51 @@ def test_pairer_exact_approximate_late_and_bounded():
     assert p2.add("current", 1_004_000_000, "c") == (1_004_000_000, "r", "c")  # 4 ms apart
     p2.add("reference", 2_000_000_000, "r2")
     assert p2.add("current", 2_006_000_000, "c2") is None  # 6 ms > 5 ms slop
+
+
+def test_pairer_recovers_from_a_backward_jump_and_a_future_stamp():
+    s = 10**9
+    p = StampPairer(slop_s=0.0, queue_size=3, jump_tolerance_s=1.0)
+    p.add("reference", 100 * s, "r"); assert p.add("current", 100 * s, "c") == (100 * s, "r", "c")
+    # a bag replayed from its start (50 s earlier): the first pair of the new loop is answered
+    assert p.add("reference", 50 * s, "r2") is None and p.resets == 1 and p.late_dropped == 0
+    assert p.add("current", 50 * s, "c2") == (50 * s, "r2", "c2")
+    # one pair stamped at the end of time, then ordinary stamps: the very next pair is answered
+    future = (2**31 - 1) * s
+    p.add("reference", future, "rf"); assert p.add("current", future, "cf") is not None
+    p.add("reference", 51 * s, "r3")
+    assert p.add("current", 51 * s, "c3") == (51 * s, "r3", "c3") and p.resets == 2
+    # a small step back (within the tolerance) is an ordinary late message
+    assert p.add("current", 51 * s - 1000, "late") is None and p.late_dropped == 1 and p.resets == 2
+
+
+def test_pairer_short_loop_resets_after_a_run_of_late_messages():
+    # a loop shorter than the jump tolerance: stamps repeat 0.1 s back; a run of late messages
+    # longer than both queues means time went back, and the pairer starts again
+    s = 10**9
+    p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
+    for t in (1, 2, 3):
+        p.add("reference", t * s // 10, t); p.add("current", t * s // 10, t)
+    loop2 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("reference", "current")]
+    assert loop2 == [None] * 6 and p.late_dropped == 5 and p.resets == 1  # 5 late, the 6th resets
+    loop3 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("current", "reference")]
+    assert loop3[1::2] == [(s // 10, 1, 1), (2 * s // 10, 2, 2), (3 * s // 10, 3, 3)]  # the loop answers again
+
+
+def test_pairer_zero_stamps_pair_in_arrival_order():
+    p = StampPairer()
+    for k in range(3):
+        p.add("reference", 0, f"r{k}")
+        assert p.add("current", 0, f"c{k}") == (0, f"r{k}", f"c{k}")
+    assert p.late_dropped == 0
+
+
+def test_pairer_bounded_in_bytes():
+    p = StampPairer(queue_size=100, max_bytes=250, size_of=lambda item: item)
+    for t in range(1, 6):
+        p.add("reference", t, 100)  # 100 bytes each: at most two fit
+    assert len(p.queues["reference"]) == 2 and p.bytes == 200 and p.unpaired_dropped == 3
+    assert list(p.queues["reference"]) == [4, 5]  # the oldest went first
+    p.add("current", 99, 400)  # one message larger than the bound is dropped, nothing else
+    assert p.bytes == 200 and p.unpaired_dropped == 4
+    assert p.add("current", 5, 50) == (5, 100, 50) and p.bytes == 0

@@ -79,8 +79,6 @@ class CirclatNode(Node):
             self.get_logger().warning("CUDA is not available; running the model on the CPU.")
             device = "cpu"
         self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"])
-        self.get_logger().info(f"loaded {p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} px, "
-                               f"{self.estimator.cfg.preset}) on {device}; mode {p['mode']}")
         self.library = None
         if p["mode"] == "library":
             from .library import load_library
@@ -151,6 +149,8 @@ class CirclatNode(Node):
         self.running = True
         self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
         self.worker.start()
+        self.get_logger().info(f"loaded {p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} px, "
+                               f"{self.estimator.cfg.preset}) on {device}; mode {p['mode']}")
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, prm: Param):

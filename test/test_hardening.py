@@ -1,0 +1,323 @@
+"""The node under hostile input over real DDS: it never goes silent, never publishes garbage, never dies.
+
+Every malformed kind, stamp jumps, start-up mistakes, shutdown during inference. Each test process
+has its own ROS_DOMAIN_ID (conftest) and stays on localhost.
+"""
+import math
+import os
+import signal
+import struct
+import subprocess
+import sys
+import time
+import zlib
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from rosharness import Harness, image_msg  # noqa: E402
+from ros2_circlat.errors import CirclatError  # noqa: E402
+
+REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
+SEC = 10**9
+
+
+@pytest.fixture
+def harness_factory(tiny_checkpoint):
+    made = []
+
+    def make(**params):
+        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
+                     "diagnostics_period": 0.2, **params})
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()
+
+
+def set_stamp(m, ns):
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // SEC, ns % SEC
+    return m
+
+
+def send_pair(h, ref, cur, a, b, ns, topic="/circlat/yaw"):
+    """Publish one pair and wait for its answer; True when it came."""
+    n = len(h.received[topic])
+    ref.publish(image_msg(a, ns)); cur.publish(image_msg(b, ns))
+    return h.wait_for(lambda: len(h.received[topic]) > n, timeout=10)
+
+
+# ---------------------------------------------------------------------------- stamps
+def test_backward_jump_future_and_zero_stamps_never_silence_the_node(harness_factory, procedural_set):
+    h = harness_factory()
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    a, b = procedural_set.images[0, 0], procedural_set.images[0, 4]
+    for t in (100, 101, 102):  # loop 1 of a bag
+        assert send_pair(h, ref, cur, a, b, t * SEC)
+    for t in (100, 101):  # loop 2 starts again at the same stamps: answered from its first pair
+        assert send_pair(h, ref, cur, a, b, t * SEC), f"no answer after the stamps jumped back to {t} s"
+    assert send_pair(h, ref, cur, a, b, (2**31 - 1) * SEC)  # one pair stamped at the end of time ...
+    assert send_pair(h, ref, cur, a, b, 103 * SEC)  # ... and the next ordinary pair is answered
+    assert send_pair(h, ref, cur, a, b, 0) and send_pair(h, ref, cur, a, b, 0)  # unstamped driver
+    d = h.node.diagnostics()
+    assert d["stamp_resets"] == 2 and d["late_dropped"] == 0
+    assert len(h.received["/circlat/yaw"]) == 9
+
+
+def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, procedural_set):
+    h = harness_factory()
+    h.node.RATE_WINDOW = 1.0
+    h.collect(DiagnosticArray, "/diagnostics")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    img = procedural_set.images[0, 0]
+    t_end = time.monotonic() + 2.5
+    k = 0
+    while time.monotonic() < t_end:  # the two cameras' stamps never match (slop 0)
+        k += 1
+        ref.publish(image_msg(img, k * SEC)); cur.publish(image_msg(img, k * SEC + 1000))
+        time.sleep(0.05)
+
+    def warned():
+        return [s.message for a in h.received["/diagnostics"] for s in a.status
+                if s.level == DiagnosticStatus.WARN and "none pair" in s.message]
+    assert h.wait_for(lambda: warned(), timeout=5), [s.message for a in h.received["/diagnostics"] for s in a.status]
+    assert "slop" in warned()[0]
+
+
+def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
+    h = harness_factory()
+    h.node.RATE_WINDOW = 2.0
+    ref = h.publisher(Image, REF)
+    h.wait_matched([ref])
+    time.sleep(2.0)  # the node has been up longer than the window
+    img = procedural_set.images[0, 0]
+    for k in range(300):  # 300 images in well under a second
+        ref.publish(image_msg(img, (k + 1) * SEC))
+    assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] >= 300 - 10, timeout=10)
+    rate = h.node.diagnostics()["reference_rate_hz"]
+    assert rate >= 300 / 2.0 * 0.9, rate  # the old 200-entry buffer over 5 s capped this at 40 Hz
+
+
+# ---------------------------------------------------------------------------- fuzz
+def png(width, height, rows=b"", colour_type=2):
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, colour_type, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b"")
+
+
+def bad_raw(img, rng):
+    """(kind counter, message) for every malformed raw image kind, in a seeded random order."""
+    def m(**kw):
+        msg = image_msg(img, int(rng.integers(1, 10**6)))
+        for k, v in kw.items():
+            setattr(msg, k, v)
+        return msg
+    return [
+        ("errors_encoding", m(encoding="yuv422_weird")),
+        ("errors_encoding", m(encoding="16UC1")),  # a depth image
+        ("errors_encoding", m(encoding="32FC1")),
+        ("errors_size", m(step=3)),
+        ("errors_size", m(width=0)),
+        ("errors_size", m(height=100000)),
+        ("errors_size", m(height=5000, width=5000, step=15000)),  # above max_pixels (set to 4 M below)
+        ("errors_truncated", m(data=bytes(10))),
+    ]
+
+
+def bad_compressed(rng):
+    ok, tif64 = __import__("cv2").imencode(".tiff", np.ones((8, 8, 3), np.float64))
+    ok, tif16s = __import__("cv2").imencode(".tiff", np.ones((8, 8, 3), np.int16))
+    good = png(4, 4, b"".join(b"\x00" + bytes(12) for _ in range(4)))
+    return [
+        ("errors_truncated", b"garbage"),
+        ("errors_truncated", b""),
+        ("errors_truncated", good[:40]),  # a PNG cut short
+        ("errors_truncated", b"\xff\xd8\xff\xe0" + bytes(20)),  # a JPEG with no frame
+        ("errors_size", png(12000, 12000)),  # 60 bytes declaring 144 M pixels
+        ("errors_depth", tif64.tobytes()),  # the crash of the hostile test: float64 3-channel TIFF
+        ("errors_depth", tif16s.tobytes()),
+    ]
+
+
+@pytest.mark.parametrize("transport", ["raw", "compressed"])
+def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory, procedural_set, transport):
+    import cv2
+
+    rng = np.random.default_rng(12)
+    h = harness_factory(transport=transport, max_pixels=4 * 10**6)
+    h.collect(Float64, "/circlat/yaw")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    msg_type, suffix = (Image, "") if transport == "raw" else (CompressedImage, "/compressed")
+    ref, cur = h.publisher(msg_type, REF + suffix), h.publisher(msg_type, CUR + suffix)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images
+
+    def valid(img, ns):
+        if transport == "raw":
+            return image_msg(img, ns)
+        m = CompressedImage(format="png", data=cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))[1].tobytes())
+        return set_stamp(m, ns)
+
+    sent = {}
+    t0 = time.monotonic()
+    n_valid = 0
+    for rnd in range(12):
+        kinds = bad_raw(ims[0, 0], rng) if transport == "raw" else \
+            [(k, set_stamp(CompressedImage(format="png", data=d), int(rng.integers(1, 10**6)))) for k, d in bad_compressed(rng)]
+        for i in rng.permutation(len(kinds)):
+            kind, m = kinds[i]
+            (ref if rng.random() < 0.5 else cur).publish(m)
+            sent[kind] = sent.get(kind, 0) + 1
+        o, p, q = int(rng.integers(12)), int(rng.integers(36)), int(rng.integers(36))
+        n = len(h.received["/circlat/yaw"])
+        ns = (1000 + rnd) * SEC
+        ref.publish(valid(ims[o, p], ns)); cur.publish(valid(ims[o, q], ns))
+        n_valid += 1
+        assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) > n, timeout=15), f"valid pair {rnd} unanswered"
+    total_bad = sum(sent.values())
+    assert h.wait_for(lambda: h.node.diagnostics()["decode_errors"] == total_bad, timeout=15)
+    d = h.node.diagnostics()
+    for kind, k in sent.items():
+        assert d[kind] == k, (kind, d[kind], k)
+    assert d["callback_errors"] == 0 and d["estimator_errors"] == 0
+    assert len(h.received["/circlat/yaw"]) == n_valid
+    assert all(math.isfinite(m.data) for m in h.received["/circlat/yaw"])
+    assert all(math.isfinite(v) for m in h.received["/circlat/confidence"] for v in (m.vector.x, m.vector.y, m.vector.z))
+    assert time.monotonic() - t0 < 60
+
+
+# ---------------------------------------------------------------------------- non-finite and escaping errors
+def test_non_finite_latents_are_counted_and_never_published(harness_factory, procedural_set):
+    h = harness_factory()
+    h.node.RATE_WINDOW = 2.0
+    h.collect(Float64, "/circlat/yaw")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    h.collect(DiagnosticArray, "/diagnostics")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    real_encode = h.node.estimator.encode
+    h.node.estimator.encode = lambda imgs: np.full_like(real_encode(imgs), np.nan)  # what NaN weights would give
+    a, b = procedural_set.images[0, 0], procedural_set.images[0, 3]
+    ref.publish(image_msg(a, 5 * SEC)); cur.publish(image_msg(b, 5 * SEC))
+    assert h.wait_for(lambda: h.node.diagnostics()["non_finite"] == 1)
+    assert h.wait_for(lambda: any(s.level == DiagnosticStatus.WARN and "non-finite" in s.message
+                                  for a in h.received["/diagnostics"] for s in a.status))
+    assert h.received["/circlat/yaw"] == [] and h.received["/circlat/confidence"] == []
+    h.node.estimator.encode = real_encode
+    assert send_pair(h, ref, cur, a, b, 6 * SEC)  # and it serves again
+
+
+def test_no_exception_escapes_a_subscription_callback(harness_factory, procedural_set):
+    h = harness_factory()
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    real_offer = h.node._offer
+
+    def broken(*a):
+        raise RuntimeError("a bug in one message's path")
+    h.node._offer = broken
+    ref.publish(image_msg(procedural_set.images[0, 0], SEC))
+    assert h.wait_for(lambda: h.node.diagnostics()["callback_errors"] == 1)
+    h.node._offer = real_offer
+    assert send_pair(h, ref, cur, procedural_set.images[0, 0], procedural_set.images[0, 1], 2 * SEC)
+
+
+def test_checkpoint_with_non_finite_weights_is_refused_at_load(tiny_checkpoint, tmp_path):
+    import torch
+
+    from ros2_circlat.checkpoint import Estimator
+
+    ck = torch.load(tiny_checkpoint, weights_only=True)
+    name = next(k for k, v in ck["state_dict"].items() if v.is_floating_point() and v.numel() > 1)
+    ck["state_dict"][name][0] = float("nan")
+    bad = tmp_path / "nan.pt"
+    torch.save(ck, bad)
+    with pytest.raises(CirclatError, match="non-finite weights"):
+        Estimator(bad)
+
+
+# ---------------------------------------------------------------------------- start-up and shutdown
+def _env():
+    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+STARTUP_MISTAKES = [
+    (["-p", "slop:=-1.0"], "slop"), (["-p", "slop:=-1"], "slop"), (["-p", "slop:=nan"], "slop"),
+    (["-p", "angle_offset:=inf"], "angle_offset"), (["-p", "threads:=300"], "threads"),
+    (["-p", "qos_depth:=0"], "qos_depth"), (["-p", "queue_size:=0"], "queue_size"),
+    (["-p", "diagnostics_period:=0.0"], "diagnostics_period"), (["-p", "reliable:=maybe"], "reliable"),
+    (["-p", "model_path:="], "model_path:="), (["--params-file", "/nonexistent/p.yaml"], "params file"),
+    (["--params-file", "MALFORMED"], "params file"), (["-p", "device:=bogus"], "device"),
+    (["-r", "::::"], "remap"), (["--bogus-flag"], "--bogus-flag"), (["-p", "axis_sign:=0"], "axis_sign"),
+    (["-p", "mode:=x"], "mode"), (["-p", "max_pixels:=0"], "max_pixels"), (["-p", "crop:=box"], "crop"),
+    (["-p", "model_path:=DIR"], "is a directory"), (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
+    (["-p", "qos_overrides./circlat/current/image_raw.subscription.reliability:=bogus"], "reliability"),
+]
+
+
+@pytest.mark.parametrize("args,named", STARTUP_MISTAKES, ids=[" ".join(a) for a, _ in STARTUP_MISTAKES])
+def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp_path):
+    bad_yaml = tmp_path / "bad.yaml"
+    bad_yaml.write_text("circlat_node: [ros__parameters: {\n")
+    args = [a.replace("MALFORMED", str(bad_yaml)).replace("DIR", str(tmp_path)) for a in args]
+    if not any(a.startswith("model_path") for a in args):
+        args = ["-p", f"model_path:={tiny_checkpoint}"] + args
+    proc = subprocess.run([sys.executable, "-m", "ros2_circlat.node", "--ros-args", *args], capture_output=True,
+                          text=True, timeout=60, env=_env())
+    errors = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2, proc.stderr
+    assert len(errors) == 1 and errors[0].startswith("circlat_node: error: ") and "Traceback" not in proc.stderr, errors
+    assert named in errors[0]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, procedural_set):
+    """A publisher floods pairs; the signal lands while the worker is estimating."""
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p",
+                             f"model_path:={tiny_checkpoint}", "-p", "reliable:=true"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    peer = rclpy.create_node("flood", context=ctx)
+    try:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        got = []
+        peer.create_subscription(Float64, "/circlat/yaw", got.append, qos)
+        ref, cur = peer.create_publisher(Image, REF, qos), peer.create_publisher(Image, CUR, qos)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(peer)
+        deadline = time.monotonic() + 30
+        k = 0
+        while len(got) < 20 and time.monotonic() < deadline:  # flooding; answers are flowing
+            k += 1
+            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC)); cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
+            ex.spin_once(timeout_sec=0.002)
+        assert len(got) >= 20
+        for _ in range(20):  # keep the worker busy while the signal arrives
+            k += 1
+            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC)); cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        peer.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert proc.returncode == 0, out
+    assert "estimation failed" not in out and "Traceback" not in out and "RCLError" not in out, out

@@ -1,11 +1,15 @@
 """Atomic writes: everything is written under a temporary name and renamed when complete.
 
 An interrupted run therefore never leaves a half-written checkpoint, dataset or bag under the
-final name.
+final name. Temporaries are hidden siblings named ``.NAME.<pid>-<random>.tmp``: a run killed
+with SIGKILL cannot remove its own, so the next write to the same destination removes every
+temporary of NAME whose process is gone (:func:`remove_stale`). Errors name the destination,
+never the temporary.
 """
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -20,12 +24,57 @@ def _umask_mode(base: int) -> int:
     return base & ~mask
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def remove_stale(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of ``path`` left by killed runs (their pid no longer exists)."""
+    path = Path(path)
+    removed = []
+    if not path.parent.is_dir():
+        return removed
+    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+        pid = tmp.name[len(path.name) + 2:].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            if tmp.is_dir():
+                shutil.rmtree(tmp, ignore_errors=True)
+            else:
+                tmp.unlink(missing_ok=True)
+            removed.append(tmp)
+    old = path.with_name(f".{path.name}.old")  # an overwrite killed between its two renames
+    if old.exists() and path.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        removed.append(old)
+    return removed
+
+
+def _prefix(path: Path) -> str:
+    return f".{path.name}.{os.getpid()}-"
+
+
+def _named(e: OSError, path: Path, tmp) -> BaseException:
+    """An OSError about the temporary, told about the destination the user named."""
+    from .errors import CirclatError
+
+    if str(tmp) in str(e.filename or "") or str(tmp) in str(e):
+        return CirclatError(f"writing {path} failed: {e.strerror or e}")
+    return e
+
+
 @contextlib.contextmanager
 def atomic_file(path: str | os.PathLike, mode: str = "wb") -> Iterator:
     """Open a temporary file next to ``path``; rename it onto ``path`` only on success."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    remove_stale(path)
+    fd, tmp = tempfile.mkstemp(prefix=_prefix(path), suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode) as f:
             yield f
@@ -33,6 +82,10 @@ def atomic_file(path: str | os.PathLike, mode: str = "wb") -> Iterator:
             os.fsync(f.fileno())
         os.chmod(tmp, _umask_mode(0o666))  # mkstemp makes 0600; a shipped file must be readable like any other
         os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise _named(e, path, tmp) from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -51,7 +104,8 @@ def atomic_dir(path: str | os.PathLike, overwrite: bool = False) -> Iterator[Pat
     if path.exists() and not overwrite:
         raise CirclatError(f"{path} already exists; remove it or pass --overwrite.")
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    remove_stale(path)
+    tmp = Path(tempfile.mkdtemp(prefix=_prefix(path), suffix=".tmp", dir=path.parent))
     try:
         os.chmod(tmp, _umask_mode(0o777))
         yield tmp
@@ -63,6 +117,9 @@ def atomic_dir(path: str | os.PathLike, overwrite: bool = False) -> Iterator[Pat
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, path)
+    except OSError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise _named(e, path, tmp) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         return node.main(["circlat_node"] + argv[1:])
     args = build_parser().parse_args(argv)
     try:
-        args.func(args)
+        rc = args.func(args)
     except CirclatError as e:
         print(f"circlat: error: {e}", file=sys.stderr)
         return 2
@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("circlat: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return int(rc or 0)
 
 
 if __name__ == "__main__":

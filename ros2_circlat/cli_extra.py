@@ -5,9 +5,54 @@ handler, imported only when the subcommand runs (so ``circlat data ...`` never i
 """
 from __future__ import annotations
 
+import argparse
 import json
 
 from .errors import CirclatError
+
+
+# --------------------------------------------------------------------------- argument types
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (nan, inf and negatives are refused at parsing)."""
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    return v
+
+
+def nonnegative_float(text: str) -> float:
+    return 0.0 if text.strip() in ("0", "0.0") else positive_float(text)
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 1")
+    return v
+
+
+def fraction(text: str) -> float:
+    """argparse type: a finite number in [0, 0.5)."""
+    v = nonnegative_float(text) if text.strip() not in ("0", "0.0") else 0.0
+    if v >= 0.5:
+        raise argparse.ArgumentTypeError(f"{text} must be in [0, 0.5)")
+    return v
+
+
+def rgb_triple(text: str) -> str:
+    """argparse type: 'R,G,B' with three integers in 0..255 (kept as the text the library parses)."""
+    parts = text.split(",")
+    if len(parts) != 3 or not all(p.strip().isdigit() and 0 <= int(p) <= 255 for p in parts):
+        raise argparse.ArgumentTypeError(f"{text!r}: use R,G,B with three integers in 0..255, e.g. 0,0,0")
+    return text
 
 
 # --------------------------------------------------------------------------- data
@@ -64,10 +109,10 @@ def register_data(sub):
 
     p = ds.add_parser("procedural", help="rotated textured shapes (tests, smoke runs)")
     p.add_argument("dst")
-    p.add_argument("--objects", type=int, default=12)
-    p.add_argument("--poses", type=int, default=36)
-    p.add_argument("--size", type=int, default=32)
-    p.add_argument("--folds", type=int, default=4)
+    p.add_argument("--objects", type=positive_int, default=12)
+    p.add_argument("--poses", type=positive_int, default=36)
+    p.add_argument("--size", type=positive_int, default=32)
+    p.add_argument("--folds", type=positive_int, default=4)
     p.add_argument("--grey", action="store_true")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--overwrite", action="store_true")
@@ -81,8 +126,8 @@ def register_data(sub):
     c.add_argument("--canonical", help="YAML map object -> canonical angle in degrees (default: the paper's "
                                        "24-object map for COIL-100, first pose otherwise)")
     c.add_argument("--objects", help="comma list of objects, or 'all' (default: the map's objects, else all)")
-    c.add_argument("--size", type=int, default=128)
-    c.add_argument("--folds", type=int, default=4)
+    c.add_argument("--size", type=positive_int, default=128)
+    c.add_argument("--folds", type=positive_int, default=4)
     c.add_argument("--grey", action="store_true", help="store one grey channel")
     c.add_argument("--turntable", action="store_true", help="keep COIL's own 72 turntable views instead")
     c.add_argument("--seed", type=int, default=0)
@@ -93,9 +138,9 @@ def register_data(sub):
     a.add_argument("src")
     a.add_argument("dst")
     a.add_argument("--camera", default="all", help="N1..N5, a list N1,N5, or all")
-    a.add_argument("--size", type=int, default=128)
-    a.add_argument("--margin", type=float, default=0.05, help="crop margin, share of the crop side")
-    a.add_argument("--background", default="0,0,0", help="R,G,B of erased pixels")
+    a.add_argument("--size", type=positive_int, default=128)
+    a.add_argument("--margin", type=fraction, default=0.05, help="crop margin, share of the crop side")
+    a.add_argument("--background", type=rgb_triple, default="0,0,0", help="R,G,B of erased pixels")
     a.add_argument("--mask-polarity", default="auto", choices=["auto", "black", "white"],
                    help="which mask colour is the object")
     a.add_argument("--skip-missing", action="store_true", help="drop objects with missing files, and report them")
@@ -133,14 +178,26 @@ def _bag_make(a):
 def _bag_info(a):
     from .bag.info import bag_info, format_info
 
-    info = bag_info(a.bag)
+    info = bag_info(a.bag, check=a.check)
     print(json.dumps(info, indent=2) if a.json else format_info(info))
+    if a.check and not info["check"]["ok"]:
+        return 1
 
 
 def _bag_play(a):
     from .bag.play import main_play
 
     main_play(a)
+
+
+def _bag_recover(a):
+    from .bag.write import recover_bag
+
+    r = recover_bag(a.src, a.dst, a.overwrite)
+    for line in r["skipped"]:
+        print(f"skipped: {line}")
+    print(f"wrote {a.dst}: {r['messages']} messages recovered "
+          f"({', '.join(f'{t} {n}' for t, n in sorted(r['topics'].items()))})")
 
 
 def _bag_evaluate(a):
@@ -165,17 +222,17 @@ def _topic_args(p):
 
 
 def register_bag(sub):
-    b = sub.add_parser("bag", help="rosbag2 tools: make, info, play, evaluate")
+    b = sub.add_parser("bag", help="rosbag2 tools: make, info, recover, play, evaluate")
     bs = b.add_subparsers(dest="bag_cmd", required=True)
     m = bs.add_parser("make", help="APC-proc set (or raw APC-layout scans) -> MCAP rosbag2 bag of pairs")
     m.add_argument("src")
     m.add_argument("dst")
     m.add_argument("--camera", default="N5")
-    m.add_argument("--pairs", type=int, default=100)
-    m.add_argument("--rate", type=float, default=5.0, help="pairs per second")
+    m.add_argument("--pairs", type=positive_int, default=100)
+    m.add_argument("--rate", type=positive_float, default=5.0, help="pairs per second")
     m.add_argument("--compress", choices=["zstd", "none"], default="none", help="MCAP chunk compression")
     m.add_argument("--objects", default="test", help="'test' (held-out objects), 'all', or a,b,c")
-    m.add_argument("--size", type=int, help="resize images to this side (default: keep)")
+    m.add_argument("--size", type=positive_int, help="resize images to this side (default: keep)")
     m.add_argument("--frame-id", default="circlat_camera")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--overwrite", action="store_true")
@@ -185,15 +242,23 @@ def register_bag(sub):
     i = bs.add_parser("info", help="topics, types, counts, duration, storage of any rosbag2 bag")
     i.add_argument("bag")
     i.add_argument("--json", action="store_true")
+    i.add_argument("--check", action="store_true",
+                   help="verify every chunk CRC and read every message; exit 1 on any problem")
     i.set_defaults(func=_bag_info)
+
+    r = bs.add_parser("recover", help="the intact chunks of a truncated or damaged MCAP bag -> a new bag")
+    r.add_argument("src", help="the damaged bag folder (or its .mcap file)")
+    r.add_argument("dst")
+    r.add_argument("--overwrite", action="store_true")
+    r.set_defaults(func=_bag_recover)
 
     p = bs.add_parser("play", help="publish a bag over DDS with its recorded QoS (ros2 bag play stand-in)")
     p.add_argument("bag")
-    p.add_argument("--rate", type=float, default=1.0)
+    p.add_argument("--rate", type=positive_float, default=1.0)
     p.add_argument("--loop", action="store_true")
     p.add_argument("--topics", nargs="+")
     p.add_argument("--clock", action="store_true", help="also publish /clock")
-    p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
+    p.add_argument("--wait-subscribers", type=nonnegative_float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every topic before playing")
     p.set_defaults(func=_bag_play)
 

@@ -208,3 +208,145 @@ def test_play_delivers_in_order_over_dds(bag):
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+# ---------------------------------------------------------------------------- integrity, recovery, debris
+def test_bag_make_writes_crcs_that_an_independent_reader_verifies(small_set, tmp_path):
+    from mcap.reader import make_reader
+
+    from ros2_circlat.bag.mcap_check import check_mcap
+
+    b = make_bag(small_set, tmp_path / "b", pairs=40, compress="zstd", progress=False)
+    f = next(b.glob("*.mcap"))
+    rep = check_mcap(f)
+    assert rep.ok and rep.chunks >= 1, rep.problems
+    with open(f, "rb") as fh:  # the mcap library checks chunk CRCs itself when asked
+        n = sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages())
+    assert n == 120
+    raw = f.read_bytes()  # and the first chunk's CRC field is not 0 (the offset from the MCAP spec)
+    pos = 8
+    while raw[pos] != 0x06:
+        pos += 9 + int.from_bytes(raw[pos + 1:pos + 9], "little")
+    assert int.from_bytes(raw[pos + 9 + 24:pos + 9 + 28], "little") != 0
+
+
+def _flip_inside_first_chunk(f):
+    raw = bytearray(f.read_bytes())
+    pos = 8
+    while raw[pos] != 0x06:
+        pos += 9 + int.from_bytes(raw[pos + 1:pos + 9], "little")
+    raw[pos + 200] ^= 0x10  # inside the compressed records
+    f.write_bytes(bytes(raw))
+
+
+def test_a_bit_flip_inside_a_chunk_is_named_and_never_evaluated(small_set, tiny_checkpoint, tmp_path, capsys):
+    b = make_bag(small_set, tmp_path / "b", pairs=30, compress=None, progress=False)
+    _flip_inside_first_chunk(next(b.glob("*.mcap")))
+    assert main(["bag", "info", str(b), "--check"]) == 1
+    out = capsys.readouterr().out
+    assert "FAILED" in out and "chunk 0" in out and "CRC mismatch" in out
+    assert main(["bag", "evaluate", str(b), "--checkpoint", str(tiny_checkpoint)]) == 2
+    assert "corrupt" in capsys.readouterr().err
+
+
+def test_truncated_bag_is_refused_then_recovered_to_its_complete_chunks(small_set, tmp_path, capsys):
+    from ros2_circlat.bag.mcap_check import check_mcap
+
+    b = make_bag(small_set, tmp_path / "b", pairs=30, size=128, compress="zstd", progress=False)
+    f = next(b.glob("*.mcap"))
+    chunks = check_mcap(f).chunks
+    assert chunks >= 3  # rosbags closes a chunk at 1 MiB of records; 30 pairs of 128 px rgb8 are 3 MiB
+    want = {t.stamp_ns: t for t in iter_triples(b)}
+    raw = f.read_bytes()
+    f.write_bytes(raw[: len(raw) * 3 // 4])  # the tail, index and footer are gone
+    assert main(["bag", "info", str(b), "--check"]) in (1, 2)
+    assert main(["bag", "recover", str(b), str(tmp_path / "r")]) == 0
+    assert "recovered" in capsys.readouterr().out
+    rec = bag_info(tmp_path / "r", check=True)
+    assert rec["check"]["ok"], rec["check"]
+    assert 0 < rec["messages"] < 90  # the complete chunks only
+    triples = list(iter_triples(tmp_path / "r"))
+    assert len(triples) >= 10
+    assert all(np.array_equal(t.reference, want[t.stamp_ns].reference) and t.yaw == want[t.stamp_ns].yaw
+               for t in triples)
+
+
+def test_header_only_mcap_and_storage_file_paths(bag, tmp_path, capsys):
+    import shutil
+
+    f = next(bag.glob("*.mcap"))
+    assert bag_info(f)["messages"] == bag_info(bag)["messages"]  # the .mcap file itself just works
+    cut = tmp_path / "cut"
+    shutil.copytree(bag, cut)
+    (cut / f.name).write_bytes(f.read_bytes()[:8])  # only the magic
+    for cmd in (["bag", "info", str(cut), "--check"], ["bag", "evaluate", str(cut), "--checkpoint", "x.pt"]):
+        rc = main(cmd)
+        err = capsys.readouterr().err
+        assert rc in (1, 2) and "Traceback" not in err
+    lone = tmp_path / "lone.mcap"
+    lone.write_bytes(f.read_bytes())
+    assert main(["bag", "info", str(lone)]) == 2
+    assert "bag recover" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args", [
+    ["bag", "make", "SRC", "DST", "--rate", "nan"], ["bag", "make", "SRC", "DST", "--rate", "inf"],
+    ["bag", "make", "SRC", "DST", "--pairs", "-5"], ["bag", "make", "SRC", "DST", "--size", "-3"],
+    ["bag", "play", "BAG", "--rate", "nan"], ["data", "apc-proc", "SRC", "DST", "--background", "a,b,c"],
+    ["data", "apc-proc", "SRC", "DST", "--background", "999,0,0"], ["data", "apc-proc", "SRC", "DST", "--size", "0"],
+    ["data", "apc-proc", "SRC", "DST", "--margin", "-1"], ["data", "apc-proc", "SRC", "DST", "--margin", "nan"],
+    ["data", "procedural", "DST", "--objects", "0"],
+])
+def test_bad_tool_arguments_are_one_line_at_parsing(args, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.strip().splitlines()[-1].startswith("circlat ") and "error: argument" in err
+
+
+def test_same_topic_twice_and_wrong_truth_type_are_refused(small_set, bag, tiny_checkpoint, tmp_path, capsys):
+    with pytest.raises(CirclatError, match="must differ"):
+        make_bag(small_set, tmp_path / "x", pairs=2, reference_topic="/a", current_topic="/a", progress=False)
+    assert not (tmp_path / "x").exists()
+    assert main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--truth-topic", T.REFERENCE]) == 2
+    assert "not geometry_msgs/msg/QuaternionStamped" in capsys.readouterr().err
+
+
+def test_canonical_map_with_nan_is_refused(tmp_path):
+    from ros2_circlat.data.coil import load_canonical_map
+
+    m = tmp_path / "m.yaml"
+    m.write_text("obj1: .nan\n")
+    with pytest.raises(CirclatError, match="finite"):
+        load_canonical_map(m, "angle")
+
+
+@pytest.mark.parametrize("cmd", [
+    ["bag", "make", "{ps}", "{dst}", "--pairs", "4000", "--rate", "30"],
+    ["data", "procedural", "{dst}", "--objects", "200", "--poses", "72", "--size", "64"],
+])
+def test_sigkill_leaves_no_debris_after_the_rerun(cmd, small_set, tmp_path):
+    """SIGKILL mid-write, then the same command again: the destination is complete, no temporary left."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    ps = tmp_path / "ps"
+    small_set.save(ps)
+    dst = tmp_path / "out" / "dest"
+    argv = [a.format(ps=ps, dst=dst) for a in cmd]
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(tmp_path.glob("out/.dest.*.tmp")):  # writing has begun
+        time.sleep(0.05)
+    time.sleep(0.5)  # well inside the write
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    debris = list((tmp_path / "out").glob(".dest.*"))
+    assert debris and not dst.exists()  # the kill left a temporary, and no half destination
+    small = [a if a not in ("4000", "200") else ("20" if a == "4000" else "8") for a in argv]
+    r = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", *small], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["dest"]  # the stale temporary is gone

@@ -6,7 +6,38 @@ from pathlib import Path
 from .read import custom_data, open_bag
 
 
-def bag_info(path) -> dict:
+def check_bag(path) -> dict:
+    """Every CRC of every MCAP file, then every message read and deserialised: {ok, problems, messages}."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from ..errors import CirclatError
+    from .mcap_check import check_mcap
+    from .read import bag_folder, iter_messages
+
+    path = bag_folder(path)
+    problems, chunks = [], 0
+    for f in sorted(path.glob("*.mcap")):
+        rep = check_mcap(f)
+        chunks += rep.chunks
+        problems += [f"{f.name}: {p}" for p in rep.problems]
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    n = 0
+    try:
+        with open_bag(path) as r:
+            for conn, _, raw in iter_messages(r):
+                ts.deserialize_cdr(raw, conn.msgtype)
+                n += 1
+    except CirclatError as e:
+        problems.append(str(e))
+    except Exception as e:  # a message that does not deserialise as its type
+        problems.append(f"message {n} does not deserialise: {type(e).__name__}: {e}")
+    return {"ok": not problems, "problems": problems, "chunks": chunks, "messages_read": n}
+
+
+def bag_info(path, check: bool = False) -> dict:
+    from .read import bag_folder
+
+    path = bag_folder(path)
     with open_bag(path) as r:
         topics = [{"topic": c.topic, "type": c.msgtype, "count": c.msgcount,
                    "serialization": getattr(c.ext, "serialization_format", "")} for c in r.connections]
@@ -20,6 +51,8 @@ def bag_info(path) -> dict:
     info["version"] = meta.get("version")
     info["files"] = list(meta.get("relative_file_paths") or [])
     info["custom_data_keys"] = sorted(custom_data(path))
+    if check:
+        info["check"] = check_bag(path)
     return info
 
 
@@ -36,4 +69,9 @@ def format_info(info: dict) -> str:
         lines.append(f"  {t['topic']:<{w}}  {t['type']:<40}  {t['count']:>7}  {t['serialization']}")
     if info["custom_data_keys"]:
         lines.append(f"Custom data:  {', '.join(info['custom_data_keys'])}")
+    if "check" in info:
+        c = info["check"]
+        lines.append(f"Check:        {'ok' if c['ok'] else 'FAILED'} ({c['chunks']} chunks, "
+                     f"{c['messages_read']} messages read)")
+        lines += [f"  {p}" for p in c["problems"]]
     return "\n".join(lines)

@@ -7,6 +7,7 @@ publishes /clock; ``--loop`` repeats; Ctrl-C stops cleanly. Messages go out stil
 from __future__ import annotations
 
 import importlib
+import math
 import time
 from pathlib import Path
 
@@ -50,8 +51,8 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
     """
     import rclpy
 
-    if rate <= 0:
-        raise CirclatError(f"--rate {rate} must be positive.")
+    if not (math.isfinite(rate) and rate > 0):
+        raise CirclatError(f"--rate {rate}: use a finite number > 0.")
     own = node is None
     if own:
         node = rclpy.create_node("circlat_bag_player")

@@ -21,13 +21,24 @@ from ..imgcodec import decode_image
 from . import topics as T
 
 
+def bag_folder(path) -> Path:
+    """The bag folder for a folder or for one of its storage files (``bag_0.mcap`` -> ``bag/``)."""
+    path = Path(path)
+    if path.is_file() and path.suffix in (".mcap", ".db3"):
+        if (path.parent / "metadata.yaml").is_file():
+            return path.parent
+        raise CirclatError(f"{path} is a storage file without its metadata.yaml; pass the bag folder, or rebuild "
+                           f"one with `circlat bag recover {path} NEW_BAG`.")
+    return path
+
+
 @contextlib.contextmanager
 def open_bag(path):
     """A rosbags Reader, opened; errors name the bag and the problem."""
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
 
-    path = Path(path)
+    path = bag_folder(path)
     if not path.exists():
         raise CirclatError(f"bag {path} does not exist.")
     if path.is_dir() and not (path / "metadata.yaml").is_file():
@@ -37,8 +48,9 @@ def open_bag(path):
         reader.open()
     except ReaderError as e:
         raise CirclatError(f"bag {path} cannot be read: {e}") from None
-    except (OSError, ValueError, KeyError, yaml.YAMLError) as e:
-        raise CirclatError(f"bag {path} cannot be read ({type(e).__name__}: {e}).") from None
+    except (OSError, ValueError, KeyError, TypeError, IndexError, EOFError, yaml.YAMLError) as e:
+        raise CirclatError(f"bag {path} cannot be read ({type(e).__name__}: {e}); if it was cut short, "
+                           f"`circlat bag recover {path} NEW_BAG` keeps its complete chunks.") from None
     try:
         yield reader
     finally:
@@ -68,8 +80,9 @@ def iter_messages(reader, topics=None):
                     from rosbags.rosbag2.reader import zstd
                     raw = zstd.decompress(raw)
                 yield conns[sconn.id], t, raw
-    except (ReaderError, ValueError, KeyError, OSError, EOFError) as e:
-        raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e}") from None
+    except (ReaderError, ValueError, KeyError, OSError, EOFError, TypeError, IndexError) as e:
+        raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e} "
+                           f"(`circlat bag info --check` names the bad chunk)") from None
     except Exception as e:  # decompressors, sqlite and struct raise their own kinds on garbage
         if type(e).__module__.split(".")[0] in ("apsw", "struct", "zstd", "compression", "backports", "sqlite3") \
                 or type(e).__name__ in ("error", "ZstdError"):
@@ -78,7 +91,7 @@ def iter_messages(reader, topics=None):
 
 
 def custom_data(path) -> dict:
-    meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta = yaml.safe_load((bag_folder(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     return meta.get("custom_data") or {}
 
 
@@ -101,7 +114,7 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
-    path = Path(path)
+    path = bag_folder(path)
     records = {}
     with contextlib.suppress(Exception):
         records = {r["stamp_ns"]: r for r in json.loads(custom_data(path).get(T.PAIRS_KEY, "[]"))}
@@ -110,6 +123,13 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
         for t in (reference_topic, current_topic):
             if t not in have:
                 raise CirclatError(f"bag {path} has no topic {t} (topics: {sorted(have)}).")
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for t in (reference_topic, current_topic):
+            if types[t] != T.IMAGE_TYPE:
+                raise CirclatError(f"bag {path}: topic {t} holds {types[t]}, not {T.IMAGE_TYPE}.")
+        if truth_topic in types and types[truth_topic] != T.TRUTH_TYPE:
+            raise CirclatError(f"bag {path}: the truth topic {truth_topic} holds {types[truth_topic]}, "
+                               f"not {T.TRUTH_TYPE}.")
         with_truth = truth_topic in have
         pending: dict[int, dict] = {}
         for conn, _, raw in iter_messages(reader, {reference_topic, current_topic, truth_topic}):

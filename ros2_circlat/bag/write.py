@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
+import os
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from ..angles import wrap_pi
+from ..atomic import atomic_dir
 from ..data.poseset import PoseSet, load_poseset
 from ..errors import CirclatError
 from ..imgcodec import image_fields
@@ -56,8 +56,15 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
     dst = Path(dst)
     if dst.exists() and not overwrite:
         raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
-    if rate <= 0:
-        raise CirclatError(f"--rate {rate} must be positive.")
+    if not (math.isfinite(rate) and rate > 0):
+        raise CirclatError(f"--rate {rate}: use a finite number of pairs per second > 0.")
+    if pairs < 1:
+        raise CirclatError(f"--pairs {pairs}: use at least 1.")
+    if size is not None and size < 1:
+        raise CirclatError(f"--size {size}: use a positive number of pixels.")
+    if len({reference_topic, current_topic, truth_topic}) < 3:
+        raise CirclatError(f"the reference, current and truth topics must differ (got {reference_topic}, "
+                           f"{current_topic}, {truth_topic}).")
     if size:
         ps = ps.resized(size)
     names = ps.folds[0] if objects == "test" and ps.folds else (list(ps.objects) if objects in ("all", "test") else objects.split(","))
@@ -67,16 +74,15 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
     Image, Header, Time = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
     QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
     qos = [T.camera_qos()]
-    tmpdir = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent if dst.parent.exists() else None))
-    tmp = tmpdir / dst.name
     records = []
     camera = ps.meta.get("camera") or ""
-    try:
+    if compress not in (None, "", "none", "zstd"):
+        raise CirclatError(f"--compress {compress!r}: use zstd or none.")
+    with atomic_dir(dst, overwrite=overwrite) as tmpdir:
+        tmp = tmpdir / dst.name  # rosbags names the storage file after its folder: <name>_0.mcap
         w = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
         if compress == "zstd":
             w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        elif compress not in (None, "", "none"):
-            raise CirclatError(f"--compress {compress!r}: use zstd or none.")
         with w:
             c_ref = w.add_connection(reference_topic, T.IMAGE_TYPE, typestore=ts, offered_qos_profiles=qos)
             c_cur = w.add_connection(current_topic, T.IMAGE_TYPE, typestore=ts, offered_qos_profiles=qos)
@@ -103,9 +109,66 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
                 "objects": names, "reference_topic": reference_topic, "current_topic": current_topic,
                 "truth_topic": truth_topic, "yaw_convention": "rotation from reference to current about the "
                 "turntable axis, positive in the direction of increasing pose index"}))
-        if dst.exists():
-            shutil.rmtree(dst)
-        tmp.rename(dst)
-    finally:
-        shutil.rmtree(tmpdir, ignore_errors=True)
+        finish_bag(tmp, tmpdir)
     return dst
+
+
+def finish_bag(written: Path, final_tmp: Path) -> None:
+    """CRCs into every MCAP file of a just-written bag, then its files up into the atomic folder."""
+    from .mcap_check import fill_crcs
+
+    for f in sorted(written.glob("*.mcap")):
+        fill_crcs(f)
+    for f in written.iterdir():
+        os.replace(f, final_tmp / f.name)
+    written.rmdir()
+
+
+def recover_bag(src, dst, overwrite: bool = False) -> dict:
+    """The messages of every intact chunk of a damaged or truncated MCAP bag -> a new, complete bag.
+
+    Topics and types come from the MCAP file itself, the custom data from the source's
+    metadata.yaml when it is readable; every topic is offered with the camera QoS that
+    ``bag make`` records. Returns {messages, topics, skipped}.
+    """
+    import yaml
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from .mcap_check import recover_messages
+
+    src = Path(src)
+    files = sorted(src.glob("*.mcap")) if src.is_dir() else [src]
+    if not files:
+        raise CirclatError(f"{src} holds no .mcap file to recover.")
+    meta = {}
+    try:
+        meta = yaml.safe_load((src / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except Exception:  # a killed writer leaves none; the MCAP records are enough
+        pass
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    skipped: list[str] = []
+    counts: dict[str, int] = {}
+    dst = Path(dst)
+    with atomic_dir(dst, overwrite=overwrite) as tmpdir:
+        tmp = tmpdir / dst.name
+        conns = {}
+        with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            for f in files:
+                for ch, t, raw in recover_messages(f, skipped):
+                    if ch.topic not in conns:
+                        if ch.schema_name not in ts.types:
+                            skipped.append(f"topic {ch.topic}: type {ch.schema_name!r} unknown to the Jazzy typestore")
+                            conns[ch.topic] = None
+                            continue
+                        conns[ch.topic] = w.add_connection(ch.topic, ch.schema_name, typestore=ts,
+                                                           offered_qos_profiles=[T.camera_qos()])
+                    if conns[ch.topic] is not None:
+                        w.write(conns[ch.topic], t, raw)
+                        counts[ch.topic] = counts.get(ch.topic, 0) + 1
+            for k, v in (meta.get("custom_data") or {}).items():
+                w.set_custom_data(k, v)
+        if not counts:
+            raise CirclatError(f"no intact message found in {src} ({'; '.join(skipped) or 'no chunk'}).")
+        finish_bag(tmp, tmpdir)
+    return {"messages": sum(counts.values()), "topics": counts, "skipped": skipped}

@@ -7,6 +7,7 @@ rotated about the centre in 72 steps of 5 degrees and resized to the model size.
 """
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -48,7 +49,9 @@ def detect_naming(found: dict[str, dict[int, Path]]) -> str:
 
 
 def load_canonical_map(path: Path | None, naming: str) -> dict[str, float] | None:
-    """object -> canonical angle in degrees. The COIL-100 default is the paper's 24-object map."""
+    """object -> canonical angle in degrees. The COIL-100 default (``coil100_canonical.yaml``) is the
+    24-object map of the paper authors' published code (github.com/3lis/neuro-circ-latent); the
+    paper's text names the objects but not the angles."""
     if path is None:
         if naming != "angle":
             return None
@@ -57,8 +60,12 @@ def load_canonical_map(path: Path | None, naming: str) -> dict[str, float] | Non
         d = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as e:
         raise CirclatError(f"canonical-pose map {path} cannot be read: {e}") from None
-    if not isinstance(d, dict) or not all(isinstance(v, (int, float)) for v in d.values()):
+    if not isinstance(d, dict) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in d.values()):
         raise CirclatError(f"canonical-pose map {path} must map object names to angles in degrees (obj5: 0).")
+    bad = [k for k, v in d.items() if not math.isfinite(v)]
+    if bad:
+        raise CirclatError(f"canonical-pose map {path}: the angle of {bad[0]} is {d[bad[0]]}; use a finite number "
+                           "of degrees.")
     return {str(k): float(v) for k, v in d.items()}
 
 

@@ -1,4 +1,6 @@
 # The paper's 24 COIL-100 objects and their canonical poses (object: turntable angle in degrees).
+# Source: the paper authors' published code (github.com/3lis/neuro-circ-latent); the paper text names
+# the objects, not these angles.
 obj5: 0
 obj10: 165
 obj14: 0

@@ -1,0 +1,207 @@
+"""MCAP integrity: write the CRCs, verify them, and recover the complete chunks of a damaged file.
+
+rosbags' MCAP writer leaves every CRC at 0 ("not available"), so a bit flip inside a compressed
+chunk can pass as data. :func:`fill_crcs` computes them after writing (the chunk CRC of each
+uncompressed chunk, the data-section CRC in DataEnd, the summary CRC in the Footer), following the
+MCAP specification (https://mcap.dev/spec); :func:`check_mcap` verifies each and names the bad
+chunk; :func:`recover_messages` walks a truncated or damaged file record by record and yields the
+messages of every complete, intact chunk (what ``mcap recover`` does).
+"""
+from __future__ import annotations
+
+import struct
+from binascii import crc32
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator
+
+from ..errors import CirclatError
+
+MAGIC = b"\x89MCAP0\r\n"
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F
+
+
+def _decompress(data: bytes, compression: str, size: int) -> bytes:
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        try:
+            from compression import zstd  # Python 3.14
+        except ImportError:
+            from backports import zstd  # what rosbags installs
+        return zstd.decompress(data)
+    if compression == "lz4":
+        from lz4.frame import decompress
+
+        return decompress(data)
+    raise ValueError(f"unknown chunk compression {compression!r}")
+
+
+def _records(buf, start: int = len(MAGIC)) -> Iterator[tuple[int, int, int, int]]:
+    """(opcode, record offset, body offset, body length) until the footer; stops at a truncated record."""
+    pos = start
+    while pos + 9 <= len(buf):
+        op = buf[pos]
+        (n,) = struct.unpack_from("<Q", buf, pos + 1)
+        if pos + 9 + n > len(buf):
+            return
+        yield op, pos, pos + 9, n
+        if op == OP_FOOTER:
+            return
+        pos += 9 + n
+
+
+@dataclass
+class Chunk:
+    """One Chunk record: where it is and its parsed header fields."""
+
+    index: int
+    offset: int
+    crc_offset: int  # where the uncompressed CRC (uint32) sits
+    stored_crc: int
+    compression: str
+    uncompressed_size: int
+    payload: tuple[int, int]  # (start, end) of the compressed records
+
+    def records(self, buf) -> bytes:
+        raw = _decompress(bytes(buf[self.payload[0]:self.payload[1]]), self.compression, self.uncompressed_size)
+        if len(raw) != self.uncompressed_size:
+            raise ValueError(f"size {len(raw)} != {self.uncompressed_size}")
+        return raw
+
+
+def _chunk(buf, index: int, off: int, b0: int) -> Chunk:
+    usize, ucrc = struct.unpack_from("<QI", buf, b0 + 16)
+    (clen,) = struct.unpack_from("<I", buf, b0 + 28)
+    comp = bytes(buf[b0 + 32:b0 + 32 + clen]).decode()
+    (rlen,) = struct.unpack_from("<Q", buf, b0 + 32 + clen)
+    p0 = b0 + 40 + clen
+    return Chunk(index, off, b0 + 24, ucrc, comp, usize, (p0, p0 + rlen))
+
+
+def _open(path) -> bytearray:
+    buf = bytearray(Path(path).read_bytes())
+    if buf[:len(MAGIC)] != MAGIC:
+        raise CirclatError(f"{path} is not an MCAP file (no MCAP magic; {len(buf)} bytes).")
+    return buf
+
+
+def fill_crcs(path) -> int:
+    """Write the chunk, data-section and summary CRCs of an MCAP file in place; returns chunks done."""
+    buf = _open(path)
+    done = 0
+    for op, off, b0, n in _records(buf):
+        if op == OP_CHUNK:
+            ch = _chunk(buf, done, off, b0)
+            struct.pack_into("<I", buf, ch.crc_offset, crc32(ch.records(buf)))
+            done += 1
+        elif op == OP_DATA_END:
+            struct.pack_into("<I", buf, b0, crc32(buf[:off]))
+        elif op == OP_FOOTER:
+            summary_start, _ = struct.unpack_from("<QQ", buf, b0)
+            if summary_start:
+                struct.pack_into("<I", buf, b0 + 16, crc32(buf[summary_start:b0 + 16]))
+    Path(path).write_bytes(buf)
+    return done
+
+
+@dataclass
+class CheckReport:
+    path: str
+    chunks: int = 0
+    problems: list[str] = field(default_factory=list)
+    complete: bool = False  # the footer was reached
+
+    @property
+    def ok(self) -> bool:
+        return self.complete and not self.problems
+
+
+def check_mcap(path) -> CheckReport:
+    """Verify every CRC of an MCAP file (a stored 0 means 'not written' and is reported as such)."""
+    buf = _open(path)
+    rep = CheckReport(str(path))
+    for op, off, b0, n in _records(buf):
+        if op == OP_CHUNK:
+            ch = _chunk(buf, rep.chunks, off, b0)
+            rep.chunks += 1
+            try:
+                got = crc32(ch.records(buf))
+            except Exception as e:  # the decompressor's own error on garbage
+                rep.problems.append(f"chunk {ch.index} at byte {off}: cannot be decompressed ({type(e).__name__}: {e})")
+                continue
+            if ch.stored_crc == 0:
+                rep.problems.append(f"chunk {ch.index} at byte {off}: no CRC written")
+            elif got != ch.stored_crc:
+                rep.problems.append(f"chunk {ch.index} at byte {off}: CRC mismatch (stored {ch.stored_crc:#010x}, "
+                                    f"computed {got:#010x})")
+        elif op == OP_DATA_END:
+            (stored,) = struct.unpack_from("<I", buf, b0)
+            if stored and stored != crc32(buf[:off]):
+                rep.problems.append(f"data section CRC mismatch (DataEnd at byte {off})")
+        elif op == OP_FOOTER:
+            rep.complete = True
+            summary_start, _, stored = struct.unpack_from("<QQI", buf, b0)
+            if summary_start and stored and stored != crc32(buf[summary_start:b0 + 16]):
+                rep.problems.append(f"summary CRC mismatch (summary at byte {summary_start})")
+    if not rep.complete:
+        rep.problems.append(f"truncated: no footer ({len(buf)} bytes; {rep.chunks} complete chunks before the end)")
+    return rep
+
+
+@dataclass
+class Channel:
+    id: int
+    topic: str
+    schema_name: str
+    encoding: str
+
+
+def _string(buf, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from("<I", buf, pos)
+    return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
+
+
+def recover_messages(path, report: list | None = None) -> Iterator[tuple[Channel, int, bytes]]:
+    """(channel, log time ns, CDR bytes) of every message in an intact chunk, in file order.
+
+    Damaged chunks (bad CRC, undecodable) and a truncated tail are skipped and described in
+    ``report`` when given. Schemas and channels are taken from wherever they appear.
+    """
+    buf = _open(path)
+    schemas: dict[int, str] = {}
+    channels: dict[int, Channel] = {}
+    n_chunk = 0
+
+    def walk(data, base_records):
+        for op, off, b0, n in base_records:
+            if op == OP_SCHEMA:
+                (sid,) = struct.unpack_from("<H", data, b0)
+                schemas[sid], _ = _string(data, b0 + 2)
+            elif op == OP_CHANNEL:
+                cid, sid = struct.unpack_from("<HH", data, b0)
+                topic, pos = _string(data, b0 + 4)
+                enc, _ = _string(data, pos)
+                channels[cid] = Channel(cid, topic, schemas.get(sid, ""), enc)
+            elif op == OP_MESSAGE:
+                cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", data, b0)
+                if cid in channels:
+                    yield channels[cid], log_time, bytes(data[b0 + 22:b0 + n])
+
+    for op, off, b0, n in _records(buf):
+        if op == OP_CHUNK:
+            ch = _chunk(buf, n_chunk, off, b0)
+            n_chunk += 1
+            try:
+                raw = ch.records(buf)
+                if ch.stored_crc and crc32(raw) != ch.stored_crc:
+                    raise ValueError("CRC mismatch")
+            except Exception as e:
+                if report is not None:
+                    report.append(f"chunk {ch.index} at byte {off} skipped: {type(e).__name__}: {e}")
+                continue
+            yield from walk(raw, _records(raw, 0))
+        elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
+            yield from walk(buf, [(op, off, b0, n)])
+        elif op == OP_DATA_END:
+            break

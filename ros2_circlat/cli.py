@@ -16,19 +16,16 @@ def _train(a):
 
     cfg = TrainConfig.from_yaml(a.config)
     for kv in a.set or []:
-        k, _, v = kv.partition("=")
         import yaml
-        cur = cfg
-        *parents, leaf = k.split(".")
-        for par in parents:
-            cur = getattr(cur, par) if not isinstance(cur, dict) else cur[par]
-        val = yaml.safe_load(v)
-        if isinstance(cur, dict):
-            cur[leaf] = val
-        elif hasattr(cur, leaf):
-            setattr(cur, leaf, val)
-        else:
-            raise CirclatError(f"--set {kv}: {k!r} is not a training setting.")
+
+        k, eq, v = kv.partition("=")
+        if not eq or not k:
+            raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. steps=500 or model.R=72.")
+        try:
+            val = yaml.safe_load(v)
+        except yaml.YAMLError:
+            val = v
+        cfg.set(k.strip(), val, where=f"--set {kv}")
     if a.out:
         cfg.out = a.out
     path = train(cfg, resume=a.resume, progress=not a.quiet)

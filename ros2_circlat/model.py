@@ -33,7 +33,7 @@ class ModelConfig:
     width: int = 32  # fast preset: channels of the first conv layer (doubled per stage)
     hidden: int = 256  # fast preset: dense layer width on both sides of the latent
     paper_dense: tuple = (448, 128)  # paper preset: the two dense layers before the latent
-    batchnorm: bool = True  # paper preset only: the paper's Keras model had none
+    batchnorm: bool = False  # paper preset only: False = the paper's Keras model (none); True = 'paper architecture + BatchNorm'
     input_fit: str = "center_crop"  # "center_crop" to a square then resize, or "resize"
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)

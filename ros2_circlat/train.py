@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -72,16 +72,97 @@ class TrainConfig:
             raise CirclatError(f"config file {path} is not valid YAML: {e}") from None
         if not isinstance(d, dict):
             raise CirclatError(f"config file {path} must hold a mapping of settings.")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise CirclatError(f"config file {path}: unknown keys {unknown}; known keys: {sorted(known)}.")
-        cfg = cls(**d)
+        cfg = cls()
+        for k, v in d.items():
+            cfg.set(k, v, where=f"config file {path}")
         base = path.parent
         if cfg.data != "procedural" and not Path(cfg.data).is_absolute() and not Path(cfg.data).exists():
             if (base / cfg.data).exists():
                 cfg.data = str(base / cfg.data)
         return cfg
+
+
+    def set(self, key: str, value, where: str = "--set") -> None:
+        """Set one setting, ``steps`` or ``section.key`` (``model.R``, ``loss.lambda_shift``), checking
+        the key against the known ones and the value against the default's type: every mistake is a
+        CirclatError naming the key and what is allowed."""
+        top, _, sub = key.partition(".")
+        known = {f.name: f for f in fields(self)}
+        if top not in known:
+            raise CirclatError(f"{where}: unknown setting {top!r}; known: {', '.join(sorted(known))}.")
+        if not sub:
+            if top == "perturb" and isinstance(value, str):
+                if value != "train":
+                    raise CirclatError(f"{where}: perturb is a mapping of Perturbation fields or the preset "
+                                       f"'train'; got {value!r}.")
+                self.perturb = value
+                return
+            if top in SECTIONS and isinstance(value, dict):
+                section = {} if top in ("model", "loss", "coil", "perturb") else dict(getattr(self, top))
+                setattr(self, top, section)
+                for k, v in value.items():
+                    self.set(f"{top}.{k}", v, where)
+                return
+            setattr(self, top, _checked(f"{where}: {top}", value, _default(self, top)))
+            return
+        if top not in SECTIONS:
+            raise CirclatError(f"{where}: {top!r} has no keys (it is a {type(getattr(self, top)).__name__}); "
+                               f"write {top}=VALUE.")
+        defaults = SECTIONS[top]()
+        if sub not in defaults:
+            raise CirclatError(f"{where}: unknown key {sub!r} in {top}; known: {', '.join(sorted(defaults))}.")
+        section = getattr(self, top)
+        if not isinstance(section, dict):  # perturb: "train" preset
+            section = {}
+            setattr(self, top, section)
+        section[sub] = _checked(f"{where}: {top}.{sub}", value, defaults[sub])
+
+
+def _default(cfg: TrainConfig, name: str):
+    f = next(f for f in fields(cfg) if f.name == name)
+    return f.default_factory() if f.default_factory is not MISSING else f.default  # type: ignore[misc]
+
+
+def _checked(what: str, value, default):
+    """``value`` if it has the default's type (an int where a float is wanted is fine), else an error."""
+    if default is None or value is None:
+        return value
+    kinds = {bool: (bool,), int: (int,), float: (int, float), str: (str,), tuple: (list, tuple), list: (list, tuple),
+             dict: (dict,)}
+    want = kinds.get(type(default), (type(default),))
+    if isinstance(value, bool) and bool not in want or not isinstance(value, want):
+        raise CirclatError(f"{what} takes {'an' if type(default) is int else 'a'} {type(default).__name__} "
+                           f"(like {default!r}); got {value!r}.")
+    return tuple(value) if isinstance(default, tuple) else value
+
+
+def _dataclass_defaults(cls) -> dict:
+    inst = cls()
+    return {f.name: getattr(inst, f.name) for f in fields(cls)}
+
+
+def _procedural_defaults() -> dict:
+    import inspect
+
+    return {k: p.default for k, p in inspect.signature(make_procedural).parameters.items()}
+
+
+def _perturb_defaults() -> dict:
+    from .data.perturb import Perturbation
+
+    return _dataclass_defaults(Perturbation)
+
+
+# the nested sections of TrainConfig and their known keys with typed defaults
+SECTIONS = {
+    "model": lambda: {k: v for k, v in _dataclass_defaults(ModelConfig).items()},
+    "loss": lambda: _dataclass_defaults(LossWeights),
+    "procedural": _procedural_defaults,
+    "augment": lambda: {"translate": 0.0, "jitter": 0.0},
+    "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
+    "coil": lambda: {"src": "", "objects": "", "share": 0.5},
+    "perturb": _perturb_defaults,
+}
 
 
 def load_data(cfg: TrainConfig) -> PoseSet:

@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -77,3 +78,45 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     (tmp_path / "unk.yaml").write_text("stepz: 3\n")
     assert main(["train", "--config", str(tmp_path / "unk.yaml")]) == 2
     assert "stepz" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("override,named", [
+    ("foo.bar=1", "unknown setting 'foo'"), ("steps=abc", "steps takes an int"),
+    ("loss.lambda_shfit=1", "unknown key 'lambda_shfit' in loss"), ("procedural.sede=1", "unknown key 'sede'"),
+    ("augment.jiter=0.5", "unknown key 'jiter' in augment"), ("model=3", "model takes a dict"),
+    ("steps", "write KEY=VALUE"), ("lr.x=1", "'lr' has no keys"), ("perturb=robot", "preset 'train'"),
+    ("model.batchnorm=maybe", "batchnorm takes a bool"),
+])
+def test_config_mistakes_are_one_line_naming_the_key(override, named, tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("data: procedural\nsteps: 1\n")
+    assert main(["train", "--config", str(cfg), "--quiet", "--set", override, "--out", str(tmp_path / "m.pt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("circlat: error:") and named in err[0], err
+    assert not (tmp_path / "m.pt").exists()
+
+
+@pytest.mark.parametrize("body,named", [
+    ("loss: {lambda_shfit: 1}\n", "lambda_shfit"), ("procedural: {sede: 1}\n", "sede"),
+    ("augment: {jiter: 0.5}\n", "jiter"), ("stepz: 3\n", "stepz"), ("model: {R: many}\n", "model.R takes an int"),
+])
+def test_nested_config_typos_in_the_file_are_refused(body, named, tmp_path):
+    from ros2_circlat.train import TrainConfig
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("data: procedural\n" + body)
+    with pytest.raises(CirclatError, match=named):
+        TrainConfig.from_yaml(cfg)
+
+
+def test_shipped_configs_load_and_paper_configs_are_the_papers_model():
+    from ros2_circlat.model import ModelConfig
+    from ros2_circlat.train import TrainConfig
+
+    root = Path(__file__).resolve().parents[1]
+    for f in sorted((root / "configs").glob("*.yaml")):
+        cfg = TrainConfig.from_yaml(f)
+        if f.stem.endswith("_paper"):
+            assert cfg.model["preset"] == "paper" and cfg.model.get("batchnorm", False) is False, f
+            assert cfg.loss.get("lambda_shift", 0.0) == 0.0, f  # eq. 6 alone
+    assert ModelConfig().batchnorm is False  # the paper's Keras model had none

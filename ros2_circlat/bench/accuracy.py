@@ -1,6 +1,7 @@
 """``circlat bench accuracy``: five methods, one dataset and object split, one time budget each.
 
-1. paper-faithful model (eq. 6 only, ``paper`` encoder preset)
+1. the paper's architecture + BatchNorm (eq. 6 only, ``paper`` encoder preset; without BatchNorm it
+   collapsed under Adam 1e-3 here, see configs/*_paper.yaml)
 2. our default model (polar encoder + latent shift-consistency term)
 3. siamese CNN regressor (section 4.1), from scratch, comparable parameter count
 4. polar phase correlation (no training)
@@ -25,7 +26,7 @@ from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
 
 METHODS = ("paper", "ours", "ours-fast", "siamese", "polar-corr", "moments")
-LABELS = {"paper": "Circular latent, paper-faithful (eq. 6, paper preset)",
+LABELS = {"paper": "Circular latent, paper architecture + BatchNorm (eq. 6)",
           "ours": "Circular latent, ours (polar encoder + shift consistency)",
           "ours-fast": "Circular latent, ours (BatchNorm conv encoder + shift consistency)",
           "siamese": "Siamese CNN regressor (sec. 4.1, from scratch)",

@@ -20,6 +20,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/configs", glob("configs/*.yaml")),
     ] + tree("models") + tree("bags"),
     package_data={package_name: ["data/*.yaml"]},

@@ -1,14 +1,14 @@
 # Every parameter of circlat_node with its default. Use with
 #   ros2 run ros2_circlat circlat_node --ros-args --params-file config/circlat_node.yaml
 #   circlat node --ros-args --params-file config/circlat_node.yaml
-circlat_node:
+/**:  # any node name and namespace (a file keyed circlat_node: is ignored after -r __node:=other)
   ros__parameters:
     model_path: ""               # "" = the shipped default (models/circlat_robust.pt); any checkpoint works
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
     threads: 0                   # torch CPU threads, 0 = torch default
     mode: pair                   # pair | reference | library
-    reference_topic: /circlat/reference/image_raw
-    current_topic: /circlat/current/image_raw
+    reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw
+    current_topic: current/image_raw
     transport: raw               # raw (sensor_msgs/Image) or compressed (<topic>/compressed)
     reliable: false              # false = SensorData QoS (best effort); true = reliable
     qos_depth: 5

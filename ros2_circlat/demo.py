@@ -53,8 +53,8 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     lock = threading.Lock()
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-p", f"model_path:={model}",
-                             "-p", "reliable:=true", "-p", "qos_depth:=10", "-p", "diagnostics_period:=0.5"],
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
+                             "-p", f"model_path:={model}", "-p", "reliable:=true", "-p", "qos_depth:=10", "-p", "diagnostics_period:=0.5"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         peer = rclpy.create_node("circlat_demo", context=ctx)
@@ -74,7 +74,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
 
         def on_diag(m):
             for st in m.status:
-                if st.name.startswith("circlat_node"):
+                if "circlat_node" in st.name:
                     with lock:
                         diag.update({kv.key: kv.value for kv in st.values})
 

@@ -136,12 +136,12 @@ class CirclatNode(Node):
                     Image, topic + "/mask", self._guarded(lambda m, s=side: self._on_mask(s, m)), qos,
                     qos_overriding_options=overrides))
         out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_rot = self.create_publisher(QuaternionStamped, "/circlat/rotation", out_qos)
-        self.pub_grasp_q = self.create_publisher(QuaternionStamped, "/circlat/grasp", out_qos)
-        self.pub_yaw = self.create_publisher(Float64, "/circlat/yaw", out_qos)
-        self.pub_grasp = self.create_publisher(Float64, "/circlat/grasp_angle", out_qos)
-        self.pub_conf = self.create_publisher(Vector3Stamped, "/circlat/confidence", out_qos)
-        self.pub_amb = self.create_publisher(Bool, "/circlat/ambiguous", out_qos)
+        self.pub_rot = self.create_publisher(QuaternionStamped, "rotation", out_qos)
+        self.pub_grasp_q = self.create_publisher(QuaternionStamped, "grasp", out_qos)
+        self.pub_yaw = self.create_publisher(Float64, "yaw", out_qos)
+        self.pub_grasp = self.create_publisher(Float64, "grasp_angle", out_qos)
+        self.pub_conf = self.create_publisher(Vector3Stamped, "confidence", out_qos)
+        self.pub_amb = self.create_publisher(Bool, "ambiguous", out_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -157,8 +157,9 @@ class CirclatNode(Node):
         """Declare one row of :data:`node_params.PARAMS` with its description and range."""
         self._names = getattr(self, "_names", [])
         self._names.append(prm.name)
-        # start-up-only parameters are refused in the set-parameters callback with a reason
-        desc = ParameterDescriptor(description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""))
+        # start-up-only parameters are read-only: rclpy refuses `ros2 param set` on them with the reason
+        desc = ParameterDescriptor(description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""),
+                                   read_only=not prm.runtime)
         if prm.range and isinstance(prm.default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(prm.range[0]), to_value=float(prm.range[1]),
                                                             step=0.0)]
@@ -171,7 +172,7 @@ class CirclatNode(Node):
         for prm in params:
             if prm.name.startswith("qos_overrides."):
                 continue
-            if prm.name not in RUNTIME:
+            if prm.name not in RUNTIME:  # (declared read-only, so rclpy refuses these first)
                 return SetParametersResult(successful=False, reason=f"{prm.name} is read at start-up only; restart the node to change it.")
             v = prm.value
             if prm.name == "slop" and not (isinstance(v, float) and 0.0 <= v <= 10.0):
@@ -434,10 +435,11 @@ class CirclatNode(Node):
     def _publish_diagnostics(self):
         c = self.diagnostics()
         level, message = self.status(c)
-        st = DiagnosticStatus(name="circlat_node: rotation estimator", hardware_id=self.p["model_path"])
+        st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id="none")
         st.level = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}[level]
         st.message = message
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in c.items()]
+        st.values = [KeyValue(key="model_path", value=self.p["model_path"])] + \
+            [KeyValue(key=k, value=str(v)) for k, v in c.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)

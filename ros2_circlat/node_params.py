@@ -37,8 +37,8 @@ PARAMS: tuple[Param, ...] = (
     Param("threads", 0, "torch CPU threads (0 = torch default)", range=(0, 256)),
     Param("mode", "pair", "pair: both topics; reference: every current image against the last reference; "
           "library: against a stored object's default pose", choices=("pair", "reference", "library")),
-    Param("reference_topic", "/circlat/reference/image_raw", "reference image topic"),
-    Param("current_topic", "/circlat/current/image_raw", "current image topic"),
+    Param("reference_topic", "reference/image_raw", "reference image topic (relative: in the node's namespace)"),
+    Param("current_topic", "current/image_raw", "current image topic (relative: in the node's namespace)"),
     Param("transport", "raw", "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage)",
           choices=("raw", "compressed")),
     Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
@@ -56,7 +56,7 @@ PARAMS: tuple[Param, ...] = (
     Param("crop_scale", 2.0, "crop mode: side of the square crop in units of the ROI's or mask's longer side",
           range=(1.0, 8.0)),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
-    Param("confidence_threshold", -1.0, "estimates with a lower confidence (/circlat/confidence x, the "
+    Param("confidence_threshold", -1.0, "estimates with a lower confidence (confidence x, the "
           "probability of being within 10 degrees) are not published",
           range=(-1.0, 1.0), runtime=True),
     Param("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
@@ -83,7 +83,8 @@ Paired images in (reference and current view of one object), the rotation betwee
 
   circlat_node --ros-args -p mode:=reference -p slop:=0.02
   circlat_node --ros-args --params-file config/circlat_node.yaml
-  circlat_node --ros-args -r /circlat/current/image_raw:=/camera/image_raw
+  circlat_node --ros-args -r __ns:=/circlat          (topics: /circlat/reference/image_raw, ...)
+  circlat_node --ros-args -r current/image_raw:=/camera/image_raw
 
 Parameters (type, default, allowed values; [runtime] = `ros2 param set` works while it runs):
 """
@@ -101,7 +102,7 @@ def help_text() -> str:
 
 
 def yaml_defaults() -> dict:
-    """{name: default} as written in config/circlat_node.yaml."""
+    """{name: default} as written in config/circlat_node.yaml (keyed ``/**``: any node name)."""
     return {p.name: p.default for p in PARAMS}
 
 

@@ -11,12 +11,12 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
 class Harness:
-    def __init__(self, params: dict):
+    def __init__(self, params: dict, namespace: str = "circlat"):
         from ros2_circlat.node import CirclatNode
 
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
-        self.node = CirclatNode(context=self.ctx,
+        self.node = CirclatNode(context=self.ctx, namespace=namespace,
                                 parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
         self.peer = rclpy.create_node("circlat_test_peer", context=self.ctx)
         self.ex = MultiThreadedExecutor(num_threads=4, context=self.ctx)

@@ -98,16 +98,15 @@ def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, proc
 
 def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
     h = harness_factory()
-    h.node.RATE_WINDOW = 2.0
     ref = h.publisher(Image, REF)
     h.wait_matched([ref])
-    time.sleep(2.0)  # the node has been up longer than the window
+    h.node.t_start -= 10.0  # as if the node had been up longer than the 5 s window
     img = procedural_set.images[0, 0]
-    for k in range(300):  # 300 images in well under a second
+    for k in range(600):  # 600 images in about a second: 120 Hz over the 5 s window
         ref.publish(image_msg(img, (k + 1) * SEC))
-    assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] >= 300 - 10, timeout=10)
+    assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] >= 600 - 10, timeout=10)
     rate = h.node.diagnostics()["reference_rate_hz"]
-    assert rate >= 300 / 2.0 * 0.9, rate  # the old 200-entry buffer over 5 s capped this at 40 Hz
+    assert rate >= 600 / 5.0 * 0.9, rate  # the old 200-entry buffer over 5 s capped this at 40 Hz
 
 
 # ---------------------------------------------------------------------------- fuzz
@@ -265,7 +264,7 @@ STARTUP_MISTAKES = [
     (["-r", "::::"], "remap"), (["--bogus-flag"], "--bogus-flag"), (["-p", "axis_sign:=0"], "axis_sign"),
     (["-p", "mode:=x"], "mode"), (["-p", "max_pixels:=0"], "max_pixels"), (["-p", "crop:=box"], "crop"),
     (["-p", "model_path:=DIR"], "is a directory"), (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
-    (["-p", "qos_overrides./circlat/current/image_raw.subscription.reliability:=bogus"], "reliability"),
+    (["-p", "qos_overrides./current/image_raw.subscription.reliability:=bogus"], "reliability"),
 ]
 
 
@@ -287,7 +286,7 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, procedural_set):
     """A publisher floods pairs; the signal lands while the worker is estimating."""
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p",
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__ns:=/circlat", "-p",
                              f"model_path:={tiny_checkpoint}", "-p", "reliable:=true"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
     ctx = rclpy.Context()

@@ -112,7 +112,7 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     # the node publishes exactly what the estimator computes offline against the one reference
     expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[3], ims[9], ims[18]]).yaw
     assert np.allclose(wrap_pi(est - expected), 0, atol=1e-5), (np.degrees(est), np.degrees(expected))
-    cli = h.peer.create_client(Trigger, "/circlat_node/capture_reference")
+    cli = h.peer.create_client(Trigger, "/circlat/circlat_node/capture_reference")
     assert cli.wait_for_service(timeout_sec=5.0)
     fut = cli.call_async(Trigger.Request())
     assert h.wait_for(fut.done, 5.0) and fut.result().success
@@ -142,7 +142,7 @@ def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
     bad = h.node.set_parameters([Parameter("slop", value=-1.0)])[0]
     assert not bad.successful and "slop" in bad.reason
     ro = h.node.set_parameters([Parameter("model_path", value="/x.pt")])[0]
-    assert not ro.successful and "restart" in ro.reason
+    assert not ro.successful and "read-only" in ro.reason  # declared read_only: rclpy refuses it
     assert h.node.set_parameters([Parameter("slop", value=0.02)])[0].successful
     ref.publish(image_msg(ims[0], 7_000_000_000)); cur.publish(image_msg(ims[6], 7_010_000_000))  # 10 ms apart
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 3)
@@ -252,16 +252,16 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
 
     import rclpy.executors
 
-    params = tmp_path / "p.yaml"
-    params.write_text(f"circlat_node:\n  ros__parameters:\n    model_path: {tiny_checkpoint}\n    mode: reference\n")
+    params = tmp_path / "p.yaml"  # keyed /** as the shipped file: it applies to a renamed node too
+    params.write_text(f"/**:\n  ros__parameters:\n    model_path: {tiny_checkpoint}\n    mode: reference\n")
     proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "--params-file", str(params),
-                             "-p", "slop:=0.01"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=dict(os.environ))
+                             "-p", "slop:=0.01", "-r", "__node:=renamed", "-r", "__ns:=/arm"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
     try:
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         peer = rclpy.create_node("probe", context=ctx)
-        cli = peer.create_client(Trigger, "/circlat_node/capture_reference")
+        cli = peer.create_client(Trigger, "/arm/renamed/capture_reference")
         assert cli.wait_for_service(timeout_sec=30.0)  # reference mode came from the params file
         fut = cli.call_async(Trigger.Request())
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
@@ -346,3 +346,27 @@ def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoin
     for m in (h.received["/circlat/rotation"][0], h.received["/circlat/confidence"][0]):
         assert m.header.frame_id == "cam_current"
         assert (m.header.stamp.sec, m.header.stamp.nanosec) == (2, 0)
+
+
+def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkpoint, procedural_set):
+    params = {"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 100}
+    left, right = Harness(params, namespace="left"), Harness(params, namespace="right")
+    try:
+        for h in (left, right):
+            for ns in ("left", "right"):
+                h.collect(Float64, f"/{ns}/yaw")
+        pubs = {ns: (left.publisher(Image, f"/{ns}/reference/image_raw"), left.publisher(Image, f"/{ns}/current/image_raw"))
+                for ns in ("left", "right")}
+        left.wait_matched([p for pair in pubs.values() for p in pair])
+        ims = procedural_set.images[0]
+        for k, ns in enumerate(("left", "left", "right")):
+            ref, cur = pubs[ns]
+            ref.publish(image_msg(ims[0], (k + 1) * 10**9)); cur.publish(image_msg(ims[3], (k + 1) * 10**9))
+        assert left.wait_for(lambda: len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1)
+        time.sleep(0.5)
+        assert len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1  # no cross-talk
+        assert left.node.diagnostics()["pairs_processed"] == 2 and right.node.diagnostics()["pairs_processed"] == 1
+        assert left.node.get_fully_qualified_name() == "/left/circlat_node"
+    finally:
+        left.close()
+        right.close()

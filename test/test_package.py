@@ -25,7 +25,7 @@ def test_shipped_node_params_and_readme_follow_the_parameter_table():
 
     from ros2_circlat.node_params import PARAMS, yaml_defaults
 
-    params = yaml.safe_load((ROOT / "config" / "circlat_node.yaml").read_text())["circlat_node"]["ros__parameters"]
+    params = yaml.safe_load((ROOT / "config" / "circlat_node.yaml").read_text())["/**"]["ros__parameters"]
     assert params == yaml_defaults()  # same names, same defaults, same types
     from ros2_circlat.node_params import markdown_table
 
@@ -99,7 +99,31 @@ def test_colcon_build_installs_runnable_executables(tmp_path):
     inst = tmp_path / "ws" / "install" / "ros2_circlat"
     exe = inst / "lib" / "ros2_circlat" / "circlat_node"
     assert exe.is_file() and (inst / "share" / "ros2_circlat" / "config" / "circlat_node.yaml").is_file()
+    assert (inst / "share" / "ros2_circlat" / "launch" / "circlat.launch.py").is_file()
     env = dict(os.environ, PYTHONPATH=str(inst / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"))
     r = subprocess.run([sys.executable, str(exe), "--ros-args", "-p", "model_path:=/nonexistent/m.pt"],
                        capture_output=True, text=True, timeout=60, env=env)
     assert r.returncode == 2 and "/nonexistent/m.pt" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_launch_file_parses_and_its_arguments_are_node_parameters():
+    """`launch`/`launch_ros` are not on PyPI: the file is checked as far as this machine allows
+    (it parses, declares generate_launch_description, and each node-parameter argument exists)."""
+    import ast
+
+    from ros2_circlat.node_params import BY_NAME
+
+    src = (ROOT / "launch" / "circlat.launch.py").read_text()
+    tree = ast.parse(src)
+    assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
+    env = {}
+    assigns = [n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS", "NODE_PARAMETERS")]
+    for n in assigns:
+        env[n.targets[0].id] = ast.literal_eval(n.value)
+    args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]
+    assert {"namespace", "node_name", "params_file", "use_sim_time", "model_path", "transport"} <= set(args)
+    for name in node_params:
+        assert name in args
+        if name != "use_sim_time":  # rclpy's own parameter
+            assert name in BY_NAME and str(BY_NAME[name].default) == args[name][0], name
+    assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()

@@ -94,8 +94,8 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         # the node runs as its own process, as deployed; this process only publishes and listens
-        proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-p",
-                                 f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
+        proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
+                                 "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             peer = rclpy.create_node("bench_peer", context=ctx)

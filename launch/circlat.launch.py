@@ -1,0 +1,46 @@
+"""Launch circlat_node in a namespace with its parameters file.
+
+    ros2 launch ros2_circlat circlat.launch.py
+    ros2 launch ros2_circlat circlat.launch.py namespace:=left_arm model_path:=/models/mine.pt \
+        current_topic:=/camera/color/image_raw use_sim_time:=true
+
+Every topic of the node is relative, so ``namespace`` moves all of them (inputs
+``<ns>/reference/image_raw`` and ``<ns>/current/image_raw``; outputs ``<ns>/rotation``, ...). The
+parameters file (default: the installed ``config/circlat_node.yaml``, keyed ``/**``) applies
+whatever ``node_name`` is; the arguments below override it.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+# launch argument -> (default, description); the last five are node parameters of the same name
+ARGUMENTS = {
+    "namespace": ("circlat", "namespace of the node and of all its topics"),
+    "node_name": ("circlat_node", "node name"),
+    "params_file": (None, "parameters YAML (default: share/ros2_circlat/config/circlat_node.yaml)"),
+    "use_sim_time": ("false", "use /clock (e.g. with `ros2 bag play --clock`)"),
+    "model_path": ("", "checkpoint .pt; '' = the shipped default model"),
+    "reference_topic": ("reference/image_raw", "reference image topic"),
+    "current_topic": ("current/image_raw", "current image topic"),
+    "transport": ("raw", "raw or compressed"),
+}
+NODE_PARAMETERS = ("use_sim_time", "model_path", "reference_topic", "current_topic", "transport")
+
+
+def generate_launch_description():
+    share = get_package_share_directory("ros2_circlat")
+    default_params = os.path.join(share, "config", "circlat_node.yaml")
+    args = [DeclareLaunchArgument(name, default_value=default_params if default is None else default,
+                                  description=text) for name, (default, text) in ARGUMENTS.items()]
+    overrides = {name: ParameterValue(LaunchConfiguration(name), value_type=bool if name == "use_sim_time" else str)
+                 for name in NODE_PARAMETERS}
+    node = Node(package="ros2_circlat", executable="circlat_node", name=LaunchConfiguration("node_name"),
+                namespace=LaunchConfiguration("namespace"),
+                parameters=[LaunchConfiguration("params_file"), overrides],
+                output="screen", emulate_tty=True)
+    return LaunchDescription(args + [node])

@@ -13,6 +13,36 @@ import numpy as np
 TWO_PI = 2.0 * math.pi
 
 
+# ---------------------------------------------------------------------------- conventions
+# The estimator (inverse network, eq. 7) returns the yaw in the *image* convention: positive turns
+# the object counter-clockwise on the displayed image (the direction in which the training poses
+# advance). A camera's optical frame (REP 103: x right, y down, z forward) is right-handed, so a
+# positive rotation about its +z turns clockwise on the display: the same physical turn is -yaw.
+# The node publishes REP 103 angles (about +axis of the image's frame); bags store their truth so.
+
+def image_to_rep103(yaw_image):
+    """Image-convention yaw (counter-clockwise on the display) -> right-hand angle about the
+    camera's viewing axis (+z of an optical frame, REP 103)."""
+    return wrap_pi(-np.asarray(yaw_image, dtype=np.float64))
+
+
+def rep103_to_image(yaw_rep103):
+    """The inverse of :func:`image_to_rep103` (the conversion is its own inverse)."""
+    return wrap_pi(-np.asarray(yaw_rep103, dtype=np.float64))
+
+
+def axis_quaternion(axis: str, angle: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``angle`` about the unit ``axis`` (x, y or z)."""
+    s, c = math.sin(angle / 2), math.cos(angle / 2)
+    return {"x": (s, 0.0, 0.0, c), "y": (0.0, s, 0.0, c), "z": (0.0, 0.0, s, c)}[axis]
+
+
+def quaternion_angle_about(axis: str, x: float, y: float, z: float, w: float) -> float:
+    """The angle of a rotation about ``axis`` from its quaternion (inverse of :func:`axis_quaternion`)."""
+    comp = {"x": x, "y": y, "z": z}[axis]
+    return float(wrap_pi(2 * math.atan2(comp, w)))
+
+
 def shift_to_angle(r, R: int):
     """Eq. 2: alpha = 2 pi r / R (works for fractional r from sub-bin estimates)."""
     return TWO_PI * np.asarray(r, dtype=np.float64) / R

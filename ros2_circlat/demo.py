@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .angles import angle_error_summary, wrap_pi
+from .angles import angle_error_summary, quaternion_angle_about, rep103_to_image, wrap_pi
 from .errors import CirclatError
 
 
@@ -64,7 +64,9 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
             st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
             q = m.quaternion
             with lock:
-                out.setdefault(st, {})["yaw"] = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+                # the node publishes REP 103 (about +z of the optical frame); the bag's Triple.yaw and
+                # this table use the image convention (counter-clockwise on the display)
+                out.setdefault(st, {})["yaw"] = float(rep103_to_image(quaternion_angle_about("z", q.x, q.y, q.z, q.w)))
                 out[st]["t_rx"] = time.monotonic()
 
         def on_conf(m):

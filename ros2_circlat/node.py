@@ -15,7 +15,7 @@ from collections import deque
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -24,8 +24,9 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker
 
-from .angles import fold_half_pi, wrap_pi
+from .angles import axis_quaternion, fold_half_pi, image_to_rep103, wrap_pi
 from .errors import CirclatError
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .imaging import crop_mask, crop_roi
@@ -33,11 +34,6 @@ from .node_params import PARAMS, RUNTIME, Param, help_text
 from .pairing import StampPairer
 from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
 
-
-
-def _axis_quaternion(axis: str, angle: float):
-    s, c = math.sin(angle / 2), math.cos(angle / 2)
-    return {"x": (s, 0.0, 0.0, c), "y": (0.0, s, 0.0, c), "z": (0.0, 0.0, s, c)}[axis]
 
 
 def _stamp_ns(header) -> int:
@@ -142,6 +138,10 @@ class CirclatNode(Node):
         self.pub_grasp = self.create_publisher(Float64, "grasp_angle", out_qos)
         self.pub_conf = self.create_publisher(Vector3Stamped, "confidence", out_qos)
         self.pub_amb = self.create_publisher(Bool, "ambiguous", out_qos)
+        self.pub_pose = self.create_publisher(PoseStamped, "pose", out_qos)  # RViz: Pose display
+        self.pub_marker = self.create_publisher(Marker, "marker", out_qos)  # RViz: Marker display
+        self.pub_debug = self.create_publisher(Image, "~/debug_image", out_qos)  # built only when subscribed
+        self._reference_image = None  # reference mode: the image behind self.reference (debug image)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -340,6 +340,7 @@ class CirclatNode(Node):
         elif mode == "reference":
             if pending_reference is not None:
                 self.reference = self.estimator.encode([pending_reference])
+                self._reference_image = pending_reference
             if self.reference is None:
                 return
             z_ref, z_cur = self.reference, self.estimator.encode([cur_img])
@@ -371,18 +372,52 @@ class CirclatNode(Node):
                 self.counters["low_confidence"] += 1
                 self.counters["pairs_processed"] += 1
             return
-        yaw = float(wrap_pi(p["axis_sign"] * float(res.yaw[0]) + p["angle_offset"]))
+        # REP 103: a right-hand angle about +axis of the image's frame (the viewing axis of an optical
+        # frame); axis_sign -1 gives the image convention (counter-clockwise on the display)
+        yaw = float(wrap_pi(p["axis_sign"] * float(image_to_rep103(res.yaw[0])) + p["angle_offset"]))
         grasp = float(fold_half_pi(yaw))
         for pub, ang in ((self.pub_rot, yaw), (self.pub_grasp_q, grasp)):
             q = QuaternionStamped()
             q.header = header
-            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = _axis_quaternion(p["axis"], ang)
+            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(p["axis"], ang)
             pub.publish(q)
+        self._publish_rviz(header, p["axis"], yaw)
+        if self.pub_debug.get_subscription_count() > 0:
+            self._publish_debug(header, mode, ref_img, cur_img, float(res.yaw[0]), confidence, amb, yaw)
         self.pub_yaw.publish(Float64(data=yaw))
         self.pub_grasp.publish(Float64(data=grasp))
         with self.lock:
             self.counters["pairs_processed"] += 1
             self.latency_ms.append((time.monotonic() - t_rx) * 1e3)
+
+    def _publish_rviz(self, header, axis: str, yaw: float) -> None:
+        """PoseStamped (orientation = the estimate; position zero: without depth the object's
+        distance is unknown) and an arrow Marker along the turned +x axis, both in the image's frame."""
+        x, y, z, w = axis_quaternion(axis, yaw)
+        pose = PoseStamped()
+        pose.header = header
+        pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
+        self.pub_pose.publish(pose)
+        m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
+        m.header = header
+        m.pose = pose.pose
+        m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
+        m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
+        self.pub_marker.publish(m)
+
+    def _publish_debug(self, header, mode, ref_img, cur_img, yaw_image, confidence, amb, yaw) -> None:
+        from .checkpoint import fit_image
+        from .debug_image import annotate
+        from .imgcodec import image_fields
+
+        cfg = self.estimator.cfg
+        ref = ref_img if mode == "pair" else self._reference_image if mode == "reference" else None
+        img = annotate(fit_image(ref, cfg) if ref is not None else None, fit_image(cur_img, cfg), yaw_image,
+                       float(fold_half_pi(yaw_image)), confidence, amb, yaw)
+        f = image_fields(img, "rgb8")
+        msg = Image(height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"], data=f["data"])
+        msg.header = header
+        self.pub_debug.publish(msg)
 
     # ------------------------------------------------------------------ diagnostics
     RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged

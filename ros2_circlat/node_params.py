@@ -62,8 +62,10 @@ PARAMS: tuple[Param, ...] = (
     Param("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
           range=(0.0, 2.0), runtime=True),
     Param("angle_offset", 0.0, "radians added to every yaw", range=(-math.pi, math.pi), runtime=True),
-    Param("axis_sign", 1, "+1 or -1: direction of positive yaw", range=(-1, 1), runtime=True),
-    Param("axis", "z", "rotation axis of the published quaternions", choices=("x", "y", "z")),
+    Param("axis_sign", 1, "+1: REP 103, a right-hand angle about +axis of the image's frame (clockwise on the "
+          "display for an optical frame); -1: counter-clockwise on the display", range=(-1, 1), runtime=True),
+    Param("axis", "z", "the image frame's viewing axis, about which the quaternions turn: z for an optical "
+          "frame (REP 103), x for a camera_link-style frame", choices=("x", "y", "z")),
     Param("library_path", "", "library mode: object library (.npz) from `circlat library build`"),
     Param("object_id", "", "library mode: which library object the current image shows", runtime=True),
     Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),

@@ -15,7 +15,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from rosharness import Harness, image_msg  # noqa: E402
-from ros2_circlat.angles import wrap_pi  # noqa: E402
+from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import Estimator, load_checkpoint  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -66,7 +66,7 @@ def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set)
     got = h.received["/circlat/rotation"]
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
     assert sorted(stamps) == sorted(truth)  # outputs carry the inputs' stamps
-    err = np.degrees(np.abs([wrap_pi(quat_yaw(m.quaternion) - truth[s]) for m, s in zip(got, stamps)]))
+    err = np.degrees(np.abs([wrap_pi(rep103_to_image(quat_yaw(m.quaternion)) - truth[s]) for m, s in zip(got, stamps)]))
     assert np.median(err) < 10 and np.mean(err < 20) > 0.8, err
     assert all(-math.pi / 2 <= m.data < math.pi / 2 for m in h.received["/circlat/grasp_angle"])
     assert h.wait_for(lambda: len(h.received["/circlat/confidence"]) >= 24)
@@ -88,7 +88,7 @@ def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, 
     assert sent == 45
     # every pair is answered or, if inference fell behind, counted as dropped
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) + h.node.diagnostics()["pairs_dropped"] >= 15)
-    got = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: quat_yaw(m.quaternion)
+    got = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: rep103_to_image(quat_yaw(m.quaternion))
            for m in h.received["/circlat/rotation"]}
     assert set(got) <= set(truth) and len(got) >= 10
     err = np.degrees(np.abs([wrap_pi(got[t] - truth[t]) for t in got]))
@@ -111,7 +111,7 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     est = np.array([m.data for m in h.received["/circlat/yaw"]])
     # the node publishes exactly what the estimator computes offline against the one reference
     expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[3], ims[9], ims[18]]).yaw
-    assert np.allclose(wrap_pi(est - expected), 0, atol=1e-5), (np.degrees(est), np.degrees(expected))
+    assert np.allclose(wrap_pi(rep103_to_image(est) - expected), 0, atol=1e-5), (np.degrees(est), np.degrees(expected))
     cli = h.peer.create_client(Trigger, "/circlat/circlat_node/capture_reference")
     assert cli.wait_for_service(timeout_sec=5.0)
     fut = cli.call_async(Trigger.Request())
@@ -122,7 +122,7 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 4)
     assert len(h.received["/circlat/yaw"]) == 4
     expected = Estimator(tiny_checkpoint).estimate([ims[9]], [ims[18]]).yaw[0]  # against the new reference
-    assert abs(wrap_pi(h.received["/circlat/yaw"][-1].data - expected)) < 1e-5
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][-1].data) - expected)) < 1e-5
 
 
 def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
@@ -220,7 +220,7 @@ def test_library_mode(harness_factory, tiny_checkpoint, procedural_set, tmp_path
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     # the node publishes exactly what the estimator computes offline against the stored default pose
     expected = Estimator(tiny_checkpoint).estimate([procedural_set.images[o, 0]], [procedural_set.images[o, 9]]).yaw[0]
-    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
     bad = h.node.set_parameters([Parameter("object_id", value="no_such_object")])[0]
     assert not bad.successful and "not in the library" in bad.reason
 
@@ -239,7 +239,7 @@ def test_compressed_transport(harness_factory, tiny_checkpoint, procedural_set):
         m.header.stamp.sec = 3
         pub.publish(m)
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    assert abs(math.degrees(wrap_pi(h.received["/circlat/yaw"][0].data - math.pi / 3))) < 20
+    assert abs(math.degrees(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - math.pi / 3))) < 20
     m = CompressedImage(format="jpeg", data=b"garbage")
     ref.publish(m)
     assert h.wait_for(lambda: h.node.diagnostics()["errors_truncated"] == 1)
@@ -306,7 +306,7 @@ def test_crop_roi_mode_cuts_the_object_out_of_wide_frames(harness_factory, tiny_
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     # a square ROI at crop_scale 1 is exactly the pasted image: the estimate of the bare images
     expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[6]]).yaw[0]
-    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
     assert h.node.diagnostics()["crop_missing"] == 0
 
 
@@ -326,7 +326,7 @@ def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, p
     mcur.publish(image_msg(mask(5, 50), 9, encoding="mono8"))  # mask after its image
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
-    assert abs(wrap_pi(h.received["/circlat/yaw"][0].data - expected)) < 1e-5
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
     mref.publish(image_msg(np.zeros((96, 128), np.uint8), 10, encoding="mono8"))  # empty mask: counted, no output
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 10))
     assert h.wait_for(lambda: h.node.diagnostics()["crop_errors"] == 1, 5.0)
@@ -370,3 +370,65 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
     finally:
         left.close()
         right.close()
+
+
+def arrow_shape(size=128):
+    """An asymmetric grey polygon on black (its turn is unambiguous over 360 degrees)."""
+    import cv2
+
+    img = np.zeros((size, size, 3), np.uint8)
+    pts = np.array([[40, 54], [80, 54], [80, 40], [100, 64], [80, 88], [80, 74], [52, 74], [52, 92], [40, 92]], np.int32)
+    cv2.fillPoly(img, [pts], (200, 180, 90))
+    cv2.circle(img, (46, 60), 4, (30, 60, 230), -1)
+    return img
+
+
+def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation():
+    """The current image is the reference turned 60 degrees counter-clockwise on the display (OpenCV's
+    positive angle): under REP 103 that is -60 degrees about +z of the optical frame."""
+    import cv2
+    from geometry_msgs.msg import PoseStamped
+    from visualization_msgs.msg import Marker
+
+    from ros2_circlat.resources import default_model_path
+
+    ref_img = arrow_shape()
+    M = cv2.getRotationMatrix2D((63.5, 63.5), 60.0, 1.0)  # positive = counter-clockwise on the display
+    cur_img = cv2.warpAffine(ref_img, M, (128, 128), flags=cv2.INTER_LINEAR)
+    h = Harness({"model_path": str(default_model_path()), "reliable": True, "qos_depth": 100})
+    try:
+        for t, topic in ((QuaternionStamped, "/circlat/rotation"), (PoseStamped, "/circlat/pose"),
+                         (Marker, "/circlat/marker"), (Image, "/circlat/circlat_node/debug_image")):
+            h.collect(t, topic)
+        ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+        h.wait_matched([ref, cur])
+        ref.publish(image_msg(ref_img, 10**9, frame_id="camera_color_optical_frame"))
+        cur.publish(image_msg(cur_img, 10**9, frame_id="camera_color_optical_frame"))
+        assert h.wait_for(lambda: all(len(h.received[k]) == 1 for k in h.received))
+        q = h.received["/circlat/rotation"][0].quaternion
+        assert abs(q.x) < 1e-12 and abs(q.y) < 1e-12  # about z only
+        deg = math.degrees(2 * math.atan2(q.z, q.w))
+        assert abs(deg - (-60.0)) < 1.5, deg  # measured -59.5 here (0.5 deg off; 3x that)
+        pose, marker = h.received["/circlat/pose"][0], h.received["/circlat/marker"][0]
+        assert pose.header.frame_id == marker.header.frame_id == "camera_color_optical_frame"
+        assert (pose.pose.orientation.z, pose.pose.orientation.w) == (q.z, q.w)
+        assert marker.type == Marker.ARROW and marker.pose.orientation.z == q.z and marker.scale.x > 0
+        dbg = h.received["/circlat/circlat_node/debug_image"][0]
+        assert (dbg.height, dbg.width, dbg.encoding) == (192 + 44, 384, "rgb8")
+        assert dbg.header.stamp.sec == 1
+    finally:
+        h.close()
+
+
+def test_debug_image_is_not_built_without_a_subscriber(harness_factory, procedural_set, monkeypatch):
+    import ros2_circlat.debug_image as D
+
+    calls = []
+    monkeypatch.setattr(D, "annotate", lambda *a, **k: calls.append(1))
+    h = harness_factory()
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ref.publish(image_msg(procedural_set.images[0, 0], 5)); cur.publish(image_msg(procedural_set.images[0, 3], 5))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    assert calls == []

@@ -16,6 +16,7 @@ from typing import Iterator
 import numpy as np
 import yaml
 
+from ..angles import rep103_to_image
 from ..errors import CirclatError
 from ..imgcodec import decode_image
 from . import topics as T
@@ -100,12 +101,21 @@ class Triple:
     stamp_ns: int
     reference: np.ndarray  # (h, w, c) uint8 RGB or grey
     current: np.ndarray
-    yaw: float | None  # true relative yaw, radians
+    yaw: float | None  # true relative yaw, radians, image convention (see angles.image_to_rep103)
     record: dict  # object, camera, poses (from custom_data) where known
 
 
 def quaternion_yaw(q) -> float:
+    """The angle about z of a QuaternionStamped truth (any z rotation, also a non-unit-w one)."""
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+def truth_is_rep103(path) -> bool:
+    """Bags from `circlat bag make` since the REP 103 change say so in circlat.info; older ones
+    stored the image convention."""
+    with contextlib.suppress(Exception):
+        return json.loads(custom_data(path).get(T.INFO_KEY, "{}")).get("yaw_convention", "").startswith("rep103")
+    return False
 
 
 def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT,
@@ -116,6 +126,7 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
     ts = get_typestore(Stores.ROS2_JAZZY)
     path = bag_folder(path)
     records = {}
+    rep103 = truth_is_rep103(path)
     with contextlib.suppress(Exception):
         records = {r["stamp_ns"]: r for r in json.loads(custom_data(path).get(T.PAIRS_KEY, "[]"))}
     with open_bag(path) as reader:
@@ -137,7 +148,8 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             slot = pending.setdefault(stamp, {})
             if conn.topic == truth_topic:
-                slot["yaw"] = quaternion_yaw(msg.quaternion)
+                q = quaternion_yaw(msg.quaternion)
+                slot["yaw"] = float(rep103_to_image(q)) if rep103 else q  # Triple.yaw: image convention
             else:
                 slot["ref" if conn.topic == reference_topic else "cur"] = decode_image(msg)
             if "ref" in slot and "cur" in slot and ("yaw" in slot or not with_truth):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..angles import wrap_pi
+from ..angles import axis_quaternion, image_to_rep103, wrap_pi
 from ..atomic import atomic_dir
 from ..data.poseset import PoseSet, load_poseset
 from ..errors import CirclatError
@@ -23,6 +23,9 @@ from ..imgcodec import image_fields
 from . import topics as T
 
 START_NS = 1_700_000_000 * 10**9  # a fixed epoch start keeps bags reproducible
+YAW_CONVENTION = ("rep103: the truth quaternion turns about +z of the image's optical frame (right-hand, "
+                  "as the node publishes); the records' yaw is the image convention (counter-clockwise "
+                  "on the display, the direction of increasing pose index)")
 
 
 def resolve_source(src, camera: str = "N5") -> PoseSet:
@@ -39,10 +42,6 @@ def resolve_source(src, camera: str = "N5") -> PoseSet:
         return build_apc_proc(src, cam, progress=False)[int(cam[1:])]
     raise CirclatError(f"{src} is neither a pose set, an apc-proc folder with {cam}/, nor APC-layout scans "
                        f"with */{cam}_0.jpg.")
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
 
 
 def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: str | None = None, seed: int = 0,
@@ -98,7 +97,7 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
                     f = image_fields(ps.images[o, pose], "rgb8")
                     f["data"] = np.frombuffer(f["data"], np.uint8)
                     w.write(conn, t, ts.serialize_cdr(Image(header=hdr, **f), T.IMAGE_TYPE))
-                qx, qy, qz, qw = yaw_quaternion(yaw)
+                qx, qy, qz, qw = axis_quaternion("z", float(image_to_rep103(yaw)))  # as the node publishes
                 q = Quat(x=qx, y=qy, z=qz, w=qw)
                 w.write(c_tru, t, ts.serialize_cdr(QS(header=hdr, quaternion=q), T.TRUTH_TYPE))
                 records.append({"stamp_ns": t, "object": ps.objects[o], "camera": camera, "reference_pose": p,
@@ -107,8 +106,7 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
             w.set_custom_data(T.INFO_KEY, json.dumps({
                 "dataset": ps.name, "camera": camera, "poses": ps.n_poses, "seed": seed, "rate_hz": rate,
                 "objects": names, "reference_topic": reference_topic, "current_topic": current_topic,
-                "truth_topic": truth_topic, "yaw_convention": "rotation from reference to current about the "
-                "turntable axis, positive in the direction of increasing pose index"}))
+                "truth_topic": truth_topic, "yaw_convention": YAW_CONVENTION}))
         finish_bag(tmp, tmpdir)
     return dst
 

@@ -40,18 +40,22 @@ FRAME = 128  # rendered frame side in pixels (what a camera crop would hand the 
 
 @dataclass
 class PairSet:
-    """uint8 pairs (n, S, S, c) and the true rotation from reference to current (radians)."""
+    """uint8 pairs (n, S, S, c), the true rotation from reference to current (radians), and each
+    view's true object mask (n, S, S) bool: what a perfect segmenter would hand the node."""
 
     ref: np.ndarray
     cur: np.ndarray
     alpha: np.ndarray
+    ref_mask: np.ndarray | None = None
+    cur_mask: np.ndarray | None = None
 
 
-def camera_frames(src, mask, rot, p, size: int, gen, backgrounds, distractors) -> np.ndarray:
-    """uint8 views (n, size, size, c): rendered at twice the size and area-averaged (no aliasing),
-    then through JPEG when the perturbation asks for it."""
+def camera_frames(src, mask, rot, p, size: int, gen, backgrounds, distractors) -> tuple[np.ndarray, np.ndarray]:
+    """uint8 views (n, size, size, c) and their object masks (n, size, size) bool: rendered at twice
+    the size and area-averaged (no aliasing), then through JPEG when the perturbation asks for it."""
     v = render(src, mask, rot, p, 2 * size, gen, backgrounds, distractors)
-    return to_uint8(torch.nn.functional.avg_pool2d(v.images, 2), p.jpeg)
+    masks = torch.nn.functional.avg_pool2d(v.masks, 2)[:, 0].numpy() > 0.5
+    return to_uint8(torch.nn.functional.avg_pool2d(v.images, 2), p.jpeg), masks
 
 
 def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) -> PairSet:
@@ -61,9 +65,9 @@ def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) ->
     j = torch.randint(len(si), (n,), generator=g)
     t = torch.rand(n, generator=g) * 2 * math.pi
     alpha = (torch.rand(n, generator=g) * 2 - 1) * math.pi
-    a = camera_frames(si[j], sm[j], t, p, size, g, backgrounds, (si, sm))
-    b = camera_frames(si[j], sm[j], t + alpha, p, size, g, backgrounds, (si, sm))
-    return PairSet(a, b, alpha.double().numpy())
+    (a, ma), (b, mb) = (camera_frames(si[j], sm[j], t, p, size, g, backgrounds, (si, sm)),
+                        camera_frames(si[j], sm[j], t + alpha, p, size, g, backgrounds, (si, sm)))
+    return PairSet(a, b, alpha.double().numpy(), ma, mb)
 
 
 def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int = 1, size: int = FRAME) -> PairSet:
@@ -77,27 +81,71 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
     t = torch.rand(n, generator=g) * 2 * math.pi
     ia, ma = make_sources(ps.images[o, p1], pad=1.6)
     ib, mb = make_sources(ps.images[o, (p1 + q) % P], pad=1.6)
-    a = camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma))
-    b = camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma))
-    return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)))
+    (a, ka), (b, kb) = (camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma)),
+                        camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma)))
+    return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb)
 
 
 # --------------------------------------------------------------------------- methods
+def segmenter_error(masks: np.ndarray, seed: int, max_px: int = 4) -> np.ndarray:
+    """Masks as an imperfect segmenter would give them: each grown or shrunk by 0..max_px pixels
+    (of the 128 px frame) and shifted by up to max_px/2, independently per view."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    out = np.empty_like(masks)
+    for i, m in enumerate(masks.astype(np.uint8)):
+        k = int(rng.integers(-max_px, max_px + 1))
+        if k:
+            ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * abs(k) + 1, 2 * abs(k) + 1))
+            m = cv2.dilate(m, ker) if k > 0 else cv2.erode(m, ker)
+        dx, dy = (int(v) for v in rng.integers(-max_px // 2, max_px // 2 + 1, 2))
+        out[i] = np.roll(m, (dy, dx), (0, 1)) > 0
+    return out
+
+
+def node_crop(imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0) -> list[np.ndarray]:
+    """What the node's ``crop`` parameter does to each view, given the view's object mask: ``roi``
+    crops about the mask's bounding box (a detector's box), ``mask`` also erases the background;
+    ``mask-noisy`` does the same with :func:`segmenter_error` masks."""
+    from ..imaging import crop_mask, crop_roi
+
+    if crop == "mask-noisy":
+        masks = segmenter_error(masks, seed=int(masks.sum()) % 2**31)
+    out = []
+    for img, m in zip(imgs, masks):
+        ys, xs = np.nonzero(m)
+        if crop == "none" or len(xs) == 0:  # a fully occluded view: the node gets the whole frame
+            out.append(img)
+        elif crop == "roi":
+            x0, y0 = int(xs.min()), int(ys.min())
+            out.append(crop_roi(img, x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1, scale))
+        else:
+            out.append(crop_mask(img, m.astype(np.uint8) * 255, scale))
+    return out
+
+
 class LatentMethod:
     """A circular-latent encoder run as the node runs it (:class:`Estimator`): eq. 7 as written and the
-    sub-bin readout, plus the peak confidence."""
+    sub-bin readout, plus the peak confidence. ``crop`` (roi | mask) first cuts each view as the
+    node's ``crop`` parameter would, from the view's true mask."""
 
-    def __init__(self, model: ForwardNetwork, temperature: float = 0.1):
+    def __init__(self, model: ForwardNetwork, temperature: float = 0.1, crop: str = "none"):
         self.est = Estimator(None, model=model)
         self.cfg = model.cfg
         self.temperature = temperature
+        self.crop = crop
 
-    def encode(self, imgs: np.ndarray, batch: int = 256) -> torch.Tensor:
+    def encode(self, imgs, batch: int = 256) -> torch.Tensor:
         return torch.from_numpy(np.concatenate([self.est.encode(list(imgs[i:i + batch]))
                                                 for i in range(0, len(imgs), batch)]))
 
     def __call__(self, pairs: PairSet) -> dict:
-        zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
+        if self.crop != "none":
+            zr = self.encode(node_crop(pairs.ref, pairs.ref_mask, self.crop))
+            zc = self.encode(node_crop(pairs.cur, pairs.cur_mask, self.crop))
+        else:
+            zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
@@ -106,9 +154,19 @@ class LatentMethod:
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
 
-def classical(fn):
+def classical(fn, crop: str = "none"):
+    """A training-free peer on the same pairs; ``crop`` as in :func:`node_crop`, resized to 64 px as
+    the model's input is, so both see the same cut-out."""
+    import cv2
+
     def run(pairs: PairSet) -> dict:
-        return {"eq7": np.array([fn(a, b) for a, b in zip(pairs.ref, pairs.cur)])}
+        if crop == "none":
+            refs, curs = pairs.ref, pairs.cur
+        else:
+            cut = lambda ims, ms: [cv2.resize(np.ascontiguousarray(x), (64, 64), interpolation=cv2.INTER_AREA)  # noqa: E731
+                                   for x in node_crop(ims, ms, crop)]
+            refs, curs = cut(pairs.ref, pairs.ref_mask), cut(pairs.cur, pairs.cur_mask)
+        return {"eq7": np.array([fn(a, b) for a, b in zip(refs, curs)])}
     return run
 
 
@@ -142,9 +200,11 @@ def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
 
 def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, seed: int = 0,
                    families: list[str] | None = None, control: bool = True, out: str | None = None,
-                   progress: bool = True, log=print, coil_objects: list[int] | None = None) -> dict:
+                   progress: bool = True, log=print, coil_objects: list[int] | None = None,
+                   crops: tuple = ("roi", "mask", "mask-noisy")) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
-    the first is the default model (its untrained control and confidence are reported)."""
+    the first is the default model (its untrained control, confidence, and the node's crop modes
+    fed with each view's true box or mask are reported)."""
     fams = sweep_families()
     if families:
         unknown = sorted(set(families) - set(fams))
@@ -158,9 +218,20 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
         methods[label] = LatentMethod(model, temp)
         if i == 0 and control:
             methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
+        if i == 0 and crops:
+            names = {"roi": "crop:=roi (true box)", "mask": "crop:=mask (true mask)",
+                     "mask-noisy": "crop:=mask (mask +-4 px)"}
+            for crop in crops:
+                methods[f"{label} + {names[crop]}"] = LatentMethod(model, temp, crop)
+            if control and "mask-noisy" in crops:
+                methods[f"{label} untrained + {names['mask-noisy']}"] = \
+                    LatentMethod(untrained_like(model, seed), temp, "mask-noisy")
     methods["polar correlation"] = classical(polar_phase_correlation)
     methods["Fourier-Mellin"] = classical(fourier_mellin)
     methods["moments"] = classical(moments_angle)
+    if "mask-noisy" in crops:  # the peers given the same segmenter masks as the model
+        methods["polar correlation + crop:=mask (mask +-4 px)"] = classical(polar_phase_correlation, "mask-noisy")
+        methods["Fourier-Mellin + crop:=mask (mask +-4 px)"] = classical(fourier_mellin, "mask-noisy")
     bank = texture_bank("test")
     results: dict = {"n_pairs": n_pairs, "seed": seed, "frame_px": FRAME, "models": dict(models), "datasets": {},
                      "coil_objects": coil_objects or "all"}
@@ -264,6 +335,8 @@ def write_outputs(results: dict, out: Path) -> None:
     for dname, rows in results["datasets"].items():
         fams = [f for f in dict.fromkeys(r["family"] for r in rows) if f not in ("clean", "robot")]
         names = list(rows[0]["methods"])
+        if not fams:  # only clean and robot were run: no sweep to plot
+            continue
         cols = 4
         nrow = math.ceil(len(fams) / cols)
         fig, axes = plt.subplots(nrow, cols, figsize=(4 * cols, 3.2 * nrow), squeeze=False)

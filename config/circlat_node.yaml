@@ -9,6 +9,7 @@
     mode: pair                   # pair | reference | library
     reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw
     current_topic: current/image_raw
+    image_transport: ""          # raw | compressed; "" = use transport
     transport: raw               # raw (sensor_msgs/Image) or compressed (<topic>/compressed)
     reliable: false              # false = SensorData QoS (best effort); true = reliable
     qos_depth: 5

@@ -4,7 +4,10 @@ Works on any object with the Image fields (rclpy messages, rosbags messages): ``
 ``width``, ``encoding``, ``is_bigendian``, ``step``, ``data``. Decoding honours ``step`` row
 padding and ``is_bigendian`` and returns RGB (h, w, 3) or grey (h, w, 1) uint8.
 
-16-bit intensity (``mono16``, 16-bit PNG/TIFF) keeps its high byte. Depth images (``16UC1``,
+16-bit intensity (``mono16``, ``rgb16``..., 16-bit PNG/TIFF) keeps its high byte. ``8UC3``/``8UC4``
+are read as OpenCV's BGR/BGRA (cv_bridge's reading). Packed 4:2:2 (``uyvy``/``yuv422``,
+``yuyv``/``yuv422_yuy2``) and Bayer mosaics (``bayer_rggb8``...) are converted with OpenCV's BT.601
+and bilinear demosaicing, as cv_bridge does. Depth images (``16UC1``,
 ``32FC1``: millimetres or metres, not brightness) and any other pixel type are refused with the
 reason, never squeezed into brightness. The declared size is checked against ``max_pixels``
 before a compressed image is decoded (a small PNG can declare 20000 x 20000 pixels).
@@ -20,7 +23,15 @@ ENCODINGS = {
     "rgb8": (3, 1, "rgb"), "bgr8": (3, 1, "bgr"), "rgba8": (4, 1, "rgba"), "bgra8": (4, 1, "bgra"),
     "mono8": (1, 1, "mono"), "mono16": (1, 2, "mono"),
     "8UC1": (1, 1, "mono"), "8UC3": (3, 1, "bgr"), "8UC4": (4, 1, "bgra"),
+    "rgb16": (3, 2, "rgb"), "bgr16": (3, 2, "bgr"), "rgba16": (4, 2, "rgba"), "bgra16": (4, 2, "bgra"),
+    # packed 4:2:2 (two pixels in four bytes) and raw Bayer mosaics, as cv_bridge reads them
+    "uyvy": (2, 1, "uyvy"), "yuv422": (2, 1, "uyvy"), "yuyv": (2, 1, "yuyv"), "yuv422_yuy2": (2, 1, "yuyv"),
+    "bayer_rggb8": (1, 1, "bayer_rggb"), "bayer_bggr8": (1, 1, "bayer_bggr"),
+    "bayer_gbrg8": (1, 1, "bayer_gbrg"), "bayer_grbg8": (1, 1, "bayer_grbg"),
 }
+# OpenCV names a Bayer pattern by its second row's second and third pixels (cv_bridge's mapping)
+_CV_CODES = {"uyvy": "COLOR_YUV2RGB_UYVY", "yuyv": "COLOR_YUV2RGB_YUY2", "bayer_rggb": "COLOR_BayerBG2RGB",
+             "bayer_bggr": "COLOR_BayerRG2RGB", "bayer_gbrg": "COLOR_BayerGR2RGB", "bayer_grbg": "COLOR_BayerGB2RGB"}
 DEPTH_ENCODINGS = ("16UC1", "32FC1", "16SC1", "32SC1", "64FC1")
 MAX_SIDE = 16384
 MAX_PIXELS = 4096 * 4096  # the node's default max_pixels
@@ -61,6 +72,8 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     ch, bpc, order = ENCODINGS[enc]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     _check_size(w, h, max_pixels)
+    if order in ("uyvy", "yuyv") and w % 2:
+        raise ImageDecodeError("size", f"a {enc} image needs an even width (two pixels share U and V); got {w}.")
     row = w * ch * bpc
     if step < row:
         raise ImageDecodeError("size", f"step {step} is smaller than width*channels*bytes = {row} ({enc}, width {w}).")
@@ -75,7 +88,12 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
         img = (img16 >> 8).astype(np.uint8)
     else:
         img = rows.reshape(h, w, ch)
-    if order == "bgr":
+    if order in _CV_CODES:
+        import cv2
+
+        src = np.ascontiguousarray(img if ch == 2 else img[:, :, 0])
+        img = cv2.cvtColor(src, getattr(cv2, _CV_CODES[order]))
+    elif order == "bgr":
         img = img[:, :, ::-1]
     elif order == "rgba":
         img = img[:, :, :3]
@@ -166,6 +184,8 @@ def image_fields(img: np.ndarray, encoding: str = "rgb8") -> dict:
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[:, :, 0]
     ch, bpc, order = ENCODINGS[encoding]
+    if order in _CV_CODES:
+        raise CirclatError(f"writing {encoding} images is not supported; use rgb8, bgr8, mono8 or their 16-bit forms.")
     if ch == 1:
         if img.ndim == 3:
             img = (img[:, :, :3].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)).astype(np.uint8)
@@ -176,6 +196,8 @@ def image_fields(img: np.ndarray, encoding: str = "rgb8") -> dict:
             img = np.repeat(img[:, :, None], 3, axis=2)
         arr = {"rgb": img, "bgr": img[:, :, ::-1], "rgba": np.dstack([img, np.full(img.shape[:2], 255, np.uint8)]),
                "bgra": np.dstack([img[:, :, ::-1], np.full(img.shape[:2], 255, np.uint8)])}[order]
+        if bpc == 2:
+            arr = arr.astype(np.uint16) * 257
     arr = np.ascontiguousarray(arr)
     h, w = arr.shape[:2]
     return {"height": h, "width": w, "encoding": encoding, "is_bigendian": 0, "step": w * ch * bpc,

@@ -164,12 +164,12 @@ class PaperEncoder(nn.Module):
         super().__init__()
         bn = cfg.batchnorm
         self.conv = nn.Sequential(
-            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *( [nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4),
-            nn.Conv2d(32, 64, 3, 1, 1), *( [nn.BatchNorm2d(64)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4))
+            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *([nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4),
+            nn.Conv2d(32, 64, 3, 1, 1), *([nn.BatchNorm2d(64)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4))
         s = cfg.image_size // 16
         d1, d2 = cfg.paper_dense
         layers = [nn.Linear(64 * s * s, d1)] + ([nn.BatchNorm1d(d1)] if bn else []) + [nn.ReLU(inplace=True),
-                  nn.Linear(d1, d2)] + ([nn.BatchNorm1d(d2)] if bn else []) + [nn.ReLU(inplace=True), nn.Linear(d2, cfg.R)]
+                                                                                       nn.Linear(d1, d2)] + ([nn.BatchNorm1d(d2)] if bn else []) + [nn.ReLU(inplace=True), nn.Linear(d2, cfg.R)]
         self.dense = nn.Sequential(*layers)
 
     def forward(self, x):

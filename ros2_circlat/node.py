@@ -35,7 +35,6 @@ from .pairing import StampPairer
 from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
 
 
-
 def _stamp_ns(header) -> int:
     return header.stamp.sec * 10**9 + header.stamp.nanosec
 
@@ -111,8 +110,9 @@ class CirclatNode(Node):
         else:
             qos = QoSProfile(depth=p["qos_depth"], reliability=qos_profile_sensor_data.reliability,
                              durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
-        msg_type = Image if p["transport"] == "raw" else CompressedImage
-        suffix = "" if p["transport"] == "raw" else "/compressed"
+        transport = p["image_transport"] or p["transport"]
+        msg_type = Image if transport == "raw" else CompressedImage
+        suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
         self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix, self._guarded(lambda m: self._on_image("current", m)),
                                                 qos, qos_overriding_options=overrides)

@@ -39,8 +39,9 @@ PARAMS: tuple[Param, ...] = (
           "library: against a stored object's default pose", choices=("pair", "reference", "library")),
     Param("reference_topic", "reference/image_raw", "reference image topic (relative: in the node's namespace)"),
     Param("current_topic", "current/image_raw", "current image topic (relative: in the node's namespace)"),
-    Param("transport", "raw", "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage)",
-          choices=("raw", "compressed")),
+    Param("image_transport", "", "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage): "
+          "image_transport's own parameter name; '' = use transport", choices=("", "raw", "compressed")),
+    Param("transport", "raw", "the same as image_transport (kept as an alias)", choices=("raw", "compressed")),
     Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
     Param("qos_depth", 5, "subscription queue depth", range=(1, 1000)),
     Param("queue_size", 10, "pairing queue per topic", range=(1, 1000)),

@@ -28,14 +28,19 @@ def loss_curves(history: list[dict], path, title: str = ""):
         ax[1].plot(steps, [h["val_E_2pi"] for h in history], label="E_2pi (held-out)")
         ax[1].plot(steps, [h["val_E_pi"] for h in history], label="E_pi (held-out)")
     for a, t in zip(ax, ("training loss", "validation error")):
-        a.set_yscale("log"); a.set_xlabel("step"); a.set_title(f"{title} {t}"); a.legend()
+        a.set_yscale("log")
+        a.set_xlabel("step")
+        a.set_title(f"{title} {t}")
+        a.legend()
     _save(fig, path)
 
 
 def error_histogram(errors_deg: np.ndarray, path, title: str = ""):
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.hist(errors_deg, bins=np.arange(0, 181, 2.5))
-    ax.set_yscale("log"); ax.set_xlabel("absolute angle error (deg)"); ax.set_ylabel("pairs")
+    ax.set_yscale("log")
+    ax.set_xlabel("absolute angle error (deg)")
+    ax.set_ylabel("pairs")
     ax.set_title(f"{title} error histogram (median {np.median(errors_deg):.2f} deg)")
     _save(fig, path)
 
@@ -48,10 +53,12 @@ def latent_figure(images: np.ndarray, latents: np.ndarray, path, title: str = ""
     for j, p in enumerate(poses):
         im = images[p]
         ax[0, j].imshow(im[:, :, 0] if im.shape[2] == 1 else im, cmap="gray")
-        ax[0, j].set_title(f"{360.0 * p / P:.0f} deg"); ax[0, j].axis("off")
+        ax[0, j].set_title(f"{360.0 * p / P:.0f} deg")
+        ax[0, j].axis("off")
         z = latents[p] - latents[p].mean()
         ax[1, j].bar(np.arange(len(z)), z, width=1.0)
-        ax[1, j].set_xticks([]); ax[1, j].set_yticks([])
+        ax[1, j].set_xticks([])
+        ax[1, j].set_yticks([])
     fig.suptitle(title)
     _save(fig, path)
 
@@ -60,8 +67,11 @@ def true_vs_estimated(truth: np.ndarray, est: np.ndarray, path, title: str = "")
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.scatter(np.degrees(truth), np.degrees(est), s=10)
     ax.plot([-180, 180], [-180, 180], "k--", lw=0.8)
-    ax.set_xlim(-180, 180); ax.set_ylim(-180, 180)
-    ax.set_xlabel("true yaw (deg)"); ax.set_ylabel("estimated yaw (deg)"); ax.set_title(title)
+    ax.set_xlim(-180, 180)
+    ax.set_ylim(-180, 180)
+    ax.set_xlabel("true yaw (deg)")
+    ax.set_ylabel("estimated yaw (deg)")
+    ax.set_title(title)
     _save(fig, path)
 
 
@@ -70,7 +80,10 @@ def pair_gallery(pairs, path, n: int = 6):
     pairs = pairs[:n]
     fig, ax = plt.subplots(2, len(pairs), figsize=(2.2 * len(pairs), 4.6), squeeze=False)
     for j, (a, b, t, e) in enumerate(pairs):
-        ax[0, j].imshow(a); ax[1, j].imshow(b)
-        ax[0, j].set_title("reference"); ax[1, j].set_title(f"true {math.degrees(t):.0f}, est {math.degrees(e):.0f}")
-        ax[0, j].axis("off"); ax[1, j].axis("off")
+        ax[0, j].imshow(a)
+        ax[1, j].imshow(b)
+        ax[0, j].set_title("reference")
+        ax[1, j].set_title(f"true {math.degrees(t):.0f}, est {math.degrees(e):.0f}")
+        ax[0, j].axis("off")
+        ax[1, j].axis("off")
     _save(fig, path)

@@ -81,7 +81,6 @@ class TrainConfig:
                 cfg.data = str(base / cfg.data)
         return cfg
 
-
     def set(self, key: str, value, where: str = "--set") -> None:
         """Set one setting, ``steps`` or ``section.key`` (``model.R``, ``loss.lambda_shift``), checking
         the key against the known ones and the value against the default's type: every mistake is a

@@ -52,7 +52,8 @@ def set_stamp(m, ns):
 def send_pair(h, ref, cur, a, b, ns, topic="/circlat/yaw"):
     """Publish one pair and wait for its answer; True when it came."""
     n = len(h.received[topic])
-    ref.publish(image_msg(a, ns)); cur.publish(image_msg(b, ns))
+    ref.publish(image_msg(a, ns))
+    cur.publish(image_msg(b, ns))
     return h.wait_for(lambda: len(h.received[topic]) > n, timeout=10)
 
 
@@ -86,7 +87,8 @@ def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, proc
     k = 0
     while time.monotonic() < t_end:  # the two cameras' stamps never match (slop 0)
         k += 1
-        ref.publish(image_msg(img, k * SEC)); cur.publish(image_msg(img, k * SEC + 1000))
+        ref.publish(image_msg(img, k * SEC))
+        cur.publish(image_msg(img, k * SEC + 1000))
         time.sleep(0.05)
 
     def warned():
@@ -183,7 +185,8 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
         o, p, q = int(rng.integers(12)), int(rng.integers(36)), int(rng.integers(36))
         n = len(h.received["/circlat/yaw"])
         ns = (1000 + rnd) * SEC
-        ref.publish(valid(ims[o, p], ns)); cur.publish(valid(ims[o, q], ns))
+        ref.publish(valid(ims[o, p], ns))
+        cur.publish(valid(ims[o, q], ns))
         n_valid += 1
         assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) > n, timeout=15), f"valid pair {rnd} unanswered"
     total_bad = sum(sent.values())
@@ -210,7 +213,8 @@ def test_non_finite_latents_are_counted_and_never_published(harness_factory, pro
     real_encode = h.node.estimator.encode
     h.node.estimator.encode = lambda imgs: np.full_like(real_encode(imgs), np.nan)  # what NaN weights would give
     a, b = procedural_set.images[0, 0], procedural_set.images[0, 3]
-    ref.publish(image_msg(a, 5 * SEC)); cur.publish(image_msg(b, 5 * SEC))
+    ref.publish(image_msg(a, 5 * SEC))
+    cur.publish(image_msg(b, 5 * SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["non_finite"] == 1)
     assert h.wait_for(lambda: any(s.level == DiagnosticStatus.WARN and "non-finite" in s.message
                                   for a in h.received["/diagnostics"] for s in a.status))
@@ -305,12 +309,14 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
         k = 0
         while len(got) < 20 and time.monotonic() < deadline:  # flooding; answers are flowing
             k += 1
-            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC)); cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
+            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC))
+            cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
             ex.spin_once(timeout_sec=0.002)
         assert len(got) >= 20
         for _ in range(20):  # keep the worker busy while the signal arrives
             k += 1
-            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC)); cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
+            ref.publish(image_msg(procedural_set.images[0, 0], k * SEC))
+            cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
         proc.send_signal(sig)
         out, _ = proc.communicate(timeout=20)
     finally:

@@ -43,7 +43,7 @@ def test_step_padding_and_big_endian():
 
 
 @pytest.mark.parametrize("bad,kind", [
-    (dict(encoding="yuv422"), "encoding"), (dict(step=2), "size"), (dict(width=0), "size"),
+    (dict(encoding="nv12_weird"), "encoding"), (dict(step=2), "size"), (dict(width=0), "size"),
     (dict(data=b"\x00" * 10), "truncated"), (dict(height=100000), "size")])
 def test_malformed_messages_raise_with_a_kind(rgb, bad, kind):
     f = {**image_fields(rgb, "rgb8"), **bad}
@@ -63,7 +63,12 @@ HAND_BUILT = {
     "mono8": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
     "8UC1": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
     "mono16": (bytes([0x99, 0x12, 0x01, 0xab]), [[0x12], [0xab]]),  # little-endian: the high byte is kept
+    "rgb16": (bytes([0, 10, 0, 20, 0, 30, 0, 40, 0, 50, 0, 60]), [[10, 20, 30], [40, 50, 60]]),
+    "bgr16": (bytes([0, 30, 0, 20, 0, 10, 0, 60, 0, 50, 0, 40]), [[10, 20, 30], [40, 50, 60]]),
+    "rgba16": (bytes([0, 10, 0, 20, 0, 30, 255, 255, 0, 40, 0, 50, 0, 60, 0, 0]), [[10, 20, 30], [40, 50, 60]]),
+    "bgra16": (bytes([0, 30, 0, 20, 0, 10, 255, 255, 0, 60, 0, 50, 0, 40, 0, 0]), [[10, 20, 30], [40, 50, 60]]),
 }
+CONVERTED = {"uyvy", "yuv422", "yuyv", "yuv422_yuy2", "bayer_rggb8", "bayer_bggr8", "bayer_gbrg8", "bayer_grbg8"}
 
 
 @pytest.mark.parametrize("enc", sorted(HAND_BUILT))
@@ -71,7 +76,42 @@ def test_hand_built_bytes_of_every_encoding(enc):
     data, want = HAND_BUILT[enc]
     out = decode_image(msg(height=1, width=2, encoding=enc, is_bigendian=0, step=len(data), data=data))
     assert out.tolist() == [want]
-    assert set(HAND_BUILT) == set(ENCODINGS)  # every supported encoding has its fixture
+    assert set(HAND_BUILT) | CONVERTED == set(ENCODINGS)  # every supported encoding has its fixture
+
+
+# BT.601 (limited range) values of saturated red and of mid grey, from the standard, not from OpenCV
+YUV_RED, RGB_RED = (81, 90, 240), (255, 0, 0)
+YUV_GREY, RGB_GREY = (126, 128, 128), (128, 128, 128)
+
+
+@pytest.mark.parametrize("enc,order", [("uyvy", "UYVY"), ("yuv422", "UYVY"), ("yuyv", "YUYV"), ("yuv422_yuy2", "YUYV")])
+@pytest.mark.parametrize("yuv,rgb", [(YUV_RED, RGB_RED), (YUV_GREY, RGB_GREY)])
+def test_packed_422_hand_built(enc, order, yuv, rgb):
+    y, u, v = yuv
+    quad = bytes([u, y, v, y]) if order == "UYVY" else bytes([y, u, y, v])  # two pixels in four bytes
+    data = quad * 4  # 8 x 1 pixels
+    out = decode_image(msg(height=1, width=8, encoding=enc, is_bigendian=0, step=16, data=data))
+    assert out.shape == (1, 8, 3) and np.abs(out.astype(int) - np.array(rgb)).max() <= 3, out[0, 0]
+
+
+BAYER = {"bayer_rggb8": "RGGB", "bayer_bggr8": "BGGR", "bayer_gbrg8": "GBRG", "bayer_grbg8": "GRBG"}
+
+
+@pytest.mark.parametrize("enc", sorted(BAYER))
+def test_bayer_mosaic_hand_built(enc):
+    """A uniform colour laid out in the encoding's 2x2 pattern: demosaicing gives that colour back."""
+    colour = {"R": 200, "G": 120, "B": 40}
+    pat = BAYER[enc]
+    tile = [[colour[pat[0]], colour[pat[1]]], [colour[pat[2]], colour[pat[3]]]]
+    mosaic = np.tile(np.array(tile, np.uint8), (4, 4))  # 8 x 8
+    out = decode_image(msg(height=8, width=8, encoding=enc, is_bigendian=0, step=8, data=mosaic.tobytes()))
+    assert out.shape == (8, 8, 3)
+    assert np.abs(out[2:6, 2:6].astype(int) - np.array([200, 120, 40])).max() <= 2, out[3, 3]
+
+
+def test_odd_width_422_is_refused():
+    with pytest.raises(ImageDecodeError, match="even width"):
+        decode_image(msg(height=1, width=3, encoding="uyvy", is_bigendian=0, step=8, data=bytes(8)))
 
 
 @pytest.mark.parametrize("enc", ["16UC1", "32FC1"])
@@ -162,13 +202,15 @@ def test_pairer_exact_approximate_late_and_bounded():
 def test_pairer_recovers_from_a_backward_jump_and_a_future_stamp():
     s = 10**9
     p = StampPairer(slop_s=0.0, queue_size=3, jump_tolerance_s=1.0)
-    p.add("reference", 100 * s, "r"); assert p.add("current", 100 * s, "c") == (100 * s, "r", "c")
+    p.add("reference", 100 * s, "r")
+    assert p.add("current", 100 * s, "c") == (100 * s, "r", "c")
     # a bag replayed from its start (50 s earlier): the first pair of the new loop is answered
     assert p.add("reference", 50 * s, "r2") is None and p.resets == 1 and p.late_dropped == 0
     assert p.add("current", 50 * s, "c2") == (50 * s, "r2", "c2")
     # one pair stamped at the end of time, then ordinary stamps: the very next pair is answered
     future = (2**31 - 1) * s
-    p.add("reference", future, "rf"); assert p.add("current", future, "cf") is not None
+    p.add("reference", future, "rf")
+    assert p.add("current", future, "cf") is not None
     p.add("reference", 51 * s, "r3")
     assert p.add("current", 51 * s, "c3") == (51 * s, "r3", "c3") and p.resets == 2
     # a small step back (within the tolerance) is an ordinary late message
@@ -181,7 +223,8 @@ def test_pairer_short_loop_resets_after_a_run_of_late_messages():
     s = 10**9
     p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
     for t in (1, 2, 3):
-        p.add("reference", t * s // 10, t); p.add("current", t * s // 10, t)
+        p.add("reference", t * s // 10, t)
+        p.add("current", t * s // 10, t)
     loop2 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("reference", "current")]
     assert loop2 == [None] * 6 and p.late_dropped == 5 and p.resets == 1  # 5 late, the 6th resets
     loop3 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("current", "reference")]

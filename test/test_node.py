@@ -131,11 +131,13 @@ def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
-    ref.publish(image_msg(ims[0], 5)); cur.publish(image_msg(ims[6], 5))
+    ref.publish(image_msg(ims[0], 5))
+    cur.publish(image_msg(ims[6], 5))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     r = h.node.set_parameters([Parameter("angle_offset", value=0.5), Parameter("axis_sign", value=-1)])
     assert all(x.successful for x in r)
-    ref.publish(image_msg(ims[0], 6)); cur.publish(image_msg(ims[6], 6))
+    ref.publish(image_msg(ims[0], 6))
+    cur.publish(image_msg(ims[6], 6))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 2)
     a, b = (m.data for m in h.received["/circlat/yaw"])
     assert abs(wrap_pi(b - (-a + 0.5))) < 1e-6  # took effect immediately
@@ -144,7 +146,8 @@ def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
     ro = h.node.set_parameters([Parameter("model_path", value="/x.pt")])[0]
     assert not ro.successful and "read-only" in ro.reason  # declared read_only: rclpy refuses it
     assert h.node.set_parameters([Parameter("slop", value=0.02)])[0].successful
-    ref.publish(image_msg(ims[0], 7_000_000_000)); cur.publish(image_msg(ims[6], 7_010_000_000))  # 10 ms apart
+    ref.publish(image_msg(ims[0], 7_000_000_000))
+    cur.publish(image_msg(ims[6], 7_010_000_000))  # 10 ms apart
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 3)
 
 
@@ -170,7 +173,8 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
     d = h.node.diagnostics()
     assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n
     ims = procedural_set.images[0]
-    ref.publish(image_msg(ims[0], 10**10)); cur.publish(image_msg(ims[3], 10**10))
+    ref.publish(image_msg(ims[0], 10**10))
+    cur.publish(image_msg(ims[3], 10**10))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)  # still serving
     assert h.wait_for(lambda: any(kv.key == "decode_errors" and int(kv.value) >= 3 * n
                                   for a in h.received["/diagnostics"] for s in a.status for kv in s.values))
@@ -185,7 +189,8 @@ def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint,
     for i in range(8):  # references nobody pairs: the queue of 5 overflows
         ref.publish(image_msg(ims[0], 100 + i))
     time.sleep(0.3)
-    ref.publish(image_msg(ims[0], 1000)); cur.publish(image_msg(ims[2], 1000))
+    ref.publish(image_msg(ims[0], 1000))
+    cur.publish(image_msg(ims[2], 1000))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     cur.publish(image_msg(ims[2], 500))  # older than the last pair: late
     assert h.wait_for(lambda: h.node.diagnostics()["late_dropped"] == 1)
@@ -194,7 +199,9 @@ def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint,
     # a burst far faster than inference: only the newest pairs are processed, the rest counted
     for i in range(60):
         t = 2000 + i
-        ref.publish(image_msg(ims[0], t)); cur.publish(image_msg(ims[5], t))
+        ref.publish(image_msg(ims[0], t))
+        cur.publish(image_msg(ims[5], t))
+
     def accounted(d):  # a pair is processed, dropped for being behind, or (reordered burst) unpaired
         return d["pairs_processed"] + d["pairs_dropped"] + (d["unpaired_dropped"] - 8)
 
@@ -229,7 +236,7 @@ def test_compressed_transport(harness_factory, tiny_checkpoint, procedural_set):
     import cv2
     from sensor_msgs.msg import CompressedImage
 
-    h = harness_factory(transport="compressed")
+    h = harness_factory(image_transport="compressed")  # image_transport's own parameter name
     h.collect(Float64, "/circlat/yaw")
     ref, cur = h.publisher(CompressedImage, REF + "/compressed"), h.publisher(CompressedImage, CUR + "/compressed")
     h.wait_matched([ref, cur])
@@ -361,7 +368,8 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
         ims = procedural_set.images[0]
         for k, ns in enumerate(("left", "left", "right")):
             ref, cur = pubs[ns]
-            ref.publish(image_msg(ims[0], (k + 1) * 10**9)); cur.publish(image_msg(ims[3], (k + 1) * 10**9))
+            ref.publish(image_msg(ims[0], (k + 1) * 10**9))
+            cur.publish(image_msg(ims[3], (k + 1) * 10**9))
         assert left.wait_for(lambda: len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1)
         time.sleep(0.5)
         assert len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1  # no cross-talk
@@ -429,6 +437,7 @@ def test_debug_image_is_not_built_without_a_subscriber(harness_factory, procedur
     h.collect(Float64, "/circlat/yaw")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    ref.publish(image_msg(procedural_set.images[0, 0], 5)); cur.publish(image_msg(procedural_set.images[0, 3], 5))
+    ref.publish(image_msg(procedural_set.images[0, 0], 5))
+    cur.publish(image_msg(procedural_set.images[0, 3], 5))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     assert calls == []

@@ -18,7 +18,9 @@ def evaluate_bag(bag, checkpoint, batch: int = 32, **topics) -> dict:
     def flush():
         res = est.estimate([t.reference for t in buf], [t.current for t in buf])
         truth.extend(t.yaw for t in buf)
-        yaw.extend(res.yaw); amb.extend(res.ambiguous); conf.extend(res.confidence)
+        yaw.extend(res.yaw)
+        amb.extend(res.ambiguous)
+        conf.extend(res.confidence)
         buf.clear()
 
     for tr in iter_triples(bag, **topics):

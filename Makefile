@@ -22,7 +22,7 @@ demo: install
 	$(VENV)/bin/circlat demo
 
 test: install
-	$(PY) -m pytest -q test
+	$(PY) -m pytest -q --timeout=300 test
 
 clean:
 	rm -rf $(VENV) runs build install log

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat``: one command, one subcommand per job.
 
 Every subcommand is an importable function; errors the user can fix print one line
@@ -47,7 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--config", required=True, help="training config (see configs/)")
     t.add_argument("--out", help="checkpoint path (overrides the config's `out`)")
     t.add_argument("--resume", action="store_true", help="continue from the checkpoint at `out`")
-    t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a setting, e.g. steps=500 or model.R=72")
+    t.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a setting, e.g. steps=500 or model.R=72")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)
 

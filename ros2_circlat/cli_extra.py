@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Subcommands beyond train/evaluate: data, bag, node, library, demo, bench.
 
 Each registration adds one subparser; the work itself lives in the module named by the
@@ -338,7 +352,8 @@ def _bench_robustness(a):
     for spec in a.model or []:
         label, sep, path = spec.partition("=")
         if not sep or not label or not path:
-            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_robust.pt.")
+            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, "
+                               "e.g. --model default=models/circlat_robust.pt.")
         models[label] = path
     if not models:
         models = {"default model": str(default_model_path())}

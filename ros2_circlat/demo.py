@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat demo``: the shipped model on the sample bag, end to end over DDS.
 
 Starts the node as its own process (as on a robot) on the shipped model, replays the sample bag
@@ -54,7 +68,8 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
     proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
-                             "-p", f"model_path:={model}", "-p", "reliable:=true", "-p", "qos_depth:=10", "-p", "diagnostics_period:=0.5"],
+                             "-p", f"model_path:={model}", "-p", "reliable:=true", "-p", "qos_depth:=10", "-p",
+                             "diagnostics_period:=0.5"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         peer = rclpy.create_node("circlat_demo", context=ctx)
@@ -148,12 +163,15 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     est = np.array([out[s]["yaw"] for s in got])
     summ = angle_error_summary(truth, est)
     summ.update(pairs_sent=len(triples), pairs_answered=len(got),
-                latency_p50_ms=float(diag.get("latency_p50_ms", "nan")), latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
+                latency_p50_ms=float(diag.get("latency_p50_ms", "nan")),
+                latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
                 pairs_dropped=int(diag.get("pairs_dropped", 0)), decode_errors=int(diag.get("decode_errors", 0)))
-    log("\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms | latency p95 ms |")
+    log("\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms "
+        "| latency p95 ms |")
     log("|---|---|---|---|---|---|---|---|---|")
     log(f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
-        f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['latency_p50_ms']:.1f} | {summ['latency_p95_ms']:.1f} |")
+        f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['latency_p50_ms']:.1f} | "
+        f"{summ['latency_p95_ms']:.1f} |")
     if plots:
         from . import plots as P
 

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Evaluate checkpoints on held-out objects: ``circlat evaluate`` (Tables 1 and 2 of the paper).
 
 Forward network: MSE and SSIM of both outputs (x~ and x~^alpha). Inverse network: E_2pi (eq. 8),
@@ -164,6 +178,7 @@ def run_evaluate(checkpoints: list[str], data: str, objects="test", every_rot=No
             tag = str(r["label"]).replace(" ", "_")
             P.loss_curves(r["history"], d / f"loss_{tag}.png", title=str(r["label"]))
             P.error_histogram(r["_errors"], d / f"errors_{tag}.png", title=str(r["label"]))
-            P.latent_figure(r["_images"][0], r["_latents"][0], d / f"latent_{tag}.png", title=f"{r['label']}: {r['objects'][0]}")
+            P.latent_figure(r["_images"][0], r["_latents"][0], d / f"latent_{tag}.png",
+                            title=f"{r['label']}: {r['objects'][0]}")
         log(f"wrote plots to {d}")
     return rows

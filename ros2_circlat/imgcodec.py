@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """sensor_msgs/Image and CompressedImage <-> numpy, without cv_bridge or rclpy.
 
 Works on any object with the Image fields (rclpy messages, rosbags messages): ``height``,
@@ -80,7 +94,8 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     buf = as_bytes(msg.data)
     need = step * (h - 1) + row
     if buf.size < need:
-        raise ImageDecodeError("truncated", f"data has {buf.size} bytes, a {w}x{h} {enc} image with step {step} needs {need}.")
+        raise ImageDecodeError("truncated",
+                               f"data has {buf.size} bytes, a {w}x{h} {enc} image with step {step} needs {need}.")
     rows = np.lib.stride_tricks.as_strided(buf, shape=(h, row), strides=(step, 1))
     if bpc == 2:
         dt = np.dtype(">u2" if msg.is_bigendian else "<u2")
@@ -162,7 +177,8 @@ def decode_compressed(msg, max_pixels: int | None = MAX_PIXELS) -> np.ndarray:
     try:
         img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
     except cv2.error as e:
-        raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}) cannot be decoded: {str(e)[:120]}") from None
+        raise ImageDecodeError("truncated",
+                               f"compressed image ({msg.format!r}) cannot be decoded: {str(e)[:120]}") from None
     if img is None:
         raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}, {buf.size} bytes) cannot be decoded.")
     if img.dtype == np.uint16:
@@ -175,7 +191,8 @@ def decode_compressed(msg, max_pixels: int | None = MAX_PIXELS) -> np.ndarray:
     if img.shape[2] == 1:
         return np.ascontiguousarray(img)
     if img.shape[2] not in (3, 4):
-        raise ImageDecodeError("depth", f"compressed image ({msg.format!r}) has {img.shape[2]} channels; use 1, 3 or 4.")
+        raise ImageDecodeError("depth",
+                               f"compressed image ({msg.format!r}) has {img.shape[2]} channels; use 1, 3 or 4.")
     return np.ascontiguousarray(img[:, :, 2::-1])  # BGR(A) -> RGB
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The single-image use of section 4: stored default-pose latents of known objects.
 
 ``circlat library build`` encodes each object's default-pose image once and saves the
@@ -57,5 +71,6 @@ def load_library(path, R: int | None = None) -> dict:
     except (OSError, KeyError, ValueError) as e:
         raise CirclatError(f"object library {path} cannot be read: {e}") from None
     if R is not None and lib["R"] != R:
-        raise CirclatError(f"object library {path} has R={lib['R']} but the model has R={R}; rebuild it with this model.")
+        raise CirclatError(f"object library {path} has R={lib['R']} but the model has R={R}; "
+                           "rebuild it with this model.")
     return lib

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The circular-latent model of Plebe & Da Lio, section 4: encoder, shift, decoder, losses.
 
 - encoder e_phi: image (b, c, h, w) -> circular latent z (b, R)
@@ -33,7 +47,8 @@ class ModelConfig:
     width: int = 32  # fast preset: channels of the first conv layer (doubled per stage)
     hidden: int = 256  # fast preset: dense layer width on both sides of the latent
     paper_dense: tuple = (448, 128)  # paper preset: the two dense layers before the latent
-    batchnorm: bool = False  # paper preset only: False = the paper's Keras model (none); True = 'paper architecture + BatchNorm'
+    # paper preset only: False = the paper's Keras model (none); True = "paper architecture + BatchNorm"
+    batchnorm: bool = False
     input_fit: str = "center_crop"  # "center_crop" to a square then resize, or "resize"
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)
@@ -122,7 +137,8 @@ def _conv_bn(cin, cout, stride):
 
 
 def _deconv_bn(cin, cout):
-    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout),
+                         nn.ReLU(inplace=True))
 
 
 class FastEncoder(nn.Module):
@@ -164,12 +180,14 @@ class PaperEncoder(nn.Module):
         super().__init__()
         bn = cfg.batchnorm
         self.conv = nn.Sequential(
-            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *([nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4),
+            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *([nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True),
+            nn.MaxPool2d(4),
             nn.Conv2d(32, 64, 3, 1, 1), *([nn.BatchNorm2d(64)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4))
         s = cfg.image_size // 16
         d1, d2 = cfg.paper_dense
-        layers = [nn.Linear(64 * s * s, d1)] + ([nn.BatchNorm1d(d1)] if bn else []) + [nn.ReLU(inplace=True),
-                                                                                       nn.Linear(d1, d2)] + ([nn.BatchNorm1d(d2)] if bn else []) + [nn.ReLU(inplace=True), nn.Linear(d2, cfg.R)]
+        layers = [nn.Linear(64 * s * s, d1), *([nn.BatchNorm1d(d1)] if bn else []), nn.ReLU(inplace=True),
+                  nn.Linear(d1, d2), *([nn.BatchNorm1d(d2)] if bn else []), nn.ReLU(inplace=True),
+                  nn.Linear(d2, cfg.R)]
         self.dense = nn.Sequential(*layers)
 
     def forward(self, x):
@@ -183,7 +201,8 @@ class PaperDecoder(nn.Module):
         super().__init__()
         self.s = cfg.image_size // 16
         d1, d2 = cfg.paper_dense
-        self.dense = nn.Sequential(nn.Linear(cfg.R, d2), nn.ReLU(inplace=True), nn.Linear(d2, d1), nn.ReLU(inplace=True),
+        self.dense = nn.Sequential(nn.Linear(cfg.R, d2), nn.ReLU(inplace=True), nn.Linear(d2, d1),
+                                   nn.ReLU(inplace=True),
                                    nn.Linear(d1, 64 * self.s * self.s), nn.ReLU(inplace=True))
         self.up = nn.Sequential(nn.ConvTranspose2d(64, 32, 4, 4), nn.ReLU(inplace=True),
                                 nn.ConvTranspose2d(32, 16, 4, 2, 1), nn.ReLU(inplace=True),

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The ROS 2 perception node: paired images in, yaw and grasp angle out.
 
 Only decoding, pairing and publishing live here; the estimate is :class:`Estimator` (the
@@ -79,7 +93,8 @@ class CirclatNode(Node):
             from .library import load_library
 
             if not p["library_path"]:
-                raise CirclatError("mode library needs the parameter library_path (build one with `circlat library build`).")
+                raise CirclatError("mode library needs the parameter library_path "
+                                   "(build one with `circlat library build`).")
             self.library = load_library(p["library_path"], self.estimator.R)
 
         max_bytes = p["max_queue_mb"] * 2**20
@@ -114,7 +129,8 @@ class CirclatNode(Node):
         msg_type = Image if transport == "raw" else CompressedImage
         suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
-        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix, self._guarded(lambda m: self._on_image("current", m)),
+        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix,
+                                                self._guarded(lambda m: self._on_image("current", m)),
                                                 qos, qos_overriding_options=overrides)
         if p["mode"] != "library":
             self.sub_ref = self.create_subscription(msg_type, p["reference_topic"] + suffix,
@@ -161,7 +177,8 @@ class CirclatNode(Node):
         desc = ParameterDescriptor(description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""),
                                    read_only=not prm.runtime)
         if prm.range and isinstance(prm.default, float):
-            desc.floating_point_range = [FloatingPointRange(from_value=float(prm.range[0]), to_value=float(prm.range[1]),
+            desc.floating_point_range = [FloatingPointRange(from_value=float(prm.range[0]),
+                                                            to_value=float(prm.range[1]),
                                                             step=0.0)]
         elif prm.range and isinstance(prm.default, int) and not isinstance(prm.default, bool):
             step = 2 if prm.name == "axis_sign" else 1
@@ -173,7 +190,8 @@ class CirclatNode(Node):
             if prm.name.startswith("qos_overrides."):
                 continue
             if prm.name not in RUNTIME:  # (declared read-only, so rclpy refuses these first)
-                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start-up only; restart the node to change it.")
+                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start-up only; "
+                                                                    "restart the node to change it.")
             v = prm.value
             if prm.name == "slop" and not (isinstance(v, float) and 0.0 <= v <= 10.0):
                 return SetParametersResult(successful=False, reason="slop must be a float in [0, 10] seconds.")
@@ -304,7 +322,8 @@ class CirclatNode(Node):
 
     def _on_capture(self, request, response):
         if self.p["mode"] != "reference":
-            response.success, response.message = False, f"capture_reference only works in mode reference (mode is {self.p['mode']})."
+            response.success = False
+            response.message = f"capture_reference only works in mode reference (mode is {self.p['mode']})."
             return response
         with self.lock:
             self.capture_next = True
@@ -415,7 +434,8 @@ class CirclatNode(Node):
         img = annotate(fit_image(ref, cfg) if ref is not None else None, fit_image(cur_img, cfg), yaw_image,
                        float(fold_half_pi(yaw_image)), confidence, amb, yaw)
         f = image_fields(img, "rgb8")
-        msg = Image(height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"], data=f["data"])
+        msg = Image(height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"],
+                    data=f["data"])
         msg.header = header
         self.pub_debug.publish(msg)
 
@@ -502,8 +522,10 @@ def startup_error(e: BaseException) -> str:
     if isinstance(e, ParameterException):
         name = text.rsplit(": ", 1)[-1].strip()
         prm = BY_NAME.get(name)
-        allowed = f"; {name} takes {'an' if prm.type_name == 'int' else 'a'} {prm.type_name}" + (f" in {prm.allowed()}" if prm and prm.allowed() else "") \
-            if prm else ""
+        allowed = ""
+        if prm:
+            allowed = f"; {name} takes {'an' if prm.type_name == 'int' else 'a'} {prm.type_name}"
+            allowed += f" in {prm.allowed()}" if prm.allowed() else ""
         if isinstance(e, InvalidParameterTypeException):
             m = re.search(r"to '(.*)' of type '(\w+)'", text)
             got = f"{m.group(1)} ({m.group(2).lower()})" if m else "?"

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Every parameter of ``circlat_node`` in one table: the node declares from it, ``--help`` prints it,
 and the tests hold ``config/circlat_node.yaml`` and the README to it. No ROS import here, so help
 never loads rclpy, torch or the model.
@@ -93,10 +107,17 @@ Parameters (type, default, allowed values; [runtime] = `ros2 param set` works wh
 """
 
 
+def _shown(default) -> str:
+    """A default as the user writes it: strings quoted, booleans lower-case."""
+    if isinstance(default, str):
+        return repr(default)
+    return str(default).lower() if isinstance(default, bool) else str(default)
+
+
 def help_text() -> str:
     lines = [USAGE]
     for p in PARAMS:
-        d = repr(p.default) if isinstance(p.default, str) else str(p.default).lower() if isinstance(p.default, bool) else p.default
+        d = _shown(p.default)
         allowed = p.allowed()
         head = f"  {p.name} ({p.type_name}, default {d}{', ' + allowed if allowed else ''})"
         lines.append(head + ("  [runtime]" if p.runtime else ""))
@@ -113,8 +134,7 @@ def markdown_table() -> str:
     """The README's parameter table (the test suite holds the README to this text)."""
     rows = ["| parameter | type | default | allowed | runtime | description |", "|---|---|---|---|---|---|"]
     for p in PARAMS:
-        d = repr(p.default) if isinstance(p.default, str) else str(p.default).lower() if isinstance(p.default, bool) \
-            else str(p.default)
+        d = _shown(p.default)
         rows.append(f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
                     f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |")
     return "\n".join(rows) + "\n"

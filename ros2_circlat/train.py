@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Train the forward network (eq. 6, optionally with shift consistency): ``circlat train``.
 
 A YAML config names the data (a processed pose set, or ``procedural``), the object fold, the
@@ -255,7 +269,8 @@ def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, 
 
         unknown = sorted(set(cfg.coil) - {"src", "objects", "share"})
         if unknown or "src" not in cfg.coil:
-            raise CirclatError(f"coil needs src (a COIL image folder), optional objects and share; got {sorted(cfg.coil)}.")
+            raise CirclatError("coil needs src (a COIL image folder), optional objects and share; "
+                               f"got {sorted(cfg.coil)}.")
         ci, cm = coil_sources(cfg.coil["src"], objects=parse_objects(str(cfg.coil.get("objects", "")) or None))
         ci, cm = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
         coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1, 1, True, 1)

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 import os
 from pathlib import Path
 
@@ -9,7 +23,8 @@ REAL_BAGS = Path(os.environ.get("CIRCLAT_REAL_BAGS", SHARED / "data" / "rosbag2-
 
 # Where ../shared is absent the real-data tests skip; under CI=true they run, and fail, instead.
 IN_CI = os.environ.get("CI", "").lower() == "true"
-needs_coil20 = pytest.mark.skipif(not COIL20.is_dir() and not IN_CI, reason=f"{COIL20} not present (opt-in real-data test)")
+needs_coil20 = pytest.mark.skipif(not COIL20.is_dir() and not IN_CI,
+                                  reason=f"{COIL20} not present (opt-in real-data test)")
 needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir() and not IN_CI, reason=f"{REAL_BAGS} not present (opt-in)")
 
 

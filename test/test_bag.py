@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 import json
 import math
 import threading
@@ -38,7 +52,8 @@ def test_metadata_is_rosbag2_v9_mcap_with_qos(bag):
         qos = t["topic_metadata"]["offered_qos_profiles"]
         qos = yaml.safe_load(qos) if isinstance(qos, str) else qos
         q = qos[0]  # rosbag2 v9 writes the policies by name
-        assert (q["reliability"], q["durability"], q["history"], q["depth"]) == ("reliable", "volatile", "keep_last", 10)
+        assert (q["reliability"], q["durability"], q["history"], q["depth"]) == ("reliable", "volatile", "keep_last",
+                                                                                 10)
     assert meta["duration"]["nanoseconds"] == pytest.approx(1.1e9, abs=1e6)  # 12 pairs at 10 Hz
     assert T.PAIRS_KEY in meta["custom_data"]
 
@@ -150,7 +165,8 @@ def test_info_on_real_rosbag2_bags():
 
 
 def test_bag_evaluate_cli(bag, tiny_checkpoint, tmp_path, capsys):
-    assert main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json", str(tmp_path / "e.json")]) == 0
+    assert main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json",
+                 str(tmp_path / "e.json")]) == 0
     out = capsys.readouterr().out
     assert "E_2pi" in out and "| 12 |" in out
     res = json.loads((tmp_path / "e.json").read_text())

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The node under hostile input over real DDS: it never goes silent, never publishes garbage, never dies.
 
 Every malformed kind, stamp jumps, start-up mistakes, shutdown during inference. Each test process
@@ -177,7 +191,8 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
     n_valid = 0
     for rnd in range(12):
         kinds = bad_raw(ims[0, 0], rng) if transport == "raw" else \
-            [(k, set_stamp(CompressedImage(format="png", data=d), int(rng.integers(1, 10**6)))) for k, d in bad_compressed(rng)]
+            [(k, set_stamp(CompressedImage(format="png", data=d), int(rng.integers(1, 10**6)))) for k,
+             d in bad_compressed(rng)]
         for i in rng.permutation(len(kinds)):
             kind, m = kinds[i]
             (ref if rng.random() < 0.5 else cur).publish(m)
@@ -197,7 +212,8 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
     assert d["callback_errors"] == 0 and d["estimator_errors"] == 0
     assert len(h.received["/circlat/yaw"]) == n_valid
     assert all(math.isfinite(m.data) for m in h.received["/circlat/yaw"])
-    assert all(math.isfinite(v) for m in h.received["/circlat/confidence"] for v in (m.vector.x, m.vector.y, m.vector.z))
+    assert all(math.isfinite(v) for m in h.received["/circlat/confidence"] for v in (m.vector.x, m.vector.y,
+                                                                                     m.vector.z))
     assert time.monotonic() - t0 < 60
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 from types import SimpleNamespace
 
 import cv2
@@ -37,7 +51,8 @@ def test_step_padding_and_big_endian():
     assert np.array_equal(out[:, :, 0], (g16 >> 8).astype(np.uint8))
     rgb = np.random.default_rng(1).integers(0, 255, (4, 3, 3), dtype=np.uint8)
     data = b"".join(rgb[i].tobytes() + b"\x00" * 3 for i in range(4))
-    assert np.array_equal(decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12, data=data)), rgb)
+    assert np.array_equal(decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12, data=data)),
+                          rgb)
     assert np.array_equal(decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12,
                                            data=np.frombuffer(data, np.uint8))), rgb)  # rosbags gives numpy
 

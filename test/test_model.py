@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 import math
 
 import numpy as np
@@ -51,7 +65,9 @@ def test_inverse_recovers_exact_shift_and_subbin():
     assert np.all(np.abs(wrap_pi(res.yaw - 2 * np.pi * r.numpy() / R)) <= 0.5 * 2 * np.pi / R)
     # a smooth latent shifted by a fractional amount: sub-bin estimate beats the integer one
     i = np.arange(R)
-    smooth = lambda c: np.exp(np.cos(2 * np.pi * (i - c) / R) * 4)
+
+    def smooth(c):
+        return np.exp(np.cos(2 * np.pi * (i - c) / R) * 4)
     res = inverse_estimate(smooth(10.0)[None], smooth(10.0 + 7.4)[None])
     assert res.shift[0] == 7 and abs(res.shift_subbin[0] - 7.4) < 0.15
 

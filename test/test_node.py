@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Topic-level tests of the node over real DDS (Fast DDS, localhost, own domain)."""
 import math
 import time
@@ -261,7 +275,8 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
 
     params = tmp_path / "p.yaml"  # keyed /** as the shipped file: it applies to a renamed node too
     params.write_text(f"/**:\n  ros__parameters:\n    model_path: {tiny_checkpoint}\n    mode: reference\n")
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "--params-file", str(params),
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "--params-file",
+                             str(params),
                              "-p", "slop:=0.01", "-r", "__node:=renamed", "-r", "__ns:=/arm"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
     try:
@@ -362,7 +377,8 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
         for h in (left, right):
             for ns in ("left", "right"):
                 h.collect(Float64, f"/{ns}/yaw")
-        pubs = {ns: (left.publisher(Image, f"/{ns}/reference/image_raw"), left.publisher(Image, f"/{ns}/current/image_raw"))
+        pubs = {ns: (left.publisher(Image, f"/{ns}/reference/image_raw"), left.publisher(Image,
+                                                                                         f"/{ns}/current/image_raw"))
                 for ns in ("left", "right")}
         left.wait_matched([p for pair in pubs.values() for p in pair])
         ims = procedural_set.images[0]
@@ -385,7 +401,8 @@ def arrow_shape(size=128):
     import cv2
 
     img = np.zeros((size, size, 3), np.uint8)
-    pts = np.array([[40, 54], [80, 54], [80, 40], [100, 64], [80, 88], [80, 74], [52, 74], [52, 92], [40, 92]], np.int32)
+    pts = np.array([[40, 54], [80, 54], [80, 40], [100, 64], [80, 88], [80, 74], [52, 74], [52, 92], [40, 92]],
+                   np.int32)
     cv2.fillPoly(img, [pts], (200, 180, 90))
     cv2.circle(img, (46, 60), 4, (30, 60, 230), -1)
     return img

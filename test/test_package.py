@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The package stays a valid ament_python package that colcon builds, with working entry points."""
 import os
 import shutil
@@ -100,7 +114,8 @@ def test_colcon_build_installs_runnable_executables(tmp_path):
     exe = inst / "lib" / "ros2_circlat" / "circlat_node"
     assert exe.is_file() and (inst / "share" / "ros2_circlat" / "config" / "circlat_node.yaml").is_file()
     assert (inst / "share" / "ros2_circlat" / "launch" / "circlat.launch.py").is_file()
-    env = dict(os.environ, PYTHONPATH=str(inst / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"))
+    site = inst / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    env = dict(os.environ, PYTHONPATH=str(site))
     r = subprocess.run([sys.executable, str(exe), "--ros-args", "-p", "model_path:=/nonexistent/m.pt"],
                        capture_output=True, text=True, timeout=60, env=env)
     assert r.returncode == 2 and "/nonexistent/m.pt" in r.stderr and "Traceback" not in r.stderr
@@ -117,7 +132,8 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     tree = ast.parse(src)
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
     env = {}
-    assigns = [n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS", "NODE_PARAMETERS")]
+    assigns = [n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS",
+                                                                                         "NODE_PARAMETERS")]
     for n in assigns:
         env[n.targets[0].id] = ast.literal_eval(n.value)
     args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The robustness slice: perturbation renderer, textures, the centred polar encoder's invariances,
 Fourier-Mellin, the robustness bench and its scoring. References are built by hand or by OpenCV,
 never by the code under test."""
@@ -56,7 +70,8 @@ def test_render_clean_view_and_black_background_match_opencv_rotation():
     img = np.zeros((64, 64, 3), np.uint8)
     cv2.rectangle(img, (20, 26), (44, 38), (200, 120, 60), -1)
     src, m = make_sources(img[None])
-    v = render(src, m, torch.tensor([math.radians(30.0)]), Perturbation(), 64, torch.Generator().manual_seed(0), clean=True)
+    v = render(src, m, torch.tensor([math.radians(30.0)]), Perturbation(), 64, torch.Generator().manual_seed(0),
+               clean=True)
     M = cv2.getRotationMatrix2D((31.5, 31.5), 30.0, 1.0)  # OpenCV: positive = counter-clockwise on the display
     ref = cv2.warpAffine(img, M, (64, 64), flags=cv2.INTER_LINEAR)
     got = to_uint8(v.images)[0]
@@ -245,7 +260,8 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     for k in range(4):
         cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
     out = tmp_path / "rb"
-    rc = main(["bench", "robustness", "--coil", str(coil), "--coil-objects", "2-4", "--model", f"tiny={tiny_checkpoint}",
+    rc = main(["bench", "robustness", "--coil", str(coil), "--coil-objects", "2-4", "--model",
+               f"tiny={tiny_checkpoint}",
                "--pairs", "12", "--families", "offset,robot", "--out", str(out), "--quiet"])
     assert rc == 0
     res = json.loads((out / "robustness.json").read_text())

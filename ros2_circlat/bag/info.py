@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat bag info``: topics, types, counts, duration and storage of any rosbag2 bag."""
 from __future__ import annotations
 
@@ -42,8 +56,10 @@ def bag_info(path, check: bool = False) -> dict:
         topics = [{"topic": c.topic, "type": c.msgtype, "count": c.msgcount,
                    "serialization": getattr(c.ext, "serialization_format", "")} for c in r.connections]
         info = {"path": str(path), "duration_s": r.duration / 1e9 if r.message_count else 0.0,
-                "start_ns": r.start_time if r.message_count else None, "end_ns": r.end_time if r.message_count else None,
-                "messages": r.message_count, "compression": f"{r.compression_mode or 'none'} {r.compression_format or ''}".strip(),
+                "start_ns": r.start_time if r.message_count else None,
+                "end_ns": r.end_time if r.message_count else None,
+                "messages": r.message_count,
+                "compression": f"{r.compression_mode or 'none'} {r.compression_format or ''}".strip(),
                 "ros_distro": r.ros_distro, "topics": topics}
     import yaml
     meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

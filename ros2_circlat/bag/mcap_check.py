@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """MCAP integrity: write the CRCs, verify them, and recover the complete chunks of a damaged file.
 
 rosbags' MCAP writer leaves every CRC at 0 ("not available"), so a bit flip inside a compressed
@@ -18,7 +32,8 @@ from typing import Iterator
 from ..errors import CirclatError
 
 MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL = 0x01, 0x02, 0x03, 0x04
+OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x05, 0x06, 0x0F
 
 
 def _decompress(data: bytes, compression: str, size: int) -> bytes:

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat bag make``: image pairs of unseen objects -> a rosbag2 bag (version 9, MCAP, Jazzy).
 
 Each pair is two sensor_msgs/Image (rgb8) on the reference and current topics and a
@@ -66,11 +80,15 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
                            f"{current_topic}, {truth_topic}).")
     if size:
         ps = ps.resized(size)
-    names = ps.folds[0] if objects == "test" and ps.folds else (list(ps.objects) if objects in ("all", "test") else objects.split(","))
+    if objects == "test" and ps.folds:
+        names = ps.folds[0]
+    else:
+        names = list(ps.objects) if objects in ("all", "test") else objects.split(",")
     idx = ps.object_indices(names)
     rng = np.random.default_rng(seed)
     ts = get_typestore(Stores.ROS2_JAZZY)
-    Image, Header, Time = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    Image, Header = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
     QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
     qos = [T.camera_qos()]
     records = []

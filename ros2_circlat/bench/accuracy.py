@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat bench accuracy``: five methods, one dataset and object split, one time budget each.
 
 1. the paper's architecture + BatchNorm (eq. 6 only, ``paper`` encoder preset; without BatchNorm it
@@ -87,19 +101,22 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
             est = Estimator(ck)
             t_inf = per_pair_ms(lambda a, b: est.estimate([a], [b]), ps, o, p, s)
             results[m] = {"E_2pi": row["E_2pi"], "E_pi": row["E_pi"], "median_deg": row["median_deg"],
-                          "flip_rate": row["flip_rate"], "parameters": int(sum(v.numel() for v in est.model.parameters())),
+                          "flip_rate": row["flip_rate"],
+                          "parameters": int(sum(v.numel() for v in est.model.parameters())),
                           "train_s": t_train, "infer_ms_per_pair": t_inf}
         elif m == "siamese":
             net, info = train_siamese(ps, train_idx, budget_min, seed=seed)
             est = []
             for i in range(0, len(o), 256):
                 sl = slice(i, i + 256)
-                est.append(net.angle(to_tensor(ps.images[o[sl], p[sl]]), to_tensor(ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses])))
+                a, b = ps.images[o[sl], p[sl]], ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses]
+                est.append(net.angle(to_tensor(a), to_tensor(b)))
             est = np.concatenate(est)
             t_inf = per_pair_ms(lambda a, b: net.angle(to_tensor(a[None]), to_tensor(b[None])), ps, o, p, s)
             a = angle_error_summary(alpha, est)
             results[m] = {**{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
-                          "parameters": info["parameters"], "train_s": info["train_seconds"], "infer_ms_per_pair": t_inf}
+                          "parameters": info["parameters"], "train_s": info["train_seconds"],
+                          "infer_ms_per_pair": t_inf}
         else:
             fn = polar_phase_correlation if m == "polar-corr" else moments_angle
             src = ps_full  # the classical methods see the full-resolution images

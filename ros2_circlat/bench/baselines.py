@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Baselines a robotics engineer would otherwise pick, on the same pairs as the model.
 
 - polar phase correlation (no training): centre on the object, warpPolar, circular
@@ -25,7 +39,10 @@ from ..model import FastEncoder, ModelConfig, parameter_count
 
 
 def _grey(img: np.ndarray) -> np.ndarray:
-    g = img[:, :, 0] if img.ndim == 3 and img.shape[2] == 1 else (cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img)
+    if img.ndim == 3:
+        g = img[:, :, 0] if img.shape[2] == 1 else cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+    else:
+        g = img
     return g.astype(np.float32)
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat bench robustness``: accuracy when each image of a pair is perturbed on its own.
 
 Data the project has: real COIL-20 objects turned in-plane by continuous angles (never trained
@@ -163,8 +177,9 @@ def classical(fn, crop: str = "none"):
         if crop == "none":
             refs, curs = pairs.ref, pairs.cur
         else:
-            cut = lambda ims, ms: [cv2.resize(np.ascontiguousarray(x), (64, 64), interpolation=cv2.INTER_AREA)  # noqa: E731
-                                   for x in node_crop(ims, ms, crop)]
+            def cut(ims, ms):
+                return [cv2.resize(np.ascontiguousarray(x), (64, 64), interpolation=cv2.INTER_AREA)
+                        for x in node_crop(ims, ms, crop)]
             refs, curs = cut(pairs.ref, pairs.ref_mask), cut(pairs.cur, pairs.cur_mask)
         return {"eq7": np.array([fn(a, b) for a, b in zip(refs, curs)])}
     return run
@@ -265,8 +280,10 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
                     ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
                     entry["confidence"] = {"auroc_within_10": auroc(est["confidence"], ok),
                                            "auroc_peak_within_10": auroc(est["peak"], ok),
-                                           "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
-                                           "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5)}
+                                           "keep_90": coverage_errors(pairs.alpha, est["subbin"],
+                                                                      est["confidence"], 0.9),
+                                           "keep_50": coverage_errors(pairs.alpha, est["subbin"],
+                                                                      est["confidence"], 0.5)}
                     if fam == "robot":
                         row["_roc"] = (est["confidence"], ok)
                 row["methods"][mname] = entry
@@ -300,7 +317,8 @@ def markdown(results: dict) -> str:
                 if "subbin" in r["methods"][m]:
                     cells.append(_cell(r["methods"][m], "subbin"))
             lines.append(f"| {r['family']} | {r['level']} | " + " | ".join(cells) + " |")
-        conf = [(r["family"], r["level"], e["confidence"]) for r in rows for e in r["methods"].values() if "confidence" in e]
+        conf = [(r["family"], r["level"], e["confidence"])
+                for r in rows for e in r["methods"].values() if "confidence" in e]
         if conf:
             lines += ["", "Confidence of the first model (the published one: posterior mass within 10 deg; and the "
                       "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
@@ -346,7 +364,8 @@ def write_outputs(results: dict, out: Path) -> None:
             for m in names:
                 key = "subbin" if "subbin" in clean["methods"][m] else "eq7"
                 ax.plot(range(len(sel)), [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel], marker="o", label=m)
-            ax.set_xticks(range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7, ha="right")
+            ax.set_xticks(range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7,
+                          ha="right")
             ax.set_yscale("log")
             ax.set_title(fam)
             ax.set_ylabel("E_pi")
@@ -375,7 +394,8 @@ def write_outputs(results: dict, out: Path) -> None:
 
 
 def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str], n_pairs: int, seed: int,
-                    families: list[str] | None, out: str, progress: bool = True, coil_objects: str | None = None) -> dict:
+                    families: list[str] | None, out: str, progress: bool = True,
+                    coil_objects: str | None = None) -> dict:
     datasets = {}
     if coil:
         datasets["coil20"] = coil

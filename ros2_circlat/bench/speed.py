@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``circlat bench speed``: encoder latency, throughput, inverse-network cost, node latency.
 
 Repeated runs; medians and p95; the machine's CPU and torch thread count are printed first.
@@ -46,7 +60,8 @@ def encoder_rows(checkpoint: str, repeats: int) -> list[dict]:
     for b in (1, 2):
         imgs = list(rng.integers(0, 255, (b, s, s, c), dtype=np.uint8))
         med, p95 = timeit(lambda: est.encode(imgs), repeats)
-        rows.append({"what": f"encoder, batch {b} ({'1 image' if b == 1 else 'one pair'})", "median_ms": med, "p95_ms": p95})
+        rows.append({"what": f"encoder, batch {b} ({'1 image' if b == 1 else 'one pair'})", "median_ms": med,
+                     "p95_ms": p95})
     imgs = list(rng.integers(0, 255, (2, s, s, c), dtype=np.uint8))
     med, p95 = timeit(lambda: est.estimate(imgs[:1], imgs[1:]), repeats)
     rows.append({"what": f"pair estimate (2 encodes + eq. 7), {s} px inputs", "median_ms": med, "p95_ms": p95})
@@ -129,7 +144,8 @@ def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> lis
                     time.sleep(delay)
             time.sleep(1.0)
             lat = np.array([(got[k] - sent[k]) * 1e3 for k in got if k in sent])
-            rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s", "median_ms": float(np.median(lat)) if lat.size else math.nan,
+            rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s",
+                         "median_ms": float(np.median(lat)) if lat.size else math.nan,
                          "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
                          "sent": n, "answered": len(lat), "not_answered": n - len(lat)})
             ex.shutdown(timeout_sec=2)

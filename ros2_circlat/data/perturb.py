@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Camera-like views of a masked object: every image of a pair perturbed on its own.
 
 One renderer serves training (domain randomisation) and ``circlat bench robustness``:
@@ -78,13 +92,15 @@ def sweep_families() -> dict[str, list[tuple[str, Perturbation]]]:
         "clean": [("none", P())],
         "offset": [(f"{int(m * 100)} %", P(offset=m)) for m in (0.01, 0.02, 0.05, 0.10, 0.20)],
         "scale": [(f"+-{int(m * 100)} %", P(scale=m)) for m in (0.05, 0.10, 0.15, 0.25)],
-        "light": [(f"gain +-{m:.1f}, gamma {1 - 0.75 * m:.2f}-{1 + m:.2f}", P(gain=m, contrast=m / 2, gamma=(1 - 0.75 * m, 1 + m)))
+        "light": [(f"gain +-{m:.1f}, gamma {1 - 0.75 * m:.2f}-{1 + m:.2f}",
+                   P(gain=m, contrast=m / 2, gamma=(1 - 0.75 * m, 1 + m)))
                   for m in (0.1, 0.2, 0.4)],
         "white balance": [(f"+-{int(m * 100)} %", P(white_balance=m)) for m in (0.1, 0.2, 0.3)],
         "noise": [(f"sigma {m:g}", P(noise=m)) for m in (2.0, 6.0, 12.0)],
         "blur": [(f"sigma {m:g} px", P(blur=m)) for m in (0.5, 1.0, 2.0)],
         "jpeg": [(f"quality {q}", P(jpeg=q)) for q in (90, 50, 20)],
-        "background": [("texture", P(background="texture")), ("texture + 1 distractor", P(background="texture", clutter=1)),
+        "background": [("texture", P(background="texture")),
+                       ("texture + 1 distractor", P(background="texture", clutter=1)),
                        ("texture + 3 distractors", P(background="texture", clutter=3))],
         "occlusion": [(f"{int(m * 100)} %", P(occlusion=m)) for m in (0.1, 0.2, 0.3)],
         "robot": [("robot", ROBOT)],
@@ -171,7 +187,8 @@ def render(src: torch.Tensor, mask: torch.Tensor, rot: torch.Tensor, p: Perturba
             ang = torch.rand(b, generator=gen) * 2 * math.pi
             r = _uniform(gen, b, 1.0, 1.5)  # centre near or beyond the frame's edge: a neighbour in the bin
             d = torch.stack([torch.cos(ang) * r, torch.sin(ang) * r], 1)
-            dv = warp(torch.cat([as_float(di[j]), as_float(dm[j])], 1).to(dev, src.dtype), torch.rand(b, generator=gen) * 2 * math.pi,
+            spin = torch.rand(b, generator=gen) * 2 * math.pi
+            dv = warp(torch.cat([as_float(di[j]), as_float(dm[j])], 1).to(dev, src.dtype), spin,
                       d.to(dev), _uniform(gen, b, 0.6, 1.0).to(dev), size)
             out = dv[:, :c] + out * (1 - dv[:, c:].clamp(0, 1))
     out = img + out * (1 - m)
@@ -230,7 +247,8 @@ def photometric(x: torch.Tensor, p: Perturbation, gen: torch.Generator) -> torch
     return x.clamp(0, 1)
 
 
-def sample_backgrounds(bank: torch.Tensor, b: int, size: int, gen: torch.Generator, mixed: bool = False) -> torch.Tensor:
+def sample_backgrounds(bank: torch.Tensor, b: int, size: int, gen: torch.Generator,
+                       mixed: bool = False) -> torch.Tensor:
     """Random crops of the texture bank (random rotation, zoom, flip); ``mixed`` adds flat colours."""
     j = torch.randint(len(bank), (b,), generator=gen)
     rot = torch.rand(b, generator=gen) * 2 * math.pi
@@ -242,7 +260,8 @@ def sample_backgrounds(bank: torch.Tensor, b: int, size: int, gen: torch.Generat
     grid = F.affine_grid(theta, [b, bank.shape[1], size, size], align_corners=False)
     out = F.grid_sample(bank[j], grid, mode="bilinear", padding_mode="reflection", align_corners=False)
     if mixed:
-        flat = (torch.rand(b, bank.shape[1], 1, 1, generator=gen) * torch.rand(b, 1, 1, 1, generator=gen)).expand_as(out)
+        tint = torch.rand(b, bank.shape[1], 1, 1, generator=gen)
+        flat = (tint * torch.rand(b, 1, 1, 1, generator=gen)).expand_as(out)
         sel = torch.rand(b, generator=gen)
         out = torch.where((sel < 0.25).view(b, 1, 1, 1), flat, out)
         out = torch.where((sel < 0.05).view(b, 1, 1, 1), torch.zeros_like(out), out)
@@ -255,7 +274,8 @@ def to_uint8(x: torch.Tensor, jpeg: int = 0) -> np.ndarray:
     if jpeg:
         out = np.empty_like(a)
         for i, im in enumerate(a):
-            ok, buf = cv2.imencode(".jpg", im if im.shape[2] == 1 else im[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(jpeg)])
+            bgr = im if im.shape[2] == 1 else im[:, :, ::-1]
+            ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg)])
             dec = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
             out[i] = dec.reshape(im.shape) if im.shape[2] == 1 else dec[:, :, ::-1]
         a = out
@@ -290,8 +310,8 @@ class RandomisedPairs:
     def sample(self, b: int):
         """-> (x, x^alpha) (b, c, size, size) in [0, 1], r (b,) int64, masks (m, m^alpha), clean (x, x^alpha)."""
         g = self.gen
-        O = self.images.shape[0]
-        o = torch.randint(O, (b,), generator=g)
+        n_objects = self.images.shape[0]
+        o = torch.randint(n_objects, (b,), generator=g)
         p = torch.randint(self.P, (b,), generator=g)
         q = torch.randint(self.P, (b,), generator=g) if self.P > 1 else torch.zeros(b, dtype=torch.long)
         q = (q // self.every_rot) * self.every_rot
@@ -301,7 +321,9 @@ class RandomisedPairs:
         r = (self.pose_sign * q * (self.R // self.P) + k) % self.R
         rot2 = t + 2 * math.pi * k / self.R
         S = 2 * self.size
-        va = render(as_float(self.images[o, p]), as_float(self.masks[o, p]), t, self.p, S, g, self.backgrounds, self.distractors, clean=True)
-        vb = render(as_float(self.images[o, p2]), as_float(self.masks[o, p2]), rot2, self.p, S, g, self.backgrounds, self.distractors, clean=True)
+        va = render(as_float(self.images[o, p]), as_float(self.masks[o, p]), t, self.p, S, g, self.backgrounds,
+                    self.distractors, clean=True)
+        vb = render(as_float(self.images[o, p2]), as_float(self.masks[o, p2]), rot2, self.p, S, g, self.backgrounds,
+                    self.distractors, clean=True)
         pool = lambda v: F.avg_pool2d(v, 2)  # noqa: E731
         return (pool(va.images), pool(vb.images), r, (pool(va.masks), pool(vb.masks)), (pool(va.clean), pool(vb.clean)))

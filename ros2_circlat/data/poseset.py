@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """A processed dataset: objects x poses images of one camera, evenly spaced about one axis.
 
 On disk (written atomically by :meth:`PoseSet.save`)::
@@ -83,7 +97,8 @@ class PoseSet:
                 im = np.repeat(im, 3, axis=2)
             r = cv2.resize(im, (size, size), interpolation=interp) if size != self.size else im
             out[i] = r.reshape(size, size, channels)
-        return PoseSet(out.reshape(o, p, size, size, channels), list(self.objects), self.name, self.folds, dict(self.meta))
+        return PoseSet(out.reshape(o, p, size, size, channels), list(self.objects), self.name, self.folds,
+                       dict(self.meta))
 
     def save(self, dst, overwrite: bool = False) -> Path:
         dst = Path(dst)
@@ -143,7 +158,8 @@ def load_poseset(src) -> PoseSet:
             if im.shape[:2] != (size, size):
                 raise CirclatError(f"{f} is {im.shape[1]}x{im.shape[0]}, the manifest says {size}x{size}.")
             images[oi, p] = im[:, :, None] if ch == 1 else cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
-    return PoseSet(images, objects, man.get("name", src.name), [list(f) for f in man.get("folds", [])], man.get("meta") or {})
+    return PoseSet(images, objects, man.get("name", src.name), [list(f) for f in man.get("folds", [])],
+                   man.get("meta") or {})
 
 
 class PairSampler:

@@ -1,3 +1,17 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Synthetic turntable scans in the APC / BigBIRD layout, rendered with pybullet on the CPU.
 
 Five cameras on a quarter arc from nearly horizontal (N1) to overhead (N5) as in the paper's
@@ -33,7 +47,8 @@ def _pybullet():
         import pybullet as p
         import pybullet_data
     except ImportError:
-        raise CirclatError("synth-scans needs pybullet: pip install 'ros2_circlat[synth]' (or pip install pybullet).") from None
+        raise CirclatError("synth-scans needs pybullet: pip install 'ros2_circlat[synth]' "
+                           "(or pip install pybullet).") from None
     return p, pybullet_data
 
 

@@ -141,13 +141,22 @@ class Estimator:
         return self.cfg.R
 
     @torch.inference_mode()
-    def encode(self, images) -> np.ndarray:
-        """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R)."""
+    def encode(self, images, timings: dict | None = None) -> np.ndarray:
+        """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R).
+        ``timings`` (optional) receives preprocess_ms and encode_ms."""
+        import time
+
+        t0 = time.perf_counter()
         images = [np.asarray(im) for im in images]
         x = to_tensor(np.stack([fit_image(im, self.cfg) for im in images])).to(self.device)
+        t1 = time.perf_counter()
         if self.cfg.preset == "centred" and self.cfg.zoom > 0:
             x = self._zoomed(images, x)
-        return self.model.encode(x).cpu().numpy()
+        z = self.model.encode(x).cpu().numpy()
+        if timings is not None:
+            timings["preprocess_ms"] = (t1 - t0) * 1e3
+            timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
+        return z
 
     def _zoomed(self, images, x):
         """The centred preset's second pass: find the object at the model's input size, then cut it out

@@ -201,7 +201,14 @@ def _bag_info(a):
 def _bag_play(a):
     from .bag.play import main_play
 
-    main_play(a)
+    remap = {}
+    for rule in a.remap or []:
+        src, sep, dst = rule.partition(":=")
+        if not sep or not src or not dst:
+            raise CirclatError(f"--remap {rule!r}: write FROM:=TO, e.g. /circlat/current/image_raw:=/cam/image_raw.")
+        remap[src] = dst
+    clock = False if a.clock is None else (True if a.clock == 0 else a.clock)
+    return main_play(a.bag, a.rate, a.loop, a.topics, clock, a.wait_subscribers, remap)
 
 
 def _bag_recover(a):
@@ -271,7 +278,9 @@ def register_bag(sub):
     p.add_argument("--rate", type=positive_float, default=1.0)
     p.add_argument("--loop", action="store_true")
     p.add_argument("--topics", nargs="+")
-    p.add_argument("--clock", action="store_true", help="also publish /clock")
+    p.add_argument("--clock", nargs="?", type=nonnegative_float, const=0.0, default=None, metavar="HZ",
+                   help="also publish /clock: with every message, or at HZ (as ros2 bag play --clock HZ)")
+    p.add_argument("--remap", nargs="+", metavar="FROM:=TO", help="publish a bag topic under another name")
     p.add_argument("--wait-subscribers", type=nonnegative_float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every topic before playing")
     p.set_defaults(func=_bag_play)
@@ -338,6 +347,19 @@ def _bench_accuracy(a):
     main_accuracy(a)
 
 
+def _bench_soak(a):
+    from .bench.speed import soak
+    from .resources import default_model_path
+
+    r = soak(a.checkpoint or str(default_model_path()), a.minutes, a.rate, a.out, progress=not a.quiet)
+    print("| minutes | Hz | answered / sent | p50 ms | p95 ms | RSS start MiB | RSS end MiB | RSS max MiB |")
+    print("|---|---|---|---|---|---|---|---|")
+    print(f"| {r['minutes']:g} | {r['hz']:g} | {r['answered']} / {r['sent']} | {r['latency_p50_ms']:.1f} | "
+          f"{r['latency_p95_ms']:.1f} | {r['rss_start_kb'] / 1024:.1f} | {r['rss_end_kb'] / 1024:.1f} | "
+          f"{r['rss_max_kb'] / 1024:.1f} |")
+    print(f"wrote {a.out}/soak.json, soak.png")
+
+
 def _bench_speed(a):
     from .bench.speed import main_speed
 
@@ -365,7 +387,7 @@ def _bench_robustness(a):
 
 
 def register_bench(sub):
-    b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), speed")
+    b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), robustness, speed, soak")
     bs = b.add_subparsers(dest="bench_cmd", required=True)
     a = bs.add_parser("accuracy", help="train+evaluate five methods on one split with one time budget each")
     a.add_argument("--data", required=True, nargs="+", help="pose-set folder(s), or an apc-proc root with --camera")
@@ -400,6 +422,13 @@ def register_bench(sub):
     s.add_argument("--no-node", action="store_true", help="skip the DDS end-to-end part")
     s.add_argument("--json", metavar="FILE")
     s.set_defaults(func=_bench_speed)
+    k = bs.add_parser("soak", help="the node under a steady load for minutes: RSS, answered/sent, latency")
+    k.add_argument("--checkpoint", help="default: the shipped model")
+    k.add_argument("--minutes", type=positive_float, default=10.0)
+    k.add_argument("--rate", type=positive_float, default=30.0, help="pairs per second")
+    k.add_argument("--out", default="runs/soak", help="folder for soak.json and soak.png")
+    k.add_argument("--quiet", action="store_true")
+    k.set_defaults(func=_bench_soak)
 
 
 REGISTER.append(register_bench)

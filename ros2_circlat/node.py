@@ -119,6 +119,7 @@ class CirclatNode(Node):
                              for side in ("reference", "current")}
         self.arrivals = {"reference": deque(), "current": deque()}  # arrival times of the last RATE_WINDOW s
         self.latency_ms = deque(maxlen=500)
+        self.stage_ms = {s: deque(maxlen=500) for s in self.STAGES}  # latency breakdown, see diagnostics()
 
         if p["reliable"]:
             qos = QoSProfile(depth=p["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
@@ -247,6 +248,7 @@ class CirclatNode(Node):
             self._count("decode_errors", f"{side}: {e}", f"errors_{e.kind}")
             self.get_logger().warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
             return
+        self.stage_ms["decode"].append((time.monotonic() - t_rx) * 1e3)
         crop = self.p["crop"]
         if crop == "mask":
             with self.lock:
@@ -298,13 +300,14 @@ class CirclatNode(Node):
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
-                pair = self.pairer.add(side, stamp, (header, img))
+                pair = self.pairer.add(side, stamp, (header, img, t_rx))
                 if pair is None:
                     return
                 self.t_last_pair = t_rx
-                (_, ref_img), (cur_header, cur_img) = pair[1], pair[2]
+                (_, ref_img, t_ref), (cur_header, cur_img, t_cur) = pair[1], pair[2]
+                self.stage_ms["pairing"].append(abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
-                job = ("pair", cur_header, ref_img, cur_img, t_rx)
+                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()))
             elif side == "reference":
                 self._reference_pending = img  # encoded by the worker before its next estimate
                 return
@@ -313,7 +316,7 @@ class CirclatNode(Node):
                     self.capture_next = False
                     self._reference_pending = img
                     return
-                job = (mode, header, None, img, t_rx)
+                job = (mode, header, None, img, (t_rx, time.monotonic()))
                 self.t_last_pair = t_rx
             if self.latest is not None:
                 self.counters["pairs_dropped"] += 1
@@ -350,11 +353,13 @@ class CirclatNode(Node):
                 self.get_logger().error(f"estimation failed: {type(e).__name__}: {e}", throttle_duration_sec=5.0)
 
     def _process(self, job, pending_reference):
-        mode, header, ref_img, cur_img, t_rx = job
+        mode, header, ref_img, cur_img, (t_rx, t_queued) = job
         from .inverse import inverse_estimate
 
+        self.stage_ms["queue"].append((time.monotonic() - t_queued) * 1e3)
+        tm: dict = {}
         if mode == "pair":
-            z = self.estimator.encode([ref_img, cur_img])
+            z = self.estimator.encode([ref_img, cur_img], tm)
             z_ref, z_cur = z[:1], z[1:]
         elif mode == "reference":
             if pending_reference is not None:
@@ -362,19 +367,21 @@ class CirclatNode(Node):
                 self._reference_image = pending_reference
             if self.reference is None:
                 return
-            z_ref, z_cur = self.reference, self.estimator.encode([cur_img])
+            z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
         else:
             oid = self.p["object_id"]
             if not oid:
                 self.get_logger().warning("library mode: set the parameter object_id", throttle_duration_sec=5.0)
                 return
             z_ref = self.library["latents"][self.library["names"].index(oid)][None]
-            z_cur = self.estimator.encode([cur_img])
+            z_cur = self.estimator.encode([cur_img], tm)
         if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
             self._count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
             return
+        t_inv = time.monotonic()
         res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin,
                                temperature=self.estimator.temperature)
+        t_pub = time.monotonic()
         peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
         if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):
             self._count("non_finite", "eq. 7 gave a non-finite score (a constant latent?)")
@@ -405,9 +412,14 @@ class CirclatNode(Node):
             self._publish_debug(header, mode, ref_img, cur_img, float(res.yaw[0]), confidence, amb, yaw)
         self.pub_yaw.publish(Float64(data=yaw))
         self.pub_grasp.publish(Float64(data=grasp))
+        t_end = time.monotonic()
         with self.lock:
             self.counters["pairs_processed"] += 1
-            self.latency_ms.append((time.monotonic() - t_rx) * 1e3)
+            self.latency_ms.append((t_end - t_rx) * 1e3)
+            for stage, ms in (("preprocess", tm.get("preprocess_ms")), ("encode", tm.get("encode_ms")),
+                              ("inverse", (t_pub - t_inv) * 1e3), ("publish", (t_end - t_pub) * 1e3)):
+                if ms is not None:
+                    self.stage_ms[stage].append(ms)
 
     def _publish_rviz(self, header, axis: str, yaw: float) -> None:
         """PoseStamped (orientation = the estimate; position zero: without depth the object's
@@ -441,6 +453,10 @@ class CirclatNode(Node):
 
     # ------------------------------------------------------------------ diagnostics
     RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged
+    # where a pair's time goes inside the node: decode (per image, in its callback), pairing (the first
+    # image's wait for its partner), queue (complete pair -> worker), preprocess (crop, resize),
+    # encode (the encoder), inverse (eq. 7 and confidence), publish (all outputs)
+    STAGES = ("decode", "pairing", "queue", "preprocess", "encode", "inverse", "publish")
     PROBLEMS = {  # counter -> (level, what it means), most serious first
         "estimator_errors": ("ERROR", "estimation failing"),
         "non_finite": ("WARN", "non-finite latents or scores (not published)"),
@@ -463,6 +479,10 @@ class CirclatNode(Node):
                     q.popleft()
                 span = min(self.RATE_WINDOW, now - self.t_start)
                 c[f"{side}_rate_hz"] = round(len(q) / span, 3) if q and span > 0 else 0.0
+        with self.lock:
+            stages = {s: np.array(q) for s, q in self.stage_ms.items()}
+        for s, a in stages.items():
+            c[f"{s}_p50_ms"] = round(float(np.median(a)), 3) if a.size else float("nan")
         c["latency_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat is not None else float("nan")
         c["latency_p95_ms"] = round(float(np.percentile(lat, 95)), 3) if lat is not None else float("nan")
         return c

@@ -42,6 +42,15 @@ def bag(small_set, tmp_path_factory):
     return make_bag(small_set, tmp_path_factory.mktemp("b") / "pairs", pairs=12, rate=10.0, seed=1, progress=False)
 
 
+def test_metadata_says_jazzy_with_the_type_hashes_rosbag2_records(bag):
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["ros_distro"] == "jazzy"
+    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
+              for t in meta["topics_with_message_count"]}
+    # RIHS01 of sensor_msgs/msg/Image as Jazzy's own sensor_msgs install records it (share/.../Image.json)
+    assert hashes["sensor_msgs/msg/Image"] == "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47"
+
+
 def test_metadata_is_rosbag2_v9_mcap_with_qos(bag):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["message_count"] == 36

@@ -92,3 +92,21 @@ def test_speed_bench_runs(tiny_checkpoint, capsys):
                  "--duration", "0.5"]) == 0
     out = capsys.readouterr().out
     assert "CPU:" in out and "encoder, batch 1" in out and "R=120" in out and "node end to end, 10 Hz" in out
+    rows = {ln.split("|")[1].strip(): ln.split("|")[2].strip() for ln in out.splitlines() if ln.startswith("| ")}
+    for stage in ("decode (per image)", "pairing", "queue", "preprocess", "encode", "inverse", "publish"):
+        assert float(rows[f"in node: {stage}"]) >= 0.0  # the node's breakdown arrived over /diagnostics
+    assert float(rows["in node: receipt to publish (total)"]) > 0.0
+
+
+def test_soak_bench_writes_its_series(tiny_checkpoint, tmp_path, capsys):
+    import json
+
+    from ros2_circlat.cli import main
+
+    assert main(["bench", "soak", "--checkpoint", str(tiny_checkpoint), "--minutes", "0.1", "--rate", "10",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    d = json.loads((tmp_path / "soak.json").read_text())
+    s = d["summary"]
+    assert s["sent"] == 60 and s["answered"] >= 55  # 6 s at 10 Hz; a pair lost to discovery at most
+    assert len(d["rss"]) == 2 and all(kb > 10_000 for _, kb in d["rss"])  # one sample every 5 s, a live process
+    assert (tmp_path / "soak.png").stat().st_size > 1000 and "answered / sent" in capsys.readouterr().out

@@ -109,6 +109,27 @@ def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, 
     assert np.median(err) < 10
 
 
+def test_bag_replayed_with_loop_is_answered_in_every_loop(harness_factory, procedural_set, tmp_path):
+    """`bag play --loop` starts again at the first stamp: the node must answer loop 2 as loop 1."""
+    from ros2_circlat.bag.play import play
+    from ros2_circlat.bag.write import make_bag
+
+    bag = make_bag(procedural_set, tmp_path / "loop", pairs=6, rate=10.0, progress=False)
+    h = harness_factory()
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    sent = {"n": 0}
+    counted = h.peer  # play publishes on the harness's peer node
+
+    def stop():
+        sent["n"] += 1
+        return sent["n"] > 2 * 18  # two loops of 18 messages (6 pairs x reference, current, truth)
+    play(bag, rate=0.5, node=counted, wait_subscribers=10.0, loop=True, stop=stop)
+    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) + h.node.diagnostics()["pairs_dropped"] >= 12)
+    d = h.node.diagnostics()
+    assert d["stamp_resets"] == 1 and d["pairs_processed"] + d["pairs_dropped"] == 12, d
+    assert len(h.received["/circlat/rotation"]) >= 10  # the second loop answered too (was 6 of 12 before)
+
+
 def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural_set):
     h = harness_factory(mode="reference")
     h.collect(Float64, "/circlat/yaw")

@@ -56,10 +56,12 @@ def rclpy_qos(profiles):
     return q
 
 
-def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None, clock: bool = False,
-         wait_subscribers: float = 0.0, node=None, stop=None, log=print) -> int:
+def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None, clock: bool | float = False,
+         wait_subscribers: float = 0.0, node=None, stop=None, log=print, remap: dict[str, str] | None = None) -> int:
     """Publish the bag; returns the number of messages published. ``stop``: a callable that ends play early.
 
+    ``remap`` {bag topic: published topic} as ``ros2 bag play --remap``; ``clock`` True publishes
+    /clock with every message, a number publishes it at that rate (Hz) as ``ros2 bag play --clock HZ``.
     With ``node`` given (tests, the demo) publishers are created on it; else a node of its own
     is created in the global context, which must already be initialised.
     """
@@ -77,12 +79,18 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             if not conns:
                 raise CirclatError(f"bag {path} has none of the topics {topics}.")
+            remap = remap or {}
+            unknown = sorted(set(remap) - {c.topic for c in reader.connections})
+            if unknown:
+                raise CirclatError(f"--remap {unknown[0]}: the bag has no such topic (topics: "
+                                   f"{sorted({c.topic for c in reader.connections})}).")
             for c in conns:
                 if c.topic not in pubs:
-                    pubs[c.topic] = node.create_publisher(message_class(c.msgtype), c.topic,
+                    pubs[c.topic] = node.create_publisher(message_class(c.msgtype), remap.get(c.topic, c.topic),
                                                           rclpy_qos(c.ext.offered_qos_profiles))
             clock_pub = None
-            if clock:
+            if clock is not False and clock is not None:
+                from builtin_interfaces.msg import Time
                 from rosgraph_msgs.msg import Clock
                 clock_pub = node.create_publisher(Clock, "/clock", 10)
             if wait_subscribers:
@@ -97,12 +105,17 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
                         return sent
                     if t_bag0 is None:
                         t_bag0 = t
-                    delay = t_wall0 + (t - t_bag0) / 1e9 / rate - time.monotonic()
+                    due = t_wall0 + (t - t_bag0) / 1e9 / rate
+                    if clock_pub is not None and not isinstance(clock, bool) and clock > 0:
+                        tick = 1.0 / clock  # periodic /clock at the bag time of the wall time, until this message
+                        while (now := time.monotonic()) < due:
+                            bag_ns = t_bag0 + int((now - t_wall0) * rate * 1e9)
+                            clock_pub.publish(Clock(clock=Time(sec=bag_ns // 10**9, nanosec=bag_ns % 10**9)))
+                            time.sleep(min(tick, max(0.0, due - time.monotonic())))
+                    delay = due - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-                    if clock_pub is not None:
-                        from rosgraph_msgs.msg import Clock
-                        from builtin_interfaces.msg import Time
+                    if clock_pub is not None and (isinstance(clock, bool) or clock <= 0):
                         clock_pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
                     pubs[conn.topic].publish(bytes(raw))
                     sent += 1
@@ -116,14 +129,15 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
     return sent
 
 
-def main_play(args) -> int:
+def main_play(bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
+              clock: bool | float = False, wait_subscribers: float = 0.0, remap: dict[str, str] | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init()
     try:
-        n = play(args.bag, args.rate, args.loop, args.topics, args.clock, args.wait_subscribers)
-        print(f"published {n} messages from {args.bag}")
+        n = play(bag, rate, loop, topics, clock, wait_subscribers, remap=remap)
+        print(f"published {n} messages from {bag}")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

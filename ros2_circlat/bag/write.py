@@ -27,6 +27,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+import yaml
 from tqdm import tqdm
 
 from ..angles import axis_quaternion, image_to_rep103, wrap_pi
@@ -135,6 +136,10 @@ def finish_bag(written: Path, final_tmp: Path) -> None:
 
     for f in sorted(written.glob("*.mcap")):
         fill_crcs(f)
+    meta_path = written / "metadata.yaml"  # rosbags records ros_distro "rosbags"; rosbag2 records the distro
+    meta = yaml.safe_load(meta_path.read_text())
+    meta["rosbag2_bagfile_information"]["ros_distro"] = "jazzy"
+    meta_path.write_text(yaml.safe_dump(meta, sort_keys=False))
     for f in written.iterdir():
         os.replace(f, final_tmp / f.name)
     written.rmdir()
@@ -147,7 +152,6 @@ def recover_bag(src, dst, overwrite: bool = False) -> dict:
     metadata.yaml when it is readable; every topic is offered with the camera QoS that
     ``bag make`` records. Returns {messages, topics, skipped}.
     """
-    import yaml
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 

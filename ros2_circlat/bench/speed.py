@@ -89,74 +89,169 @@ def inverse_rows(repeats: int) -> list[dict]:
     return rows
 
 
-def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> list[dict]:
+def rss_kb(pid: int) -> int:
+    """Resident memory of a process in kB (Linux /proc), 0 where unreadable."""
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss_every: float = 0.0,
+               progress: bool = False) -> dict:
+    """Start the node as its own process (as deployed), publish ``size`` px rgb8 pairs at ``hz`` for
+    ``duration`` seconds from this process, and measure: answered/sent, end-to-end latency per pair,
+    the node's /diagnostics, and (``rss_every`` > 0) the node's RSS series."""
     import threading
 
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import QuaternionStamped
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
+    from tqdm import tqdm
 
     from ..imgcodec import image_fields
 
-    s = 128  # what a camera crop would send; the node resizes to the model input
-    rng = np.random.default_rng(0)
-    img = rng.integers(0, 255, (s, s, 3), dtype=np.uint8)
+    img = np.random.default_rng(0).integers(0, 255, (size, size, 3), dtype=np.uint8)
     f = image_fields(img, "rgb8")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
+                             "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out = {"hz": hz, "duration_s": duration, "frame_px": size, "rss": []}
+    try:
+        peer = rclpy.create_node("bench_peer", context=ctx)
+        sent, got, diag = {}, {}, {}
+        peer.create_subscription(QuaternionStamped, "/circlat/rotation",
+                                 lambda m: got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+                                                          time.perf_counter()),
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        peer.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: diag.update({kv.key: kv.value for st in m.status
+                                                        if "circlat_node" in st.name for kv in st.values}), 10)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        pr = peer.create_publisher(Image, "/circlat/reference/image_raw", qos)
+        pc = peer.create_publisher(Image, "/circlat/current/image_raw", qos)
+        ex = MultiThreadedExecutor(num_threads=2, context=ctx)
+        ex.add_node(peer)
+        th = threading.Thread(target=ex.spin, daemon=True)
+        th.start()
+        t_end = time.monotonic() + 30
+        while time.monotonic() < t_end and (pr.get_subscription_count() == 0 or pc.get_subscription_count() == 0):
+            time.sleep(0.05)
+        time.sleep(0.5)
+        n = int(duration * hz)
+        t0 = time.perf_counter()
+        next_rss = 0.0
+        bar = tqdm(total=n, desc=f"node at {hz:g} Hz", disable=not progress, unit="pair")
+        for i in range(n):
+            st = 10**9 + i * 10**6
+            for pub in (pr, pc):
+                m = Image(**f)
+                m.header.stamp.sec, m.header.stamp.nanosec = st // 10**9, st % 10**9
+                pub.publish(m)
+            sent[st] = time.perf_counter()
+            if rss_every and sent[st] - t0 >= next_rss:
+                out["rss"].append((round(sent[st] - t0, 2), rss_kb(proc.pid)))
+                next_rss += rss_every
+            bar.update(1)
+            delay = t0 + (i + 1) / hz - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        bar.close()
+        time.sleep(1.5)  # the last answers, and one more /diagnostics (every second)
+        lat = np.array([(got[k] - sent[k]) * 1e3 for k in sorted(got) if k in sent])
+        out.update(sent=n, answered=len(lat), latency_ms=lat.tolist(), diagnostics=dict(diag))
+        ex.shutdown(timeout_sec=2)
+        peer.destroy_node()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        rclpy.shutdown(context=ctx)
+    return out
+
+
+def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> list[dict]:
     rows = []
     for hz in rates:
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx)
-        # the node runs as its own process, as deployed; this process only publishes and listens
-        proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
-                                 "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        r = drive_node(checkpoint, hz, duration)
+        lat = np.array(r["latency_ms"])
+        med = float(np.median(lat)) if lat.size else math.nan
+        rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s", "median_ms": med,
+                     "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
+                     "sent": r["sent"], "answered": r["answered"], "not_answered": r["sent"] - r["answered"]})
+        rows += breakdown_rows(r["diagnostics"], med)
+    return rows
+
+
+def soak(checkpoint: str, minutes: float, hz: float, out: str | None = None, progress: bool = True) -> dict:
+    """``circlat bench soak``: N minutes at R Hz; RSS series, answered/sent, latency p50/p95, to JSON
+    and a PNG (RSS and latency over time)."""
+    r = drive_node(checkpoint, hz, minutes * 60, rss_every=5.0, progress=progress)
+    lat = np.array(r["latency_ms"])
+    rss = [kb for _, kb in r["rss"]]
+    summary = {"minutes": minutes, "hz": hz, "sent": r["sent"], "answered": r["answered"],
+               "answered_share": r["answered"] / max(1, r["sent"]),
+               "latency_p50_ms": float(np.median(lat)) if lat.size else math.nan,
+               "latency_p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
+               "rss_start_kb": rss[0] if rss else 0, "rss_end_kb": rss[-1] if rss else 0,
+               "rss_max_kb": max(rss) if rss else 0, "cpu": cpu_name(), "checkpoint": str(checkpoint)}
+    if out:
+        from pathlib import Path
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..atomic import atomic_file
+
+        Path(out).mkdir(parents=True, exist_ok=True)
+        with atomic_file(Path(out) / "soak.json", "w") as fh:
+            json.dump({"summary": summary, "rss": r["rss"], "latency_ms": r["latency_ms"],
+                       "diagnostics": r["diagnostics"]}, fh)
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=False)
+        a1.plot([t / 60 for t, _ in r["rss"]], [kb / 1024 for _, kb in r["rss"]])
+        a1.set_ylabel("node RSS (MiB)")
+        a1.set_xlabel("minutes")
+        a2.plot(np.arange(lat.size) / hz / 60, lat, ",", alpha=0.5)
+        a2.set_ylabel("end-to-end ms")
+        a2.set_xlabel("minutes (answered pairs)")
+        a2.set_yscale("log")
+        fig.suptitle(f"soak: {minutes:g} min at {hz:g} Hz, {summary['answered']}/{summary['sent']} answered")
+        fig.tight_layout()
+        fig.savefig(Path(out) / "soak.png", dpi=90)
+        plt.close(fig)
+    return summary
+
+
+def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
+    """Where the end-to-end time goes: the node's own stage medians (from its /diagnostics), and the
+    rest (DDS transport both ways, the executors, serialisation) as end to end minus the node's part.
+    The stage medians are over the node's last 500 pairs, not the same pairs one by one."""
+    from ..node import CirclatNode
+
+    def val(key):
         try:
-            peer = rclpy.create_node("bench_peer", context=ctx)
-            sent, got = {}, {}
-            peer.create_subscription(QuaternionStamped, "/circlat/rotation",
-                                     lambda m: got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
-                                                              time.perf_counter()),
-                                     QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            pr = peer.create_publisher(Image, "/circlat/reference/image_raw", qos)
-            pc = peer.create_publisher(Image, "/circlat/current/image_raw", qos)
-            ex = MultiThreadedExecutor(num_threads=2, context=ctx)
-            ex.add_node(peer)
-            th = threading.Thread(target=ex.spin, daemon=True)
-            th.start()
-            t_end = time.monotonic() + 30
-            while time.monotonic() < t_end and (pr.get_subscription_count() == 0 or pc.get_subscription_count() == 0):
-                time.sleep(0.05)
-            time.sleep(0.5)
-            n = int(duration * hz)
-            t0 = time.perf_counter()
-            for i in range(n):
-                st = 10**9 + i * 10**6
-                for pub in (pr, pc):
-                    m = Image(**{k: v for k, v in f.items()})
-                    m.header.stamp.sec, m.header.stamp.nanosec = st // 10**9, st % 10**9
-                    pub.publish(m)
-                sent[st] = time.perf_counter()
-                delay = t0 + (i + 1) / hz - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
-            time.sleep(1.0)
-            lat = np.array([(got[k] - sent[k]) * 1e3 for k in got if k in sent])
-            rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s",
-                         "median_ms": float(np.median(lat)) if lat.size else math.nan,
-                         "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
-                         "sent": n, "answered": len(lat), "not_answered": n - len(lat)})
-            ex.shutdown(timeout_sec=2)
-            peer.destroy_node()
-        finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-            rclpy.shutdown(context=ctx)
+            return float(diag[key])
+        except (KeyError, ValueError):
+            return math.nan
+    rows = [{"what": f"  in node: {s}" + (" (per image)" if s == "decode" else ""), "median_ms": val(f"{s}_p50_ms"),
+             "p95_ms": math.nan} for s in CirclatNode.STAGES]
+    node_total = val("latency_p50_ms")
+    rows.append({"what": "  in node: receipt to publish (total)", "median_ms": node_total,
+                 "p95_ms": val("latency_p95_ms")})
+    rows.append({"what": "  outside the node: DDS, executors, (de)serialisation",
+                 "median_ms": e2e_median_ms - node_total, "p95_ms": math.nan})
     return rows
 
 

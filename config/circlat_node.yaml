@@ -28,3 +28,4 @@
     library_path: ""             # library mode: .npz from `circlat library build`
     object_id: ""                # [runtime] library mode: the object in view
     diagnostics_period: 1.0
+    autostart: true              # false: a managed lifecycle node (configure, activate)

@@ -32,7 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
@@ -59,11 +59,75 @@ def _item_bytes(item) -> int:
     return int(getattr(img, "nbytes", 0))
 
 
-class CirclatNode(Node):
+class CirclatNode(LifecycleNode):
+    """The rotation estimator as a managed (lifecycle) node; with ``autostart`` it configures and
+    activates itself, so ``ros2 run`` alone works.
+
+    configure: read and check the parameters, load the model (and library); activate: the
+    subscriptions, publishers, service, diagnostics timer and the inference worker; deactivate: all of
+    those go (nothing is received, nothing published); cleanup: the model goes; shutdown: from any
+    state. Callbacks only decode and pair; the worker runs the model on the newest complete pair.
+    """
+
     def __init__(self, **kwargs):
         super().__init__("circlat_node", **kwargs)
         for prm in PARAMS:
             self._declare(prm)
+        self.lock = threading.Lock()
+        self.cond = threading.Condition(self.lock)
+        self.running = False
+        self.worker = None
+        self.estimator = None
+        self.library = None
+        self.p = {n: self.get_parameter(n).value for n in self._names}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._transition_error: BaseException | None = None
+        if self.p["autostart"]:
+            for trigger in (self.trigger_configure, self.trigger_activate):
+                trigger()
+                if self._transition_error is not None:
+                    raise self._transition_error  # main() prints it as one line
+
+    # ------------------------------------------------------------------ lifecycle
+    def _failed(self, what: str, e: BaseException) -> TransitionCallbackReturn:
+        """A transition that failed: with autostart the constructor raises it (one line from main);
+        a managed node logs it and stays where it was, as lifecycle nodes do."""
+        self._transition_error = e
+        if not self.p.get("autostart", True):
+            self.get_logger().error(f"{what} failed: {startup_error(e)}")
+        return TransitionCallbackReturn.FAILURE
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        try:
+            self._configure()
+        except Exception as e:
+            return self._failed("configure", e)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        try:
+            self._activate()
+        except Exception as e:  # e.g. a bad qos_overrides value, raised by create_subscription
+            self._deactivate()
+            return self._failed("activate", e)
+        self.get_logger().info(f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
+                               f"px, {self.estimator.cfg.preset}) on {self.device}; mode {self.p['mode']}")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self._deactivate()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self.estimator = self.library = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self._deactivate()
+        self.estimator = self.library = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def _configure(self) -> None:
         p = {n: self.get_parameter(n).value for n in self._names}
         if not p["model_path"]:
             p["model_path"] = default_model_path()
@@ -87,6 +151,7 @@ class CirclatNode(Node):
         if device.startswith("cuda") and not torch.cuda.is_available():
             self.get_logger().warning("CUDA is not available; running the model on the CPU.")
             device = "cpu"
+        self.device = device
         self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"])
         self.library = None
         if p["mode"] == "library":
@@ -99,12 +164,11 @@ class CirclatNode(Node):
 
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
-        self.lock = threading.Lock()
-        self.cond = threading.Condition(self.lock)
         self.latest = None  # newest pair waiting for the model
         self.reference = None  # reference mode: (stamp, latent)
         self.capture_next = False
         self._reference_pending = None
+        self._reference_image = None  # reference mode: the image behind self.reference (debug image)
         self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
                          "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "errors_depth": 0,
                          "estimator_errors": 0, "non_finite": 0, "callback_errors": 0,
@@ -121,6 +185,8 @@ class CirclatNode(Node):
         self.latency_ms = deque(maxlen=500)
         self.stage_ms = {s: deque(maxlen=500) for s in self.STAGES}  # latency breakdown, see diagnostics()
 
+    def _activate(self) -> None:
+        p = self.p
         if p["reliable"]:
             qos = QoSProfile(depth=p["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         else:
@@ -130,25 +196,8 @@ class CirclatNode(Node):
         msg_type = Image if transport == "raw" else CompressedImage
         suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
-        self.sub_cur = self.create_subscription(msg_type, p["current_topic"] + suffix,
-                                                self._guarded(lambda m: self._on_image("current", m)),
-                                                qos, qos_overriding_options=overrides)
-        if p["mode"] != "library":
-            self.sub_ref = self.create_subscription(msg_type, p["reference_topic"] + suffix,
-                                                    self._guarded(lambda m: self._on_image("reference", m)), qos,
-                                                    qos_overriding_options=overrides)
-        sides = {"current": p["current_topic"]} if p["mode"] == "library" else \
-            {"reference": p["reference_topic"], "current": p["current_topic"]}
-        self.crop_subs = []
-        for side, topic in sides.items():
-            if p["crop"] == "roi":
-                self.crop_subs.append(self.create_subscription(
-                    RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos))
-            elif p["crop"] == "mask":
-                self.crop_subs.append(self.create_subscription(
-                    Image, topic + "/mask", self._guarded(lambda m, s=side: self._on_mask(s, m)), qos,
-                    qos_overriding_options=overrides))
         out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # publishers first: a message may arrive as soon as a subscription exists
         self.pub_rot = self.create_publisher(QuaternionStamped, "rotation", out_qos)
         self.pub_grasp_q = self.create_publisher(QuaternionStamped, "grasp", out_qos)
         self.pub_yaw = self.create_publisher(Float64, "yaw", out_qos)
@@ -158,16 +207,57 @@ class CirclatNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, "pose", out_qos)  # RViz: Pose display
         self.pub_marker = self.create_publisher(Marker, "marker", out_qos)  # RViz: Marker display
         self.pub_debug = self.create_publisher(Image, "~/debug_image", out_qos)  # built only when subscribed
-        self._reference_image = None  # reference mode: the image behind self.reference (debug image)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
         self.running = True
         self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
         self.worker.start()
-        self.get_logger().info(f"loaded {p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} px, "
-                               f"{self.estimator.cfg.preset}) on {device}; mode {p['mode']}")
+        self.subs = [self.create_subscription(msg_type, p["current_topic"] + suffix,
+                                              self._guarded(lambda m: self._on_image("current", m)),
+                                              qos, qos_overriding_options=overrides)]
+        if p["mode"] != "library":
+            self.subs.append(self.create_subscription(msg_type, p["reference_topic"] + suffix,
+                                                      self._guarded(lambda m: self._on_image("reference", m)), qos,
+                                                      qos_overriding_options=overrides))
+        sides = {"current": p["current_topic"]} if p["mode"] == "library" else \
+            {"reference": p["reference_topic"], "current": p["current_topic"]}
+        for side, topic in sides.items():
+            if p["crop"] == "roi":
+                self.subs.append(self.create_subscription(
+                    RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos))
+            elif p["crop"] == "mask":
+                self.subs.append(self.create_subscription(
+                    Image, topic + "/mask", self._guarded(lambda m, s=side: self._on_mask(s, m)), qos,
+                    qos_overriding_options=overrides))
+        self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
+        self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
+
+    def _stop_worker(self) -> None:
+        with self.cond:
+            self.running = False
+            self.cond.notify_all()
+        if self.worker is not None and self.worker.is_alive() and self.worker is not threading.current_thread():
+            self.worker.join(timeout=5.0)
+        self.worker = None
+
+    def _deactivate(self) -> None:
+        """Subscriptions, timer and service go first (nothing new arrives), then the worker, then the
+        publishers (the worker may be publishing its last estimate)."""
+        for ent, destroy in ((getattr(self, "subs", []), self.destroy_subscription),):
+            for e in ent:
+                destroy(e)
+        self.subs = []
+        for name, destroy in (("diag_timer", self.destroy_timer), ("srv", self.destroy_service)):
+            if getattr(self, name, None) is not None:
+                destroy(getattr(self, name))
+                setattr(self, name, None)
+        self._stop_worker()
+        for name in ("pub_rot", "pub_grasp_q", "pub_yaw", "pub_grasp", "pub_conf", "pub_amb", "pub_pose",
+                     "pub_marker", "pub_debug", "pub_diag"):
+            if getattr(self, name, None) is not None:
+                self.destroy_publisher(getattr(self, name))
+                setattr(self, name, None)
+        with self.lock:
+            self.latest = None
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, prm: Param):
@@ -210,11 +300,13 @@ class CirclatNode(Node):
             for prm in params:
                 if prm.name in RUNTIME:
                     self.p[prm.name] = prm.value
+                    if not hasattr(self, "pairer"):  # not configured yet: configure reads the values
+                        continue
                     if prm.name == "slop":
                         self.pairer.set_slop(prm.value)
                         for mp in self.mask_pairers.values():
                             mp.set_slop(prm.value)
-                    if prm.name == "ambiguity_margin":
+                    if prm.name == "ambiguity_margin" and self.estimator is not None:
                         self.estimator.ambiguity_margin = prm.value
         return SetParametersResult(successful=True)
 
@@ -520,11 +612,7 @@ class CirclatNode(Node):
         self.pub_diag.publish(arr)
 
     def destroy_node(self):
-        with self.cond:
-            self.running = False
-            self.cond.notify_all()
-        if self.worker.is_alive():
-            self.worker.join(timeout=5.0)
+        self._stop_worker()  # before the context goes: no publish on a dead context
         return super().destroy_node()
 
 
@@ -603,12 +691,16 @@ def main(args=None):
               f"(e.g. --ros-args -p mode:=reference); see circlat_node --help.", file=sys.stderr)
         return 2
     node = None
+    initialised = False
     try:
         _init_quietly(argv)
+        initialised = True
         node = CirclatNode()
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except Exception as e:  # a start-up mistake is one line naming it, never a traceback
+        if initialised and not rclpy.ok():
+            return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
         print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
         if rclpy.ok():
             rclpy.shutdown()

@@ -84,6 +84,8 @@ PARAMS: tuple[Param, ...] = (
     Param("library_path", "", "library mode: object library (.npz) from `circlat library build`"),
     Param("object_id", "", "library mode: which library object the current image shows", runtime=True),
     Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),
+    Param("autostart", True, "configure and activate at start-up; false = a managed lifecycle node that waits "
+          "for `ros2 lifecycle set <node> configure` / `activate`"),
 )
 
 BY_NAME = {p.name: p for p in PARAMS}

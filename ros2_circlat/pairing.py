@@ -21,8 +21,10 @@ counted, and a message older than the last emitted pair is dropped as late.
 Time going backwards is not a late message: a bag replayed with ``--loop``, a restarted camera
 driver or a reset simulation clock start again from an earlier stamp. A stamp more than
 ``jump_tolerance`` seconds before the last pair, or a run of late messages longer than both
-queues, resets the pairer (as message_filters does on a ROS time jump), so one pair stamped far
-in the future cannot silence it. Zero stamps (an unstamped driver) pair in arrival order.
+queues, or two late messages that pair with each other (a replay sends both sides again; a
+straggler's partner is gone), resets the pairer (as message_filters does on a ROS time jump), so
+one pair stamped far in the future cannot silence it. Zero stamps (an unstamped driver) pair in
+arrival order.
 No ROS imports: the node feeds it stamps.
 """
 from __future__ import annotations
@@ -45,6 +47,7 @@ class StampPairer:
         self.bytes = 0
         self.last_emitted_ns = -1
         self.late_run = 0  # late messages in a row
+        self.late = {s: OrderedDict() for s in self.SIDES}  # the last late messages per side: stamp -> item
         self.unpaired_dropped = 0
         self.late_dropped = 0
         self.resets = 0
@@ -60,6 +63,8 @@ class StampPairer:
         self.bytes = 0
         self.last_emitted_ns = -1
         self.late_run = 0
+        for q in self.late.values():
+            q.clear()
         self.resets += 1
 
     def _drop(self, side: str, stamp: int) -> None:
@@ -71,9 +76,26 @@ class StampPairer:
         """Offer one message; returns (stamp_ns, reference_item, current_item) when it completes a pair."""
         if stamp_ns != 0 and stamp_ns <= self.last_emitted_ns:
             backwards = self.last_emitted_ns - stamp_ns > self.jump_ns
+            other_late = self.late[self.SIDES[1 - self.SIDES.index(side)]]
+            partner = stamp_ns if stamp_ns in other_late else None
+            if partner is None and self.slop_ns > 0 and other_late:
+                best = min(other_late, key=lambda t: abs(t - stamp_ns))
+                partner = best if abs(best - stamp_ns) <= self.slop_ns else None
+            if partner is not None:  # two late messages that pair: a replay, not a straggler
+                other_item = other_late.pop(partner)
+                self.late_dropped -= 1  # the partner was counted late; it is answered after all
+                self.reset()
+                newest = max(stamp_ns, partner)
+                self.last_emitted_ns = newest
+                ref, cur = (item, other_item) if side == "reference" else (other_item, item)
+                return (stamp_ns if side == "current" else partner), ref, cur
             if not backwards and self.late_run + 1 < 2 * self.queue_size + 2:
                 self.late_dropped += 1
                 self.late_run += 1
+                mine = self.late[side]
+                mine[stamp_ns] = item
+                while len(mine) > self.queue_size:
+                    mine.popitem(last=False)
                 return None
             self.reset()  # time went backwards: start pairing afresh from this message
         self.late_run = 0

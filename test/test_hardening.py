@@ -227,7 +227,7 @@ def test_non_finite_latents_are_counted_and_never_published(harness_factory, pro
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
     real_encode = h.node.estimator.encode
-    h.node.estimator.encode = lambda imgs: np.full_like(real_encode(imgs), np.nan)  # what NaN weights would give
+    h.node.estimator.encode = lambda imgs, *a: np.full_like(real_encode(imgs), np.nan)  # as NaN weights would give
     a, b = procedural_set.images[0, 0], procedural_set.images[0, 3]
     ref.publish(image_msg(a, 5 * SEC))
     cur.publish(image_msg(b, 5 * SEC))

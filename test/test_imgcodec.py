@@ -232,18 +232,25 @@ def test_pairer_recovers_from_a_backward_jump_and_a_future_stamp():
     assert p.add("current", 51 * s - 1000, "late") is None and p.late_dropped == 1 and p.resets == 2
 
 
-def test_pairer_short_loop_resets_after_a_run_of_late_messages():
-    # a loop shorter than the jump tolerance: stamps repeat 0.1 s back; a run of late messages
-    # longer than both queues means time went back, and the pairer starts again
+def test_pairer_short_loop_resets_when_two_late_messages_pair():
+    # a loop shorter than the jump tolerance: stamps repeat 0.2 s back. A straggler's partner is
+    # gone; two late messages that pair with each other are a replay: the pairer starts again
     s = 10**9
     p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
     for t in (1, 2, 3):
-        p.add("reference", t * s // 10, t)
-        p.add("current", t * s // 10, t)
+        p.add("reference", t * s // 10, t); p.add("current", t * s // 10, t)
     loop2 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("reference", "current")]
-    assert loop2 == [None] * 6 and p.late_dropped == 5 and p.resets == 1  # 5 late, the 6th resets
-    loop3 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("current", "reference")]
-    assert loop3[1::2] == [(s // 10, 1, 1), (2 * s // 10, 2, 2), (3 * s // 10, 3, 3)]  # the loop answers again
+    assert loop2 == [None, (s // 10, 1, 1), None, (2 * s // 10, 2, 2), None, (3 * s // 10, 3, 3)]
+    assert p.resets == 1 and p.late_dropped == 0
+    assert p.add("current", 2 * s // 10, "straggler") is None and p.late_dropped == 1 and p.resets == 1
+
+
+def test_pairer_resets_after_a_run_of_late_messages_that_never_pair():
+    s = 10**9
+    p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
+    p.add("reference", 9 * s // 10, "r"); p.add("current", 9 * s // 10, "c")
+    got = [p.add("reference", k * s // 100, k) for k in range(1, 8)]  # one camera replays, the other is silent
+    assert got == [None] * 7 and p.late_dropped == 5 and p.resets == 1  # the 6th late message resets
 
 
 def test_pairer_zero_stamps_pair_in_arrival_order():

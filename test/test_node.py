@@ -479,3 +479,65 @@ def test_debug_image_is_not_built_without_a_subscriber(harness_factory, procedur
     cur.publish(image_msg(procedural_set.images[0, 3], 5))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     assert calls == []
+
+
+def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, procedural_set):
+    """autostart:=false: a managed node; configure / activate / deactivate / cleanup / shutdown through
+    lifecycle_msgs services, as `ros2 lifecycle set` does; images are answered only while active."""
+    from lifecycle_msgs.msg import State, Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from rclpy.executors import SingleThreadedExecutor  # noqa: F401
+
+    h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 100, "autostart": False})
+    try:
+        h.collect(Float64, "/circlat/yaw")
+        get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
+        change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
+        assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
+
+        def call(cli, req):
+            fut = cli.call_async(req)
+            assert h.wait_for(fut.done, timeout=20)
+            return fut.result()
+
+        def state():
+            return call(get, GetState.Request()).current_state.id
+
+        def transition(tid):
+            return call(change, ChangeState.Request(transition=Transition(id=tid))).success
+
+        ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+        assert state() == State.PRIMARY_STATE_UNCONFIGURED and ref.get_subscription_count() == 0
+        assert transition(Transition.TRANSITION_CONFIGURE) and state() == State.PRIMARY_STATE_INACTIVE
+        assert h.node.estimator is not None and ref.get_subscription_count() == 0  # model loaded, not listening
+        assert transition(Transition.TRANSITION_ACTIVATE) and state() == State.PRIMARY_STATE_ACTIVE
+        h.wait_matched([ref, cur])
+        ims = procedural_set.images[0]
+        ref.publish(image_msg(ims[0], 10**9)); cur.publish(image_msg(ims[3], 10**9))
+        assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+        assert transition(Transition.TRANSITION_DEACTIVATE) and state() == State.PRIMARY_STATE_INACTIVE
+        assert h.wait_for(lambda: ref.get_subscription_count() == 0, timeout=10)
+        ref.publish(image_msg(ims[0], 2 * 10**9)); cur.publish(image_msg(ims[3], 2 * 10**9))
+        time.sleep(1.0)
+        assert len(h.received["/circlat/yaw"]) == 1  # inactive: nothing received, nothing published
+        assert transition(Transition.TRANSITION_CLEANUP) and state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert h.node.estimator is None
+        assert transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN) and state() == State.PRIMARY_STATE_FINALIZED
+    finally:
+        h.close()
+
+
+def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p",
+                             f"model_path:={tiny_checkpoint}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=dict(os.environ))
+    time.sleep(0.8)  # rclpy is up, the model (torch import, checkpoint) is loading
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out and "error" not in out.lower(), out

@@ -361,9 +361,11 @@ def write_outputs(results: dict, out: Path) -> None:
         clean = rows[0]
         for ax, fam in zip(axes.ravel(), fams):
             sel = [clean] + [r for r in rows if r["family"] == fam]
-            for m in names:
+            for k, m in enumerate(names):
                 key = "subbin" if "subbin" in clean["methods"][m] else "eq7"
-                ax.plot(range(len(sel)), [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel], marker="o", label=m)
+                ax.plot(range(len(sel)), [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel], marker="o",
+                        markersize=3, color=plt.cm.tab20(k % 20), linestyle="-" if key == "subbin" else "--",
+                        label=m)
             ax.set_xticks(range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7,
                           ha="right")
             ax.set_yscale("log")
@@ -371,9 +373,15 @@ def write_outputs(results: dict, out: Path) -> None:
             ax.set_ylabel("E_pi")
         for ax in axes.ravel()[len(fams):]:
             ax.axis("off")
-        axes[0, 0].legend(fontsize=7)
         fig.suptitle(f"{dname}: E_pi against perturbation magnitude (latent methods: sub-bin readout)")
         fig.tight_layout()
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        spare = axes.ravel()[len(fams):]
+        if len(spare):  # the legend in the empty panels (after the layout, so the panels keep their size)
+            spare[0].legend(handles, labels, fontsize=7, loc="upper left", ncol=2 if len(spare) > 1 else 1,
+                            title="solid: learned (sub-bin); dashed: training-free", title_fontsize=7)
+        else:
+            fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=4)
         fig.savefig(out / f"sensitivity_{dname}.png", dpi=90)
         plt.close(fig)
     if rocs:

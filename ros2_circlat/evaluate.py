@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .angles import angle_error_summary, shift_to_angle
+from .angles import angle_error_summary, shift_to_angle, wrap_pi
 from .checkpoint import load_checkpoint, to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .errors import CirclatError
@@ -46,24 +46,30 @@ def encode_objects(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, batc
 
 def inverse_on_pairs(latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int,
                      chunk: int = 65536):
-    """Eq. 7 on (object row oi, pose p, pose shift s) pairs; returns (alpha, alpha_hat, InverseResult parts)."""
+    """The inverse network on (object row oi, pose p, pose shift s) pairs.
+
+    Returns (alpha, eq. 7 as written: integer argmax of the plain cosine over the R shifts; the
+    node's readout: mean-centred latents with parabolic sub-bin refinement; its ambiguity flags).
+    """
     alpha = shift_to_angle(s, poses)
-    yaw, amb = [], []
+    eq7, yaw, amb = [], [], []
     for i in range(0, len(p), chunk):
         sl = slice(i, i + chunk)
         zr = torch.from_numpy(latents[oi[sl], p[sl]])
         zc = torch.from_numpy(latents[oi[sl], (p[sl] + s[sl]) % poses])
+        R = zr.shape[1]
+        eq7.append(wrap_pi(shift_to_angle(circular_similarity(zr, zc, centre=False).numpy().argmax(1), R)))
         res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64))
         yaw.append(res.yaw)
         amb.append(res.ambiguous)
-    return alpha, np.concatenate(yaw), np.concatenate(amb)
+    return alpha, np.concatenate(eq7), np.concatenate(yaw), np.concatenate(amb)
 
 
 def quick_inverse_eval(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, every_rot: int = 1) -> dict:
     lat = encode_objects(model, ps, objects)
     smp = PairSampler(ps, np.arange(len(objects)), every_rot)
     oi, p, s = smp.all_pairs()
-    alpha, yaw, _ = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
+    alpha, _, yaw, _ = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
     return angle_error_summary(alpha, yaw)
 
 
@@ -114,21 +120,36 @@ def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test
     every = every_rot or int(tcfg.get("every_rot", 1))
     lat = encode_objects(model, ps, idx)
     oi, p, s = PairSampler(ps, np.arange(len(idx)), every).all_pairs()
-    alpha, yaw, amb = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
+    alpha, eq7, yaw, amb = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
+    sub = angle_error_summary(alpha, yaw)
     row = {"label": meta.get("label") or Path(ckpt_path).stem, "checkpoint": str(ckpt_path), "objects": names,
-           **angle_error_summary(alpha, yaw), "ambiguous_rate": float(amb.mean())}
+           **angle_error_summary(alpha, eq7), "ambiguous_rate": float(amb.mean()),
+           **{f"subbin_{k}": sub[k] for k in ("E_2pi", "E_pi", "median_deg")}}
+    if model.cfg.preset in EQUIVARIANT_PRESETS:  # exact by construction in-plane: what does training add?
+        torch.manual_seed(0)
+        control = ForwardNetwork(model.cfg).eval()
+        _, eq7_c, _, _ = inverse_on_pairs(encode_objects(control, ps, idx), p, s, oi, ps.n_poses)
+        ctl = angle_error_summary(alpha, eq7_c)
+        row.update(untrained_E_2pi=ctl["E_2pi"], untrained_E_pi=ctl["E_pi"])
     if n_forward > 0 and not np.any((s * model.cfg.R) % ps.n_poses):
         row.update(forward_metrics(model, ps, idx[oi], p, s, n_forward))
     row["history"] = meta.get("history", [])
-    row["_errors"] = np.degrees(np.abs((yaw - alpha + math.pi) % (2 * math.pi) - math.pi))
+    row["_errors"] = np.degrees(np.abs((eq7 - alpha + math.pi) % (2 * math.pi) - math.pi))
     if keep_latents:
         row["_latents"], row["_images"] = lat, ps.images[idx]
     return row
 
 
+# presets whose polar grid makes an in-plane turn a latent shift by construction: their rows carry the
+# untrained control (same architecture, random weights, torch.manual_seed(0))
+EQUIVARIANT_PRESETS = ("polar", "centred")
+# E_2pi / E_pi / median are eq. 7 as written (the paper's columns); the node's sub-bin readout and the
+# untrained control are their own, labelled columns
 COLUMNS = [("mse_rec", "MSE x"), ("ssim_rec", "SSIM x"), ("mse_rot", "MSE x^a"), ("ssim_rot", "SSIM x^a"),
-           ("E_2pi", "E_2pi"), ("E_pi", "E_pi"), ("median_deg", "median deg"), ("within_5", "<=5 deg"),
-           ("within_10", "<=10 deg"), ("within_15", "<=15 deg"), ("flip_rate", "flip rate")]
+           ("E_2pi", "E_2pi (eq. 7)"), ("E_pi", "E_pi (eq. 7)"), ("median_deg", "median deg"), ("within_5", "<=5 deg"),
+           ("within_10", "<=10 deg"), ("within_15", "<=15 deg"), ("flip_rate", "flip rate"),
+           ("subbin_E_2pi", "E_2pi sub-bin"), ("subbin_E_pi", "E_pi sub-bin"),
+           ("untrained_E_2pi", "E_2pi untrained"), ("untrained_E_pi", "E_pi untrained")]
 
 
 def mean_row(rows: list[dict]) -> dict:

@@ -30,8 +30,9 @@ def test_tiny_model_beats_chance_on_unseen_shapes(tiny_checkpoint):
     ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
     row = evaluate_checkpoint(tiny_checkpoint, ps, "test", n_forward=32)
     assert set(row["objects"]).isdisjoint(load_checkpoint(tiny_checkpoint)[1]["meta"]["train_objects"])
-    assert row["E_pi"] < 0.15 and row["E_2pi"] < 0.15, row  # chance: 0.5 and 1/3
-    assert 0 < row["mse_rec"] < 0.1 and row["ssim_rot"] > 0
+    # measured here: eq. 7 E_2pi 0.0112, E_pi 0.0109, MSE x 0.041, SSIM x^a 0.21 (chance: 1/3 and 0.5)
+    assert row["E_pi"] < 0.035 and row["E_2pi"] < 0.035, row  # about 3x the measured values
+    assert 0 < row["mse_rec"] < 0.12 and row["ssim_rot"] > 0.07
 
 
 def test_checkpoint_round_trip_is_identical(tiny_checkpoint, tmp_path):
@@ -134,3 +135,52 @@ def test_shipped_configs_load_and_paper_configs_are_the_papers_model():
             assert cfg.model["preset"] == "paper" and cfg.model.get("batchnorm", False) is False, f
             assert cfg.loss.get("lambda_shift", 0.0) == 0.0, f  # eq. 6 alone
     assert ModelConfig().batchnorm is False  # the paper's Keras model had none
+
+
+def eq7_literal(z_ref: torch.Tensor, z_cur: torch.Tensor) -> float:
+    """Eq. 7 written out: the shift r whose S_r (eq. 1, the permutation matrix to the power r) best
+    aligns the reference latent with the current one by plain cosine; alpha = 2 pi r / R (eq. 2)."""
+    from ros2_circlat.model import shift_matrix
+
+    R = z_ref.shape[0]
+    cos = [float(torch.nn.functional.cosine_similarity(shift_matrix(R, r).double() @ z_ref.double(), z_cur.double(), dim=0))
+           for r in range(R)]
+    return 2 * np.pi * int(np.argmax(cos)) / R
+
+
+def test_evaluate_reports_eq7_as_written_against_a_literal_reference():
+    from ros2_circlat.angles import wrap_pi
+    from ros2_circlat.evaluate import inverse_on_pairs
+
+    g = torch.Generator().manual_seed(3)
+    R, poses = 24, 24
+    lat = torch.randn(2, poses, R, generator=g).double()
+    lat[0] += 3.0  # a common offset: plain cosine and mean-centred cosine now disagree often
+    oi = np.array([0, 0, 1, 1, 0, 1, 0, 1])
+    p = np.array([0, 5, 3, 7, 11, 2, 20, 13])
+    s = np.array([1, 4, 9, 0, 17, 23, 6, 12])
+    alpha, eq7, subbin, _ = inverse_on_pairs(lat.numpy(), p, s, oi, poses)
+    want = [eq7_literal(lat[o, a], lat[o, (a + b) % poses]) for o, a, b in zip(oi, p, s)]
+    assert np.allclose(wrap_pi(eq7 - np.array(want)), 0.0)
+    assert np.allclose(alpha, 2 * np.pi * s / poses)
+    # and on a latent that is exactly a shifted copy, every readout gives the true shift
+    z = torch.randn(R, generator=g).double()
+    shifted = torch.stack([torch.roll(z, k) for k in range(R)])[None]
+    a2, e2, sb2, _ = inverse_on_pairs(shifted.numpy(), np.zeros(R, int), np.arange(R), np.zeros(R, int), R)
+    assert np.allclose(wrap_pi(e2 - a2), 0) and np.allclose(wrap_pi(sb2 - a2), 0, atol=1e-9)
+
+
+def test_evaluate_rows_carry_subbin_and_the_untrained_control(tmp_path):
+    from ros2_circlat.checkpoint import save_checkpoint
+    from ros2_circlat.evaluate import COLUMNS, evaluate_checkpoint
+    from ros2_circlat.model import ForwardNetwork, ModelConfig
+
+    ps = make_procedural(n_objects=4, poses=36, size=32, seed=0, k_folds=2)
+    torch.manual_seed(0)
+    m = ForwardNetwork(ModelConfig(R=36, image_size=32, preset="polar", width=8, hidden=64)).eval()
+    save_checkpoint(tmp_path / "p.pt", m, {"every_rot": 6}, meta={"test_objects": list(ps.objects)})
+    row = evaluate_checkpoint(tmp_path / "p.pt", ps, "all", n_forward=0)
+    assert {"E_2pi", "E_pi", "subbin_E_pi", "untrained_E_2pi", "untrained_E_pi"} <= set(row)
+    # the saved model is itself the untrained control (same seed 0): the two columns agree exactly
+    assert row["untrained_E_pi"] == row["E_pi"] and row["untrained_E_2pi"] == row["E_2pi"]
+    assert dict(COLUMNS)["E_pi"] == "E_pi (eq. 7)"

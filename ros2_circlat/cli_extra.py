@@ -208,7 +208,7 @@ def _bag_play(a):
             raise CirclatError(f"--remap {rule!r}: write FROM:=TO, e.g. /circlat/current/image_raw:=/cam/image_raw.")
         remap[src] = dst
     clock = False if a.clock is None else (True if a.clock == 0 else a.clock)
-    return main_play(a.bag, a.rate, a.loop, a.topics, clock, a.wait_subscribers, remap)
+    return main_play(a.bag, a.rate, a.loop, a.topics, clock, a.wait_subscribers, remap, a.qos_profile_overrides_path)
 
 
 def _bag_recover(a):
@@ -281,6 +281,8 @@ def register_bag(sub):
     p.add_argument("--clock", nargs="?", type=nonnegative_float, const=0.0, default=None, metavar="HZ",
                    help="also publish /clock: with every message, or at HZ (as ros2 bag play --clock HZ)")
     p.add_argument("--remap", nargs="+", metavar="FROM:=TO", help="publish a bag topic under another name")
+    p.add_argument("--qos-profile-overrides-path", metavar="YAML",
+                   help="per-topic QoS (reliability, durability, history, depth) as ros2 bag play takes it")
     p.add_argument("--wait-subscribers", type=nonnegative_float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every topic before playing")
     p.set_defaults(func=_bag_play)

@@ -182,6 +182,7 @@ class CirclatNode(LifecycleNode):
         self.mask_pairers = {side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
                              for side in ("reference", "current")}
         self.arrivals = {"reference": deque(), "current": deque()}  # arrival times of the last RATE_WINDOW s
+        self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale-input warning)
         self.latency_ms = deque(maxlen=500)
         self.stage_ms = {s: deque(maxlen=500) for s in self.STAGES}  # latency breakdown, see diagnostics()
 
@@ -333,6 +334,7 @@ class CirclatNode(LifecycleNode):
         t_rx = time.monotonic()
         with self.lock:
             self.arrivals[side].append(t_rx)
+            self.t_last_image[side] = t_rx
         try:
             max_px = self.p["max_pixels"]
             img = decode_image(msg, max_px) if isinstance(msg, Image) else decode_compressed(msg, max_px)
@@ -592,6 +594,10 @@ class CirclatNode(LifecycleNode):
                 last = self.last_problem.get(key, "")
                 return level, f"{what}: {new} in the last {self.RATE_WINDOW:g} s (last: {last})"[:400]
         needs = ("current",) if self.p["mode"] != "pair" else ("reference", "current")
+        for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
+            last = self.t_last_image.get(side)
+            if last is not None and now - last > self.RATE_WINDOW:
+                return "WARN", f"{side} input stale: no image for {now - last:.0f} s (it was arriving before)"
         arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
         quiet = self.t_last_pair is None or now - self.t_last_pair > self.RATE_WINDOW
         if arriving and quiet and now - self.t_start > self.RATE_WINDOW:

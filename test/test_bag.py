@@ -375,3 +375,23 @@ def test_sigkill_leaves_no_debris_after_the_rerun(cmd, small_set, tmp_path):
     r = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", *small], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["dest"]  # the stale temporary is gone
+
+
+def test_qos_profile_overrides_file_is_validated_and_applied(tmp_path):
+    pytest.importorskip("rclpy")
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ros2_circlat.bag.play import apply_qos_override, load_qos_overrides
+
+    good = tmp_path / "q.yaml"
+    good.write_text("/circlat/current/image_raw:\n  reliability: best_effort\n  depth: 3\n")
+    ov = load_qos_overrides(good)
+    q = apply_qos_override(QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), ov[T.CURRENT])
+    assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.depth == 3
+    for body, named in (("/t:\n  reliabilty: reliable\n", "unknown key 'reliabilty'"),
+                        ("/t:\n  reliability: maybe\n", "use reliable or best_effort"),
+                        ("/t:\n  depth: -1\n", "positive integer"), ("- just a list\n", "one mapping per topic")):
+        bad = tmp_path / "b.yaml"
+        bad.write_text(body)
+        with pytest.raises(CirclatError, match=named):
+            load_qos_overrides(bad)

@@ -76,7 +76,8 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
                "--pairs", "40", "--workdir", str(tmp_path / "w"), "--json", str(tmp_path / "a.json")])
     assert rc == 0
     out = capsys.readouterr().out
-    for name in ("paper architecture + BatchNorm", "polar encoder", "BatchNorm conv", "Siamese", "Polar phase", "moments"):
+    for name in ("paper architecture + BatchNorm", "polar encoder", "BatchNorm conv", "Siamese", "Polar phase",
+                 "moments"):
         assert name in out
     import json
 

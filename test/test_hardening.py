@@ -342,3 +342,23 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
         rclpy.shutdown(context=ctx)
     assert proc.returncode == 0, out
     assert "estimation failed" not in out and "Traceback" not in out and "RCLError" not in out, out
+
+
+def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_set):
+    h = harness_factory()
+    h.node.RATE_WINDOW = 1.0
+    h.collect(DiagnosticArray, "/diagnostics")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    img = procedural_set.images[0, 0]
+    for k in range(1, 6):  # both cameras flowing and pairing ...
+        ref.publish(image_msg(img, k * SEC)); cur.publish(image_msg(img, k * SEC))
+        time.sleep(0.1)
+    for k in range(6, 30):  # ... then the current camera stops, the reference goes on
+        ref.publish(image_msg(img, k * SEC))
+        time.sleep(0.1)
+
+    def stale():
+        return [s.message for a in h.received["/diagnostics"] for s in a.status
+                if s.level == DiagnosticStatus.WARN and "current input stale" in s.message]
+    assert h.wait_for(lambda: stale(), timeout=5)

@@ -143,8 +143,8 @@ def eq7_literal(z_ref: torch.Tensor, z_cur: torch.Tensor) -> float:
     from ros2_circlat.model import shift_matrix
 
     R = z_ref.shape[0]
-    cos = [float(torch.nn.functional.cosine_similarity(shift_matrix(R, r).double() @ z_ref.double(), z_cur.double(), dim=0))
-           for r in range(R)]
+    zr, zc = z_ref.double(), z_cur.double()
+    cos = [float(torch.nn.functional.cosine_similarity(shift_matrix(R, r).double() @ zr, zc, dim=0)) for r in range(R)]
     return 2 * np.pi * int(np.argmax(cos)) / R
 
 

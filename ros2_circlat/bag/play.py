@@ -56,11 +56,55 @@ def rclpy_qos(profiles):
     return q
 
 
+QOS_KEYS = {"reliability": ("reliable", "best_effort"), "durability": ("volatile", "transient_local"),
+            "history": ("keep_last", "keep_all"), "depth": None}
+
+
+def load_qos_overrides(path) -> dict[str, dict]:
+    """``ros2 bag play --qos-profile-overrides-path`` YAML: {topic: {reliability, durability, history,
+    depth}}; every mistake is one CirclatError naming the topic, the key and the allowed values."""
+    import yaml
+
+    try:
+        d = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise CirclatError(f"QoS overrides {path} cannot be read: {e}") from None
+    if not isinstance(d, dict) or not all(isinstance(v, dict) for v in d.values()):
+        raise CirclatError(f"QoS overrides {path}: write one mapping per topic, e.g. /camera/image_raw: "
+                           "{reliability: best_effort, depth: 5}.")
+    for topic, prof in d.items():
+        for k, v in prof.items():
+            if k not in QOS_KEYS:
+                raise CirclatError(f"QoS overrides {path}: {topic}: unknown key {k!r}; known: {', '.join(QOS_KEYS)}.")
+            allowed = QOS_KEYS[k]
+            if allowed is None and not (isinstance(v, int) and not isinstance(v, bool) and v > 0):
+                raise CirclatError(f"QoS overrides {path}: {topic}: depth {v!r} must be a positive integer.")
+            if allowed is not None and str(v).lower() not in allowed:
+                raise CirclatError(f"QoS overrides {path}: {topic}: {k} {v!r}; use {' or '.join(allowed)}.")
+    return {str(t): {k: (v if k == "depth" else str(v).lower()) for k, v in p.items()} for t, p in d.items()}
+
+
+def apply_qos_override(q, override: dict):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    if "reliability" in override:
+        q.reliability = ReliabilityPolicy[override["reliability"].upper()]
+    if "durability" in override:
+        q.durability = DurabilityPolicy[override["durability"].upper()]
+    if "history" in override:
+        q.history = HistoryPolicy[override["history"].upper()]
+    if "depth" in override:
+        q.depth = int(override["depth"])
+    return q
+
+
 def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None, clock: bool | float = False,
-         wait_subscribers: float = 0.0, node=None, stop=None, log=print, remap: dict[str, str] | None = None) -> int:
+         wait_subscribers: float = 0.0, node=None, stop=None, log=print, remap: dict[str, str] | None = None,
+         qos_overrides: dict[str, dict] | None = None) -> int:
     """Publish the bag; returns the number of messages published. ``stop``: a callable that ends play early.
 
-    ``remap`` {bag topic: published topic} as ``ros2 bag play --remap``; ``clock`` True publishes
+    ``remap`` {bag topic: published topic} as ``ros2 bag play --remap``; ``qos_overrides`` {bag topic:
+    profile} from :func:`load_qos_overrides` replace the recorded QoS; ``clock`` True publishes
     /clock with every message, a number publishes it at that rate (Hz) as ``ros2 bag play --clock HZ``.
     With ``node`` given (tests, the demo) publishers are created on it; else a node of its own
     is created in the global context, which must already be initialised.
@@ -86,8 +130,9 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
                                    f"{sorted({c.topic for c in reader.connections})}).")
             for c in conns:
                 if c.topic not in pubs:
-                    pubs[c.topic] = node.create_publisher(message_class(c.msgtype), remap.get(c.topic, c.topic),
-                                                          rclpy_qos(c.ext.offered_qos_profiles))
+                    q = rclpy_qos(c.ext.offered_qos_profiles)
+                    q = apply_qos_override(q, (qos_overrides or {}).get(c.topic, {}))
+                    pubs[c.topic] = node.create_publisher(message_class(c.msgtype), remap.get(c.topic, c.topic), q)
             clock_pub = None
             if clock is not False and clock is not None:
                 from builtin_interfaces.msg import Time
@@ -130,13 +175,15 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
 
 
 def main_play(bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-              clock: bool | float = False, wait_subscribers: float = 0.0, remap: dict[str, str] | None = None) -> int:
+              clock: bool | float = False, wait_subscribers: float = 0.0, remap: dict[str, str] | None = None,
+              qos_overrides_path: str | None = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    overrides = load_qos_overrides(qos_overrides_path) if qos_overrides_path else None  # before any DDS
     rclpy.init()
     try:
-        n = play(bag, rate, loop, topics, clock, wait_subscribers, remap=remap)
+        n = play(bag, rate, loop, topics, clock, wait_subscribers, remap=remap, qos_overrides=overrides)
         print(f"published {n} messages from {bag}")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

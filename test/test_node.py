@@ -429,7 +429,8 @@ def arrow_shape(size=128):
     return img
 
 
-def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation():
+@pytest.mark.parametrize("axis", ["z", "x"])
+def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation(axis):
     """The current image is the reference turned 60 degrees counter-clockwise on the display (OpenCV's
     positive angle): under REP 103 that is -60 degrees about +z of the optical frame."""
     import cv2
@@ -441,10 +442,14 @@ def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation():
     ref_img = arrow_shape()
     M = cv2.getRotationMatrix2D((63.5, 63.5), 60.0, 1.0)  # positive = counter-clockwise on the display
     cur_img = cv2.warpAffine(ref_img, M, (128, 128), flags=cv2.INTER_LINEAR)
-    h = Harness({"model_path": str(default_model_path()), "reliable": True, "qos_depth": 100})
+    from std_msgs.msg import Bool
+
+    h = Harness({"model_path": str(default_model_path()), "reliable": True, "qos_depth": 100, "axis": axis})
     try:
         for t, topic in ((QuaternionStamped, "/circlat/rotation"), (PoseStamped, "/circlat/pose"),
-                         (Marker, "/circlat/marker"), (Image, "/circlat/circlat_node/debug_image")):
+                         (Marker, "/circlat/marker"), (Image, "/circlat/circlat_node/debug_image"),
+                         (QuaternionStamped, "/circlat/grasp"), (Float64, "/circlat/grasp_angle"),
+                         (Bool, "/circlat/ambiguous"), (Vector3Stamped, "/circlat/confidence")):
             h.collect(t, topic)
         ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
         h.wait_matched([ref, cur])
@@ -452,13 +457,20 @@ def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation():
         cur.publish(image_msg(cur_img, 10**9, frame_id="camera_color_optical_frame"))
         assert h.wait_for(lambda: all(len(h.received[k]) == 1 for k in h.received))
         q = h.received["/circlat/rotation"][0].quaternion
-        assert abs(q.x) < 1e-12 and abs(q.y) < 1e-12  # about z only
-        deg = math.degrees(2 * math.atan2(q.z, q.w))
+        comp = {"x": q.x, "y": q.y, "z": q.z}
+        assert all(abs(v) < 1e-12 for k, v in comp.items() if k != axis)  # about the chosen axis only
+        deg = math.degrees(2 * math.atan2(comp[axis], q.w))
         assert abs(deg - (-60.0)) < 1.5, deg  # measured -59.5 here (0.5 deg off; 3x that)
+        # the grasp is the same turn folded to [-90, 90) degrees: -59.5 stays -59.5
+        g = h.received["/circlat/grasp"][0].quaternion
+        g_deg = math.degrees(2 * math.atan2({"x": g.x, "y": g.y, "z": g.z}[axis], g.w))
+        assert abs(g_deg - deg) < 1e-9 and abs(math.degrees(h.received["/circlat/grasp_angle"][0].data) - deg) < 1e-9
+        conf = h.received["/circlat/confidence"][0].vector
+        assert h.received["/circlat/ambiguous"][0].data is False and conf.z == 0.0 and conf.x > 0.9  # measured 0.94
         pose, marker = h.received["/circlat/pose"][0], h.received["/circlat/marker"][0]
         assert pose.header.frame_id == marker.header.frame_id == "camera_color_optical_frame"
-        assert (pose.pose.orientation.z, pose.pose.orientation.w) == (q.z, q.w)
-        assert marker.type == Marker.ARROW and marker.pose.orientation.z == q.z and marker.scale.x > 0
+        assert (pose.pose.orientation.x, pose.pose.orientation.z, pose.pose.orientation.w) == (q.x, q.z, q.w)
+        assert marker.type == Marker.ARROW and marker.pose.orientation == pose.pose.orientation and marker.scale.x > 0
         dbg = h.received["/circlat/circlat_node/debug_image"][0]
         assert (dbg.height, dbg.width, dbg.encoding) == (192 + 44, 384, "rgb8")
         assert dbg.header.stamp.sec == 1

@@ -184,3 +184,78 @@ def test_evaluate_rows_carry_subbin_and_the_untrained_control(tmp_path):
     # the saved model is itself the untrained control (same seed 0): the two columns agree exactly
     assert row["untrained_E_pi"] == row["E_pi"] and row["untrained_E_2pi"] == row["E_2pi"]
     assert dict(COLUMNS)["E_pi"] == "E_pi (eq. 7)"
+
+
+def test_eq6_alone_the_papers_loss_learns():
+    """lambda_shift 0: eq. 6 (reconstruction of x and x^alpha) is the only training signal."""
+    from ros2_circlat.train import TrainConfig, train
+
+    ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
+    out = Path(__import__("tempfile").mkdtemp()) / "eq6.pt"
+    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+                      model={"image_size": 32, "width": 16, "hidden": 128}, loss={"lambda_shift": 0.0},
+                      batch_size=32, lr=2e-3, steps=400, eval_every=400, ckpt_every=400, out=str(out), seed=0)
+    train(cfg, progress=False, log=lambda *a: None)
+    row = evaluate_checkpoint(out, ps, "test", n_forward=0)
+    # measured here: eq. 7 E_2pi 0.0037, E_pi 0.0351 after 400 steps (chance 1/3 and 1/2)
+    assert row["E_2pi"] < 0.011 and row["E_pi"] < 0.1, row
+
+
+def test_forward_metrics_of_a_perfect_prediction_are_mse_0_ssim_1():
+    from ros2_circlat.data.poseset import PoseSet
+    from ros2_circlat.evaluate import forward_metrics
+    from ros2_circlat.model import ModelConfig
+
+    img = make_procedural(n_objects=4, poses=1, size=32, seed=1, k_folds=2).images[0, 0]
+    ps = PoseSet(np.repeat(img[None, None], 8, axis=1), ["o"], "same", [], {})  # every pose the same image
+
+    class Perfect(torch.nn.Module):  # x~ = x and x~^alpha = x^alpha (here equal to x)
+        cfg = ModelConfig(R=8, image_size=32)
+
+        def __init__(self):
+            super().__init__()
+            self.w = torch.nn.Parameter(torch.zeros(1))
+
+        def forward(self, x, r):
+            return x, x, torch.zeros(len(x), 8)
+    o, p, s = np.zeros(6, int), np.arange(6), np.arange(1, 7)
+    m = forward_metrics(Perfect(), ps, o, p, s, n=6)
+    assert m == {"mse_rec": 0.0, "ssim_rec": 1.0, "mse_rot": 0.0, "ssim_rot": 1.0}
+
+
+def test_default_coil100_map_is_the_published_24_objects():
+    from ros2_circlat.data.coil import load_canonical_map
+
+    m = load_canonical_map(None, "angle")
+    assert len(m) == 24 and m["obj5"] == 0.0 and m["obj10"] == 165.0 and m["obj16"] == 35.0
+    assert load_canonical_map(None, "index") is None  # COIL-20 processed: the first pose is canonical
+
+
+def test_polar_sign_reverses_the_direction_of_the_latent_shift():
+    import cv2
+
+    from ros2_circlat.angles import wrap_pi
+    from ros2_circlat.checkpoint import Estimator
+    from ros2_circlat.model import ForwardNetwork, ModelConfig
+
+    img = np.zeros((64, 64, 3), np.uint8)
+    cv2.fillPoly(img, [np.array([[20, 24], [44, 24], [44, 18], [54, 32], [44, 46], [44, 40], [20, 40]], np.int32)],
+                 (220, 200, 90))
+    turned = cv2.warpAffine(img, cv2.getRotationMatrix2D((31.5, 31.5), 60.0, 1.0), (64, 64))  # 60 deg CCW
+    got = {}
+    for sign in (1, -1):
+        torch.manual_seed(0)
+        m = ForwardNetwork(ModelConfig(R=72, image_size=64, preset="polar", width=8, hidden=64, polar_sign=sign))
+        got[sign] = float(Estimator(None, model=m.eval()).estimate([img], [turned]).yaw[0])
+    # untrained and exact by construction: +60 deg with polar_sign 1, -60 deg with -1 (5 deg bins)
+    assert abs(np.degrees(wrap_pi(got[1] - np.radians(60)))) < 5.0, np.degrees(got[1])
+    assert abs(np.degrees(wrap_pi(got[-1] + np.radians(60)))) < 5.0, np.degrees(got[-1])
+
+
+def test_model_R_different_from_the_pose_count_is_one_line(tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("data: procedural\nprocedural: {n_objects: 6, poses: 36, size: 32, seed: 0}\n"
+                   "model: {R: 72, image_size: 32}\nsteps: 1\n")
+    assert main(["train", "--config", str(cfg), "--quiet", "--out", str(tmp_path / "m.pt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "model R=72" in err[0] and "36 poses" in err[0] and "set model.R to 36" in err[0]

@@ -422,6 +422,7 @@ def register_bench(sub):
     s.add_argument("--duration", type=float, default=5.0)
     s.add_argument("--threads", type=int)
     s.add_argument("--no-node", action="store_true", help="skip the DDS end-to-end part")
+    s.add_argument("--node-param", action="append", metavar="NAME:=VALUE", help="a parameter for the node under test")
     s.add_argument("--json", metavar="FILE")
     s.set_defaults(func=_bench_speed)
     k = bs.add_parser("soak", help="the node under a steady load for minutes: RSS, answered/sent, latency")

@@ -101,7 +101,7 @@ def rss_kb(pid: int) -> int:
 
 
 def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss_every: float = 0.0,
-               progress: bool = False) -> dict:
+               progress: bool = False, node_params: list[str] | None = None) -> dict:
     """Start the node as its own process (as deployed), publish ``size`` px rgb8 pairs at ``hz`` for
     ``duration`` seconds from this process, and measure: answered/sent, end-to-end latency per pair,
     the node's /diagnostics, and (``rss_every`` > 0) the node's RSS series."""
@@ -122,9 +122,10 @@ def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
-                             "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10"],
+                             "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10",
+                             *[a for prm in node_params or [] for a in ("-p", prm)]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    out = {"hz": hz, "duration_s": duration, "frame_px": size, "rss": []}
+    out = {"hz": hz, "duration_s": duration, "frame_px": size, "rss": [], "node_params": list(node_params or [])}
     try:
         peer = rclpy.create_node("bench_peer", context=ctx)
         sent, got, diag = {}, {}, {}
@@ -180,10 +181,11 @@ def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss
     return out
 
 
-def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0) -> list[dict]:
+def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0,
+              node_params: list[str] | None = None) -> list[dict]:
     rows = []
     for hz in rates:
-        r = drive_node(checkpoint, hz, duration)
+        r = drive_node(checkpoint, hz, duration, node_params=node_params)
         lat = np.array(r["latency_ms"])
         med = float(np.median(lat)) if lat.size else math.nan
         rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s", "median_ms": med,
@@ -265,7 +267,7 @@ def main_speed(a) -> None:
           f"threads {torch.get_num_threads()}\ncheckpoint: {ck}\n")
     rows = encoder_rows(ck, a.repeats) + inverse_rows(a.repeats)
     if not a.no_node:
-        rows += node_rows(ck, tuple(int(r) for r in a.rates.split(",")), a.duration)
+        rows += node_rows(ck, tuple(int(r) for r in a.rates.split(",")), a.duration, a.node_param)
     print("| measurement | median ms | p95 ms | extra |")
     print("|---|---|---|---|")
     for r in rows:

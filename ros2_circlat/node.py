@@ -715,6 +715,11 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM: rclpy's handler shut the context down while the executor was building its
+        # wait set (RCLError "context is not valid"): an ordinary shutdown, not an error
     finally:
         node.destroy_node()  # stops the inference worker before the context goes
         if rclpy.ok():

@@ -267,7 +267,11 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     res = json.loads((out / "robustness.json").read_text())
     rows = res["datasets"]["coil20"]
     assert [r["family"] for r in rows] == ["clean"] + ["offset"] * 5 + ["robot"]
-    assert list(rows[0]["methods"]) == ["tiny", "tiny untrained", "polar correlation", "Fourier-Mellin", "moments"]
+    assert list(rows[0]["methods"]) == [
+        "tiny", "tiny untrained", "tiny + crop:=roi (true box)", "tiny + crop:=mask (true mask)",
+        "tiny + crop:=mask (mask +-4 px)", "tiny untrained + crop:=mask (mask +-4 px)", "polar correlation",
+        "Fourier-Mellin", "moments", "polar correlation + crop:=mask (mask +-4 px)",
+        "Fourier-Mellin + crop:=mask (mask +-4 px)"]
     # the classical polar correlation on clean in-plane pairs about the object: exact to its 1-degree bins
     assert rows[0]["methods"]["polar correlation"]["eq7"]["median_deg"] < 0.6
     assert "confidence" in rows[-1]["methods"]["tiny"] and res["coil_objects"] == [2, 3, 4]

@@ -53,3 +53,21 @@ def procedural_set():
     from ros2_circlat.data.procedural import make_procedural
 
     return make_procedural(n_objects=12, poses=36, size=32, seed=0)
+
+
+@pytest.fixture
+def harness_factory(tiny_checkpoint):
+    """Nodes under test over real DDS (rosharness.Harness, namespace /circlat) on the tiny model."""
+    from rosharness import Harness
+
+    made = []
+
+    def make(**params):
+        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
+                     "diagnostics_period": 0.2, **params})
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()

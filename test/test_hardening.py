@@ -36,26 +36,11 @@ from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from rosharness import Harness, image_msg  # noqa: E402
+from rosharness import image_msg  # noqa: E402
 from ros2_circlat.errors import CirclatError  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
 SEC = 10**9
-
-
-@pytest.fixture
-def harness_factory(tiny_checkpoint):
-    made = []
-
-    def make(**params):
-        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
-                     "diagnostics_period": 0.2, **params})
-        made.append(h)
-        return h
-
-    yield make
-    for h in made:
-        h.close()
 
 
 def set_stamp(m, ns):
@@ -90,13 +75,18 @@ def test_backward_jump_future_and_zero_stamps_never_silence_the_node(harness_fac
     assert len(h.received["/circlat/yaw"]) == 9
 
 
-def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, procedural_set):
+def diagnostics_harness(harness_factory, procedural_set):
+    """A node judging its status over a 1 s window, /diagnostics collected, both publishers matched."""
     h = harness_factory()
     h.node.RATE_WINDOW = 1.0
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    img = procedural_set.images[0, 0]
+    return h, ref, cur, procedural_set.images[0, 0]
+
+
+def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, procedural_set):
+    h, ref, cur, img = diagnostics_harness(harness_factory, procedural_set)
     t_end = time.monotonic() + 2.5
     k = 0
     while time.monotonic() < t_end:  # the two cameras' stamps never match (slop 0)
@@ -345,12 +335,7 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
 
 
 def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_set):
-    h = harness_factory()
-    h.node.RATE_WINDOW = 1.0
-    h.collect(DiagnosticArray, "/diagnostics")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    h.wait_matched([ref, cur])
-    img = procedural_set.images[0, 0]
+    h, ref, cur, img = diagnostics_harness(harness_factory, procedural_set)
     for k in range(1, 6):  # both cameras flowing and pairing ...
         ref.publish(image_msg(img, k * SEC)); cur.publish(image_msg(img, k * SEC))
         time.sleep(0.1)

@@ -39,21 +39,6 @@ def quat_yaw(q):
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
-@pytest.fixture
-def harness_factory(tiny_checkpoint):
-    made = []
-
-    def make(**params):
-        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
-                     "diagnostics_period": 0.2, **params})
-        made.append(h)
-        return h
-
-    yield make
-    for h in made:
-        h.close()
-
-
 def held_out(tiny_checkpoint, procedural_set):
     names = load_checkpoint(tiny_checkpoint)[1]["meta"]["test_objects"]
     return procedural_set.object_indices(names)

@@ -394,7 +394,9 @@ def register_bench(sub):
     a = bs.add_parser("accuracy", help="train+evaluate five methods on one split with one time budget each")
     a.add_argument("--data", required=True, nargs="+", help="pose-set folder(s), or an apc-proc root with --camera")
     a.add_argument("--camera", help="with an apc-proc root: N1,N5")
-    a.add_argument("--budget", type=float, default=3.0, help="training minutes per trained method")
+    a.add_argument("--steps", type=positive_int, default=2000,
+                   help="optimiser steps per trained method (batch 64), the same on any machine")
+    a.add_argument("--budget", type=positive_float, help="training minutes per trained method instead of --steps")
     a.add_argument("--size", type=int, default=64, help="model input size")
     a.add_argument("--pairs", type=int, default=2000, help="test pairs per dataset")
     a.add_argument("--methods", help="comma list of paper,ours,ours-fast,siamese,polar-corr,moments")

@@ -72,7 +72,7 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
     from ros2_circlat.cli import main
 
     assert main(["data", "procedural", str(tmp_path / "ds"), "--objects", "6", "--poses", "16", "--size", "32"]) == 0
-    rc = main(["bench", "accuracy", "--data", str(tmp_path / "ds"), "--budget", "0.05", "--size", "32",
+    rc = main(["bench", "accuracy", "--data", str(tmp_path / "ds"), "--steps", "20", "--size", "32",
                "--pairs", "40", "--workdir", str(tmp_path / "w"), "--json", str(tmp_path / "a.json")])
     assert rc == 0
     out = capsys.readouterr().out
@@ -84,6 +84,8 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
     res = json.loads((tmp_path / "a.json").read_text())["runs"][0]["results"]
     assert set(res) == {"paper", "ours", "ours-fast", "siamese", "polar-corr", "moments"}
     assert all(0 <= v["E_pi"] <= 1 for v in res.values())
+    assert {v["pairs"] for v in res.values()} == {40}  # one pair set for every method
+    assert json.loads((tmp_path / "a.json").read_text())["runs"][0]["budget"] == {"steps": 20, "minutes": None}
 
 
 def test_speed_bench_runs(tiny_checkpoint, capsys):

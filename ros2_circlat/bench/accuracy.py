@@ -21,7 +21,10 @@
 4. polar phase correlation (no training)
 5. principal-axis angle from image moments (pi-periodic: E_pi only)
 
-Prints a Markdown table in the layout of the paper's Table 3 and writes JSON.
+Every method is scored on the same test pairs; the circular-latent rows are eq. 7 as written.
+Trained methods get the same number of optimiser steps (``--steps``; ``--budget`` minutes instead
+where wall time is what matters). Prints a Markdown table in the layout of the paper's Table 3 and
+writes JSON.
 """
 from __future__ import annotations
 
@@ -35,7 +38,6 @@ import torch
 from ..angles import angle_error_summary, shift_to_angle
 from ..checkpoint import to_tensor
 from ..data.poseset import PairSampler, load_poseset
-from ..evaluate import evaluate_checkpoint
 from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
 
@@ -72,8 +74,27 @@ def run_classical(fn, ps, o, p, s):
     return est, per_pair_ms(fn, ps, o, p, s)
 
 
-def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2000, seed: int = 0,
-                  methods=METHODS, workdir: str = "runs/bench", progress: bool = True, log=print) -> dict:
+def latent_eq7(est, ps, o, p, s, batch: int = 256) -> np.ndarray:
+    """Eq. 7 as written (integer argmax of the plain cosine over the R shifts) on the given pairs,
+    each image through the Estimator as the node feeds it."""
+    from ..angles import wrap_pi
+    from ..model import circular_similarity
+
+    out = []
+    for i in range(0, len(o), batch):
+        sl = slice(i, i + batch)
+        zr = torch.from_numpy(est.encode(list(ps.images[o[sl], p[sl]])))
+        zc = torch.from_numpy(est.encode(list(ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses])))
+        out.append(wrap_pi(shift_to_angle(circular_similarity(zr, zc, centre=False).numpy().argmax(1), est.R)))
+    return np.concatenate(out)
+
+
+def bench_dataset(data: str, budget_min: float | None = None, size: int = 64, n_pairs: int = 2000, seed: int = 0,
+                  methods=METHODS, workdir: str = "runs/bench", progress: bool = True, log=print,
+                  steps: int | None = 2000) -> dict:
+    """Every method on the same ``n_pairs`` test pairs. Trained methods get ``steps`` optimiser steps
+    (batch 64: pairs seen = 64 x steps), which reproduce on any machine; ``budget_min`` (minutes of
+    wall time) replaces that budget when given."""
     ps_full = load_poseset(data)
     label = ps_full.meta.get("camera") or ps_full.name
     ps = ps_full.resized(size)
@@ -90,22 +111,24 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
                      "ours-fast": {"preset": "fast", "width": 32, "hidden": 256}}[m]
             model.update(R=ps.n_poses, image_size=size)
             cfg = TrainConfig(data=str(data), model=model, loss={"lambda_shift": 0.0 if m == "paper" else 1.0},
-                              every_rot=1, steps=10**7, max_minutes=budget_min, lr=1e-3 if m == "paper" else 2e-3,
+                              every_rot=1, steps=10**7 if budget_min else int(steps), max_minutes=budget_min,
+                              lr=1e-3 if m == "paper" else 2e-3,
                               lr_schedule="cosine", augment={"jitter": 0.15},
                               eval_every=10**9, ckpt_every=10**9, out=str(wd / f"{m}.pt"), seed=seed, label=label)
             t0 = time.perf_counter()
             ck = train(cfg, progress=progress, log=lambda *a: None)
             t_train = time.perf_counter() - t0
-            row = evaluate_checkpoint(ck, ps_full, "test", every_rot=max(1, ps.n_poses // 60), n_forward=0)
             from ..checkpoint import Estimator
             est = Estimator(ck)
+            row = angle_error_summary(alpha, latent_eq7(est, ps, o, p, s))  # the same pairs as every method
             t_inf = per_pair_ms(lambda a, b: est.estimate([a], [b]), ps, o, p, s)
             results[m] = {"E_2pi": row["E_2pi"], "E_pi": row["E_pi"], "median_deg": row["median_deg"],
                           "flip_rate": row["flip_rate"],
                           "parameters": int(sum(v.numel() for v in est.model.parameters())),
                           "train_s": t_train, "infer_ms_per_pair": t_inf}
         elif m == "siamese":
-            net, info = train_siamese(ps, train_idx, budget_min, seed=seed)
+            net, info = train_siamese(ps, train_idx, budget_min or float("inf"), seed=seed,
+                                      max_steps=None if budget_min else int(steps))
             est = []
             for i in range(0, len(o), 256):
                 sl = slice(i, i + 256)
@@ -126,7 +149,10 @@ def bench_dataset(data: str, budget_min: float, size: int = 64, n_pairs: int = 2
                           "parameters": 0, "train_s": 0.0, "infer_ms_per_pair": t_inf}
             if m == "moments":
                 results[m]["E_2pi"] = None  # pi-periodic: E_2pi is meaningless
-    return {"label": label, "data": str(data), "test_objects": [ps.objects[i] for i in test_idx], "results": results}
+    for r in results.values():
+        r["pairs"] = int(len(alpha))  # every method, the same pairs
+    return {"label": label, "data": str(data), "test_objects": [ps.objects[i] for i in test_idx], "results": results,
+            "budget": {"steps": None if budget_min else int(steps), "minutes": budget_min}}
 
 
 def table(runs: list[dict]) -> str:
@@ -154,7 +180,7 @@ def main_accuracy(a) -> None:
         else:
             datas.append(d)
     methods = a.methods.split(",") if a.methods else METHODS
-    runs = [bench_dataset(d, a.budget, a.size, a.pairs, a.seed, methods, a.workdir) for d in datas]
+    runs = [bench_dataset(d, a.budget, a.size, a.pairs, a.seed, methods, a.workdir, steps=a.steps) for d in datas]
     print(table(runs))
     if a.json:
         from ..atomic import atomic_file

@@ -703,6 +703,8 @@ def main(args=None):
         initialised = True
         node = CirclatNode()
     except (KeyboardInterrupt, ExternalShutdownException):
+        if rclpy.ok():
+            rclpy.shutdown()  # leave the DDS graph now, not when the participant's lease expires
         return 0
     except Exception as e:  # a start-up mistake is one line naming it, never a traceback
         if initialised and not rclpy.ok():

@@ -50,14 +50,19 @@ def test_shipped_node_params_and_readme_follow_the_parameter_table():
 
 
 def _graph_names_while(cmd, timeout=15.0):
-    """Run cmd; meanwhile a probe node watches the ROS graph. -> (completed process, seconds, names seen)."""
+    """Run cmd; meanwhile a probe node watches the ROS graph. -> (completed process, seconds, names seen).
+
+    Probe and command share a DDS domain of their own, so a node another test left in the shared
+    domain (a participant is forgotten only when its lease expires) cannot be mistaken for one."""
+    import os
     import threading
     import time
 
     import rclpy
 
+    domain = (int(os.environ.get("ROS_DOMAIN_ID", "100")) + 77) % 230
     ctx = rclpy.Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, domain_id=domain)
     probe = rclpy.create_node("help_probe", context=ctx)
     seen, done = set(), threading.Event()
 
@@ -70,7 +75,8 @@ def _graph_names_while(cmd, timeout=15.0):
     t.start()
     t0 = time.monotonic()
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                              env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     finally:
         dt = time.monotonic() - t0
         time.sleep(0.5)  # a participant that had started would still be announced

@@ -49,6 +49,7 @@ setup(
         "PyYAML",
         "matplotlib",
         "rosbags>=0.11",
+        "mcap>=1.1",  # writes the bags' MCAP files with CRCs and rosbag2's metadata (bag/mcap_check.py)
     ],
     extras_require={
         "synth": ["pybullet"],

@@ -395,3 +395,17 @@ def test_qos_profile_overrides_file_is_validated_and_applied(tmp_path):
         bad.write_text(body)
         with pytest.raises(CirclatError, match=named):
             load_qos_overrides(bad)
+
+
+def test_mcap_inside_says_jazzy_and_carries_topic_type_hashes(bag):
+    from mcap.reader import make_reader
+
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        r = make_reader(f)
+        meta = {m.name: m.metadata for m in r.iter_metadata()}
+        channels = r.get_summary().channels.values()
+        assert yaml.safe_load(meta["rosbag2"]["serialized_metadata"])["ros_distro"] == "jazzy"
+        hashes = {c.topic: c.metadata["topic_type_hash"] for c in channels}
+        assert all("offered_qos_profiles" in c.metadata for c in channels)
+    assert hashes[T.REFERENCE] == "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47"
+    assert all(h.startswith("RIHS01_") for h in hashes.values())

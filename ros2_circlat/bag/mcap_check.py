@@ -12,14 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""MCAP integrity: write the CRCs, verify them, and recover the complete chunks of a damaged file.
+"""MCAP integrity: verify the CRCs, recover the complete chunks of a damaged file, and rewrite a
+rosbags-written file as Jazzy's rosbag2 writes it.
 
 rosbags' MCAP writer leaves every CRC at 0 ("not available"), so a bit flip inside a compressed
-chunk can pass as data. :func:`fill_crcs` computes them after writing (the chunk CRC of each
-uncompressed chunk, the data-section CRC in DataEnd, the summary CRC in the Footer), following the
-MCAP specification (https://mcap.dev/spec); :func:`check_mcap` verifies each and names the bad
-chunk; :func:`recover_messages` walks a truncated or damaged file record by record and yields the
-messages of every complete, intact chunk (what ``mcap recover`` does).
+chunk could pass as data, and it records ``ros_distro: rosbags`` and no ``topic_type_hash``.
+:func:`rewrite_as_rosbag2` rewrites the file with the ``mcap`` library (chunk, data-section and
+summary CRCs, the rosbag2 metadata and channel metadata Jazzy writes); :func:`check_mcap` verifies
+every CRC by the MCAP specification (https://mcap.dev/spec) and names the bad chunk;
+:func:`recover_messages` walks a truncated or damaged file record by record and yields the messages
+of every complete, intact chunk (what ``mcap recover`` does).
 """
 from __future__ import annotations
 
@@ -99,25 +101,6 @@ def _open(path) -> bytearray:
     if buf[:len(MAGIC)] != MAGIC:
         raise CirclatError(f"{path} is not an MCAP file (no MCAP magic; {len(buf)} bytes).")
     return buf
-
-
-def fill_crcs(path) -> int:
-    """Write the chunk, data-section and summary CRCs of an MCAP file in place; returns chunks done."""
-    buf = _open(path)
-    done = 0
-    for op, off, b0, n in _records(buf):
-        if op == OP_CHUNK:
-            ch = _chunk(buf, done, off, b0)
-            struct.pack_into("<I", buf, ch.crc_offset, crc32(ch.records(buf)))
-            done += 1
-        elif op == OP_DATA_END:
-            struct.pack_into("<I", buf, b0, crc32(buf[:off]))
-        elif op == OP_FOOTER:
-            summary_start, _ = struct.unpack_from("<QQ", buf, b0)
-            if summary_start:
-                struct.pack_into("<I", buf, b0 + 16, crc32(buf[summary_start:b0 + 16]))
-    Path(path).write_bytes(buf)
-    return done
 
 
 @dataclass
@@ -220,3 +203,57 @@ def recover_messages(path, report: list | None = None) -> Iterator[tuple[Channel
             yield from walk(buf, [(op, off, b0, n)])
         elif op == OP_DATA_END:
             break
+
+
+def rewrite_as_rosbag2(path, ros_distro: str = "jazzy", type_hashes: dict[str, str] | None = None) -> int:
+    """Rewrite an MCAP file as Jazzy's rosbag2 writes it, with the ``mcap`` library: the embedded
+    ``rosbag2`` metadata says ``ros_distro``, every channel carries ``topic_type_hash`` (RIHS01, from
+    ``type_hashes`` {msgtype: hash}) beside its offered QoS, and the file has its chunk, data and
+    summary CRCs. Same schemas, channels, messages (log and publish times), chunk compression.
+    Written beside the file and renamed over it; returns the number of messages."""
+    import os
+    import tempfile
+
+    import yaml
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    path = Path(path)
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        chunks = summary.chunk_indexes if summary else []
+        compression = CompressionType.ZSTD if chunks and chunks[0].compression == "zstd" else \
+            CompressionType.LZ4 if chunks and chunks[0].compression == "lz4" else CompressionType.NONE
+        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp", dir=path.parent)
+        n = 0
+        try:
+            with os.fdopen(fd, "wb") as out:
+                w = Writer(out, compression=compression, enable_crcs=True, enable_data_crcs=True)
+                w.start(profile="ros2", library="ros2_circlat (mcap-python)")
+                schema_ids, channel_ids = {}, {}
+                for schema, channel, message in reader.iter_messages(log_time_order=False):
+                    if schema.id not in schema_ids:
+                        schema_ids[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+                    if channel.id not in channel_ids:
+                        meta = dict(channel.metadata)
+                        meta["topic_type_hash"] = (type_hashes or {}).get(schema.name, meta.get("topic_type_hash", ""))
+                        channel_ids[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
+                                                                     schema_ids[schema.id], meta)
+                    w.add_message(channel_ids[channel.id], log_time=message.log_time, data=message.data,
+                                  publish_time=message.publish_time, sequence=message.sequence)
+                    n += 1
+                for name, data in metadata:
+                    if name == "rosbag2" and "serialized_metadata" in data:
+                        info = yaml.safe_load(data["serialized_metadata"]) or {}
+                        info["ros_distro"] = ros_distro
+                        data = {**data, "serialized_metadata": yaml.safe_dump(info, sort_keys=False)}
+                    w.add_metadata(name, data)
+                w.finish()
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    return n

@@ -132,13 +132,16 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
 
 def finish_bag(written: Path, final_tmp: Path) -> None:
     """CRCs into every MCAP file of a just-written bag, then its files up into the atomic folder."""
-    from .mcap_check import fill_crcs
+    from .mcap_check import rewrite_as_rosbag2
 
-    for f in sorted(written.glob("*.mcap")):
-        fill_crcs(f)
     meta_path = written / "metadata.yaml"  # rosbags records ros_distro "rosbags"; rosbag2 records the distro
     meta = yaml.safe_load(meta_path.read_text())
-    meta["rosbag2_bagfile_information"]["ros_distro"] = "jazzy"
+    info = meta["rosbag2_bagfile_information"]
+    info["ros_distro"] = "jazzy"
+    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"].get("type_description_hash", "")
+              for t in info.get("topics_with_message_count", [])}
+    for f in sorted(written.glob("*.mcap")):  # CRCs, ros_distro and topic_type_hash inside the file too
+        rewrite_as_rosbag2(f, "jazzy", hashes)
     meta_path.write_text(yaml.safe_dump(meta, sort_keys=False))
     for f in written.iterdir():
         os.replace(f, final_tmp / f.name)

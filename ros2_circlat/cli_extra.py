@@ -326,7 +326,7 @@ REGISTER.append(register_library)
 def _demo(a):
     from .demo import main_demo
 
-    main_demo(a)
+    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout)
 
 
 def register_demo(sub):
@@ -346,7 +346,8 @@ REGISTER.append(register_demo)
 def _bench_accuracy(a):
     from .bench.accuracy import main_accuracy
 
-    main_accuracy(a)
+    main_accuracy(a.data, a.camera, a.methods.split(",") if a.methods else None, a.budget, a.steps, a.size, a.pairs,
+                  a.seed, a.workdir, a.json)
 
 
 def _bench_soak(a):
@@ -365,7 +366,8 @@ def _bench_soak(a):
 def _bench_speed(a):
     from .bench.speed import main_speed
 
-    main_speed(a)
+    main_speed(a.checkpoint, a.repeats, tuple(int(r) for r in a.rates.split(",")), a.duration, a.threads, a.no_node,
+               a.json, a.node_param)
 
 
 def _bench_robustness(a):

@@ -183,7 +183,8 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     return summ
 
 
-def main_demo(a) -> None:
-    summ = run_demo(a.model, a.bag, a.rate, a.plots, a.timeout)
+def main_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,
+              timeout: float = 120.0) -> None:
+    summ = run_demo(model, bag, rate, plots, timeout)
     if summ["pairs_answered"] < summ["pairs_sent"]:
         print(f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer (dropped or late).")

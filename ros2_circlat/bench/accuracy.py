@@ -171,19 +171,21 @@ def table(runs: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main_accuracy(a) -> None:
+def main_accuracy(data: list[str], camera: str | None = None, methods: list[str] | None = None,
+                  budget: float | None = None, steps: int = 2000, size: int = 64, pairs: int = 2000, seed: int = 0,
+                  workdir: str = "runs/bench", json_path: str | None = None) -> None:
     datas = []
-    for d in a.data:
+    for d in data:
         p = Path(d)
-        if a.camera and not (p / "manifest.yaml").is_file():
-            datas += [str(p / c) for c in a.camera.split(",")]
+        if camera and not (p / "manifest.yaml").is_file():
+            datas += [str(p / c) for c in camera.split(",")]
         else:
             datas.append(d)
-    methods = a.methods.split(",") if a.methods else METHODS
-    runs = [bench_dataset(d, a.budget, a.size, a.pairs, a.seed, methods, a.workdir, steps=a.steps) for d in datas]
+    runs = [bench_dataset(d, budget, size, pairs, seed, methods or METHODS, workdir, steps=steps) for d in datas]
     print(table(runs))
-    if a.json:
+    if json_path:
         from ..atomic import atomic_file
-        with atomic_file(a.json, "w") as f:
-            json.dump({"budget_min": a.budget, "torch_threads": torch.get_num_threads(), "runs": runs}, f, indent=2)
-        print(f"wrote {a.json}")
+        with atomic_file(json_path, "w") as f:
+            json.dump({"budget_min": budget, "steps": None if budget else steps,
+                       "torch_threads": torch.get_num_threads(), "runs": runs}, f, indent=2)
+        print(f"wrote {json_path}")

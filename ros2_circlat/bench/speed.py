@@ -257,24 +257,26 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
     return rows
 
 
-def main_speed(a) -> None:
+def main_speed(checkpoint: str | None = None, repeats: int = 50, rates: tuple[int, ...] = (10, 30, 60),
+               duration: float = 5.0, threads: int | None = None, no_node: bool = False, json_path: str | None = None,
+               node_params: list[str] | None = None) -> None:
     from ..resources import default_model_path
 
-    ck = a.checkpoint or default_model_path()
-    if a.threads:
-        torch.set_num_threads(a.threads)
+    ck = checkpoint or default_model_path()
+    if threads:
+        torch.set_num_threads(threads)
     print(f"CPU: {cpu_name()} ({__import__('os').cpu_count()} logical cores), torch {torch.__version__}, "
           f"threads {torch.get_num_threads()}\ncheckpoint: {ck}\n")
-    rows = encoder_rows(ck, a.repeats) + inverse_rows(a.repeats)
-    if not a.no_node:
-        rows += node_rows(ck, tuple(int(r) for r in a.rates.split(",")), a.duration, a.node_param)
+    rows = encoder_rows(ck, repeats) + inverse_rows(repeats)
+    if not no_node:
+        rows += node_rows(ck, rates, duration, node_params)
     print("| measurement | median ms | p95 ms | extra |")
     print("|---|---|---|---|")
     for r in rows:
         extra = ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()
                           if k not in ("what", "median_ms", "p95_ms"))
         print(f"| {r['what']} | {r['median_ms']:.3f} | {r['p95_ms']:.3f} | {extra} |")
-    if a.json:
+    if json_path:
         from ..atomic import atomic_file
-        with atomic_file(a.json, "w") as f:
+        with atomic_file(json_path, "w") as f:
             json.dump({"cpu": cpu_name(), "threads": torch.get_num_threads(), "rows": rows}, f, indent=2)

@@ -401,7 +401,7 @@ def register_bench(sub):
     a.add_argument("--budget", type=positive_float, help="training minutes per trained method instead of --steps")
     a.add_argument("--size", type=int, default=64, help="model input size")
     a.add_argument("--pairs", type=int, default=2000, help="test pairs per dataset")
-    a.add_argument("--methods", help="comma list of paper,ours,ours-fast,siamese,polar-corr,moments")
+    a.add_argument("--methods", help="comma list of paper,ours,ours-untrained,ours-fast,siamese,polar-corr,moments")
     a.add_argument("--workdir", default="runs/bench")
     a.add_argument("--seed", type=int, default=0)
     a.add_argument("--json", metavar="FILE")

@@ -76,13 +76,13 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
                "--pairs", "40", "--workdir", str(tmp_path / "w"), "--json", str(tmp_path / "a.json")])
     assert rc == 0
     out = capsys.readouterr().out
-    for name in ("paper architecture + BatchNorm", "polar encoder", "BatchNorm conv", "Siamese", "Polar phase",
-                 "moments"):
+    for name in ("paper architecture + BatchNorm", "polar encoder", "untrained control", "BatchNorm conv", "Siamese",
+                 "Polar phase", "moments"):
         assert name in out
     import json
 
     res = json.loads((tmp_path / "a.json").read_text())["runs"][0]["results"]
-    assert set(res) == {"paper", "ours", "ours-fast", "siamese", "polar-corr", "moments"}
+    assert set(res) == {"paper", "ours", "ours-untrained", "ours-fast", "siamese", "polar-corr", "moments"}
     assert all(0 <= v["E_pi"] <= 1 for v in res.values())
     assert {v["pairs"] for v in res.values()} == {40}  # one pair set for every method
     assert json.loads((tmp_path / "a.json").read_text())["runs"][0]["budget"] == {"steps": 20, "minutes": None}

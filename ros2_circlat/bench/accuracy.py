@@ -16,7 +16,8 @@
 
 1. the paper's architecture + BatchNorm (eq. 6 only, ``paper`` encoder preset; without BatchNorm it
    collapsed under Adam 1e-3 here, see configs/*_paper.yaml)
-2. our default model (polar encoder + latent shift-consistency term)
+2. our default model (polar encoder + latent shift-consistency term), and the same architecture
+   untrained (the polar grid makes an in-plane turn a shift by construction)
 3. siamese CNN regressor (section 4.1), from scratch, comparable parameter count
 4. polar phase correlation (no training)
 5. principal-axis angle from image moments (pi-periodic: E_pi only)
@@ -41,9 +42,10 @@ from ..data.poseset import PairSampler, load_poseset
 from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
 
-METHODS = ("paper", "ours", "ours-fast", "siamese", "polar-corr", "moments")
+METHODS = ("paper", "ours", "ours-untrained", "ours-fast", "siamese", "polar-corr", "moments")
 LABELS = {"paper": "Circular latent, paper architecture + BatchNorm (eq. 6)",
           "ours": "Circular latent, ours (polar encoder + shift consistency)",
+          "ours-untrained": "Circular latent, ours (polar encoder), untrained control (random weights, seed 0)",
           "ours-fast": "Circular latent, ours (BatchNorm conv encoder + shift consistency)",
           "siamese": "Siamese CNN regressor (sec. 4.1, from scratch)",
           "polar-corr": "Polar phase correlation (no training)",
@@ -126,6 +128,19 @@ def bench_dataset(data: str, budget_min: float | None = None, size: int = 64, n_
                           "flip_rate": row["flip_rate"],
                           "parameters": int(sum(v.numel() for v in est.model.parameters())),
                           "train_s": t_train, "infer_ms_per_pair": t_inf}
+        elif m == "ours-untrained":  # the polar preset is equivariant by construction: what does training add?
+            from ..checkpoint import Estimator
+            from ..model import ForwardNetwork, ModelConfig
+
+            torch.manual_seed(0)
+            net = ForwardNetwork(ModelConfig(preset="polar", width=16, hidden=256, R=ps.n_poses, image_size=size,
+                                             channels=ps.channels)).eval()
+            est = Estimator(None, model=net)
+            row = angle_error_summary(alpha, latent_eq7(est, ps, o, p, s))
+            results[m] = {"E_2pi": row["E_2pi"], "E_pi": row["E_pi"], "median_deg": row["median_deg"],
+                          "flip_rate": row["flip_rate"], "parameters": int(sum(v.numel() for v in net.parameters())),
+                          "train_s": 0.0, "infer_ms_per_pair": per_pair_ms(lambda a, b: est.estimate([a], [b]),
+                                                                           ps, o, p, s)}
         elif m == "siamese":
             net, info = train_siamese(ps, train_idx, budget_min or float("inf"), seed=seed,
                                       max_steps=None if budget_min else int(steps))

@@ -51,10 +51,10 @@ def axis_quaternion(axis: str, angle: float) -> tuple[float, float, float, float
     return {"x": (s, 0.0, 0.0, c), "y": (0.0, s, 0.0, c), "z": (0.0, 0.0, s, c)}[axis]
 
 
-def quaternion_angle_about(axis: str, x: float, y: float, z: float, w: float) -> float:
-    """The angle of a rotation about ``axis`` from its quaternion (inverse of :func:`axis_quaternion`)."""
-    comp = {"x": x, "y": y, "z": z}[axis]
-    return float(wrap_pi(2 * math.atan2(comp, w)))
+def quaternion_yaw(q) -> float:
+    """The angle about z of a quaternion with fields x, y, z, w (any rotation: its yaw; for a rotation
+    about z alone, the inverse of ``axis_quaternion("z", .)``)."""
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
 def shift_to_angle(r, R: int):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import io
 import os
+import time
 from pathlib import Path
 
 import cv2
@@ -144,8 +145,6 @@ class Estimator:
     def encode(self, images, timings: dict | None = None) -> np.ndarray:
         """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R).
         ``timings`` (optional) receives preprocess_ms and encode_ms."""
-        import time
-
         t0 = time.perf_counter()
         images = [np.asarray(im) for im in images]
         x = to_tensor(np.stack([fit_image(im, self.cfg) for im in images])).to(self.device)

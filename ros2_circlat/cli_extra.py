@@ -26,21 +26,32 @@ from .errors import CirclatError
 
 
 # --------------------------------------------------------------------------- argument types
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0 (nan, inf and negatives are refused at parsing)."""
+def _finite(text: str) -> float:
     import math
 
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0):
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (nan, inf and negatives are refused at parsing)."""
+    v = _finite(text)
+    if v <= 0:
         raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
     return v
 
 
 def nonnegative_float(text: str) -> float:
-    return 0.0 if text.strip() in ("0", "0.0") else positive_float(text)
+    """argparse type: a finite number >= 0."""
+    v = _finite(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number >= 0")
+    return v
 
 
 def positive_int(text: str) -> int:
@@ -55,7 +66,7 @@ def positive_int(text: str) -> int:
 
 def fraction(text: str) -> float:
     """argparse type: a finite number in [0, 0.5)."""
-    v = nonnegative_float(text) if text.strip() not in ("0", "0.0") else 0.0
+    v = nonnegative_float(text)
     if v >= 0.5:
         raise argparse.ArgumentTypeError(f"{text} must be in [0, 0.5)")
     return v

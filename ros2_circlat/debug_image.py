@@ -25,6 +25,8 @@ import math
 import cv2
 import numpy as np
 
+from .angles import fold_half_pi
+
 PANEL = 192  # pixels per crop in the debug image
 
 
@@ -60,7 +62,7 @@ def annotate(reference: np.ndarray | None, current: np.ndarray, yaw_image: float
     _arrow(cur, yaw_image, (255, 60, 60), PANEL * 0.4)  # ... and where it turned to
     _arrow(cur, grasp_image, (60, 255, 60), PANEL * 0.45, tip=False)  # the grasp line (pi-periodic)
     text = np.zeros((44, 2 * PANEL, 3), np.uint8)
-    grasp_published = (yaw_published + math.pi / 2) % math.pi - math.pi / 2
+    grasp_published = float(fold_half_pi(yaw_published))
     line1 = f"published yaw {math.degrees(yaw_published):+.1f}, grasp {math.degrees(grasp_published):+.1f} deg"
     line2 = f"confidence {confidence:.3f}{'  AMBIGUOUS (180)' if ambiguous else ''}"
     cv2.putText(text, line1, (6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)

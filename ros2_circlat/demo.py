@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .angles import angle_error_summary, quaternion_angle_about, rep103_to_image, wrap_pi
+from .angles import angle_error_summary, fold_half_pi, quaternion_yaw, rep103_to_image, wrap_pi
 from .errors import CirclatError
 
 
@@ -81,7 +81,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
             with lock:
                 # the node publishes REP 103 (about +z of the optical frame); the bag's Triple.yaw and
                 # this table use the image convention (counter-clockwise on the display)
-                out.setdefault(st, {})["yaw"] = float(rep103_to_image(quaternion_angle_about("z", q.x, q.y, q.z, q.w)))
+                out.setdefault(st, {})["yaw"] = float(rep103_to_image(quaternion_yaw(q)))
                 out[st]["t_rx"] = time.monotonic()
 
         def on_conf(m):
@@ -118,7 +118,7 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
                 if t is None:
                     continue
                 err = abs(math.degrees(wrap_pi(v["yaw"] - t.yaw)))
-                grasp = math.degrees((v["yaw"] + math.pi / 2) % math.pi - math.pi / 2)
+                grasp = math.degrees(float(fold_half_pi(v["yaw"])))
                 bar.write(f"{len(printed):>6} {t.record.get('object', '?'):<10} {math.degrees(t.yaw):>7.1f} "
                           f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['confidence']:>6.3f} {err:>6.1f}"
                           + ("  (180-degree ambiguous)" if v.get("ambiguous") else ""))

@@ -243,9 +243,8 @@ class CirclatNode(LifecycleNode):
     def _deactivate(self) -> None:
         """Subscriptions, timer and service go first (nothing new arrives), then the worker, then the
         publishers (the worker may be publishing its last estimate)."""
-        for ent, destroy in ((getattr(self, "subs", []), self.destroy_subscription),):
-            for e in ent:
-                destroy(e)
+        for sub in getattr(self, "subs", []):
+            self.destroy_subscription(sub)
         self.subs = []
         for name, destroy in (("diag_timer", self.destroy_timer), ("srv", self.destroy_service)):
             if getattr(self, name, None) is not None:

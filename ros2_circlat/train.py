@@ -168,7 +168,7 @@ def _perturb_defaults() -> dict:
 
 # the nested sections of TrainConfig and their known keys with typed defaults
 SECTIONS = {
-    "model": lambda: {k: v for k, v in _dataclass_defaults(ModelConfig).items()},
+    "model": lambda: _dataclass_defaults(ModelConfig),
     "loss": lambda: _dataclass_defaults(LossWeights),
     "procedural": _procedural_defaults,
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},

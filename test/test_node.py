@@ -387,6 +387,10 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
                                                                                          f"/{ns}/current/image_raw"))
                 for ns in ("left", "right")}
         left.wait_matched([p for pair in pubs.values() for p in pair])
+        # and the other way: both nodes' outputs discovered by the listener, so no answer is lost
+        assert left.wait_for(lambda: all(left.peer.count_publishers(f"/{ns}/yaw") > 0 for ns in ("left", "right")),
+                             timeout=20)
+        time.sleep(0.3)
         ims = procedural_set.images[0]
         for k, ns in enumerate(("left", "left", "right")):
             ref, cur = pubs[ns]

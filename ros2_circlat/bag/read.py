@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -30,7 +29,7 @@ from typing import Iterator
 import numpy as np
 import yaml
 
-from ..angles import rep103_to_image
+from ..angles import quaternion_yaw, rep103_to_image
 from ..errors import CirclatError
 from ..imgcodec import decode_image
 from . import topics as T
@@ -117,11 +116,6 @@ class Triple:
     current: np.ndarray
     yaw: float | None  # true relative yaw, radians, image convention (see angles.image_to_rep103)
     record: dict  # object, camera, poses (from custom_data) where known
-
-
-def quaternion_yaw(q) -> float:
-    """The angle about z of a QuaternionStamped truth (any z rotation, also a non-unit-w one)."""
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
 def truth_is_rep103(path) -> bool:

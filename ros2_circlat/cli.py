@@ -20,6 +20,7 @@ Every subcommand is an importable function; errors the user can fix print one li
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .errors import CirclatError
@@ -43,7 +44,8 @@ def _train(a):
     if a.out:
         cfg.out = a.out
     path = train(cfg, resume=a.resume, progress=not a.quiet)
-    print(f"wrote {path}")
+    if os.environ.get("RANK", "0") == "0":  # under torchrun only rank 0 writes the checkpoint
+        print(f"wrote {path}")
 
 
 def _evaluate(a):

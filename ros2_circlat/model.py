@@ -391,6 +391,28 @@ class LossWeights:
     lambda_geom: float = 0.1  # centred preset: mask centre error (px) + 10 |log radius ratio|, inside lambda_mask
 
 
+def mask_loss(model: ForwardNetwork, x01: torch.Tensor, masks: torch.Tensor, w: LossWeights) -> dict[str, torch.Tensor]:
+    """The centred preset's mask head alone (training stage ``train_only: mask``): binary
+    cross-entropy + soft Dice against the true masks (b, 1, h, w), plus ``lambda_geom`` times the
+    centre error (px of the model input) and 10 |log radius ratio| of :func:`mask_moments`: the
+    centre and radius are what place the polar grid. The polar stack and the decoder are not run."""
+    enc = model.encoder
+    if not isinstance(enc, CentredPolarEncoder):
+        raise TypeError("mask_loss needs the centred preset (it has no mask head otherwise).")
+    logits = enc.mask(model.normalise(x01))
+    p = torch.sigmoid(logits)
+    tgt = F.adaptive_avg_pool2d(masks, logits.shape[-2:])
+    bce = F.binary_cross_entropy_with_logits(logits, tgt)
+    dice = 1 - ((2 * (p * tgt).sum((1, 2, 3)) + 1) / (p.sum((1, 2, 3)) + tgt.sum((1, 2, 3)) + 1)).mean()
+    c_pred, r_pred = mask_moments(p)
+    c_true, r_true = mask_moments(tgt)
+    centre_px = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean()
+    radius = (torch.log(r_pred) - torch.log(r_true)).abs().mean()
+    total = w.lambda_mask * (bce + dice + w.lambda_geom * (centre_px + 10 * radius))
+    return {"loss": total, "mask_bce": bce.detach(), "dice": dice.detach(), "centre_px": centre_px.detach(),
+            "log_radius": radius.detach()}
+
+
 def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor, r: torch.Tensor,
                  w: LossWeights, targets: tuple | None = None, masks: tuple | None = None,
                  teacher_weight: float = 0.0) -> dict[str, torch.Tensor]:

@@ -35,7 +35,7 @@ from .checkpoint import read_checkpoint, save_checkpoint, to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .data.procedural import make_procedural
 from .errors import CirclatError
-from .model import ForwardNetwork, LossWeights, ModelConfig, forward_loss, parameter_count
+from .model import ForwardNetwork, LossWeights, ModelConfig, forward_loss, mask_loss, parameter_count
 
 
 @dataclass
@@ -67,8 +67,14 @@ class TrainConfig:
     # randomised pairs: extra in-plane sources from real COIL images, e.g. {src: DIR, objects: "1-10",
     # share: 0.5} (share of each batch); the other COIL objects stay unseen for the benchmark
     coil: dict = field(default_factory=dict)
+    # the training texture bank: how many procedural and structured textures join the photographs
+    textures: dict = field(default_factory=lambda: {"procedural": 32, "structured": 0})
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
-    device: str = "cpu"
+    # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
+    # from init_from (whose model config may differ in mask_width only: the head then starts afresh)
+    train_only: str = ""
+    device: str = "cpu"  # "cuda" under torchrun: one GPU per local rank
+    precision: str = "fp32"  # "bf16": mixed precision (autocast) on CUDA; CPUs train in fp32
     threads: int | None = None
     seed: int = 0
     out: str = "runs/model.pt"
@@ -174,6 +180,7 @@ SECTIONS = {
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},
     "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
     "coil": lambda: {"src": "", "objects": "", "share": 0.5},
+    "textures": lambda: {"procedural": 32, "structured": 0},
     "perturb": _perturb_defaults,
 }
 
@@ -194,6 +201,26 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
         raise CirclatError(f"model R={mc.R} but the pose set {ps.name!r} has {ps.n_poses} poses; training pairs "
                            f"need one latent shift per pose step, so set model.R to {ps.n_poses}.")
     return mc
+
+
+def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=print) -> None:
+    """Start from a checkpoint's weights (a later training stage). Its model config must equal this
+    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
+    head keeps its fresh initialisation."""
+    init = read_checkpoint(path)
+    theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
+    fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
+    if fresh_head:
+        theirs["mask_width"] = ours["mask_width"]
+    if theirs != ours:
+        differ = sorted(k for k in ours if theirs.get(k) != ours[k])
+        raise CirclatError(f"init_from {path}: its model config differs from this one's in {', '.join(differ)}.")
+    state = {k: v.float() if v.is_floating_point() else v for k, v in init["state_dict"].items()
+             if not (fresh_head and k.startswith("encoder.mask."))}
+    missing, _ = model.load_state_dict(state, strict=not fresh_head)
+    if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
+        raise CirclatError(f"init_from {path}: weights missing outside the mask head: {missing[:3]}.")
+    log(f"initialised from {path} (step {init['step']})" + ("; a fresh mask head" if fresh_head else ""))
 
 
 def augment_pair(x: torch.Tensor, y: torch.Tensor, aug: dict, gen: torch.Generator):
@@ -238,9 +265,10 @@ def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
     return 1 if np.sum(votes) >= 0 else -1
 
 
-def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print):
-    """RandomisedPairs over the training objects, and a fixed validation batch (robot level,
-    training textures) over the validation objects."""
+def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print,
+                     stream: int = 0):
+    """RandomisedPairs over the training objects (drawn from ``seed + stream``: one stream per rank),
+    and a fixed validation batch (robot level, training textures) over the validation objects."""
     from .data.perturb import ROBOT, TRAIN, Perturbation, RandomisedPairs
     from .data.textures import make_sources, texture_bank
 
@@ -261,9 +289,11 @@ def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, 
         return si.view(len(objs), ps.n_poses, *si.shape[1:]), sm.view(len(objs), ps.n_poses, *sm.shape[1:])
 
     ti, tm = sources(train_idx)
-    bank = texture_bank("train", size=256, seed=seed)
-    train_pairs = RandomisedPairs(ti, tm, mc.R, mc.image_size, pert, bank, seed, int(sign), bool(src["inplane"]),
-                                  cfg.every_rot)
+    tex = {"procedural": 32, "structured": 0, **cfg.textures}
+    bank = texture_bank("train", size=256, seed=seed, n_procedural=int(tex["procedural"]),
+                        n_structured=int(tex["structured"]))
+    train_pairs = RandomisedPairs(ti, tm, mc.R, mc.image_size, pert, bank, seed + stream, int(sign),
+                                  bool(src["inplane"]), cfg.every_rot)
     if cfg.coil:
         from .data.textures import coil_sources, parse_objects
 
@@ -273,7 +303,7 @@ def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, 
                                f"got {sorted(cfg.coil)}.")
         ci, cm = coil_sources(cfg.coil["src"], objects=parse_objects(str(cfg.coil.get("objects", "")) or None))
         ci, cm = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
-        coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1, 1, True, 1)
+        coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1 + stream, 1, True, 1)
         train_pairs = MixedPairs([(train_pairs, 1 - float(cfg.coil.get("share", 0.5))),
                                   (coil_pairs, float(cfg.coil.get("share", 0.5)))])
         log(f"randomised pairs: {len(ci)} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
@@ -309,8 +339,33 @@ def randomised_eval(model: ForwardNetwork, val) -> dict:
     return angle_error_summary(shift_to_angle(r.numpy(), model.cfg.R), res.yaw)
 
 
+class Objective(torch.nn.Module):
+    """One training step's loss as a module (DistributedDataParallel wraps modules): eq. 6 with the
+    shift-consistency term (:func:`forward_loss`), or the mask head alone (:func:`mask_loss`)."""
+
+    def __init__(self, model: ForwardNetwork, weights: LossWeights, mask_only: bool = False):
+        super().__init__()
+        self.model, self.weights, self.mask_only = model, weights, mask_only
+
+    def forward(self, x, y, r, masks=None, clean=None, teacher_weight: float = 0.0) -> dict:
+        if self.mask_only:
+            return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights)
+        if masks is None:
+            return forward_loss(self.model, x, y, r, self.weights)
+        return forward_loss(self.model, x, y, r, self.weights, targets=clean, masks=masks,
+                            teacher_weight=teacher_weight)
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
-    """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history."""
+    """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history.
+
+    Under ``torchrun`` (:mod:`.distributed`) every rank runs this: each samples its own pairs
+    (``batch_size`` per rank), gradients are averaged by DistributedDataParallel, rank 0 logs,
+    validates and writes the checkpoints, and at the end all ranks are checked to hold identical
+    weights."""
+    from contextlib import nullcontext
+
+    from . import distributed
     from .evaluate import quick_inverse_eval
 
     if cfg.threads:
@@ -319,6 +374,21 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if device.startswith("cuda") and not torch.cuda.is_available():
         log("warning: CUDA is not available; training on the CPU.")
         device = "cpu"
+    if cfg.precision not in ("fp32", "bf16"):
+        raise CirclatError(f"precision {cfg.precision!r}: use fp32 or bf16 (mixed precision on CUDA).")
+    ranks = distributed.setup(device)
+    device = ranks.device
+    if not ranks.main:
+        log, progress = (lambda *a, **k: None), False
+    if ranks.distributed:
+        log(f"distributed: {ranks.world} ranks ({'NCCL' if device.startswith('cuda') else 'gloo'}), "
+            f"batch {cfg.batch_size} per rank = {cfg.batch_size * ranks.world} pairs per step")
+    amp = nullcontext()
+    if cfg.precision == "bf16":
+        if device.startswith("cuda"):
+            amp = torch.autocast("cuda", dtype=torch.bfloat16)
+        else:
+            log("warning: precision bf16 is for CUDA; training in fp32 on the CPU.")
     torch.manual_seed(cfg.seed)
     ps = load_data(cfg)
     mc = build_model_config(cfg, ps)
@@ -332,14 +402,16 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
         log(f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
             f"(polar_sign={mc.polar_sign}, detected on training objects)")
+    if cfg.train_only not in ("", "mask"):
+        raise CirclatError(f"train_only {cfg.train_only!r}: use '' (train everything) or 'mask' (the mask head).")
+    if cfg.train_only == "mask" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
+        raise CirclatError("train_only: mask needs model.preset centred, perturb (masks come from the randomised "
+                           "pairs) and init_from (the frozen rest of the model).")
     model = ForwardNetwork(mc).to(device)
     if cfg.init_from and not resume:
-        init = read_checkpoint(cfg.init_from)
-        if ModelConfig.from_dict(init["model_config"]).to_dict() != mc.to_dict():
-            raise CirclatError(f"init_from {cfg.init_from}: its model config differs from this one's.")
-        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in init["state_dict"].items()})
-        log(f"initialised from {cfg.init_from} (step {init['step']})")
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        load_initial(model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log)
+    params = model.encoder.mask.parameters() if cfg.train_only == "mask" else model.parameters()
+    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     out = Path(cfg.out)
     step, history, elapsed0 = 0, [], 0.0
     if resume and out.exists():
@@ -351,25 +423,31 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         history = list(ck["meta"].get("history", []))
         elapsed0 = float(ck["meta"].get("train_seconds", 0.0))
         log(f"resumed {out} at step {step}")
-    sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step)
+    stream = ranks.rank * distributed.SEED_STRIDE  # each rank its own pairs; rank 0 = single-process stream
+    sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step + stream)
     randomised = val_pairs = None
     if cfg.perturb:
-        randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log)
-    gen = torch.Generator().manual_seed(cfg.seed + step)
+        randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream)
+    gen = torch.Generator().manual_seed(cfg.seed + step + stream)
+    objective = Objective(model, weights, mask_only=cfg.train_only == "mask")
+    if ranks.distributed:
+        from torch.nn.parallel import DistributedDataParallel
+
+        objective = DistributedDataParallel(objective, device_ids=[device] if device.startswith("cuda") else None)
     label = cfg.label or (ps.meta.get("camera") or (f"Iter {cfg.fold + 1}" if len(ps.folds) > 1 else ps.name))
     meta = {"dataset": ps.name, "data": str(cfg.data), "fold": cfg.fold, "label": label,
             "camera": ps.meta.get("camera"), "train_objects": [ps.objects[i] for i in train_idx],
             "test_objects": [ps.objects[i] for i in test_idx], "poses": ps.n_poses,
             "val_objects": [ps.objects[i] for i in val_idx],
-            "parameters": parameter_count(model)}
+            "parameters": parameter_count(model), "world_size": ranks.world}
     tcfg = asdict(cfg)
 
     def progress_at(s):
         """Share of the schedule done: steps or wall time, whichever runs out first, so budgeted runs
-        still anneal (the learning rate and the teacher fade both follow it)."""
+        still anneal (the learning rate and the teacher fade both follow it); rank 0's clock rules."""
         frac = s / cfg.steps
         if cfg.max_minutes:
-            frac = max(frac, (elapsed0 + time.perf_counter() - t0) / 60 / cfg.max_minutes)
+            frac = max(frac, from_main[0])
         return frac
 
     def lr_at(s):
@@ -385,8 +463,19 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     bar = tqdm(total=cfg.steps if cfg.steps < 10**6 else None, initial=step, disable=not progress, desc="train",
                dynamic_ncols=True)
     running = {}
-    model.train()
+    from_main = [0.0, 0.0]  # rank 0's (wall-time share of max_minutes, stop now)
+
+    def set_train():
+        model.train()
+        if cfg.train_only == "mask":  # the frozen parts keep their BatchNorm statistics
+            model.requires_grad_(False).eval()
+            model.encoder.mask.requires_grad_(True).train()
+    set_train()
     while step < cfg.steps:
+        if cfg.max_minutes:
+            minutes = (time.perf_counter() - t0) / 60
+            from_main = distributed.from_main([(elapsed0 / 60 + minutes) / cfg.max_minutes,
+                                               float(minutes >= cfg.max_minutes)], ranks)
         for g in opt.param_groups:
             g["lr"] = lr_at(step)
         if randomised is not None:
@@ -395,13 +484,15 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             t0s, t1s = (float(v) for v in cfg.teacher)
             frac = progress_at(step)
             tw = 1.0 if frac < t0s else max(0.0, (t1s - frac) / max(1e-9, t1s - t0s))
-            parts = forward_loss(model, x.to(device), y.to(device), rr.to(device), weights, targets=mv(clean),
-                                 masks=mv(masks), teacher_weight=tw)
+            with amp:
+                parts = objective(x.to(device), y.to(device), rr.to(device), masks=mv(masks), clean=mv(clean),
+                                  teacher_weight=tw)
         else:
             xa, xb, r = sampler.sample(cfg.batch_size)
             x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
             x, y = augment_pair(x, y, cfg.augment, gen)
-            parts = forward_loss(model, x, y, torch.from_numpy(r).to(device), weights)
+            with amp:
+                parts = objective(x, y, torch.from_numpy(r).to(device))
         opt.zero_grad(set_to_none=True)
         parts["loss"].backward()
         opt.step()
@@ -412,21 +503,25 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         bar.update(1)
         bar.set_postfix({k: f"{v:.4f}" for k, v in running.items()})
         done = step >= cfg.steps
-        timed_out = (cfg.max_minutes is not None and (time.perf_counter() - t0) / 60 >= cfg.max_minutes) or \
+        timed_out = (cfg.max_minutes is not None and from_main[1] > 0) or \
             (cfg.stop_after is not None and step >= cfg.stop_after)
-        if step % cfg.eval_every == 0 or done or timed_out:
+        if (step % cfg.eval_every == 0 or done or timed_out) and ranks.main:
             model.eval()
             val = (randomised_eval(model, val_pairs) if val_pairs is not None
                    else quick_inverse_eval(model, ps, val_idx, cfg.every_rot))
-            model.train()
+            set_train()
             history.append({"step": step, "time": round(elapsed0 + time.perf_counter() - t0, 2),
                             **{k: round(v, 6) for k, v in running.items()},
                             "val_E_2pi": round(val["E_2pi"], 6), "val_E_pi": round(val["E_pi"], 6)})
             bar.write(f"step {step}: loss {running['loss']:.4f}  val E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}")
-        if step % cfg.ckpt_every == 0 or done or timed_out:
+        if (step % cfg.ckpt_every == 0 or done or timed_out) and ranks.main:
             checkpoint(step)
         if timed_out:
             bar.write(f"stopping at step {step} (max_minutes {cfg.max_minutes}, stop_after {cfg.stop_after})")
             break
     bar.close()
+    if ranks.distributed:
+        digests = distributed.check_identical(model, ranks)  # the saved weights: rank 0's, buffers synced
+        log(f"distributed: all {ranks.world} ranks hold identical weights (sha256 {digests[0][:16]})")
+        distributed.shutdown(ranks)
     return out

@@ -22,7 +22,7 @@ from conftest import COIL20, needs_coil20
 from ros2_circlat.cli import main
 from ros2_circlat.data.apc import build_apc_proc, mask_path, read_mask, square_crop_box, write_apc_proc
 from ros2_circlat.data.coil import build_coil_proc, detect_naming, scan_coil
-from ros2_circlat.data.poseset import PairSampler, load_poseset, make_folds
+from ros2_circlat.data.poseset import PairSampler, PoseSet, degenerate_objects, load_poseset, make_folds
 from ros2_circlat.data.procedural import make_procedural, random_shape, rotate_about_centre
 from ros2_circlat.errors import CirclatError
 
@@ -160,3 +160,20 @@ def test_coil_proc_on_real_coil20(tmp_path):
     ps = build_coil_proc(COIL20, objects=["obj1", "obj2", "obj3", "obj4"], size=64, progress=False)
     assert ps.meta["naming"] == "index" and ps.images.shape == (4, 72, 64, 64, 1)
     assert ps.images[0, 0].max() > 100
+
+
+def test_degenerate_objects_are_the_empty_and_the_scattered_renders():
+    """Hand-drawn 64 px renders: a solid square (kept), a square with one dark pose (vanishes), a spray
+    of single pixels (scattered dots) and a small disc (kept: 3 % of the frame, one part)."""
+    imgs = np.zeros((4, 3, 64, 64, 3), np.uint8)
+    imgs[0, :, 20:40, 20:40] = 200
+    imgs[1, :, 20:40, 20:40] = 200
+    imgs[1, 1] = 0  # pose 1 of 3: nothing rendered
+    imgs[2, :, 4:60:4, 4:60:4] = 255  # 196 isolated pixels: no part holds more than 1/196 of them
+    cv2.circle(imgs[3, 0], (32, 32), 6, (90, 90, 90), -1)
+    imgs[3, 1:] = imgs[3, 0]
+    ps = PoseSet(imgs, ["solid", "vanishes", "dots", "small"], "hand", [["solid"]])
+    bad = degenerate_objects(ps, every=1)
+    assert sorted(bad) == ["dots", "vanishes"]
+    assert bad["vanishes"].startswith("pose 1: foreground 0 px")
+    assert "largest connected part 1%" in bad["dots"]

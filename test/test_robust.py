@@ -354,3 +354,49 @@ def test_fourier_mellin_survives_flat_and_empty_images():
     flat = np.full((64, 64, 3), 77, np.uint8)  # nothing to correlate: a spurious scale must not break it
     assert math.isfinite(fourier_mellin(flat, flat))
     assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))
+
+
+def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_centred, tmp_path):
+    """``train_only: mask`` from a checkpoint, with a wider mask head: every weight outside the head
+    (BatchNorm statistics included) stays bit-identical, the head is new and learns to find the
+    object, and the estimates under offset and scale stay as good as the first stage's."""
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.train import TrainConfig, train
+
+    out = tmp_path / "mask_stage.pt"
+    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+                      model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 16},
+                      perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2}, sources={"pad": 1.6},
+                      init_from=str(tiny_centred), train_only="mask", batch_size=32, lr=3e-3,
+                      steps=MASK_STAGE_STEPS, eval_every=10**6, ckpt_every=10**6, out=str(out), seed=1, threads=2)
+    train(cfg, progress=False, log=lambda *a: None)
+    before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
+    outside = [k for k in after if not k.startswith("encoder.mask.")]
+    assert outside and all(torch.equal(before[k], after[k]) for k in outside)
+    assert after["encoder.mask.net.0.weight"].shape[0] == 16 != before["encoder.mask.net.0.weight"].shape[0]
+    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
+    assert trained["E_pi"] < MEASURED_MASK_STAGE_E_PI * 3, trained
+    hist = read_checkpoint(out)["meta"]["history"][-1]
+    assert hist["centre_px"] < MEASURED_MASK_STAGE_CENTRE_PX * 3, hist
+
+
+def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
+    from ros2_circlat.errors import CirclatError
+    from ros2_circlat.train import TrainConfig, train
+
+    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+                      model={"preset": "centred", "image_size": 32, "width": 12, "hidden": 64, "mask_width": 16},
+                      perturb={"offset": 0.10}, init_from=str(tiny_centred), train_only="mask", steps=1,
+                      out=str(tmp_path / "x.pt"))
+    with pytest.raises(CirclatError, match="differs from this one's in width"):
+        train(cfg, progress=False, log=lambda *a: None)
+    cfg.train_only = "decoder"
+    with pytest.raises(CirclatError, match="train_only 'decoder'"):
+        train(cfg, progress=False, log=lambda *a: None)
+    assert not (tmp_path / "x.pt").exists()
+
+
+MASK_STAGE_STEPS = 250
+# measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
+MEASURED_MASK_STAGE_E_PI = 0.00023
+MEASURED_MASK_STAGE_CENTRE_PX = 0.25

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +101,9 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     ("loss.lambda_shfit=1", "unknown key 'lambda_shfit' in loss"), ("procedural.sede=1", "unknown key 'sede'"),
     ("augment.jiter=0.5", "unknown key 'jiter' in augment"), ("model=3", "model takes a dict"),
     ("steps", "write KEY=VALUE"), ("lr.x=1", "'lr' has no keys"), ("perturb=robot", "preset 'train'"),
-    ("model.batchnorm=maybe", "batchnorm takes a bool"),
+    ("model.batchnorm=maybe", "batchnorm takes a bool"), ("precision=fp16", "precision 'fp16': use fp32 or bf16"),
+    ("train_only=decoder", "train_only 'decoder'"), ("train_only=mask", "train_only: mask needs model.preset centred"),
+    ("textures.photos=3", "unknown key 'photos' in textures"),
 ])
 def test_config_mistakes_are_one_line_naming_the_key(override, named, tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
@@ -259,3 +262,54 @@ def test_model_R_different_from_the_pose_count_is_one_line(tmp_path, capsys):
     assert main(["train", "--config", str(cfg), "--quiet", "--out", str(tmp_path / "m.pt")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "model R=72" in err[0] and "36 poses" in err[0] and "set model.R to 36" in err[0]
+
+
+DDP_CONFIG = """
+data: procedural
+procedural: {n_objects: 12, poses: 36, size: 32, seed: 0, k_folds: 4}
+model: {preset: fast, image_size: 32, width: 8, hidden: 64}
+loss: {lambda_1: 0.5, lambda_2: 0.5, lambda_shift: 1.0, temperature: 0.1}
+batch_size: 16
+lr: 0.002
+steps: 6
+eval_every: 1
+ckpt_every: 100
+threads: 1
+"""
+
+
+def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
+    """`circlat train` under torchrun with 2 gloo ranks on the CPU: rank 0's first loss is the
+    single-process first loss (same weights, same pairs), both ranks end with identical weights, the
+    loss stays within 5 % of a single-process run (measured: 1.3 %), only rank 0 writes, and the
+    checkpoint resumes in one process (another world size)."""
+    import subprocess
+    import sys
+
+    from ros2_circlat.checkpoint import read_checkpoint
+
+    cfg = tmp_path / "ddp.yaml"
+    cfg.write_text(DDP_CONFIG)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    two, one = tmp_path / "two.pt", tmp_path / "one.pt"
+    run = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                          "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out", str(two), "--quiet"],
+                         capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "distributed: 2 ranks (gloo), batch 16 per rank = 32 pairs per step" in run.stdout
+    assert "distributed: all 2 ranks hold identical weights" in run.stdout
+    assert run.stdout.count(f"wrote {two}") == 1
+    single = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out",
+                             str(one), "--quiet"], capture_output=True, text=True, timeout=240, env=env)
+    assert single.returncode == 0, single.stderr[-2000:]
+    h2, h1 = (read_checkpoint(p)["meta"]["history"] for p in (two, one))
+    assert h2[0]["loss"] == pytest.approx(h1[0]["loss"], rel=1e-6)
+    assert h2[-1]["loss"] == pytest.approx(h1[-1]["loss"], rel=0.05)
+    assert read_checkpoint(two)["meta"]["world_size"] == 2
+    resumed = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out",
+                              str(two), "--set", "steps=8", "--resume", "--quiet"], capture_output=True, text=True,
+                             timeout=240, env=env)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    ck = read_checkpoint(two)
+    assert ck["step"] == 8 and ck["meta"]["world_size"] == 1 and [h["step"] for h in ck["meta"]["history"]] == \
+        list(range(1, 9))

@@ -256,11 +256,17 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
             srcs = coil_sources(dpath, objects=coil_objects)
             make = lambda p, s: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
         else:
-            from ..data.poseset import load_poseset
+            from ..data.poseset import degenerate_objects, load_poseset
             from ..train import detect_pose_sign
 
             ps = load_poseset(dpath)
             _, test_idx = ps.split(0)
+            bad = {k: v for k, v in degenerate_objects(ps).items() if k in {ps.objects[i] for i in test_idx}}
+            if bad:
+                test_idx = np.array([i for i in test_idx if ps.objects[i] not in bad])
+                log(f"{dname}: {len(bad)} test objects left out, their renders carry no shape: "
+                    + "; ".join(f"{k} ({v})" for k, v in bad.items()))
+            results.setdefault("excluded_objects", {})[dname] = bad
             sign = detect_pose_sign(ps, test_idx)
             make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(ps, t, p, n_pairs, s, bank, sg)  # noqa: E731
         rows = []
@@ -308,7 +314,12 @@ def markdown(results: dict) -> str:
             heads.append(f"{m} eq. 7")
             if "subbin" in rows[0]["methods"][m]:
                 heads.append(f"{m} sub-bin")
-        lines += [f"### {dname}: E_2pi / E_pi, {results['n_pairs']} pairs per level, seed {results['seed']}", "",
+        lines += [f"### {dname}: E_2pi / E_pi, {results['n_pairs']} pairs per level, seed {results['seed']}", ""]
+        bad = results.get("excluded_objects", {}).get(dname)
+        if bad:
+            lines += [f"Test objects left out ({len(bad)}; their renders carry no shape, "
+                      "`data.poseset.degenerate_objects`): " + "; ".join(f"{k}: {v}" for k, v in bad.items()), ""]
+        lines += [
                   "| family | level | " + " | ".join(heads) + " |", "|---|---|" + "---|" * len(heads)]
         for r in rows:
             cells = []

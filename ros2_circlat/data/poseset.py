@@ -162,6 +162,30 @@ def load_poseset(src) -> PoseSet:
                    man.get("meta") or {})
 
 
+def degenerate_objects(ps: PoseSet, threshold: int = 12, min_area: float = 0.005, min_share: float = 0.5,
+                       every: int = 10) -> dict[str, str]:
+    """Objects whose renders carry no usable shape, {name: reason}: in some pose (every ``every``-th
+    checked) the foreground (any channel above ``threshold`` on the black background) covers less
+    than ``min_area`` of the frame (an empty or vanishing render), or its largest connected part holds
+    less than ``min_share`` of it (a point-sprite or broken mesh that renders as scattered dots).
+    No rotation can be read off such a view, by this model or any other."""
+    out = {}
+    frame = ps.size * ps.size
+    for oi, name in enumerate(ps.objects):
+        for p in range(0, ps.n_poses, every):
+            fg = (ps.images[oi, p].max(axis=2) > threshold).astype(np.uint8)
+            area = int(fg.sum())
+            if area < min_area * frame:
+                out[name] = f"pose {p}: foreground {area} px, under {min_area:.1%} of the frame"
+                break
+            n, _, stats, _ = cv2.connectedComponentsWithStats(fg)
+            share = stats[1:, cv2.CC_STAT_AREA].max() / area
+            if share < min_share:
+                out[name] = f"pose {p}: largest connected part {share:.0%} of the foreground (scattered dots)"
+                break
+    return out
+
+
 class PairSampler:
     """Training/evaluation pairs (x_p, r) -> (x_p, x_(p+r)) of section 6.1.
 

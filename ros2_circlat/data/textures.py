@@ -79,12 +79,64 @@ def procedural_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
     return out
 
 
-def texture_bank(split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0) -> torch.Tensor:
-    """(n, 3, size, size) float [0, 1] texture bank of the ``train`` or ``test`` split."""
+def structured_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
+    """(n, size, size, 3) uint8: man-made and granular surfaces (bricks and tiles with mortar,
+    Voronoi cells like gravel or pebbles, fine multi-octave noise like grass or carpet) in random
+    colours, each with shading and grain; none of them is a bench texture."""
+    rng = np.random.default_rng(seed + 7919)
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32)
+    out = np.empty((n, size, size, 3), np.uint8)
+    for i in range(n):
+        kind = i % 3
+        base = rng.random(3).astype(np.float32)
+        if kind == 0:  # bricks / tiles: staggered rectangles, per-cell colour, mortar lines
+            bh, bw = rng.uniform(6, 40), rng.uniform(8, 80)
+            row = np.floor(yy / bh)
+            shift = (row % 2) * bw * rng.uniform(0, 1)
+            col = np.floor((xx + shift) / bw)
+            cell = (row * 1009 + col * 7) % 997
+            jit = rng.uniform(0.05, 0.4)
+            tone = (np.sin(cell * 12.9898) * 43758.5453) % 1.0
+            img = base[None, None] * (1 - jit + 2 * jit * tone[:, :, None])
+            mortar = rng.uniform(1, 3)
+            line = (np.mod(yy, bh) < mortar) | (np.mod(xx + shift, bw) < mortar)
+            img[line] = rng.random(3).astype(np.float32)
+        elif kind == 1:  # Voronoi cells: gravel, pebbles, cobbles
+            k = int(rng.integers(30, 400))
+            pts = rng.random((k, 2)).astype(np.float32) * size
+            d = (yy[None] - pts[:, 0, None, None]) ** 2 + (xx[None] - pts[:, 1, None, None]) ** 2
+            lab = d.argmin(0)
+            d.sort(0)
+            edge = np.sqrt(d[1]) - np.sqrt(d[0])
+            cols = base[None] * rng.uniform(0.3, 1.2, (k, 1)).astype(np.float32) + rng.normal(0, 0.1, (k, 3))
+            img = cols[lab] * np.clip(edge / rng.uniform(1, 6), 0.2, 1)[:, :, None]
+        else:  # fine multi-octave noise in two colours: grass, carpet, sand
+            acc = np.zeros((size, size), np.float32)
+            for o in range(int(rng.integers(2, 5))):
+                g = rng.random((int(size / 2 ** o / rng.uniform(1, 3)) + 2,) * 2).astype(np.float32)
+                acc += cv2.resize(g, (size, size), interpolation=cv2.INTER_LINEAR) / 2 ** o
+            if rng.random() < 0.5:  # streaks, as grass blades
+                acc = cv2.blur(acc, (1, int(rng.integers(3, 15))))
+            acc = (acc - acc.min()) / max(1e-6, float(np.ptp(acc)))
+            other = rng.random(3).astype(np.float32)
+            img = base[None, None] * acc[:, :, None] + other[None, None] * (1 - acc[:, :, None])
+        img = img * (0.7 + 0.3 * rng.random()) + rng.normal(0, rng.uniform(0, 0.06), img.shape)
+        shade = 1 + rng.uniform(-0.3, 0.3) * (xx / size - 0.5) + rng.uniform(-0.3, 0.3) * (yy / size - 0.5)
+        out[i] = (255 * np.clip(img * shade[:, :, None], 0, 1)).astype(np.uint8)
+    return out
+
+
+def texture_bank(split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0,
+                 n_structured: int = 0) -> torch.Tensor:
+    """(n, 3, size, size) float [0, 1] texture bank of the ``train`` or ``test`` split; the ``train``
+    split holds the training photographs, ``n_procedural`` :func:`procedural_textures` and
+    ``n_structured`` :func:`structured_textures`."""
     if split == "test":
         ims = [_load(n, size) for n in TEST_TEXTURES]
     elif split == "train":
         ims = [_load(n, size) for n in TRAIN_TEXTURES] + list(procedural_textures(n_procedural, size, seed))
+        if n_structured:
+            ims += list(structured_textures(n_structured, size, seed))
     else:
         raise CirclatError(f"texture split {split!r}; use 'train' or 'test'.")
     return torch.from_numpy(np.stack(ims)).permute(0, 3, 1, 2).float() / 255.0

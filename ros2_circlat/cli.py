@@ -12,77 +12,27 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``circlat``: one command, one subcommand per job.
+"""``circlat``: the entry point. One subcommand per job, one module per command group in
+:mod:`.commands` (train/evaluate, node, data, bag, library, demo, bench, export).
 
-Every subcommand is an importable function; errors the user can fix print one line
-(``circlat: error: ...``) and exit 2, never a traceback.
+Errors the user can fix print one line (``circlat: error: ...``) and exit 2, never a traceback;
+``circlat node ...`` hands everything after ``node`` to rclpy.
 """
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 from .errors import CirclatError
 
 
-def _train(a):
-    from .train import TrainConfig, train
-
-    cfg = TrainConfig.from_yaml(a.config)
-    for kv in a.set or []:
-        import yaml
-
-        k, eq, v = kv.partition("=")
-        if not eq or not k:
-            raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. steps=500 or model.R=72.")
-        try:
-            val = yaml.safe_load(v)
-        except yaml.YAMLError:
-            val = v
-        cfg.set(k.strip(), val, where=f"--set {kv}")
-    if a.out:
-        cfg.out = a.out
-    path = train(cfg, resume=a.resume, progress=not a.quiet)
-    if os.environ.get("RANK", "0") == "0":  # under torchrun only rank 0 writes the checkpoint
-        print(f"wrote {path}")
-
-
-def _evaluate(a):
-    from .evaluate import run_evaluate
-
-    objects = a.objects if a.objects in ("test", "all") else a.objects.split(",")
-    run_evaluate(a.checkpoint, a.data, objects, a.every_rot, a.n_forward, a.plots, a.json)
-
-
 def build_parser() -> argparse.ArgumentParser:
+    from .commands import GROUPS
+
     p = argparse.ArgumentParser(prog="circlat", description="Rotation estimation with circular latent spaces.")
     sub = p.add_subparsers(dest="cmd", required=True)
-
-    t = sub.add_parser("train", help="train the forward network from a YAML config")
-    t.add_argument("--config", required=True, help="training config (see configs/)")
-    t.add_argument("--out", help="checkpoint path (overrides the config's `out`)")
-    t.add_argument("--resume", action="store_true", help="continue from the checkpoint at `out`")
-    t.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a setting, e.g. steps=500 or model.R=72")
-    t.add_argument("--quiet", action="store_true", help="no progress bar")
-    t.set_defaults(func=_train)
-
-    e = sub.add_parser("evaluate", help="forward and inverse metrics on held-out objects (Tables 1/2)")
-    e.add_argument("--checkpoint", required=True, action="append", help="repeat for one row per fold/camera")
-    e.add_argument("--data", required=True, help="processed pose-set folder")
-    e.add_argument("--objects", default="test", help="'test' (the checkpoint's held-out objects), 'all', or a,b,c")
-    e.add_argument("--every-rot", type=int, help="shift subsampling (default: the training config's)")
-    e.add_argument("--n-forward", type=int, default=256, help="pairs for MSE/SSIM (0 skips the forward metrics)")
-    e.add_argument("--plots", metavar="DIR", help="write PNG plots here")
-    e.add_argument("--json", metavar="FILE", help="write the numbers as JSON")
-    e.set_defaults(func=_evaluate)
-
-    sub.add_parser("node", help="run the ROS 2 node (arguments after `node` go to rclpy: --ros-args -p k:=v)")
-    from .cli_extra import REGISTER  # data, bag, library, demo, bench, export
-
-    for register in REGISTER:
-        register(sub)
+    for group in GROUPS:
+        group.register(sub)
     return p
 
 

@@ -28,7 +28,8 @@ import numpy as np
 import torch
 
 from .angles import angle_error_summary, shift_to_angle, wrap_pi
-from .checkpoint import load_checkpoint, to_tensor
+from .checkpoint import load_checkpoint
+from .preprocess import to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .errors import CirclatError
 from .inverse import estimate_from_similarity

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Crops around the object for the node's ``crop`` modes (no ROS import).
+"""Image geometry without ROS: crops around the object for the node's ``crop`` modes, and
+rotation about the image centre (datasets and the classical peers).
 
 The default model finds the object anywhere in its frame, but it sees the frame at 64 px: on a
 wide camera image the object must first be cut out. A region of interest (x, y, w, h) or a mask
@@ -21,9 +22,18 @@ its centre (the ROI's centre, or the mask's centroid), zero-padded where it leav
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from .errors import CirclatError
+
+
+def rotate_about_centre(img: np.ndarray, deg: float) -> np.ndarray:
+    """Counter-clockwise (as displayed) rotation about the image centre, black fill."""
+    h, w = img.shape[:2]
+    M = cv2.getRotationMatrix2D(((w - 1) / 2.0, (h - 1) / 2.0), deg, 1.0)
+    out = cv2.warpAffine(img, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.reshape(img.shape)
 
 
 def crop_square(img: np.ndarray, cx: float, cy: float, side: float) -> np.ndarray:

@@ -55,7 +55,7 @@ class ModelConfig:
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
     zoom: float = 0.0  # centred preset, inference: 0 = one pass; k > 0 = a second pass on the original image
-    # cropped about the first pass's mask centroid, side k x RMS radius (see checkpoint.Estimator)
+    # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)

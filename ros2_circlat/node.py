@@ -143,7 +143,7 @@ class CirclatNode(LifecycleNode):
         if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
             raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
         import torch
-        from .checkpoint import Estimator
+        from .estimator import Estimator
 
         if p["threads"] > 0:
             torch.set_num_threads(p["threads"])
@@ -530,7 +530,7 @@ class CirclatNode(LifecycleNode):
         self.pub_marker.publish(m)
 
     def _publish_debug(self, header, mode, ref_img, cur_img, yaw_image, confidence, amb, yaw) -> None:
-        from .checkpoint import fit_image
+        from .preprocess import fit_image
         from .debug_image import annotate
         from .imgcodec import image_fields
 

@@ -31,7 +31,8 @@ import torch
 import yaml
 from tqdm import tqdm
 
-from .checkpoint import read_checkpoint, save_checkpoint, to_tensor
+from .checkpoint import read_checkpoint, save_checkpoint
+from .preprocess import to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .data.procedural import make_procedural
 from .errors import CirclatError
@@ -100,6 +101,19 @@ class TrainConfig:
             if (base / cfg.data).exists():
                 cfg.data = str(base / cfg.data)
         return cfg
+
+    def apply_overrides(self, overrides: list[str]) -> None:
+        """``KEY=VALUE`` strings (``circlat train --set``), each value read as YAML, each key checked
+        by :meth:`set`."""
+        for kv in overrides:
+            k, eq, v = kv.partition("=")
+            if not eq or not k:
+                raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. steps=500 or model.R=72.")
+            try:
+                val = yaml.safe_load(v)
+            except yaml.YAMLError:
+                val = v
+            self.set(k.strip(), val, where=f"--set {kv}")
 
     def set(self, key: str, value, where: str = "--set") -> None:
         """Set one setting, ``steps`` or ``section.key`` (``model.R``, ``loss.lambda_shift``), checking

@@ -28,7 +28,8 @@ import torch
 
 from ros2_circlat.angles import angle_error_summary, shift_to_angle, wrap_pi
 from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs
-from ros2_circlat.checkpoint import fit_image, load_checkpoint, to_tensor
+from ros2_circlat.checkpoint import load_checkpoint
+from ros2_circlat.preprocess import fit_image, to_tensor
 from ros2_circlat.data.perturb import ROBOT, Perturbation
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.model import circular_similarity, mask_moments

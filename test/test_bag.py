@@ -171,6 +171,11 @@ def test_info_on_real_rosbag2_bags():
         assert info["messages"] > 0 and info["topics"] and info["storage"] in ("mcap", "sqlite3")
         with open_bag(b) as r:
             assert sum(1 for _ in iter_messages(r)) == info["messages"]
+    # why iter_messages does not use rosbags' public Reader.messages: it matches QoS records too,
+    # and rosbag2 writes them differently into metadata.yaml and the storage file (this fails when
+    # rosbags stops doing that: then switch to the public API)
+    with open_bag(REAL_BAGS / "mcap-talker") as r:
+        assert sum(1 for _ in r.messages(connections=r.connections)) == 0
 
 
 def test_bag_evaluate_cli(bag, tiny_checkpoint, tmp_path, capsys):
@@ -409,3 +414,29 @@ def test_mcap_inside_says_jazzy_and_carries_topic_type_hashes(bag):
         assert all("offered_qos_profiles" in c.metadata for c in channels)
     assert hashes[T.REFERENCE] == "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47"
     assert all(h.startswith("RIHS01_") for h in hashes.values())
+
+
+def test_public_rosbags_api_fallback_reads_the_same_messages(bag):
+    """Where rosbags has no per-file readers (a future version), iter_messages falls back to the
+    public Reader.messages: on a bag whose QoS records agree it yields the same messages."""
+    class PublicOnly:  # the Reader's public surface, without .storage
+        def __init__(self, r):
+            self.connections, self.path, self.messages = r.connections, r.path, r.messages
+
+    with open_bag(bag) as r:
+        internal = [(c.topic, t, bytes(raw)) for c, t, raw in iter_messages(r)]
+        public = [(c.topic, t, bytes(raw)) for c, t, raw in iter_messages(PublicOnly(r))]
+    assert internal and sorted(public) == sorted(internal)
+
+
+def test_malformed_custom_data_is_reported_not_ignored(bag, tmp_path):
+    import shutil
+
+    broken = tmp_path / "broken"
+    shutil.copytree(bag, broken)
+    meta_file = broken / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    meta["rosbag2_bagfile_information"]["custom_data"]["circlat.pairs"] = "[{not json"
+    meta_file.write_text(yaml.safe_dump(meta))
+    with pytest.raises(CirclatError, match="custom_data 'circlat.pairs' is not valid JSON"):
+        next(iter_triples(broken))

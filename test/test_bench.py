@@ -62,7 +62,7 @@ def test_siamese_trains_and_predicts():
     tr, te = ps.split(0)
     net, info = train_siamese(ps, tr, minutes=1.0, max_steps=20, width=8, feat=16, hidden=32)
     assert info["steps"] == 20 and info["parameters"] > 0
-    from ros2_circlat.checkpoint import to_tensor
+    from ros2_circlat.preprocess import to_tensor
 
     a = net.angle(to_tensor(ps.images[te, 0]), to_tensor(ps.images[te, 3]))
     assert a.shape == (len(te),) and np.all(np.abs(a) <= math.pi)

@@ -23,7 +23,8 @@ from ros2_circlat.cli import main
 from ros2_circlat.data.apc import build_apc_proc, mask_path, read_mask, square_crop_box, write_apc_proc
 from ros2_circlat.data.coil import build_coil_proc, detect_naming, scan_coil
 from ros2_circlat.data.poseset import PairSampler, PoseSet, degenerate_objects, load_poseset, make_folds
-from ros2_circlat.data.procedural import make_procedural, random_shape, rotate_about_centre
+from ros2_circlat.data.procedural import make_procedural, random_shape
+from ros2_circlat.imaging import rotate_about_centre
 from ros2_circlat.errors import CirclatError
 
 

@@ -248,7 +248,7 @@ def test_no_exception_escapes_a_subscription_callback(harness_factory, procedura
 def test_checkpoint_with_non_finite_weights_is_refused_at_load(tiny_checkpoint, tmp_path):
     import torch
 
-    from ros2_circlat.checkpoint import Estimator
+    from ros2_circlat.estimator import Estimator
 
     ck = torch.load(tiny_checkpoint, weights_only=True)
     name = next(k for k, v in ck["state_dict"].items() if v.is_floating_point() and v.numel() > 1)

@@ -136,7 +136,7 @@ def test_bad_model_config_is_explained():
 
 
 def test_polar_encoder_is_rotation_equivariant_by_construction():
-    from ros2_circlat.checkpoint import to_tensor
+    from ros2_circlat.preprocess import to_tensor
     from ros2_circlat.data.procedural import make_procedural
 
     ps = make_procedural(n_objects=4, poses=24, size=64, seed=2)

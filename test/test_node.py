@@ -30,7 +30,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from rosharness import Harness, image_msg  # noqa: E402
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
-from ros2_circlat.checkpoint import Estimator, load_checkpoint  # noqa: E402
+from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+from ros2_circlat.estimator import Estimator  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
 

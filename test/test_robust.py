@@ -284,7 +284,8 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
 
 
 def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path, capsys):
-    from ros2_circlat.checkpoint import Estimator, load_checkpoint
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.estimator import Estimator
     from ros2_circlat.cli import main
 
     out = tmp_path / "z.pt"

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 import torch
 
-from ros2_circlat.checkpoint import Estimator, load_checkpoint, save_checkpoint
+from ros2_circlat.checkpoint import load_checkpoint, save_checkpoint
+from ros2_circlat.estimator import Estimator
 from ros2_circlat.cli import main
 from ros2_circlat.data.procedural import make_procedural
 from ros2_circlat.errors import CirclatError
@@ -238,7 +239,7 @@ def test_polar_sign_reverses_the_direction_of_the_latent_shift():
     import cv2
 
     from ros2_circlat.angles import wrap_pi
-    from ros2_circlat.checkpoint import Estimator
+    from ros2_circlat.estimator import Estimator
     from ros2_circlat.model import ForwardNetwork, ModelConfig
 
     img = np.zeros((64, 64, 3), np.uint8)

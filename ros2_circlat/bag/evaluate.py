@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..angles import angle_error_summary
-from ..checkpoint import Estimator
+from ..estimator import Estimator
 from ..errors import CirclatError
 from .read import iter_triples
 

@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,41 +73,86 @@ def open_bag(path):
             reader.close()
 
 
+def _zstd():
+    """The zstd module rosbags itself uses (``compression.zstd`` on Python 3.14+, else ``backports.zstd``)."""
+    try:
+        return importlib.import_module("compression.zstd")
+    except ImportError:
+        return importlib.import_module("backports.zstd")
+
+
+def corruption_errors() -> tuple[type[BaseException], ...]:
+    """What reading a damaged bag raises, by type: rosbags' ReaderError, the storage layers' parse
+    errors (struct, sqlite3, MCAP records) and the zstd decompressor's (the module rosbags itself
+    uses: ``compression.zstd`` on Python 3.14+, ``backports.zstd`` before)."""
+    import sqlite3
+    import struct
+
+    from rosbags.rosbag2.errors import ReaderError
+
+    errs: list[type[BaseException]] = [ReaderError, ValueError, KeyError, OSError, EOFError, TypeError, IndexError,
+                                       struct.error, sqlite3.Error]
+    for mod in ("compression.zstd", "backports.zstd"):
+        try:
+            errs.append(importlib.import_module(mod).ZstdError)
+        except (ImportError, AttributeError):
+            pass
+    return tuple(errs)
+
+
 def iter_messages(reader, topics=None):
     """(connection, timestamp_ns, rawdata) in log-time order per storage file.
 
-    Connections are matched by topic and type, not by their full QoS record: bags written by
-    real rosbag2 may record slightly different QoS in metadata.yaml and in the storage file,
-    which makes ``Reader.messages`` silently skip them.
-    """
-    from rosbags.rosbag2.errors import ReaderError
-
-    wanted = {(c.topic, c.msgtype): c for c in reader.connections if topics is None or c.topic in topics}
+    Connections are matched by topic and type only. rosbags' public ``Reader.messages`` also
+    requires the QoS record of metadata.yaml to equal the storage file's, and real rosbag2 bags
+    differ there (metadata.yaml writes infinite deadlines as 0, the MCAP file as 2^31-1 s): it
+    yields nothing for them (tested on ../shared/data/rosbag2-real). So with rosbags 0.11 (the
+    pinned range) the per-file readers are used; where they are not there, the public API is the
+    fallback (tested)."""
+    chosen = [c for c in reader.connections if topics is None or c.topic in topics]
+    if not chosen:  # an empty list would mean "every connection" to rosbags
+        return
+    storages = getattr(getattr(reader, "storage", None), "storages", None)
     try:
-        inner = reader.storage  # the rosbag2 folder reader, which holds one storage per file
-        for storage in inner.storages:
+        if storages is None:
+            yield from reader.messages(connections=chosen)
+            return
+        wanted = {(c.topic, c.msgtype): c for c in chosen}
+        message_compressed = reader.compression_mode == "message"
+        for storage in storages:
             conns = {x.id: wanted[(x.topic, x.msgtype)] for x in storage.connections if (x.topic, x.msgtype) in wanted}
             if not conns:
                 continue
-            chosen = [x for x in storage.connections if x.id in conns]
-            for sconn, t, raw in storage.messages(chosen):
-                if inner.metadata.compression_mode == "message":
-                    from rosbags.rosbag2.reader import zstd
-                    raw = zstd.decompress(raw)
-                yield conns[sconn.id], t, raw
-    except (ReaderError, ValueError, KeyError, OSError, EOFError, TypeError, IndexError) as e:
+            for sconn, t, raw in storage.messages([x for x in storage.connections if x.id in conns]):
+                yield conns[sconn.id], t, (_zstd().decompress(raw) if message_compressed else raw)
+    except corruption_errors() as e:
         raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e} "
                            f"(`circlat bag info --check` names the bad chunk)") from None
-    except Exception as e:  # decompressors, sqlite and struct raise their own kinds on garbage
-        if type(e).__module__.split(".")[0] in ("apsw", "struct", "zstd", "compression", "backports", "sqlite3") \
-                or type(e).__name__ in ("error", "ZstdError"):
-            raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e}") from None
-        raise
 
 
 def custom_data(path) -> dict:
-    meta = yaml.safe_load((bag_folder(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    return meta.get("custom_data") or {}
+    """metadata.yaml's ``custom_data`` (empty when there is none); malformed metadata is an error
+    naming the bag."""
+    f = bag_folder(path) / "metadata.yaml"
+    try:
+        meta = yaml.safe_load(f.read_text())["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as e:
+        raise CirclatError(f"bag {f.parent}: metadata.yaml cannot be read ({type(e).__name__}: {e}).") from None
+    data = meta.get("custom_data") if isinstance(meta, dict) else None
+    return data if isinstance(data, dict) else {}
+
+
+def custom_json(path, key: str, default):
+    """One JSON value of ``custom_data`` (``default`` when the key is absent); a value that is not
+    valid JSON is an error naming the bag and the key, not silently ignored."""
+    text = custom_data(path).get(key)
+    if text is None:
+        return default
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, TypeError) as e:
+        raise CirclatError(f"bag {bag_folder(path)}: custom_data {key!r} is not valid JSON ({e}); "
+                           f"rewrite the bag with `circlat bag make`, or remove the key.") from None
 
 
 @dataclass
@@ -121,9 +167,8 @@ class Triple:
 def truth_is_rep103(path) -> bool:
     """Bags from `circlat bag make` since the REP 103 change say so in circlat.info; older ones
     stored the image convention."""
-    with contextlib.suppress(Exception):
-        return json.loads(custom_data(path).get(T.INFO_KEY, "{}")).get("yaw_convention", "").startswith("rep103")
-    return False
+    info = custom_json(path, T.INFO_KEY, {})
+    return isinstance(info, dict) and str(info.get("yaw_convention", "")).startswith("rep103")
 
 
 def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT,
@@ -133,10 +178,11 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     path = bag_folder(path)
-    records = {}
     rep103 = truth_is_rep103(path)
-    with contextlib.suppress(Exception):
-        records = {r["stamp_ns"]: r for r in json.loads(custom_data(path).get(T.PAIRS_KEY, "[]"))}
+    pairs = custom_json(path, T.PAIRS_KEY, [])
+    if not isinstance(pairs, list) or not all(isinstance(r, dict) and "stamp_ns" in r for r in pairs):
+        raise CirclatError(f"bag {path}: custom_data {T.PAIRS_KEY!r} is not a list of pair records with stamp_ns.")
+    records = {r["stamp_ns"]: r for r in pairs}
     with open_bag(path) as reader:
         have = {c.topic for c in reader.connections}
         for t in (reference_topic, current_topic):

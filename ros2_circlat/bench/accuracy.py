@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from ..angles import angle_error_summary, shift_to_angle
-from ..checkpoint import to_tensor
+from ..preprocess import to_tensor
 from ..data.poseset import PairSampler, load_poseset
 from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
@@ -120,7 +120,7 @@ def bench_dataset(data: str, budget_min: float | None = None, size: int = 64, n_
             t0 = time.perf_counter()
             ck = train(cfg, progress=progress, log=lambda *a: None)
             t_train = time.perf_counter() - t0
-            from ..checkpoint import Estimator
+            from ..estimator import Estimator
             est = Estimator(ck)
             row = angle_error_summary(alpha, latent_eq7(est, ps, o, p, s))  # the same pairs as every method
             t_inf = per_pair_ms(lambda a, b: est.estimate([a], [b]), ps, o, p, s)
@@ -129,7 +129,7 @@ def bench_dataset(data: str, budget_min: float | None = None, size: int = 64, n_
                           "parameters": int(sum(v.numel() for v in est.model.parameters())),
                           "train_s": t_train, "infer_ms_per_pair": t_inf}
         elif m == "ours-untrained":  # the polar preset is equivariant by construction: what does training add?
-            from ..checkpoint import Estimator
+            from ..estimator import Estimator
             from ..model import ForwardNetwork, ModelConfig
 
             torch.manual_seed(0)

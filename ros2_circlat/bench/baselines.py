@@ -33,8 +33,8 @@ import torch
 import torch.nn as nn
 
 from ..angles import wrap_pi
-from ..checkpoint import to_tensor
-from ..data.procedural import rotate_about_centre
+from ..preprocess import to_tensor
+from ..imaging import rotate_about_centre
 from ..model import FastEncoder, ModelConfig, parameter_count
 
 

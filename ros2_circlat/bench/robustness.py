@@ -41,7 +41,8 @@ import torch
 from tqdm import tqdm
 
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
-from ..checkpoint import Estimator, load_checkpoint
+from ..checkpoint import load_checkpoint
+from ..estimator import Estimator
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError

@@ -51,7 +51,7 @@ def timeit(fn, repeats: int, warmup: int = 3) -> tuple[float, float]:
 
 
 def encoder_rows(checkpoint: str, repeats: int) -> list[dict]:
-    from ..checkpoint import Estimator
+    from ..estimator import Estimator
 
     est = Estimator(checkpoint)
     s, c = est.cfg.image_size, est.cfg.channels

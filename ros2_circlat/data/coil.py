@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from ..errors import CirclatError
 from .poseset import PoseSet, make_folds
-from .procedural import rotate_about_centre
+from ..imaging import rotate_about_centre
 
 NAME = re.compile(r"^obj(\d+)__(\d+)\.png$", re.IGNORECASE)
 CANONICAL_COIL100 = Path(__file__).with_name("coil100_canonical.yaml")

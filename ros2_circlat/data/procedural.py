@@ -22,15 +22,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ..imaging import rotate_about_centre
 from .poseset import PoseSet, make_folds
-
-
-def rotate_about_centre(img: np.ndarray, deg: float) -> np.ndarray:
-    """Counter-clockwise (as displayed) rotation about the image centre, black fill."""
-    h, w = img.shape[:2]
-    M = cv2.getRotationMatrix2D(((w - 1) / 2.0, (h - 1) / 2.0), deg, 1.0)
-    out = cv2.warpAffine(img, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return out.reshape(img.shape)
 
 
 def random_shape(size: int, rng: np.random.Generator, channels: int = 3) -> np.ndarray:

@@ -1,0 +1,50 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``circlat export``: a training checkpoint -> a small shippable one.
+
+The handlers parse arguments and call typed library functions, imported only when the command
+runs (so ``circlat data ...`` never imports rclpy)."""
+from __future__ import annotations
+
+from ..errors import CirclatError
+
+
+def _export(a):
+    from ..checkpoint import load_checkpoint, save_checkpoint
+
+    model, ck = load_checkpoint(a.checkpoint)
+    for kv in a.set or []:  # inference-side model settings only: the weights stay as trained
+        k, sep, v = kv.partition("=")
+        if not sep or k not in INFERENCE_FIELDS:
+            raise CirclatError(f"--set {kv!r}: export can set {', '.join(INFERENCE_FIELDS)} (as KEY=VALUE).")
+        try:
+            setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
+        except ValueError:
+            raise CirclatError(f"--set {kv!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
+    save_checkpoint(a.out, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=a.half)
+    import os
+    print(f"wrote {a.out} ({os.path.getsize(a.out) / 1e6:.2f} MB, step {ck.get('step')}, no optimizer state)")
+
+
+INFERENCE_FIELDS = ("zoom",)
+
+
+def register(sub) -> None:
+    e = sub.add_parser("export", help="a training checkpoint -> a small shippable one (no optimizer state)")
+    e.add_argument("--checkpoint", required=True)
+    e.add_argument("--out", required=True)
+    e.add_argument("--set", action="append", metavar="KEY=VALUE", help="inference setting, e.g. zoom=4")
+    e.add_argument("--half", action="store_true", help="store float16 weights")
+    e.set_defaults(func=_export)

@@ -1,0 +1,83 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The inverse network on raw images (eq. 7): :class:`Estimator` loads a checkpoint, fits each image
+to the model's input (:mod:`.preprocess`), encodes and compares the latents."""
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+import torch
+
+from .checkpoint import load_checkpoint
+from .inverse import InverseResult, inverse_estimate
+from .model import ForwardNetwork
+from .preprocess import fit_image, square_crop, to_tensor
+
+
+class Estimator:
+    """The inverse network on raw images: fit to the checkpoint's input, encode, eq. 7."""
+
+    def __init__(self, checkpoint: str | os.PathLike | None, device: str = "cpu", ambiguity_margin: float = 0.05,
+                 model: ForwardNetwork | None = None):
+        if model is None:
+            self.model, self.ckpt = load_checkpoint(checkpoint, device)
+        else:  # an in-memory model (benchmarks, the untrained control)
+            self.model, self.ckpt = model.to(device).eval(), {}
+        self.cfg = self.model.cfg
+        self.device = device
+        self.ambiguity_margin = ambiguity_margin
+        # the confidence reads the similarities at the temperature the shift-consistency loss used
+        self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
+
+    @property
+    def R(self) -> int:
+        return self.cfg.R
+
+    @torch.inference_mode()
+    def encode(self, images, timings: dict | None = None) -> np.ndarray:
+        """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R).
+        ``timings`` (optional) receives preprocess_ms and encode_ms."""
+        t0 = time.perf_counter()
+        images = [np.asarray(im) for im in images]
+        x = to_tensor(np.stack([fit_image(im, self.cfg) for im in images])).to(self.device)
+        t1 = time.perf_counter()
+        if self.cfg.preset == "centred" and self.cfg.zoom > 0:
+            x = self._zoomed(images, x)
+        z = self.model.encode(x).cpu().numpy()
+        if timings is not None:
+            timings["preprocess_ms"] = (t1 - t0) * 1e3
+            timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
+        return z
+
+    def _zoomed(self, images, x):
+        """The centred preset's second pass: find the object at the model's input size, then cut it out
+        of the original image (full resolution) at a fixed size relative to its mask radius."""
+        from .imaging import crop_square
+
+        _, _, centre, radius = self.model.encoder(self.model.normalise(x), aux=True)
+        out = []
+        for im, c, r in zip(images, centre.cpu().numpy(), radius.cpu().numpy()):
+            sq = square_crop(im, self.cfg)
+            S = sq.shape[0]
+            side = max(8.0, self.cfg.zoom * float(r) * S)
+            out.append(fit_image(crop_square(sq, (c[0] + 1) * S / 2 - 0.5, (c[1] + 1) * S / 2 - 0.5, side), self.cfg))
+        return to_tensor(np.stack(out)).to(self.device)
+
+    def estimate(self, reference_images, current_images) -> InverseResult:
+        z = self.encode(list(reference_images) + list(current_images))
+        n = len(z) // 2
+        return inverse_estimate(z[:n], z[n:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)

@@ -23,14 +23,16 @@ Every topic of the node is relative, so ``namespace`` moves all of them (inputs
 parameters file (default: the installed ``config/circlat_node.yaml``, keyed ``/**``) applies
 whatever ``node_name`` is; the arguments below override it.
 """
+
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+
+from launch import LaunchDescription
 
 # launch argument -> (default, description); the last five are node parameters of the same name
 ARGUMENTS = {
@@ -49,12 +51,21 @@ NODE_PARAMETERS = ("use_sim_time", "model_path", "reference_topic", "current_top
 def generate_launch_description():
     share = get_package_share_directory("ros2_circlat")
     default_params = os.path.join(share, "config", "circlat_node.yaml")
-    args = [DeclareLaunchArgument(name, default_value=default_params if default is None else default,
-                                  description=text) for name, (default, text) in ARGUMENTS.items()]
-    overrides = {name: ParameterValue(LaunchConfiguration(name), value_type=bool if name == "use_sim_time" else str)
-                 for name in NODE_PARAMETERS}
-    node = Node(package="ros2_circlat", executable="circlat_node", name=LaunchConfiguration("node_name"),
-                namespace=LaunchConfiguration("namespace"),
-                parameters=[LaunchConfiguration("params_file"), overrides],
-                output="screen", emulate_tty=True)
+    args = [
+        DeclareLaunchArgument(name, default_value=default_params if default is None else default, description=text)
+        for name, (default, text) in ARGUMENTS.items()
+    ]
+    overrides = {
+        name: ParameterValue(LaunchConfiguration(name), value_type=bool if name == "use_sim_time" else str)
+        for name in NODE_PARAMETERS
+    }
+    node = Node(
+        package="ros2_circlat",
+        executable="circlat_node",
+        name=LaunchConfiguration("node_name"),
+        namespace=LaunchConfiguration("namespace"),
+        parameters=[LaunchConfiguration("params_file"), overrides],
+        output="screen",
+        emulate_tty=True,
+    )
     return LaunchDescription(args + [node])

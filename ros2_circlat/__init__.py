@@ -17,4 +17,5 @@
 The model, training, evaluation and dataset code never import ROS; only ``node`` and the
 bag player do, so researchers can use the method without a ROS install.
 """
+
 __version__ = "0.1.0"

@@ -18,6 +18,7 @@ All angles are radians. ``yaw`` is wrapped to [-pi, pi); the grasp angle of a tw
 gripper is pi-periodic (a grasp at a and at a + pi is the same grasp) and folded to
 [-pi/2, pi/2).
 """
+
 from __future__ import annotations
 
 import math
@@ -33,6 +34,7 @@ TWO_PI = 2.0 * math.pi
 # advance). A camera's optical frame (REP 103: x right, y down, z forward) is right-handed, so a
 # positive rotation about its +z turns clockwise on the display: the same physical turn is -yaw.
 # The node publishes REP 103 angles (about +axis of the image's frame); bags store their truth so.
+
 
 def image_to_rep103(yaw_image):
     """Image-convention yaw (counter-clockwise on the display) -> right-hand angle about the
@@ -97,8 +99,16 @@ def angle_error_summary(alpha, alpha_hat) -> dict[str, float]:
     n = int(err.size)
     if n == 0:
         nan = float("nan")
-        return {"n": 0, "E_2pi": nan, "E_pi": nan, "median_deg": nan, "within_5": nan,
-                "within_10": nan, "within_15": nan, "flip_rate": nan}
+        return {
+            "n": 0,
+            "E_2pi": nan,
+            "E_pi": nan,
+            "median_deg": nan,
+            "within_5": nan,
+            "within_10": nan,
+            "within_15": nan,
+            "flip_rate": nan,
+        }
     return {
         "n": n,
         "E_2pi": float(e_2pi(alpha, alpha_hat).mean()),

@@ -20,6 +20,7 @@ with SIGKILL cannot remove its own, so the next write to the same destination re
 temporary of NAME whose process is gone (:func:`remove_stale`). Errors name the destination,
 never the temporary.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -27,8 +28,8 @@ import glob
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 
 def _umask_mode(base: int) -> int:
@@ -51,11 +52,11 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale(path: str | os.PathLike) -> list[Path]:
     """Remove the temporaries of ``path`` left by killed runs (their pid no longer exists)."""
     path = Path(path)
-    removed = []
+    removed: list[Path] = []
     if not path.parent.is_dir():
         return removed
     for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
-        pid = tmp.name[len(path.name) + 2:].split("-", 1)[0]
+        pid = tmp.name[len(path.name) + 2 :].split("-", 1)[0]
         if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
             if tmp.is_dir():
                 shutil.rmtree(tmp, ignore_errors=True)

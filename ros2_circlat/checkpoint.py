@@ -20,6 +20,7 @@ A checkpoint is a plain dict (loadable with ``torch.load(weights_only=True)``):
 normalisation, preset), ``train_config``, ``state_dict``, ``step``, ``optimizer`` (optional) and
 ``meta`` (dataset, split, history). The file alone is enough to run the node.
 """
+
 from __future__ import annotations
 
 import io
@@ -34,13 +35,25 @@ from .model import ForwardNetwork, ModelConfig
 FORMAT = "ros2_circlat/checkpoint-1"
 
 
-def save_checkpoint(path, model: ForwardNetwork, train_config: dict | None = None, step: int = 0,
-                    optimizer: torch.optim.Optimizer | None = None, meta: dict | None = None,
-                    half: bool = False) -> None:
+def save_checkpoint(
+    path,
+    model: ForwardNetwork,
+    train_config: dict | None = None,
+    step: int = 0,
+    optimizer: torch.optim.Optimizer | None = None,
+    meta: dict | None = None,
+    half: bool = False,
+) -> None:
     """Write atomically (temporary name, then rename). ``half`` stores float16 weights (shipping)."""
     sd = {k: (v.half() if half and v.is_floating_point() else v).cpu() for k, v in model.state_dict().items()}
-    ckpt = {"format": FORMAT, "model_config": model.cfg.to_dict(), "train_config": train_config or {},
-            "state_dict": sd, "step": int(step), "meta": meta or {}}
+    ckpt = {
+        "format": FORMAT,
+        "model_config": model.cfg.to_dict(),
+        "train_config": train_config or {},
+        "state_dict": sd,
+        "step": int(step),
+        "meta": meta or {},
+    }
     if optimizer is not None:
         ckpt["optimizer"] = optimizer.state_dict()
     buf = io.BytesIO()
@@ -75,6 +88,8 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
         raise CirclatError(f"checkpoint {path} does not match its model config: {str(e)[:300]}") from None
     bad = [k for k, v in sd.items() if v.is_floating_point() and not torch.isfinite(v).all()]
     if bad:
-        raise CirclatError(f"checkpoint {path} has non-finite weights in {len(bad)} tensors (first: {bad[0]}); "
-                           "it would publish NaN: retrain or pick an earlier checkpoint.")
+        raise CirclatError(
+            f"checkpoint {path} has non-finite weights in {len(bad)} tensors (first: {bad[0]}); "
+            "it would publish NaN: retrain or pick an earlier checkpoint."
+        )
     return model.to(device).eval(), ckpt

@@ -18,6 +18,7 @@
 Errors the user can fix print one line (``circlat: error: ...``) and exit 2, never a traceback;
 ``circlat node ...`` hands everything after ``node`` to rclpy.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["node"]:  # everything after `node` belongs to rclpy (--ros-args -p ..., --params-file)
-        rest = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+        rest = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
         if "-h" in rest or "--help" in rest:  # help without rclpy, torch or the model
             from .node_params import help_text
 

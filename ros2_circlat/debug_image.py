@@ -18,6 +18,7 @@ Reference and current crops side by side at the model's input, enlarged; on the 
 reference's +x (blue), an arrow at the estimated turn (red, drawn as seen on the display) and the
 pi-folded grasp line (green); the published angles (REP 103) and the confidence written underneath.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,8 +53,15 @@ def _arrow(panel: np.ndarray, angle_image: float, colour, length: float, tip: bo
         cv2.line(panel, p0, p1, colour, 1, cv2.LINE_AA)
 
 
-def annotate(reference: np.ndarray | None, current: np.ndarray, yaw_image: float, grasp_image: float,
-             confidence: float, ambiguous: bool, yaw_published: float) -> np.ndarray:
+def annotate(
+    reference: np.ndarray | None,
+    current: np.ndarray,
+    yaw_image: float,
+    grasp_image: float,
+    confidence: float,
+    ambiguous: bool,
+    yaw_published: float,
+) -> np.ndarray:
     """(h, w, 3) uint8 RGB: reference | current with the estimate drawn and written."""
     ref = _panel(reference, "reference")
     cur = _panel(current, "current")
@@ -66,6 +74,14 @@ def annotate(reference: np.ndarray | None, current: np.ndarray, yaw_image: float
     line1 = f"published yaw {math.degrees(yaw_published):+.1f}, grasp {math.degrees(grasp_published):+.1f} deg"
     line2 = f"confidence {confidence:.3f}{'  AMBIGUOUS (180)' if ambiguous else ''}"
     cv2.putText(text, line1, (6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
-    cv2.putText(text, line2, (6, 37), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
-                (255, 200, 0) if ambiguous else (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(
+        text,
+        line2,
+        (6, 37),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45,
+        (255, 200, 0) if ambiguous else (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
     return np.ascontiguousarray(np.vstack([np.hstack([ref, cur]), text]))

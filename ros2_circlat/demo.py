@@ -18,6 +18,7 @@ Starts the node as its own process (as on a robot) on the shipped model, replays
 into it with the bag player over DDS, collects the node's outputs and diagnostics, prints one line per pair and a
 summary table, and optionally saves plots. Exits non-zero if the node answers nothing.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,8 +40,14 @@ def default_bag_path() -> str:
     return str(shipped_file("bags", "synth_n5_pairs"))
 
 
-def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,
-             timeout: float = 120.0, log=print) -> dict:
+def run_demo(
+    model: str | None = None,
+    bag: str | None = None,
+    rate: float = 1.0,
+    plots: str | None = None,
+    timeout: float = 120.0,
+    log=print,
+) -> dict:
     import subprocess
 
     import rclpy
@@ -67,10 +74,28 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     lock = threading.Lock()
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
-                             "-p", f"model_path:={model}", "-p", "reliable:=true", "-p", "qos_depth:=10", "-p",
-                             "diagnostics_period:=0.5"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ros2_circlat.cli",
+            "node",
+            "--ros-args",
+            "-r",
+            "__ns:=/circlat",
+            "-p",
+            f"model_path:={model}",
+            "-p",
+            "reliable:=true",
+            "-p",
+            "qos_depth:=10",
+            "-p",
+            "diagnostics_period:=0.5",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         peer = rclpy.create_node("circlat_demo", context=ctx)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -119,9 +144,11 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
                     continue
                 err = abs(math.degrees(wrap_pi(v["yaw"] - t.yaw)))
                 grasp = math.degrees(float(fold_half_pi(v["yaw"])))
-                bar.write(f"{len(printed):>6} {t.record.get('object', '?'):<10} {math.degrees(t.yaw):>7.1f} "
-                          f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['confidence']:>6.3f} {err:>6.1f}"
-                          + ("  (180-degree ambiguous)" if v.get("ambiguous") else ""))
+                bar.write(
+                    f"{len(printed):>6} {t.record.get('object', '?'):<10} {math.degrees(t.yaw):>7.1f} "
+                    f"{math.degrees(v['yaw']):>7.1f} {grasp:>7.1f} {v['confidence']:>6.3f} {err:>6.1f}"
+                    + ("  (180-degree ambiguous)" if v.get("ambiguous") else "")
+                )
                 bar.update(1)
 
         done = threading.Event()
@@ -162,29 +189,44 @@ def run_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0
     truth = np.array([triples[s].yaw for s in got])
     est = np.array([out[s]["yaw"] for s in got])
     summ = angle_error_summary(truth, est)
-    summ.update(pairs_sent=len(triples), pairs_answered=len(got),
-                latency_p50_ms=float(diag.get("latency_p50_ms", "nan")),
-                latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
-                pairs_dropped=int(diag.get("pairs_dropped", 0)), decode_errors=int(diag.get("decode_errors", 0)))
-    log("\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms "
-        "| latency p95 ms |")
+    summ.update(
+        pairs_sent=len(triples),
+        pairs_answered=len(got),
+        latency_p50_ms=float(diag.get("latency_p50_ms", "nan")),
+        latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
+        pairs_dropped=int(diag.get("pairs_dropped", 0)),
+        decode_errors=int(diag.get("decode_errors", 0)),
+    )
+    log(
+        "\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms "
+        "| latency p95 ms |"
+    )
     log("|---|---|---|---|---|---|---|---|---|")
-    log(f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
+    log(
+        f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
         f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['latency_p50_ms']:.1f} | "
-        f"{summ['latency_p95_ms']:.1f} |")
+        f"{summ['latency_p95_ms']:.1f} |"
+    )
     if plots:
         from . import plots as P
 
         d = Path(plots)
         P.true_vs_estimated(truth, est, d / "true_vs_estimated.png", f"demo: E_pi {summ['E_pi']:.4f}")
-        P.pair_gallery([(triples[s].reference, triples[s].current, triples[s].yaw, out[s]["yaw"]) for s in got[:6]],
-                       d / "pairs.png")
+        P.pair_gallery(
+            [(triples[s].reference, triples[s].current, triples[s].yaw, out[s]["yaw"]) for s in got[:6]],
+            d / "pairs.png",
+        )
         log(f"wrote plots to {d}")
     return summ
 
 
-def main_demo(model: str | None = None, bag: str | None = None, rate: float = 1.0, plots: str | None = None,
-              timeout: float = 120.0) -> None:
+def main_demo(
+    model: str | None = None,
+    bag: str | None = None,
+    rate: float = 1.0,
+    plots: str | None = None,
+    timeout: float = 120.0,
+) -> None:
     summ = run_demo(model, bag, rate, plots, timeout)
     if summ["pairs_answered"] < summ["pairs_sent"]:
         print(f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer (dropped or late).")

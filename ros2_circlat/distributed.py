@@ -20,6 +20,7 @@ CPUs, NCCL on GPUs, one GPU per local rank), samples its own pairs and averages 
 others through :class:`torch.nn.parallel.DistributedDataParallel`. Rank 0 alone logs, validates and
 writes checkpoints. Without torchrun (``WORLD_SIZE`` unset or 1) nothing here does anything.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -57,8 +58,10 @@ def setup(device: str) -> Ranks:
     local = int(os.environ.get("LOCAL_RANK", "0"))
     if device.startswith("cuda"):
         if torch.cuda.device_count() <= local:
-            raise CirclatError(f"device cuda: local rank {local} has no GPU ({torch.cuda.device_count()} visible); "
-                               "start as many processes per node as there are GPUs, or use device: cpu.")
+            raise CirclatError(
+                f"device cuda: local rank {local} has no GPU ({torch.cuda.device_count()} visible); "
+                "start as many processes per node as there are GPUs, or use device: cpu."
+            )
         device = f"cuda:{local}"
         torch.cuda.set_device(device)
     if not dist.is_initialized():

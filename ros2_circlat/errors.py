@@ -18,6 +18,7 @@ Errors a user can cause (bad path, wrong file naming, unsupported encoding, mism
 checkpoint) raise :class:`CirclatError` with a sentence that names the offending thing and the
 fix; the CLI prints it in one line and exits non-zero.
 """
+
 from __future__ import annotations
 
 

@@ -14,6 +14,7 @@
 
 """The inverse network on raw images (eq. 7): :class:`Estimator` loads a checkpoint, fits each image
 to the model's input (:mod:`.preprocess`), encodes and compares the latents."""
+
 from __future__ import annotations
 
 import os
@@ -31,8 +32,13 @@ from .preprocess import fit_image, square_crop, to_tensor
 class Estimator:
     """The inverse network on raw images: fit to the checkpoint's input, encode, eq. 7."""
 
-    def __init__(self, checkpoint: str | os.PathLike | None, device: str = "cpu", ambiguity_margin: float = 0.05,
-                 model: ForwardNetwork | None = None):
+    def __init__(
+        self,
+        checkpoint: str | os.PathLike | None,
+        device: str = "cpu",
+        ambiguity_margin: float = 0.05,
+        model: ForwardNetwork | None = None,
+    ):
         if model is None:
             self.model, self.ckpt = load_checkpoint(checkpoint, device)
         else:  # an in-memory model (benchmarks, the untrained control)

@@ -18,6 +18,7 @@ Forward network: MSE and SSIM of both outputs (x~ and x~^alpha). Inverse network
 E_pi (eq. 9), plus the median absolute error, the share within 5/10/15 degrees and the
 180-degree flip rate. One row per checkpoint (fold or camera), then Mean.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,11 +30,11 @@ import torch
 
 from .angles import angle_error_summary, shift_to_angle, wrap_pi
 from .checkpoint import load_checkpoint
-from .preprocess import to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .errors import CirclatError
 from .inverse import estimate_from_similarity
 from .model import ForwardNetwork, circular_similarity
+from .preprocess import to_tensor
 
 
 @torch.inference_mode()
@@ -41,12 +42,11 @@ def encode_objects(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, batc
     """Latents of every pose of the given objects: (len(objects), poses, R)."""
     dev = next(model.parameters()).device
     imgs = ps.images[objects].reshape(-1, *ps.images.shape[2:])
-    out = [model.encode(to_tensor(imgs[i:i + batch]).to(dev)).cpu() for i in range(0, len(imgs), batch)]
+    out = [model.encode(to_tensor(imgs[i : i + batch]).to(dev)).cpu() for i in range(0, len(imgs), batch)]
     return torch.cat(out).numpy().reshape(len(objects), ps.n_poses, -1)
 
 
-def inverse_on_pairs(latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int,
-                     chunk: int = 65536):
+def inverse_on_pairs(latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int, chunk: int = 65536):
     """The inverse network on (object row oi, pose p, pose shift s) pairs.
 
     Returns (alpha, eq. 7 as written: integer argmax of the plain cosine over the R shifts; the
@@ -94,13 +94,20 @@ def forward_metrics(model: ForwardNetwork, ps: PoseSet, o, p, s, n: int = 256, s
         res[f"mse_{name}"] = float(((pred - target) ** 2).mean())
         a = pred.permute(0, 2, 3, 1).cpu().numpy()
         b = target.permute(0, 2, 3, 1).cpu().numpy()
-        res[f"ssim_{name}"] = float(np.mean([structural_similarity(ai, bi, channel_axis=2, data_range=1.0)
-                                             for ai, bi in zip(a, b)]))
+        res[f"ssim_{name}"] = float(
+            np.mean([structural_similarity(ai, bi, channel_axis=2, data_range=1.0) for ai, bi in zip(a, b)])
+        )
     return res
 
 
-def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test", every_rot: int | None = None,
-                        n_forward: int = 256, keep_latents: bool = False) -> dict:
+def evaluate_checkpoint(
+    ckpt_path,
+    ps: PoseSet,
+    objects: str | list[str] = "test",
+    every_rot: int | None = None,
+    n_forward: int = 256,
+    keep_latents: bool = False,
+) -> dict:
     """One table row: forward and inverse metrics of one checkpoint on held-out objects.
 
     ``objects``: "test" (the checkpoint's own held-out objects), "all", or a list of names.
@@ -111,8 +118,10 @@ def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test
     if objects == "test":
         names = [n for n in meta.get("test_objects", []) if n in ps.objects]
         if not names:
-            raise CirclatError(f"none of checkpoint {ckpt_path}'s test objects are in pose set {ps.name!r}; "
-                               f"pass --objects all to evaluate on every object.")
+            raise CirclatError(
+                f"none of checkpoint {ckpt_path}'s test objects are in pose set {ps.name!r}; "
+                f"pass --objects all to evaluate on every object."
+            )
     elif objects == "all":
         names = list(ps.objects)
     else:
@@ -123,9 +132,14 @@ def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test
     oi, p, s = PairSampler(ps, np.arange(len(idx)), every).all_pairs()
     alpha, eq7, yaw, amb = inverse_on_pairs(lat, p, s, oi, ps.n_poses)
     sub = angle_error_summary(alpha, yaw)
-    row = {"label": meta.get("label") or Path(ckpt_path).stem, "checkpoint": str(ckpt_path), "objects": names,
-           **angle_error_summary(alpha, eq7), "ambiguous_rate": float(amb.mean()),
-           **{f"subbin_{k}": sub[k] for k in ("E_2pi", "E_pi", "median_deg")}}
+    row = {
+        "label": meta.get("label") or Path(ckpt_path).stem,
+        "checkpoint": str(ckpt_path),
+        "objects": names,
+        **angle_error_summary(alpha, eq7),
+        "ambiguous_rate": float(amb.mean()),
+        **{f"subbin_{k}": sub[k] for k in ("E_2pi", "E_pi", "median_deg")},
+    }
     if model.cfg.preset in EQUIVARIANT_PRESETS:  # exact by construction in-plane: what does training add?
         torch.manual_seed(0)
         control = ForwardNetwork(model.cfg).eval()
@@ -146,11 +160,23 @@ def evaluate_checkpoint(ckpt_path, ps: PoseSet, objects: str | list[str] = "test
 EQUIVARIANT_PRESETS = ("polar", "centred")
 # E_2pi / E_pi / median are eq. 7 as written (the paper's columns); the node's sub-bin readout and the
 # untrained control are their own, labelled columns
-COLUMNS = [("mse_rec", "MSE x"), ("ssim_rec", "SSIM x"), ("mse_rot", "MSE x^a"), ("ssim_rot", "SSIM x^a"),
-           ("E_2pi", "E_2pi (eq. 7)"), ("E_pi", "E_pi (eq. 7)"), ("median_deg", "median deg"), ("within_5", "<=5 deg"),
-           ("within_10", "<=10 deg"), ("within_15", "<=15 deg"), ("flip_rate", "flip rate"),
-           ("subbin_E_2pi", "E_2pi sub-bin"), ("subbin_E_pi", "E_pi sub-bin"),
-           ("untrained_E_2pi", "E_2pi untrained"), ("untrained_E_pi", "E_pi untrained")]
+COLUMNS = [
+    ("mse_rec", "MSE x"),
+    ("ssim_rec", "SSIM x"),
+    ("mse_rot", "MSE x^a"),
+    ("ssim_rot", "SSIM x^a"),
+    ("E_2pi", "E_2pi (eq. 7)"),
+    ("E_pi", "E_pi (eq. 7)"),
+    ("median_deg", "median deg"),
+    ("within_5", "<=5 deg"),
+    ("within_10", "<=10 deg"),
+    ("within_15", "<=15 deg"),
+    ("flip_rate", "flip rate"),
+    ("subbin_E_2pi", "E_2pi sub-bin"),
+    ("subbin_E_pi", "E_pi sub-bin"),
+    ("untrained_E_2pi", "E_2pi untrained"),
+    ("untrained_E_pi", "E_pi untrained"),
+]
 
 
 def mean_row(rows: list[dict]) -> dict:
@@ -179,8 +205,16 @@ def public(row: dict) -> dict:
     return {k: v for k, v in row.items() if not k.startswith("_")}
 
 
-def run_evaluate(checkpoints: list[str], data: str, objects="test", every_rot=None, n_forward=256,
-                 plots: str | None = None, json_path: str | None = None, log=print) -> list[dict]:
+def run_evaluate(
+    checkpoints: list[str],
+    data: str,
+    objects="test",
+    every_rot=None,
+    n_forward=256,
+    plots: str | None = None,
+    json_path: str | None = None,
+    log=print,
+) -> list[dict]:
     ps = load_poseset(data)
     rows = [evaluate_checkpoint(c, ps, objects, every_rot, n_forward, keep_latents=bool(plots)) for c in checkpoints]
     log(markdown_table(rows))
@@ -189,18 +223,21 @@ def run_evaluate(checkpoints: list[str], data: str, objects="test", every_rot=No
         result["mean"] = mean_row(rows)
     if json_path:
         from .atomic import atomic_file
+
         with atomic_file(json_path, "w") as f:
             json.dump(result, f, indent=2)
         log(f"wrote {json_path}")
     if plots:
         from . import plots as P
+
         d = Path(plots)
         d.mkdir(parents=True, exist_ok=True)
         for r in rows:
             tag = str(r["label"]).replace(" ", "_")
             P.loss_curves(r["history"], d / f"loss_{tag}.png", title=str(r["label"]))
             P.error_histogram(r["_errors"], d / f"errors_{tag}.png", title=str(r["label"]))
-            P.latent_figure(r["_images"][0], r["_latents"][0], d / f"latent_{tag}.png",
-                            title=f"{r['label']}: {r['objects'][0]}")
+            P.latent_figure(
+                r["_images"][0], r["_latents"][0], d / f"latent_{tag}.png", title=f"{r['label']}: {r['objects'][0]}"
+            )
         log(f"wrote plots to {d}")
     return rows

@@ -20,6 +20,7 @@ wide camera image the object must first be cut out. A region of interest (x, y, 
 gives the object's place; the crop is a square of ``scale`` times the object's longer side about
 its centre (the ROI's centre, or the mask's centroid), zero-padded where it leaves the image.
 """
+
 from __future__ import annotations
 
 import cv2
@@ -46,7 +47,7 @@ def crop_square(img: np.ndarray, cx: float, cy: float, side: float) -> np.ndarra
     sx0, sy0 = max(0, x0), max(0, y0)
     sx1, sy1 = min(w, x0 + s), min(h, y0 + s)
     if sx1 > sx0 and sy1 > sy0:
-        out[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0] = img[sy0:sy1, sx0:sx1]
+        out[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = img[sy0:sy1, sx0:sx1]
     return out
 
 

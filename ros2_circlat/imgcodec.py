@@ -26,6 +26,7 @@ and bilinear demosaicing, as cv_bridge does. Depth images (``16UC1``,
 reason, never squeezed into brightness. The declared size is checked against ``max_pixels``
 before a compressed image is decoded (a small PNG can declare 20000 x 20000 pixels).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,18 +35,38 @@ from .errors import CirclatError
 
 # encoding -> (channels, bytes per channel, channel order)
 ENCODINGS = {
-    "rgb8": (3, 1, "rgb"), "bgr8": (3, 1, "bgr"), "rgba8": (4, 1, "rgba"), "bgra8": (4, 1, "bgra"),
-    "mono8": (1, 1, "mono"), "mono16": (1, 2, "mono"),
-    "8UC1": (1, 1, "mono"), "8UC3": (3, 1, "bgr"), "8UC4": (4, 1, "bgra"),
-    "rgb16": (3, 2, "rgb"), "bgr16": (3, 2, "bgr"), "rgba16": (4, 2, "rgba"), "bgra16": (4, 2, "bgra"),
+    "rgb8": (3, 1, "rgb"),
+    "bgr8": (3, 1, "bgr"),
+    "rgba8": (4, 1, "rgba"),
+    "bgra8": (4, 1, "bgra"),
+    "mono8": (1, 1, "mono"),
+    "mono16": (1, 2, "mono"),
+    "8UC1": (1, 1, "mono"),
+    "8UC3": (3, 1, "bgr"),
+    "8UC4": (4, 1, "bgra"),
+    "rgb16": (3, 2, "rgb"),
+    "bgr16": (3, 2, "bgr"),
+    "rgba16": (4, 2, "rgba"),
+    "bgra16": (4, 2, "bgra"),
     # packed 4:2:2 (two pixels in four bytes) and raw Bayer mosaics, as cv_bridge reads them
-    "uyvy": (2, 1, "uyvy"), "yuv422": (2, 1, "uyvy"), "yuyv": (2, 1, "yuyv"), "yuv422_yuy2": (2, 1, "yuyv"),
-    "bayer_rggb8": (1, 1, "bayer_rggb"), "bayer_bggr8": (1, 1, "bayer_bggr"),
-    "bayer_gbrg8": (1, 1, "bayer_gbrg"), "bayer_grbg8": (1, 1, "bayer_grbg"),
+    "uyvy": (2, 1, "uyvy"),
+    "yuv422": (2, 1, "uyvy"),
+    "yuyv": (2, 1, "yuyv"),
+    "yuv422_yuy2": (2, 1, "yuyv"),
+    "bayer_rggb8": (1, 1, "bayer_rggb"),
+    "bayer_bggr8": (1, 1, "bayer_bggr"),
+    "bayer_gbrg8": (1, 1, "bayer_gbrg"),
+    "bayer_grbg8": (1, 1, "bayer_grbg"),
 }
 # OpenCV names a Bayer pattern by its second row's second and third pixels (cv_bridge's mapping)
-_CV_CODES = {"uyvy": "COLOR_YUV2RGB_UYVY", "yuyv": "COLOR_YUV2RGB_YUY2", "bayer_rggb": "COLOR_BayerBG2RGB",
-             "bayer_bggr": "COLOR_BayerRG2RGB", "bayer_gbrg": "COLOR_BayerGR2RGB", "bayer_grbg": "COLOR_BayerGB2RGB"}
+_CV_CODES = {
+    "uyvy": "COLOR_YUV2RGB_UYVY",
+    "yuyv": "COLOR_YUV2RGB_YUY2",
+    "bayer_rggb": "COLOR_BayerBG2RGB",
+    "bayer_bggr": "COLOR_BayerRG2RGB",
+    "bayer_gbrg": "COLOR_BayerGR2RGB",
+    "bayer_grbg": "COLOR_BayerGB2RGB",
+}
 DEPTH_ENCODINGS = ("16UC1", "32FC1", "16SC1", "32SC1", "64FC1")
 MAX_SIDE = 16384
 MAX_PIXELS = 4096 * 4096  # the node's default max_pixels
@@ -79,8 +100,11 @@ def _check_size(w: int, h: int, max_pixels: int | None) -> None:
 def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     enc = str(msg.encoding)
     if enc in DEPTH_ENCODINGS:
-        raise ImageDecodeError("encoding", f"encoding {enc!r} is a depth image, not brightness; publish the "
-                                           f"camera's colour or mono image (supported: {', '.join(ENCODINGS)}).")
+        raise ImageDecodeError(
+            "encoding",
+            f"encoding {enc!r} is a depth image, not brightness; publish the "
+            f"camera's colour or mono image (supported: {', '.join(ENCODINGS)}).",
+        )
     if enc not in ENCODINGS:
         raise ImageDecodeError("encoding", f"unsupported encoding {enc!r}; supported: {', '.join(ENCODINGS)}.")
     ch, bpc, order = ENCODINGS[enc]
@@ -94,8 +118,9 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     buf = as_bytes(msg.data)
     need = step * (h - 1) + row
     if buf.size < need:
-        raise ImageDecodeError("truncated",
-                               f"data has {buf.size} bytes, a {w}x{h} {enc} image with step {step} needs {need}.")
+        raise ImageDecodeError(
+            "truncated", f"data has {buf.size} bytes, a {w}x{h} {enc} image with step {step} needs {need}."
+        )
     rows = np.lib.stride_tricks.as_strided(buf, shape=(h, row), strides=(step, 1))
     if bpc == 2:
         dt = np.dtype(">u2" if msg.is_bigendian else "<u2")
@@ -107,7 +132,7 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
         import cv2
 
         src = np.ascontiguousarray(img if ch == 2 else img[:, :, 0])
-        img = cv2.cvtColor(src, getattr(cv2, _CV_CODES[order]))
+        img = np.asarray(cv2.cvtColor(src, getattr(cv2, _CV_CODES[order])), np.uint8)
     elif order == "bgr":
         img = img[:, :, ::-1]
     elif order == "rgba":
@@ -129,16 +154,16 @@ def _jpeg_size(b: bytes) -> tuple[int, int]:
         if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # no length field
             i += 2
             continue
-        length = int.from_bytes(b[i + 2:i + 4], "big")
+        length = int.from_bytes(b[i + 2 : i + 4], "big")
         if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # start of frame
-            return int.from_bytes(b[i + 7:i + 9], "big"), int.from_bytes(b[i + 5:i + 7], "big")
+            return int.from_bytes(b[i + 7 : i + 9], "big"), int.from_bytes(b[i + 5 : i + 7], "big")
         i += 2 + length
     raise ValueError("no JPEG frame header")
 
 
 def _tiff_size(b: bytes) -> tuple[int, int]:
-    order = "little" if b[:2] == b"II" else "big"
-    u = lambda off, n: int.from_bytes(b[off:off + n], order)  # noqa: E731
+    little = b[:2] == b"II"
+    u = lambda off, n: int.from_bytes(b[off : off + n], "little" if little else "big")  # noqa: E731
     ifd = u(4, 4)
     size = {}
     for k in range(u(ifd, 2)):
@@ -177,22 +202,27 @@ def decode_compressed(msg, max_pixels: int | None = MAX_PIXELS) -> np.ndarray:
     try:
         img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
     except cv2.error as e:
-        raise ImageDecodeError("truncated",
-                               f"compressed image ({msg.format!r}) cannot be decoded: {str(e)[:120]}") from None
+        raise ImageDecodeError(
+            "truncated", f"compressed image ({msg.format!r}) cannot be decoded: {str(e)[:120]}"
+        ) from None
     if img is None:
         raise ImageDecodeError("truncated", f"compressed image ({msg.format!r}, {buf.size} bytes) cannot be decoded.")
     if img.dtype == np.uint16:
-        img = (img >> 8).astype(np.uint8)
+        img = (np.asarray(img, np.uint16) >> 8).astype(np.uint8)
     elif img.dtype != np.uint8:
-        raise ImageDecodeError("depth", f"compressed image ({msg.format!r}) holds {img.dtype} pixels; "
-                                        "only 8- or 16-bit unsigned images are brightness.")
+        raise ImageDecodeError(
+            "depth",
+            f"compressed image ({msg.format!r}) holds {img.dtype} pixels; "
+            "only 8- or 16-bit unsigned images are brightness.",
+        )
     if img.ndim == 2:
         return img[:, :, None]
     if img.shape[2] == 1:
         return np.ascontiguousarray(img)
     if img.shape[2] not in (3, 4):
-        raise ImageDecodeError("depth",
-                               f"compressed image ({msg.format!r}) has {img.shape[2]} channels; use 1, 3 or 4.")
+        raise ImageDecodeError(
+            "depth", f"compressed image ({msg.format!r}) has {img.shape[2]} channels; use 1, 3 or 4."
+        )
     return np.ascontiguousarray(img[:, :, 2::-1])  # BGR(A) -> RGB
 
 
@@ -211,11 +241,21 @@ def image_fields(img: np.ndarray, encoding: str = "rgb8") -> dict:
     else:
         if img.ndim == 2:
             img = np.repeat(img[:, :, None], 3, axis=2)
-        arr = {"rgb": img, "bgr": img[:, :, ::-1], "rgba": np.dstack([img, np.full(img.shape[:2], 255, np.uint8)]),
-               "bgra": np.dstack([img[:, :, ::-1], np.full(img.shape[:2], 255, np.uint8)])}[order]
+        arr = {
+            "rgb": img,
+            "bgr": img[:, :, ::-1],
+            "rgba": np.dstack([img, np.full(img.shape[:2], 255, np.uint8)]),
+            "bgra": np.dstack([img[:, :, ::-1], np.full(img.shape[:2], 255, np.uint8)]),
+        }[order]
         if bpc == 2:
             arr = arr.astype(np.uint16) * 257
     arr = np.ascontiguousarray(arr)
     h, w = arr.shape[:2]
-    return {"height": h, "width": w, "encoding": encoding, "is_bigendian": 0, "step": w * ch * bpc,
-            "data": arr.astype("<u2").tobytes() if bpc == 2 else arr.tobytes()}
+    return {
+        "height": h,
+        "width": w,
+        "encoding": encoding,
+        "is_bigendian": 0,
+        "step": w * ch * bpc,
+        "data": arr.astype("<u2").tobytes() if bpc == 2 else arr.tobytes(),
+    }

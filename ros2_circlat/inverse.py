@@ -20,6 +20,7 @@ through the peak and its two neighbours, a confidence (peak similarity and its m
 best shift away from the peak), and a flag when the best shift and the one R/2 away nearly tie
 (the 180-degree ambiguity of symmetric objects).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -49,16 +50,23 @@ class InverseResult:
         return len(self.shift)
 
 
-def inverse_estimate(z_ref, z_cur, subbin: bool = True, ambiguity_margin: float = 0.05, temperature: float = 0.1,
-                     within_deg: float = 10.0) -> InverseResult:
+def inverse_estimate(
+    z_ref,
+    z_cur,
+    subbin: bool = True,
+    ambiguity_margin: float = 0.05,
+    temperature: float = 0.1,
+    within_deg: float = 10.0,
+) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs)."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
         z_ref, z_cur = z_ref[None], z_cur[None]
     sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
-    return estimate_from_similarity(sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature,
-                                    within_deg=within_deg)
+    return estimate_from_similarity(
+        sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature, within_deg=within_deg
+    )
 
 
 def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, within_deg: float = 10.0) -> np.ndarray:
@@ -68,7 +76,7 @@ def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, wit
     same temperature), so it reads as the probability that the estimate is within ``within_deg``; a
     180-degree rival or a flat similarity curve lowers it, as does a peak that is merely high.
     """
-    b, R = sim.shape
+    _b, R = sim.shape
     logits = sim / temperature
     p = np.exp(logits - logits.max(1, keepdims=True))
     p /= p.sum(1, keepdims=True)
@@ -76,8 +84,13 @@ def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, wit
     return (p * (d <= within_deg)).sum(1)
 
 
-def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_margin: float = 0.05,
-                             temperature: float = 0.1, within_deg: float = 10.0) -> InverseResult:
+def estimate_from_similarity(
+    sim: np.ndarray,
+    subbin: bool = True,
+    ambiguity_margin: float = 0.05,
+    temperature: float = 0.1,
+    within_deg: float = 10.0,
+) -> InverseResult:
     b, R = sim.shape
     rows = np.arange(b)
     k = sim.argmax(axis=1)
@@ -95,9 +108,17 @@ def estimate_from_similarity(sim: np.ndarray, subbin: bool = True, ambiguity_mar
     opp = np.stack([sim[rows, (k + R // 2 + j) % R] for j in (-1, 0, 1)], 1).max(1)
     r_hat = k + frac
     yaw = wrap_pi(shift_to_angle(r_hat, R))
-    return InverseResult(shift=k, shift_subbin=r_hat % R, yaw=yaw, grasp=fold_half_pi(yaw), peak=s0,
-                         margin=s0 - runner_up, ambiguous=(s0 - opp) < ambiguity_margin, similarity=sim,
-                         confidence=posterior_mass(sim, k, temperature, within_deg))
+    return InverseResult(
+        shift=k,
+        shift_subbin=r_hat % R,
+        yaw=yaw,
+        grasp=fold_half_pi(yaw),
+        peak=s0,
+        margin=s0 - runner_up,
+        ambiguous=(s0 - opp) < ambiguity_margin,
+        similarity=sim,
+        confidence=posterior_mass(sim, k, temperature, within_deg),
+    )
 
 
 def brute_force_similarity(z_ref: np.ndarray, z_cur: np.ndarray) -> np.ndarray:

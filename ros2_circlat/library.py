@@ -18,6 +18,7 @@
 latents; at run time the inverse network compares a current image with the latent of the named
 object and gives its pose. Saved atomically as a .npz with the checkpoint's R.
 """
+
 from __future__ import annotations
 
 import io
@@ -71,6 +72,7 @@ def load_library(path, R: int | None = None) -> dict:
     except (OSError, KeyError, ValueError) as e:
         raise CirclatError(f"object library {path} cannot be read: {e}") from None
     if R is not None and lib["R"] != R:
-        raise CirclatError(f"object library {path} has R={lib['R']} but the model has R={R}; "
-                           "rebuild it with this model.")
+        raise CirclatError(
+            f"object library {path} has R={lib['R']} but the model has R={R}; rebuild it with this model."
+        )
     return lib

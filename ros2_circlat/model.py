@@ -22,6 +22,7 @@
 A checkpoint stores this module's :class:`ModelConfig` as a plain dict next to the weights, so
 ``load_checkpoint(path)`` alone rebuilds the model (see ``checkpoint.py``).
 """
+
 from __future__ import annotations
 
 import math
@@ -75,7 +76,8 @@ class ModelConfig:
         if self.image_size % div or self.image_size < 2 * div:
             raise CirclatError(
                 f"image_size={self.image_size} does not suit the {self.preset!r} preset; "
-                f"use a multiple of {div} of at least {2 * div} (e.g. 64 or 128).")
+                f"use a multiple of {div} of at least {2 * div} (e.g. 64 or 128)."
+            )
         if len(self.norm_mean) != self.channels or len(self.norm_std) != self.channels:
             self.norm_mean = (self.norm_mean[0],) * self.channels
             self.norm_std = (self.norm_std[0],) * self.channels
@@ -85,7 +87,7 @@ class ModelConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ModelConfig":
+    def from_dict(cls, d: dict) -> ModelConfig:
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:
@@ -137,8 +139,9 @@ def _conv_bn(cin, cout, stride):
 
 
 def _deconv_bn(cin, cout):
-    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout),
-                         nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True)
+    )
 
 
 class FastEncoder(nn.Module):
@@ -147,11 +150,15 @@ class FastEncoder(nn.Module):
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         n = int(round(math.log2(cfg.image_size // 4)))
-        chans = [cfg.channels] + [min(cfg.width * 2 ** i, 256) for i in range(n)]
+        chans = [cfg.channels] + [min(cfg.width * 2**i, 256) for i in range(n)]
         self.conv = nn.Sequential(*[_conv_bn(chans[i], chans[i + 1], 2) for i in range(n)])
         self.flat = chans[-1] * 16
-        self.dense = nn.Sequential(nn.Linear(self.flat, cfg.hidden, bias=False), nn.BatchNorm1d(cfg.hidden),
-                                   nn.ReLU(inplace=True), nn.Linear(cfg.hidden, cfg.R))
+        self.dense = nn.Sequential(
+            nn.Linear(self.flat, cfg.hidden, bias=False),
+            nn.BatchNorm1d(cfg.hidden),
+            nn.ReLU(inplace=True),
+            nn.Linear(cfg.hidden, cfg.R),
+        )
 
     def forward(self, x):
         return self.dense(self.conv(x).flatten(1))
@@ -161,10 +168,14 @@ class FastDecoder(nn.Module):
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         n = int(round(math.log2(cfg.image_size // 4)))
-        chans = [min(cfg.width * 2 ** i, 256) for i in range(n)][::-1]
+        chans = [min(cfg.width * 2**i, 256) for i in range(n)][::-1]
         self.c0 = chans[0]
-        self.dense = nn.Sequential(nn.Linear(cfg.R, cfg.hidden), nn.ReLU(inplace=True),
-                                   nn.Linear(cfg.hidden, self.c0 * 16), nn.ReLU(inplace=True))
+        self.dense = nn.Sequential(
+            nn.Linear(cfg.R, cfg.hidden),
+            nn.ReLU(inplace=True),
+            nn.Linear(cfg.hidden, self.c0 * 16),
+            nn.ReLU(inplace=True),
+        )
         ups = [_deconv_bn(chans[i], chans[i + 1]) for i in range(n - 1)]
         ups.append(nn.ConvTranspose2d(chans[-1], cfg.channels, 4, 2, 1))
         self.up = nn.Sequential(*ups)
@@ -180,14 +191,26 @@ class PaperEncoder(nn.Module):
         super().__init__()
         bn = cfg.batchnorm
         self.conv = nn.Sequential(
-            nn.Conv2d(cfg.channels, 32, 5, 1, 2), *([nn.BatchNorm2d(32)] if bn else []), nn.ReLU(inplace=True),
+            nn.Conv2d(cfg.channels, 32, 5, 1, 2),
+            *([nn.BatchNorm2d(32)] if bn else []),
+            nn.ReLU(inplace=True),
             nn.MaxPool2d(4),
-            nn.Conv2d(32, 64, 3, 1, 1), *([nn.BatchNorm2d(64)] if bn else []), nn.ReLU(inplace=True), nn.MaxPool2d(4))
+            nn.Conv2d(32, 64, 3, 1, 1),
+            *([nn.BatchNorm2d(64)] if bn else []),
+            nn.ReLU(inplace=True),
+            nn.MaxPool2d(4),
+        )
         s = cfg.image_size // 16
         d1, d2 = cfg.paper_dense
-        layers = [nn.Linear(64 * s * s, d1), *([nn.BatchNorm1d(d1)] if bn else []), nn.ReLU(inplace=True),
-                  nn.Linear(d1, d2), *([nn.BatchNorm1d(d2)] if bn else []), nn.ReLU(inplace=True),
-                  nn.Linear(d2, cfg.R)]
+        layers = [
+            nn.Linear(64 * s * s, d1),
+            *([nn.BatchNorm1d(d1)] if bn else []),
+            nn.ReLU(inplace=True),
+            nn.Linear(d1, d2),
+            *([nn.BatchNorm1d(d2)] if bn else []),
+            nn.ReLU(inplace=True),
+            nn.Linear(d2, cfg.R),
+        ]
         self.dense = nn.Sequential(*layers)
 
     def forward(self, x):
@@ -201,12 +224,21 @@ class PaperDecoder(nn.Module):
         super().__init__()
         self.s = cfg.image_size // 16
         d1, d2 = cfg.paper_dense
-        self.dense = nn.Sequential(nn.Linear(cfg.R, d2), nn.ReLU(inplace=True), nn.Linear(d2, d1),
-                                   nn.ReLU(inplace=True),
-                                   nn.Linear(d1, 64 * self.s * self.s), nn.ReLU(inplace=True))
-        self.up = nn.Sequential(nn.ConvTranspose2d(64, 32, 4, 4), nn.ReLU(inplace=True),
-                                nn.ConvTranspose2d(32, 16, 4, 2, 1), nn.ReLU(inplace=True),
-                                nn.ConvTranspose2d(16, cfg.channels, 4, 2, 1))
+        self.dense = nn.Sequential(
+            nn.Linear(cfg.R, d2),
+            nn.ReLU(inplace=True),
+            nn.Linear(d2, d1),
+            nn.ReLU(inplace=True),
+            nn.Linear(d1, 64 * self.s * self.s),
+            nn.ReLU(inplace=True),
+        )
+        self.up = nn.Sequential(
+            nn.ConvTranspose2d(64, 32, 4, 4),
+            nn.ReLU(inplace=True),
+            nn.ConvTranspose2d(32, 16, 4, 2, 1),
+            nn.ReLU(inplace=True),
+            nn.ConvTranspose2d(16, cfg.channels, 4, 2, 1),
+        )
 
     def forward(self, z):
         return torch.sigmoid(self.up(self.dense(z).view(-1, 64, self.s, self.s)))
@@ -214,6 +246,7 @@ class PaperDecoder(nn.Module):
 
 def _circ_conv(cin, cout, stride=(1, 1)):
     """3x3 conv, circular along the angle axis (dim 2), zero-padded along the radius (dim 3)."""
+
     class CircConv(nn.Module):
         def __init__(self):
             super().__init__()
@@ -222,16 +255,26 @@ def _circ_conv(cin, cout, stride=(1, 1)):
 
         def forward(self, x):
             return F.relu(self.bn(self.conv(F.pad(x, (0, 0, 1, 1), mode="circular"))), inplace=True)
+
     return CircConv()
 
 
 def _polar_stack(cin: int, w: int, hidden: int) -> tuple[nn.Sequential, nn.Sequential]:
     """The polar encoders' convolutions (b, cin, 2R, r) -> (b, 4w, R, r') and their 1x1 head on the
     radius-pooled features (b, 8w, R) -> (b, 1, R)."""
-    conv = nn.Sequential(_circ_conv(cin, w), _circ_conv(w, w, (1, 2)), _circ_conv(w, 2 * w, (1, 2)),
-                         _circ_conv(2 * w, 2 * w, (2, 2)), _circ_conv(2 * w, 4 * w, (1, 1)))
-    head = nn.Sequential(nn.Conv1d(8 * w, hidden // 2, 1, bias=False), nn.BatchNorm1d(hidden // 2),
-                         nn.ReLU(inplace=True), nn.Conv1d(hidden // 2, 1, 1))
+    conv = nn.Sequential(
+        _circ_conv(cin, w),
+        _circ_conv(w, w, (1, 2)),
+        _circ_conv(w, 2 * w, (1, 2)),
+        _circ_conv(2 * w, 2 * w, (2, 2)),
+        _circ_conv(2 * w, 4 * w, (1, 1)),
+    )
+    head = nn.Sequential(
+        nn.Conv1d(8 * w, hidden // 2, 1, bias=False),
+        nn.BatchNorm1d(hidden // 2),
+        nn.ReLU(inplace=True),
+        nn.Conv1d(hidden // 2, 1, 1),
+    )
     return conv, head
 
 
@@ -242,6 +285,8 @@ class PolarEncoder(nn.Module):
     angle, a stride 2 in angle and pooling over the radius keep that, giving S_k of the latent
     (eq. 1) exactly for in-plane rotations. Training then only has to make the latent distinctive
     (and, for off-axis views, approximately equivariant)."""
+
+    grid: torch.Tensor  # (1, 2R, size/2, 2) the polar sampling grid (buffer)
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -254,8 +299,9 @@ class PolarEncoder(nn.Module):
         self.conv, self.head = _polar_stack(cfg.channels, cfg.width, cfg.hidden)
 
     def forward(self, x):
-        polar = F.grid_sample(x, self.grid.expand(x.shape[0], -1, -1, -1), mode="bilinear",
-                              padding_mode="zeros", align_corners=False)
+        polar = F.grid_sample(
+            x, self.grid.expand(x.shape[0], -1, -1, -1), mode="bilinear", padding_mode="zeros", align_corners=False
+        )
         f = self.conv(polar)  # (b, c, R, r')
         f = torch.cat([f.mean(3), f.amax(3)], 1)  # pool over the radius: (b, 2c, R)
         return self.head(f)[:, 0]
@@ -283,7 +329,7 @@ class MaskHead(nn.Module):
 def mask_moments(p: torch.Tensor, eps: float = 1e-3) -> tuple[torch.Tensor, torch.Tensor]:
     """Soft mask p (b, 1, h, w) in [0, 1] -> centroid (b, 2) in grid_sample units (x right, y down,
     [-1, 1] at the frame's outer edges) and RMS radius (b,). Both turn and move with the object."""
-    b, _, h, w = p.shape
+    _b, _, h, w = p.shape
     ys = (2 * torch.arange(h, device=p.device, dtype=p.dtype) + 1) / h - 1
     xs = (2 * torch.arange(w, device=p.device, dtype=p.dtype) + 1) / w - 1
     m = p[:, 0]
@@ -310,6 +356,8 @@ class CentredPolarEncoder(nn.Module):
     logits (b, 1, h/2, w/2), the centre (b, 2) and the radius (b,).
     """
 
+    unit: torch.Tensor  # (1, 2R, size/2, 2) the polar grid for a unit radius (buffer)
+
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
@@ -333,7 +381,7 @@ class CentredPolarEncoder(nn.Module):
         centre_pred, radius_pred = mask_moments(p)
         p = p.detach()
         if teacher is not None and teacher_weight > 0:
-            p = teacher_weight * F.adaptive_avg_pool2d(teacher, p.shape[-2:]) + (1 - teacher_weight) * p
+            p = teacher_weight * F.adaptive_avg_pool2d(teacher, (p.shape[-2], p.shape[-1])) + (1 - teacher_weight) * p
             centre, radius = mask_moments(p)
         else:
             centre, radius = centre_pred.detach(), radius_pred.detach()
@@ -352,11 +400,18 @@ class CentredPolarEncoder(nn.Module):
 class ForwardNetwork(nn.Module):
     """f(x, r) = [d(e(x)), d(S_r e(x))] (eqs. 3-5); ``encoder`` alone is the inverse network's half."""
 
+    mean: torch.Tensor  # (1, c, 1, 1) input normalisation (buffers)
+    std: torch.Tensor
+
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
-        enc, dec = {"fast": (FastEncoder, FastDecoder), "paper": (PaperEncoder, PaperDecoder),
-                    "polar": (PolarEncoder, FastDecoder), "centred": (CentredPolarEncoder, FastDecoder)}[cfg.preset]
+        enc, dec = {
+            "fast": (FastEncoder, FastDecoder),
+            "paper": (PaperEncoder, PaperDecoder),
+            "polar": (PolarEncoder, FastDecoder),
+            "centred": (CentredPolarEncoder, FastDecoder),
+        }[cfg.preset]
         self.encoder = enc(cfg)
         self.decoder = dec(cfg)
         self.register_buffer("mean", torch.tensor(cfg.norm_mean).view(1, -1, 1, 1), persistent=False)
@@ -409,13 +464,25 @@ def mask_loss(model: ForwardNetwork, x01: torch.Tensor, masks: torch.Tensor, w: 
     centre_px = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean()
     radius = (torch.log(r_pred) - torch.log(r_true)).abs().mean()
     total = w.lambda_mask * (bce + dice + w.lambda_geom * (centre_px + 10 * radius))
-    return {"loss": total, "mask_bce": bce.detach(), "dice": dice.detach(), "centre_px": centre_px.detach(),
-            "log_radius": radius.detach()}
+    return {
+        "loss": total,
+        "mask_bce": bce.detach(),
+        "dice": dice.detach(),
+        "centre_px": centre_px.detach(),
+        "log_radius": radius.detach(),
+    }
 
 
-def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor, r: torch.Tensor,
-                 w: LossWeights, targets: tuple | None = None, masks: tuple | None = None,
-                 teacher_weight: float = 0.0) -> dict[str, torch.Tensor]:
+def forward_loss(
+    model: ForwardNetwork,
+    x01: torch.Tensor,
+    x_rot01: torch.Tensor,
+    r: torch.Tensor,
+    w: LossWeights,
+    targets: tuple | None = None,
+    masks: tuple | None = None,
+    teacher_weight: float = 0.0,
+) -> dict[str, torch.Tensor]:
     """Eq. 6 (+ optional shift-consistency term); returns the total and each part.
 
     The shift-consistency term is a cross-entropy over the R similarities cos(e(x^alpha), S_k e(x))
@@ -426,8 +493,9 @@ def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor
     """
     if masks is not None and isinstance(model.encoder, CentredPolarEncoder):
         mm = torch.cat(masks, 0)
-        zz, logits, c_pred, r_pred = model.encoder(model.normalise(torch.cat([x01, x_rot01], 0)), aux=True,
-                                                   teacher=mm, teacher_weight=teacher_weight)
+        zz, logits, c_pred, r_pred = model.encoder(
+            model.normalise(torch.cat([x01, x_rot01], 0)), aux=True, teacher=mm, teacher_weight=teacher_weight
+        )
         z, z_rot = zz.split(x01.shape[0], 0)
         both = model.decoder(torch.cat([z, shift(z, r)], 0))
         x_rec, x_pred = both.split(z.shape[0], 0)
@@ -435,8 +503,9 @@ def forward_loss(model: ForwardNetwork, x01: torch.Tensor, x_rot01: torch.Tensor
         bce = F.binary_cross_entropy_with_logits(logits, tgt)
         c_true, r_true = mask_moments(tgt)
         # centre error in pixels of the model input, radius as a log ratio (both scale-free)
-        geom = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean() + \
-            10 * (torch.log(r_pred) - torch.log(r_true)).abs().mean()
+        geom = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean() + 10 * (
+            torch.log(r_pred) - torch.log(r_true)
+        ).abs().mean()
     else:
         x_rec, x_pred, z = model(x01, r)
         z_rot, bce, geom = None, None, None

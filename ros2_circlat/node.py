@@ -18,6 +18,7 @@ Only decoding, pairing and publishing live here; the estimate is :class:`Estimat
 inverse network, eq. 7). Callbacks decode and pair; one worker thread runs the model on the
 newest pair only, and pairs it could not get to are counted as dropped. See README "Topics".
 """
+
 from __future__ import annotations
 
 import math
@@ -25,6 +26,7 @@ import sys
 import threading
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -42,8 +44,8 @@ from visualization_msgs.msg import Marker
 
 from .angles import axis_quaternion, fold_half_pi, image_to_rep103, wrap_pi
 from .errors import CirclatError
-from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .imaging import crop_mask, crop_roi
+from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_params import PARAMS, RUNTIME, Param, help_text
 from .pairing import StampPairer
 from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
@@ -110,8 +112,10 @@ class CirclatNode(LifecycleNode):
         except Exception as e:  # e.g. a bad qos_overrides value, raised by create_subscription
             self._deactivate()
             return self._failed("activate", e)
-        self.get_logger().info(f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
-                               f"px, {self.estimator.cfg.preset}) on {self.device}; mode {self.p['mode']}")
+        self.get_logger().info(
+            f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
+            f"px, {self.estimator.cfg.preset}) on {self.device}; mode {self.p['mode']}"
+        )
         return super().on_activate(state)
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
@@ -143,6 +147,7 @@ class CirclatNode(LifecycleNode):
         if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
             raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
         import torch
+
         from .estimator import Estimator
 
         if p["threads"] > 0:
@@ -158,41 +163,64 @@ class CirclatNode(LifecycleNode):
             from .library import load_library
 
             if not p["library_path"]:
-                raise CirclatError("mode library needs the parameter library_path "
-                                   "(build one with `circlat library build`).")
+                raise CirclatError(
+                    "mode library needs the parameter library_path (build one with `circlat library build`)."
+                )
             self.library = load_library(p["library_path"], self.estimator.R)
 
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
-        self.latest = None  # newest pair waiting for the model
+        self.latest: tuple | None = None  # newest pair waiting for the model
         self.reference = None  # reference mode: (stamp, latent)
         self.capture_next = False
         self._reference_pending = None
         self._reference_image = None  # reference mode: the image behind self.reference (debug image)
-        self.counters = {"pairs_processed": 0, "pairs_dropped": 0, "decode_errors": 0, "low_confidence": 0,
-                         "errors_encoding": 0, "errors_size": 0, "errors_truncated": 0, "errors_depth": 0,
-                         "estimator_errors": 0, "non_finite": 0, "callback_errors": 0,
-                         "crop_missing": 0, "crop_errors": 0}
-        self.last_problem = {}  # counter -> the last message of that kind, for /diagnostics
+        self.counters = {
+            "pairs_processed": 0,
+            "pairs_dropped": 0,
+            "decode_errors": 0,
+            "low_confidence": 0,
+            "errors_encoding": 0,
+            "errors_size": 0,
+            "errors_truncated": 0,
+            "errors_depth": 0,
+            "estimator_errors": 0,
+            "non_finite": 0,
+            "callback_errors": 0,
+            "crop_missing": 0,
+            "crop_errors": 0,
+        }
+        self.last_problem: dict[str, str] = {}  # counter -> the last message of that kind, for /diagnostics
         self.t_start = time.monotonic()
         self.t_last_pair = None  # when the pairer last completed a job
-        self.history = deque()  # (monotonic time, counters) at each diagnostics tick, the last 5 s
-        self.rois = {"reference": None, "current": None}  # crop roi: the latest (x, y, w, h) per side
+        self.history: deque = deque()  # (monotonic time, counters) at each diagnostics tick, the last 5 s
+        self.rois: dict[str, tuple[int, int, int, int] | None] = {
+            "reference": None,
+            "current": None,
+        }  # crop roi: the latest (x, y, w, h) per side
         # crop mask: each side pairs its image with its mask by stamp before the two sides pair
-        self.mask_pairers = {side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
-                             for side in ("reference", "current")}
-        self.arrivals = {"reference": deque(), "current": deque()}  # arrival times of the last RATE_WINDOW s
+        self.mask_pairers = {
+            side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
+            for side in ("reference", "current")
+        }
+        # arrival times of the last RATE_WINDOW s
+        self.arrivals: dict[str, deque] = {"reference": deque(), "current": deque()}
         self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale-input warning)
-        self.latency_ms = deque(maxlen=500)
-        self.stage_ms = {s: deque(maxlen=500) for s in self.STAGES}  # latency breakdown, see diagnostics()
+        self.latency_ms: deque = deque(maxlen=500)
+        # latency breakdown, see diagnostics()
+        self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in self.STAGES}
 
     def _activate(self) -> None:
         p = self.p
         if p["reliable"]:
             qos = QoSProfile(depth=p["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         else:
-            qos = QoSProfile(depth=p["qos_depth"], reliability=qos_profile_sensor_data.reliability,
-                             durability=qos_profile_sensor_data.durability, history=qos_profile_sensor_data.history)
+            qos = QoSProfile(
+                depth=p["qos_depth"],
+                reliability=qos_profile_sensor_data.reliability,
+                durability=qos_profile_sensor_data.durability,
+                history=qos_profile_sensor_data.history,
+            )
         transport = p["image_transport"] or p["transport"]
         msg_type = Image if transport == "raw" else CompressedImage
         suffix = "" if transport == "raw" else "/compressed"
@@ -212,23 +240,47 @@ class CirclatNode(LifecycleNode):
         self.running = True
         self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
         self.worker.start()
-        self.subs = [self.create_subscription(msg_type, p["current_topic"] + suffix,
-                                              self._guarded(lambda m: self._on_image("current", m)),
-                                              qos, qos_overriding_options=overrides)]
+        self.subs = [
+            self.create_subscription(
+                msg_type,
+                p["current_topic"] + suffix,
+                self._guarded(lambda m: self._on_image("current", m)),
+                qos,
+                qos_overriding_options=overrides,
+            )
+        ]
         if p["mode"] != "library":
-            self.subs.append(self.create_subscription(msg_type, p["reference_topic"] + suffix,
-                                                      self._guarded(lambda m: self._on_image("reference", m)), qos,
-                                                      qos_overriding_options=overrides))
-        sides = {"current": p["current_topic"]} if p["mode"] == "library" else \
-            {"reference": p["reference_topic"], "current": p["current_topic"]}
+            self.subs.append(
+                self.create_subscription(
+                    msg_type,
+                    p["reference_topic"] + suffix,
+                    self._guarded(lambda m: self._on_image("reference", m)),
+                    qos,
+                    qos_overriding_options=overrides,
+                )
+            )
+        sides = (
+            {"current": p["current_topic"]}
+            if p["mode"] == "library"
+            else {"reference": p["reference_topic"], "current": p["current_topic"]}
+        )
         for side, topic in sides.items():
             if p["crop"] == "roi":
-                self.subs.append(self.create_subscription(
-                    RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos))
+                self.subs.append(
+                    self.create_subscription(
+                        RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos
+                    )
+                )
             elif p["crop"] == "mask":
-                self.subs.append(self.create_subscription(
-                    Image, topic + "/mask", self._guarded(lambda m, s=side: self._on_mask(s, m)), qos,
-                    qos_overriding_options=overrides))
+                self.subs.append(
+                    self.create_subscription(
+                        Image,
+                        topic + "/mask",
+                        self._guarded(lambda m, s=side: self._on_mask(s, m)),
+                        qos,
+                        qos_overriding_options=overrides,
+                    )
+                )
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
         self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
 
@@ -251,8 +303,18 @@ class CirclatNode(LifecycleNode):
                 destroy(getattr(self, name))
                 setattr(self, name, None)
         self._stop_worker()
-        for name in ("pub_rot", "pub_grasp_q", "pub_yaw", "pub_grasp", "pub_conf", "pub_amb", "pub_pose",
-                     "pub_marker", "pub_debug", "pub_diag"):
+        for name in (
+            "pub_rot",
+            "pub_grasp_q",
+            "pub_yaw",
+            "pub_grasp",
+            "pub_conf",
+            "pub_amb",
+            "pub_pose",
+            "pub_marker",
+            "pub_debug",
+            "pub_diag",
+        ):
             if getattr(self, name, None) is not None:
                 self.destroy_publisher(getattr(self, name))
                 setattr(self, name, None)
@@ -265,12 +327,13 @@ class CirclatNode(LifecycleNode):
         self._names = getattr(self, "_names", [])
         self._names.append(prm.name)
         # start-up-only parameters are read-only: rclpy refuses `ros2 param set` on them with the reason
-        desc = ParameterDescriptor(description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""),
-                                   read_only=not prm.runtime)
+        desc = ParameterDescriptor(
+            description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""), read_only=not prm.runtime
+        )
         if prm.range and isinstance(prm.default, float):
-            desc.floating_point_range = [FloatingPointRange(from_value=float(prm.range[0]),
-                                                            to_value=float(prm.range[1]),
-                                                            step=0.0)]
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(prm.range[0]), to_value=float(prm.range[1]), step=0.0)
+            ]
         elif prm.range and isinstance(prm.default, int) and not isinstance(prm.default, bool):
             step = 2 if prm.name == "axis_sign" else 1
             desc.integer_range = [IntegerRange(from_value=int(prm.range[0]), to_value=int(prm.range[1]), step=step)]
@@ -281,8 +344,9 @@ class CirclatNode(LifecycleNode):
             if prm.name.startswith("qos_overrides."):
                 continue
             if prm.name not in RUNTIME:  # (declared read-only, so rclpy refuses these first)
-                return SetParametersResult(successful=False, reason=f"{prm.name} is read at start-up only; "
-                                                                    "restart the node to change it.")
+                return SetParametersResult(
+                    successful=False, reason=f"{prm.name} is read at start-up only; restart the node to change it."
+                )
             v = prm.value
             if prm.name == "slop" and not (isinstance(v, float) and 0.0 <= v <= 10.0):
                 return SetParametersResult(successful=False, reason="slop must be a float in [0, 10] seconds.")
@@ -313,13 +377,16 @@ class CirclatNode(LifecycleNode):
     # ------------------------------------------------------------------ inputs
     def _guarded(self, callback):
         """A subscription callback that no exception escapes: whatever one message does is counted."""
+
         def run(*args):
             try:
                 callback(*args)
             except Exception as e:
                 self._count("callback_errors", f"{type(e).__name__}: {str(e)[:200]}")
-                self.get_logger().error(f"a message could not be handled: {type(e).__name__}: {e}",
-                                        throttle_duration_sec=5.0)
+                self.get_logger().error(
+                    f"a message could not be handled: {type(e).__name__}: {e}", throttle_duration_sec=5.0
+                )
+
         return run
 
     def _count(self, counter: str, problem: str | None = None, *also: str) -> None:
@@ -472,8 +539,9 @@ class CirclatNode(LifecycleNode):
             self._count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
             return
         t_inv = time.monotonic()
-        res = inverse_estimate(z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin,
-                               temperature=self.estimator.temperature)
+        res = inverse_estimate(
+            z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin, temperature=self.estimator.temperature
+        )
         t_pub = time.monotonic()
         peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
         if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):
@@ -509,8 +577,12 @@ class CirclatNode(LifecycleNode):
         with self.lock:
             self.counters["pairs_processed"] += 1
             self.latency_ms.append((t_end - t_rx) * 1e3)
-            for stage, ms in (("preprocess", tm.get("preprocess_ms")), ("encode", tm.get("encode_ms")),
-                              ("inverse", (t_pub - t_inv) * 1e3), ("publish", (t_end - t_pub) * 1e3)):
+            for stage, ms in (
+                ("preprocess", tm.get("preprocess_ms")),
+                ("encode", tm.get("encode_ms")),
+                ("inverse", (t_pub - t_inv) * 1e3),
+                ("publish", (t_end - t_pub) * 1e3),
+            ):
                 if ms is not None:
                     self.stage_ms[stage].append(ms)
 
@@ -530,17 +602,25 @@ class CirclatNode(LifecycleNode):
         self.pub_marker.publish(m)
 
     def _publish_debug(self, header, mode, ref_img, cur_img, yaw_image, confidence, amb, yaw) -> None:
-        from .preprocess import fit_image
         from .debug_image import annotate
         from .imgcodec import image_fields
+        from .preprocess import fit_image
 
         cfg = self.estimator.cfg
         ref = ref_img if mode == "pair" else self._reference_image if mode == "reference" else None
-        img = annotate(fit_image(ref, cfg) if ref is not None else None, fit_image(cur_img, cfg), yaw_image,
-                       float(fold_half_pi(yaw_image)), confidence, amb, yaw)
+        img = annotate(
+            fit_image(ref, cfg) if ref is not None else None,
+            fit_image(cur_img, cfg),
+            yaw_image,
+            float(fold_half_pi(yaw_image)),
+            confidence,
+            amb,
+            yaw,
+        )
         f = image_fields(img, "rgb8")
-        msg = Image(height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"],
-                    data=f["data"])
+        msg = Image(
+            height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"], data=f["data"]
+        )
         msg.header = header
         self.pub_debug.publish(msg)
 
@@ -561,7 +641,7 @@ class CirclatNode(LifecycleNode):
     def diagnostics(self) -> dict:
         now = time.monotonic()
         with self.lock:
-            c = dict(self.counters)
+            c: dict[str, Any] = dict(self.counters)
             c["unpaired_dropped"] = self.pairer.unpaired_dropped
             c["late_dropped"] = self.pairer.late_dropped
             c["stamp_resets"] = self.pairer.resets
@@ -594,14 +674,16 @@ class CirclatNode(LifecycleNode):
                 return level, f"{what}: {new} in the last {self.RATE_WINDOW:g} s (last: {last})"[:400]
         needs = ("current",) if self.p["mode"] != "pair" else ("reference", "current")
         for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
-            last = self.t_last_image.get(side)
-            if last is not None and now - last > self.RATE_WINDOW:
-                return "WARN", f"{side} input stale: no image for {now - last:.0f} s (it was arriving before)"
+            t_last = self.t_last_image.get(side)
+            if t_last is not None and now - t_last > self.RATE_WINDOW:
+                return "WARN", f"{side} input stale: no image for {now - t_last:.0f} s (it was arriving before)"
         arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
         quiet = self.t_last_pair is None or now - self.t_last_pair > self.RATE_WINDOW
         if arriving and quiet and now - self.t_start > self.RATE_WINDOW:
-            return "WARN", (f"images arrive but none pair in {self.RATE_WINDOW:g} s: check the stamps of both "
-                            f"topics and slop ({self.p['slop']} s)")
+            return "WARN", (
+                f"images arrive but none pair in {self.RATE_WINDOW:g} s: check the stamps of both "
+                f"topics and slop ({self.p['slop']} s)"
+            )
         return "OK", "ok"
 
     def _publish_diagnostics(self):
@@ -610,8 +692,9 @@ class CirclatNode(LifecycleNode):
         st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id="none")
         st.level = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}[level]
         st.message = message
-        st.values = [KeyValue(key="model_path", value=self.p["model_path"])] + \
-            [KeyValue(key=k, value=str(v)) for k, v in c.items()]
+        st.values = [KeyValue(key="model_path", value=self.p["model_path"])] + [
+            KeyValue(key=k, value=str(v)) for k, v in c.items()
+        ]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
@@ -642,9 +725,15 @@ def startup_error(e: BaseException) -> str:
         if isinstance(e, InvalidParameterTypeException):
             m = re.search(r"to '(.*)' of type '(\w+)'", text)
             got = f"{m.group(1)} ({m.group(2).lower()})" if m else "?"
-            return f"parameter {name}={got}: wrong type{allowed}" + \
-                (f" (write {m.group(1)}.0 for a float)" if m and prm and prm.type_name == "float"
-                 and m.group(2) == "INTEGER" else "") + "."
+            return (
+                f"parameter {name}={got}: wrong type{allowed}"
+                + (
+                    f" (write {m.group(1)}.0 for a float)"
+                    if m and prm and prm.type_name == "float" and m.group(2) == "INTEGER"
+                    else ""
+                )
+                + "."
+            )
         if isinstance(e, InvalidParameterValueException):
             m = re.search(r"value \((.*?)\) for parameter", text)
             return f"parameter {name}={m.group(1) if m else '?'}: out of range{allowed}."
@@ -658,8 +747,10 @@ def startup_error(e: BaseException) -> str:
             text += " (an empty string is written NAME:='')"
         return f"ROS arguments: {text.strip()}"
     if "QoS override" in text:
-        return f"{text} (qos_overrides.<topic>.subscription.reliability: reliable | best_effort; " \
-               "history: keep_last | keep_all; depth: an integer)"
+        return (
+            f"{text} (qos_overrides.<topic>.subscription.reliability: reliable | best_effort; "
+            "history: keep_last | keep_all; depth: an integer)"
+        )
     return f"{type(e).__name__}: {text}"
 
 
@@ -687,13 +778,16 @@ def _init_quietly(argv) -> None:
 
 def main(args=None):
     argv = list(sys.argv if args is None else args)
-    user = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    user = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if "-h" in user or "--help" in user:
         sys.stdout.write(help_text())
         return 0
     if user:
-        print(f"circlat_node: error: unknown arguments {' '.join(user)!r}; node options go after --ros-args "
-              f"(e.g. --ros-args -p mode:=reference); see circlat_node --help.", file=sys.stderr)
+        print(
+            f"circlat_node: error: unknown arguments {' '.join(user)!r}; node options go after --ros-args "
+            f"(e.g. --ros-args -p mode:=reference); see circlat_node --help.",
+            file=sys.stderr,
+        )
         return 2
     node = None
     initialised = False

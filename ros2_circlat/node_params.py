@@ -16,6 +16,7 @@
 and the tests hold ``config/circlat_node.yaml`` and the README to it. No ROS import here, so help
 never loads rclpy, torch or the model.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,47 +46,107 @@ class Param:
 
 
 PARAMS: tuple[Param, ...] = (
-    Param("model_path", "", "trained checkpoint (.pt); '' = the shipped default model; the file carries R, "
-          "input size and normalisation"),
+    Param(
+        "model_path",
+        "",
+        "trained checkpoint (.pt); '' = the shipped default model; the file carries R, input size and normalisation",
+    ),
     Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
     Param("threads", 0, "torch CPU threads (0 = torch default)", range=(0, 256)),
-    Param("mode", "pair", "pair: both topics; reference: every current image against the last reference; "
-          "library: against a stored object's default pose", choices=("pair", "reference", "library")),
+    Param(
+        "mode",
+        "pair",
+        "pair: both topics; reference: every current image against the last reference; "
+        "library: against a stored object's default pose",
+        choices=("pair", "reference", "library"),
+    ),
     Param("reference_topic", "reference/image_raw", "reference image topic (relative: in the node's namespace)"),
     Param("current_topic", "current/image_raw", "current image topic (relative: in the node's namespace)"),
-    Param("image_transport", "", "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage): "
-          "image_transport's own parameter name; '' = use transport", choices=("", "raw", "compressed")),
+    Param(
+        "image_transport",
+        "",
+        "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage): "
+        "image_transport's own parameter name; '' = use transport",
+        choices=("", "raw", "compressed"),
+    ),
     Param("transport", "raw", "the same as image_transport (kept as an alias)", choices=("raw", "compressed")),
     Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
     Param("qos_depth", 5, "subscription queue depth", range=(1, 1000)),
     Param("queue_size", 10, "pairing queue per topic", range=(1, 1000)),
-    Param("max_queue_mb", 256, "bound on the decoded images waiting in the pairing queues, in MiB (the oldest "
-          "go first)", range=(1, 65536)),
-    Param("max_pixels", 4096 * 4096, "largest image accepted (width x height); a compressed image's declared "
-          "size is checked before it is decoded", range=(1, 16384 * 16384)),
-    Param("jump_tolerance", 1.0, "seconds: a stamp this far before the last pair (a looped bag, a restarted "
-          "driver, a reset sim clock) resets pairing instead of being dropped as late", range=(0.0, 3600.0)),
-    Param("crop", "none", "where the object is: none (the model finds it in the frame), roi "
-          "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
-          "<image topic>/mask, paired by stamp; also erases the background)", choices=("none", "roi", "mask")),
-    Param("crop_scale", 2.0, "crop mode: side of the square crop in units of the ROI's or mask's longer side",
-          range=(1.0, 8.0)),
+    Param(
+        "max_queue_mb",
+        256,
+        "bound on the decoded images waiting in the pairing queues, in MiB (the oldest go first)",
+        range=(1, 65536),
+    ),
+    Param(
+        "max_pixels",
+        4096 * 4096,
+        "largest image accepted (width x height); a compressed image's declared size is checked before it is decoded",
+        range=(1, 16384 * 16384),
+    ),
+    Param(
+        "jump_tolerance",
+        1.0,
+        "seconds: a stamp this far before the last pair (a looped bag, a restarted "
+        "driver, a reset sim clock) resets pairing instead of being dropped as late",
+        range=(0.0, 3600.0),
+    ),
+    Param(
+        "crop",
+        "none",
+        "where the object is: none (the model finds it in the frame), roi "
+        "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
+        "<image topic>/mask, paired by stamp; also erases the background)",
+        choices=("none", "roi", "mask"),
+    ),
+    Param(
+        "crop_scale",
+        2.0,
+        "crop mode: side of the square crop in units of the ROI's or mask's longer side",
+        range=(1.0, 8.0),
+    ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
-    Param("confidence_threshold", -1.0, "estimates with a lower confidence (confidence x, the "
-          "probability of being within 10 degrees) are not published",
-          range=(-1.0, 1.0), runtime=True),
-    Param("ambiguity_margin", 0.05, "flag a 180-degree ambiguity when the opposite shift is this close",
-          range=(0.0, 2.0), runtime=True),
+    Param(
+        "confidence_threshold",
+        -1.0,
+        "estimates with a lower confidence (confidence x, the "
+        "probability of being within 10 degrees) are not published",
+        range=(-1.0, 1.0),
+        runtime=True,
+    ),
+    Param(
+        "ambiguity_margin",
+        0.05,
+        "flag a 180-degree ambiguity when the opposite shift is this close",
+        range=(0.0, 2.0),
+        runtime=True,
+    ),
     Param("angle_offset", 0.0, "radians added to every yaw", range=(-math.pi, math.pi), runtime=True),
-    Param("axis_sign", 1, "+1: REP 103, a right-hand angle about +axis of the image's frame (clockwise on the "
-          "display for an optical frame); -1: counter-clockwise on the display", range=(-1, 1), runtime=True),
-    Param("axis", "z", "the image frame's viewing axis, about which the quaternions turn: z for an optical "
-          "frame (REP 103), x for a camera_link-style frame", choices=("x", "y", "z")),
+    Param(
+        "axis_sign",
+        1,
+        "+1: REP 103, a right-hand angle about +axis of the image's frame (clockwise on the "
+        "display for an optical frame); -1: counter-clockwise on the display",
+        range=(-1, 1),
+        runtime=True,
+    ),
+    Param(
+        "axis",
+        "z",
+        "the image frame's viewing axis, about which the quaternions turn: z for an optical "
+        "frame (REP 103), x for a camera_link-style frame",
+        choices=("x", "y", "z"),
+    ),
     Param("library_path", "", "library mode: object library (.npz) from `circlat library build`"),
     Param("object_id", "", "library mode: which library object the current image shows", runtime=True),
     Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),
-    Param("autostart", True, "configure and activate at start-up; false = a managed lifecycle node that waits "
-          "for `ros2 lifecycle set <node> configure` / `activate`"),
+    Param(
+        "autostart",
+        True,
+        "configure and activate at start-up; false = a managed lifecycle node that waits "
+        "for `ros2 lifecycle set <node> configure` / `activate`",
+    ),
 )
 
 BY_NAME = {p.name: p for p in PARAMS}
@@ -137,6 +198,8 @@ def markdown_table() -> str:
     rows = ["| parameter | type | default | allowed | runtime | description |", "|---|---|---|---|---|---|"]
     for p in PARAMS:
         d = _shown(p.default)
-        rows.append(f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
-                    f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |")
+        rows.append(
+            f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
+            f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |"
+        )
     return "\n".join(rows) + "\n"

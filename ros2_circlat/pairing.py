@@ -27,6 +27,7 @@ one pair stamped far in the future cannot silence it. Zero stamps (an unstamped 
 arrival order.
 No ROS imports: the node feeds it stamps.
 """
+
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -36,18 +37,25 @@ from collections.abc import Callable
 class StampPairer:
     SIDES = ("reference", "current")
 
-    def __init__(self, slop_s: float = 0.0, queue_size: int = 10, jump_tolerance_s: float = 1.0,
-                 max_bytes: int | None = None, size_of: Callable[[object], int] | None = None):
+    def __init__(
+        self,
+        slop_s: float = 0.0,
+        queue_size: int = 10,
+        jump_tolerance_s: float = 1.0,
+        max_bytes: int | None = None,
+        size_of: Callable[[object], int] | None = None,
+    ):
         self.slop_ns = int(round(slop_s * 1e9))
         self.queue_size = max(1, int(queue_size))
         self.jump_ns = int(round(jump_tolerance_s * 1e9))
         self.max_bytes = max_bytes
         self.size_of = size_of or (lambda item: 0)
-        self.queues = {s: OrderedDict() for s in self.SIDES}  # stamp_ns -> (item, nbytes)
+        self.queues: dict[str, OrderedDict] = {s: OrderedDict() for s in self.SIDES}  # stamp_ns -> (item, nbytes)
         self.bytes = 0
         self.last_emitted_ns = -1
         self.late_run = 0  # late messages in a row
-        self.late = {s: OrderedDict() for s in self.SIDES}  # the last late messages per side: stamp -> item
+        # the last late messages per side: stamp -> item
+        self.late: dict[str, OrderedDict] = {s: OrderedDict() for s in self.SIDES}
         self.unpaired_dropped = 0
         self.late_dropped = 0
         self.resets = 0

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """PNG plots for evaluations and the demo (matplotlib, Agg backend; no screen needed)."""
+
 from __future__ import annotations
 
 import math

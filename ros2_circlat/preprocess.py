@@ -14,6 +14,7 @@
 
 """The model's input: any uint8 camera image -> the checkpoint's square, size and channels (no ROS,
 no model): :func:`fit_image` per image, :func:`to_tensor` per batch."""
+
 from __future__ import annotations
 
 import cv2
@@ -29,7 +30,7 @@ def square_crop(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
     if cfg.input_fit == "center_crop" and h != w:
         s = min(h, w)
         y0, x0 = (h - s) // 2, (w - s) // 2
-        return img[y0:y0 + s, x0:x0 + s]
+        return img[y0 : y0 + s, x0 : x0 + s]
     return img
 
 
@@ -49,8 +50,11 @@ def fit_image(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
     img = square_crop(img, cfg)
     if img.shape[0] != cfg.image_size or img.shape[1] != cfg.image_size:
         shrink = img.shape[0] > cfg.image_size
-        img = cv2.resize(np.ascontiguousarray(img), (cfg.image_size, cfg.image_size),
-                         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+        img = cv2.resize(
+            np.ascontiguousarray(img),
+            (cfg.image_size, cfg.image_size),
+            interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR,
+        )
         if img.ndim == 2:
             img = img[:, :, None]
     return np.ascontiguousarray(img)

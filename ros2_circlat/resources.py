@@ -16,6 +16,7 @@
 
 No ROS import here: benchmarks and tools find the shipped model without loading rclpy.
 """
+
 from __future__ import annotations
 
 import sys

@@ -19,6 +19,7 @@ model (:class:`ModelConfig`), the loss weights (:class:`LossWeights`) and the op
 show a progress bar, validate on the held-out objects, write checkpoints atomically and can
 ``--resume``.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,11 +33,11 @@ import yaml
 from tqdm import tqdm
 
 from .checkpoint import read_checkpoint, save_checkpoint
-from .preprocess import to_tensor
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .data.procedural import make_procedural
 from .errors import CirclatError
 from .model import ForwardNetwork, LossWeights, ModelConfig, forward_loss, mask_loss, parameter_count
+from .preprocess import to_tensor
 
 
 @dataclass
@@ -83,7 +84,7 @@ class TrainConfig:
     eval_every: int = 250
 
     @classmethod
-    def from_yaml(cls, path) -> "TrainConfig":
+    def from_yaml(cls, path) -> TrainConfig:
         path = Path(path)
         if not path.is_file():
             raise CirclatError(f"config file {path} does not exist.")
@@ -97,9 +98,9 @@ class TrainConfig:
         for k, v in d.items():
             cfg.set(k, v, where=f"config file {path}")
         base = path.parent
-        if cfg.data != "procedural" and not Path(cfg.data).is_absolute() and not Path(cfg.data).exists():
-            if (base / cfg.data).exists():
-                cfg.data = str(base / cfg.data)
+        relative = cfg.data != "procedural" and not Path(cfg.data).is_absolute() and not Path(cfg.data).exists()
+        if relative and (base / cfg.data).exists():
+            cfg.data = str(base / cfg.data)
         return cfg
 
     def apply_overrides(self, overrides: list[str]) -> None:
@@ -126,8 +127,9 @@ class TrainConfig:
         if not sub:
             if top == "perturb" and isinstance(value, str):
                 if value != "train":
-                    raise CirclatError(f"{where}: perturb is a mapping of Perturbation fields or the preset "
-                                       f"'train'; got {value!r}.")
+                    raise CirclatError(
+                        f"{where}: perturb is a mapping of Perturbation fields or the preset 'train'; got {value!r}."
+                    )
                 self.perturb = value
                 return
             if top in SECTIONS and isinstance(value, dict):
@@ -139,8 +141,9 @@ class TrainConfig:
             setattr(self, top, _checked(f"{where}: {top}", value, _default(self, top)))
             return
         if top not in SECTIONS:
-            raise CirclatError(f"{where}: {top!r} has no keys (it is a {type(getattr(self, top)).__name__}); "
-                               f"write {top}=VALUE.")
+            raise CirclatError(
+                f"{where}: {top!r} has no keys (it is a {type(getattr(self, top)).__name__}); write {top}=VALUE."
+            )
         defaults = SECTIONS[top]()
         if sub not in defaults:
             raise CirclatError(f"{where}: unknown key {sub!r} in {top}; known: {', '.join(sorted(defaults))}.")
@@ -153,20 +156,29 @@ class TrainConfig:
 
 def _default(cfg: TrainConfig, name: str):
     f = next(f for f in fields(cfg) if f.name == name)
-    return f.default_factory() if f.default_factory is not MISSING else f.default  # type: ignore[misc]
+    return f.default_factory() if f.default_factory is not MISSING else f.default
 
 
 def _checked(what: str, value, default):
     """``value`` if it has the default's type (an int where a float is wanted is fine), else an error."""
     if default is None or value is None:
         return value
-    kinds = {bool: (bool,), int: (int,), float: (int, float), str: (str,), tuple: (list, tuple), list: (list, tuple),
-             dict: (dict,)}
+    kinds = {
+        bool: (bool,),
+        int: (int,),
+        float: (int, float),
+        str: (str,),
+        tuple: (list, tuple),
+        list: (list, tuple),
+        dict: (dict,),
+    }
     want = kinds.get(type(default), (type(default),))
-    if isinstance(value, bool) and bool not in want or not isinstance(value, want):
-        raise CirclatError(f"{what} takes {'an' if type(default) is int else 'a'} {type(default).__name__} "
-                           f"(like {default!r}); got {value!r}.")
-    return tuple(value) if isinstance(default, tuple) else value
+    if (isinstance(value, bool) and bool not in want) or not isinstance(value, want):
+        raise CirclatError(
+            f"{what} takes {'an' if type(default) is int else 'a'} {type(default).__name__} "
+            f"(like {default!r}); got {value!r}."
+        )
+    return tuple(value) if isinstance(default, tuple) and isinstance(value, (list, tuple)) else value
 
 
 def _dataclass_defaults(cls) -> dict:
@@ -211,9 +223,11 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
     m.setdefault("image_size", ps.size)
     m.setdefault("channels", ps.channels)
     mc = ModelConfig.from_dict(m)
-    if mc.R != ps.n_poses:
-        raise CirclatError(f"model R={mc.R} but the pose set {ps.name!r} has {ps.n_poses} poses; training pairs "
-                           f"need one latent shift per pose step, so set model.R to {ps.n_poses}.")
+    if ps.n_poses != mc.R:
+        raise CirclatError(
+            f"model R={mc.R} but the pose set {ps.name!r} has {ps.n_poses} poses; training pairs "
+            f"need one latent shift per pose step, so set model.R to {ps.n_poses}."
+        )
     return mc
 
 
@@ -229,8 +243,11 @@ def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=
     if theirs != ours:
         differ = sorted(k for k in ours if theirs.get(k) != ours[k])
         raise CirclatError(f"init_from {path}: its model config differs from this one's in {', '.join(differ)}.")
-    state = {k: v.float() if v.is_floating_point() else v for k, v in init["state_dict"].items()
-             if not (fresh_head and k.startswith("encoder.mask."))}
+    state = {
+        k: v.float() if v.is_floating_point() else v
+        for k, v in init["state_dict"].items()
+        if not (fresh_head and k.startswith("encoder.mask."))
+    }
     missing, _ = model.load_state_dict(state, strict=not fresh_head)
     if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
         raise CirclatError(f"init_from {path}: weights missing outside the mask head: {missing[:3]}.")
@@ -274,19 +291,23 @@ def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
     from .bench.baselines import polar_phase_correlation
 
     q = max(1, ps.n_poses // 10)
-    votes = [np.sign(polar_phase_correlation(ps.images[o, p], ps.images[o, (p + q) % ps.n_poses], resolve_flip=False))
-             for o in objects[:6] for p in range(0, ps.n_poses, max(1, ps.n_poses // 4))]
+    votes = [
+        np.sign(polar_phase_correlation(ps.images[o, p], ps.images[o, (p + q) % ps.n_poses], resolve_flip=False))
+        for o in objects[:6]
+        for p in range(0, ps.n_poses, max(1, ps.n_poses // 4))
+    ]
     return 1 if np.sum(votes) >= 0 else -1
 
 
-def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print,
-                     stream: int = 0):
+def build_randomised(
+    cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print, stream: int = 0
+):
     """RandomisedPairs over the training objects (drawn from ``seed + stream``: one stream per rank),
     and a fixed validation batch (robot level, training textures) over the validation objects."""
     from .data.perturb import ROBOT, TRAIN, Perturbation, RandomisedPairs
     from .data.textures import make_sources, texture_bank
 
-    pert = TRAIN if cfg.perturb == "train" else Perturbation.from_dict(cfg.perturb)
+    pert = TRAIN if isinstance(cfg.perturb, str) else Perturbation.from_dict(cfg.perturb)
     src = {"pad": 1.6, "inplane": True, "pose_sign": "auto", **cfg.sources}
     unknown = sorted(set(src) - {"pad", "inplane", "pose_sign"})
     if unknown:
@@ -304,22 +325,26 @@ def build_randomised(cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, 
 
     ti, tm = sources(train_idx)
     tex = {"procedural": 32, "structured": 0, **cfg.textures}
-    bank = texture_bank("train", size=256, seed=seed, n_procedural=int(tex["procedural"]),
-                        n_structured=int(tex["structured"]))
-    train_pairs = RandomisedPairs(ti, tm, mc.R, mc.image_size, pert, bank, seed + stream, int(sign),
-                                  bool(src["inplane"]), cfg.every_rot)
+    bank = texture_bank(
+        "train", size=256, seed=seed, n_procedural=int(tex["procedural"]), n_structured=int(tex["structured"])
+    )
+    train_pairs = RandomisedPairs(
+        ti, tm, mc.R, mc.image_size, pert, bank, seed + stream, int(sign), bool(src["inplane"]), cfg.every_rot
+    )
     if cfg.coil:
         from .data.textures import coil_sources, parse_objects
 
         unknown = sorted(set(cfg.coil) - {"src", "objects", "share"})
         if unknown or "src" not in cfg.coil:
-            raise CirclatError("coil needs src (a COIL image folder), optional objects and share; "
-                               f"got {sorted(cfg.coil)}.")
+            raise CirclatError(
+                f"coil needs src (a COIL image folder), optional objects and share; got {sorted(cfg.coil)}."
+            )
         ci, cm = coil_sources(cfg.coil["src"], objects=parse_objects(str(cfg.coil.get("objects", "")) or None))
         ci, cm = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
         coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1 + stream, 1, True, 1)
-        train_pairs = MixedPairs([(train_pairs, 1 - float(cfg.coil.get("share", 0.5))),
-                                  (coil_pairs, float(cfg.coil.get("share", 0.5)))])
+        train_pairs = MixedPairs(  # type: ignore[assignment]  # the same sample() interface
+            [(train_pairs, 1 - float(cfg.coil.get("share", 0.5))), (coil_pairs, float(cfg.coil.get("share", 0.5)))]
+        )
         log(f"randomised pairs: {len(ci)} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
     vi, vm = sources(val_idx)
     val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
@@ -366,8 +391,9 @@ class Objective(torch.nn.Module):
             return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights)
         if masks is None:
             return forward_loss(self.model, x, y, r, self.weights)
-        return forward_loss(self.model, x, y, r, self.weights, targets=clean, masks=masks,
-                            teacher_weight=teacher_weight)
+        return forward_loss(
+            self.model, x, y, r, self.weights, targets=clean, masks=masks, teacher_weight=teacher_weight
+        )
 
 
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
@@ -377,7 +403,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     (``batch_size`` per rank), gradients are averaged by DistributedDataParallel, rank 0 logs,
     validates and writes the checkpoints, and at the end all ranks are checked to hold identical
     weights."""
-    from contextlib import nullcontext
+    from contextlib import AbstractContextManager, nullcontext
 
     from . import distributed
     from .evaluate import quick_inverse_eval
@@ -395,9 +421,11 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if not ranks.main:
         log, progress = (lambda *a, **k: None), False
     if ranks.distributed:
-        log(f"distributed: {ranks.world} ranks ({'NCCL' if device.startswith('cuda') else 'gloo'}), "
-            f"batch {cfg.batch_size} per rank = {cfg.batch_size * ranks.world} pairs per step")
-    amp = nullcontext()
+        log(
+            f"distributed: {ranks.world} ranks ({'NCCL' if device.startswith('cuda') else 'gloo'}), "
+            f"batch {cfg.batch_size} per rank = {cfg.batch_size * ranks.world} pairs per step"
+        )
+    amp: AbstractContextManager = nullcontext()
     if cfg.precision == "bf16":
         if device.startswith("cuda"):
             amp = torch.autocast("cuda", dtype=torch.bfloat16)
@@ -410,21 +438,25 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     train_idx, test_idx = ps.split(cfg.fold)
     val_idx = test_idx
     if cfg.val_objects:
-        train_idx, val_idx = train_idx[:-cfg.val_objects], train_idx[-cfg.val_objects:]
+        train_idx, val_idx = train_idx[: -cfg.val_objects], train_idx[-cfg.val_objects :]
     weights = LossWeights(**cfg.loss)
     if mc.preset == "polar" and "polar_sign" not in cfg.model and not resume:
         mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
-        log(f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
-            f"(polar_sign={mc.polar_sign}, detected on training objects)")
+        log(
+            f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
+            f"(polar_sign={mc.polar_sign}, detected on training objects)"
+        )
     if cfg.train_only not in ("", "mask"):
         raise CirclatError(f"train_only {cfg.train_only!r}: use '' (train everything) or 'mask' (the mask head).")
     if cfg.train_only == "mask" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
-        raise CirclatError("train_only: mask needs model.preset centred, perturb (masks come from the randomised "
-                           "pairs) and init_from (the frozen rest of the model).")
+        raise CirclatError(
+            "train_only: mask needs model.preset centred, perturb (masks come from the randomised "
+            "pairs) and init_from (the frozen rest of the model)."
+        )
     model = ForwardNetwork(mc).to(device)
     if cfg.init_from and not resume:
         load_initial(model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log)
-    params = model.encoder.mask.parameters() if cfg.train_only == "mask" else model.parameters()
+    params = model.encoder.get_submodule("mask").parameters() if cfg.train_only == "mask" else model.parameters()
     opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     out = Path(cfg.out)
     step, history, elapsed0 = 0, [], 0.0
@@ -443,17 +475,25 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if cfg.perturb:
         randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream)
     gen = torch.Generator().manual_seed(cfg.seed + step + stream)
-    objective = Objective(model, weights, mask_only=cfg.train_only == "mask")
+    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
     if ranks.distributed:
         from torch.nn.parallel import DistributedDataParallel
 
         objective = DistributedDataParallel(objective, device_ids=[device] if device.startswith("cuda") else None)
     label = cfg.label or (ps.meta.get("camera") or (f"Iter {cfg.fold + 1}" if len(ps.folds) > 1 else ps.name))
-    meta = {"dataset": ps.name, "data": str(cfg.data), "fold": cfg.fold, "label": label,
-            "camera": ps.meta.get("camera"), "train_objects": [ps.objects[i] for i in train_idx],
-            "test_objects": [ps.objects[i] for i in test_idx], "poses": ps.n_poses,
-            "val_objects": [ps.objects[i] for i in val_idx],
-            "parameters": parameter_count(model), "world_size": ranks.world}
+    meta = {
+        "dataset": ps.name,
+        "data": str(cfg.data),
+        "fold": cfg.fold,
+        "label": label,
+        "camera": ps.meta.get("camera"),
+        "train_objects": [ps.objects[i] for i in train_idx],
+        "test_objects": [ps.objects[i] for i in test_idx],
+        "poses": ps.n_poses,
+        "val_objects": [ps.objects[i] for i in val_idx],
+        "parameters": parameter_count(model),
+        "world_size": ranks.world,
+    }
     tcfg = asdict(cfg)
 
     def progress_at(s):
@@ -474,9 +514,14 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         save_checkpoint(out, model, tcfg, s, opt, meta)
 
     t0 = time.perf_counter()
-    bar = tqdm(total=cfg.steps if cfg.steps < 10**6 else None, initial=step, disable=not progress, desc="train",
-               dynamic_ncols=True)
-    running = {}
+    bar = tqdm(
+        total=cfg.steps if cfg.steps < 10**6 else None,
+        initial=step,
+        disable=not progress,
+        desc="train",
+        dynamic_ncols=True,
+    )
+    running: dict[str, float] = {}
     from_main = [0.0, 0.0]  # rank 0's (wall-time share of max_minutes, stop now)
 
     def set_train():
@@ -484,12 +529,14 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         if cfg.train_only == "mask":  # the frozen parts keep their BatchNorm statistics
             model.requires_grad_(False).eval()
             model.encoder.mask.requires_grad_(True).train()
+
     set_train()
     while step < cfg.steps:
         if cfg.max_minutes:
             minutes = (time.perf_counter() - t0) / 60
-            from_main = distributed.from_main([(elapsed0 / 60 + minutes) / cfg.max_minutes,
-                                               float(minutes >= cfg.max_minutes)], ranks)
+            from_main = distributed.from_main(
+                [(elapsed0 / 60 + minutes) / cfg.max_minutes, float(minutes >= cfg.max_minutes)], ranks
+            )
         for g in opt.param_groups:
             g["lr"] = lr_at(step)
         if randomised is not None:
@@ -499,8 +546,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             frac = progress_at(step)
             tw = 1.0 if frac < t0s else max(0.0, (t1s - frac) / max(1e-9, t1s - t0s))
             with amp:
-                parts = objective(x.to(device), y.to(device), rr.to(device), masks=mv(masks), clean=mv(clean),
-                                  teacher_weight=tw)
+                parts = objective(
+                    x.to(device), y.to(device), rr.to(device), masks=mv(masks), clean=mv(clean), teacher_weight=tw
+                )
         else:
             xa, xb, r = sampler.sample(cfg.batch_size)
             x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
@@ -517,16 +565,26 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         bar.update(1)
         bar.set_postfix({k: f"{v:.4f}" for k, v in running.items()})
         done = step >= cfg.steps
-        timed_out = (cfg.max_minutes is not None and from_main[1] > 0) or \
-            (cfg.stop_after is not None and step >= cfg.stop_after)
+        timed_out = (cfg.max_minutes is not None and from_main[1] > 0) or (
+            cfg.stop_after is not None and step >= cfg.stop_after
+        )
         if (step % cfg.eval_every == 0 or done or timed_out) and ranks.main:
             model.eval()
-            val = (randomised_eval(model, val_pairs) if val_pairs is not None
-                   else quick_inverse_eval(model, ps, val_idx, cfg.every_rot))
+            val = (
+                randomised_eval(model, val_pairs)
+                if val_pairs is not None
+                else quick_inverse_eval(model, ps, val_idx, cfg.every_rot)
+            )
             set_train()
-            history.append({"step": step, "time": round(elapsed0 + time.perf_counter() - t0, 2),
-                            **{k: round(v, 6) for k, v in running.items()},
-                            "val_E_2pi": round(val["E_2pi"], 6), "val_E_pi": round(val["E_pi"], 6)})
+            history.append(
+                {
+                    "step": step,
+                    "time": round(elapsed0 + time.perf_counter() - t0, 2),
+                    **{k: round(v, 6) for k, v in running.items()},
+                    "val_E_2pi": round(val["E_2pi"], 6),
+                    "val_E_pi": round(val["E_pi"], 6),
+                }
+            )
             bar.write(f"step {step}: loss {running['loss']:.4f}  val E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}")
         if (step % cfg.ckpt_every == 0 or done or timed_out) and ranks.main:
             checkpoint(step)

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Rewrite the README's parameter table from ros2_circlat.node_params (the test holds it verbatim)."""
+
 import re
 from pathlib import Path
 

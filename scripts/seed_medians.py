@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Medians over repeated `circlat bench robustness` runs: python3 scripts/seed_medians.py DIR [DIR ...]."""
+
 import json
 import statistics
 import sys

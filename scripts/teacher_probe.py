@@ -21,6 +21,7 @@ eq. 7 as written: with the model's predicted mask, and with each view's true mas
 model instead (``teacher_weight`` 1). It also prints the mask head's centre error (px of the 64 px
 input), radius ratio and IoU against the true mask.
 """
+
 import argparse
 
 import numpy as np
@@ -29,10 +30,10 @@ import torch
 from ros2_circlat.angles import angle_error_summary, shift_to_angle, wrap_pi
 from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs
 from ros2_circlat.checkpoint import load_checkpoint
-from ros2_circlat.preprocess import fit_image, to_tensor
 from ros2_circlat.data.perturb import ROBOT, Perturbation
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.model import circular_similarity, mask_moments
+from ros2_circlat.preprocess import fit_image, to_tensor
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -69,11 +70,16 @@ if a.poseset:
     sign = detect_pose_sign(pset, test_idx)
     make["synthetic test objects"] = lambda p: poseset_pairs(pset, test_idx, p, a.pairs, a.seed, bank, sign)
 print(f"{a.model}: {a.pairs} pairs per level, seed {a.seed}, eq. 7, E_2pi / E_pi")
-print("| data | level | own mask | true mask inside | centre error px (median / p90) | radius ratio (median) "
-      "| IoU (median / p10) |")
+print(
+    "| data | level | own mask | true mask inside | centre error px (median / p90) | radius ratio (median) "
+    "| IoU (median / p10) |"
+)
 print("|---|---|---|---|---|---|---|")
-for (data, mk), (name, p) in [(d, lv) for d in make.items() for lv in [
-        ("clean", Perturbation()), ("textured background", Perturbation(background="texture")), ("robot", ROBOT)]]:
+for (data, mk), (name, p) in [
+    (d, lv)
+    for d in make.items()
+    for lv in [("clean", Perturbation()), ("textured background", Perturbation(background="texture")), ("robot", ROBOT)]
+]:
     ps = mk(p)
     cells = []
     for teacher in (False, True):
@@ -82,6 +88,8 @@ for (data, mk), (name, p) in [(d, lv) for d in make.items() for lv in [
         e = angle_error_summary(ps.alpha, yaw)
         cells.append(f"{e['E_2pi']:.4f} / {e['E_pi']:.4f}")
         if not teacher:
-            geo = (f"{np.median(ce):.2f} / {np.percentile(ce, 90):.2f} | {np.median(rr):.3f} | "
-                   f"{np.median(iou):.3f} / {np.percentile(iou, 10):.3f}")
+            geo = (
+                f"{np.median(ce):.2f} / {np.percentile(ce, 90):.2f} | {np.median(rr):.3f} | "
+                f"{np.median(iou):.3f} / {np.percentile(iou, 10):.3f}"
+            )
     print(f"| {data} | {name} | {cells[0]} | {cells[1]} | {geo} |")

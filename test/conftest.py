@@ -23,8 +23,9 @@ REAL_BAGS = Path(os.environ.get("CIRCLAT_REAL_BAGS", SHARED / "data" / "rosbag2-
 
 # Where ../shared is absent the real-data tests skip; under CI=true they run, and fail, instead.
 IN_CI = os.environ.get("CI", "").lower() == "true"
-needs_coil20 = pytest.mark.skipif(not COIL20.is_dir() and not IN_CI,
-                                  reason=f"{COIL20} not present (opt-in real-data test)")
+needs_coil20 = pytest.mark.skipif(
+    not COIL20.is_dir() and not IN_CI, reason=f"{COIL20} not present (opt-in real-data test)"
+)
 needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir() and not IN_CI, reason=f"{REAL_BAGS} not present (opt-in)")
 
 
@@ -34,9 +35,19 @@ def tiny_checkpoint(tmp_path_factory):
     from ros2_circlat.train import TrainConfig, train
 
     out = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
-    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-                      model={"image_size": 32, "width": 16, "hidden": 128}, loss={"lambda_shift": 1.0},
-                      batch_size=32, lr=2e-3, steps=300, eval_every=150, ckpt_every=300, out=str(out), seed=0)
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"image_size": 32, "width": 16, "hidden": 128},
+        loss={"lambda_shift": 1.0},
+        batch_size=32,
+        lr=2e-3,
+        steps=300,
+        eval_every=150,
+        ckpt_every=300,
+        out=str(out),
+        seed=0,
+    )
     train(cfg, progress=False, log=lambda *a: None)
     return out
 
@@ -63,8 +74,15 @@ def harness_factory(tiny_checkpoint):
     made = []
 
     def make(**params):
-        h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 1000,
-                     "diagnostics_period": 0.2, **params})
+        h = Harness(
+            {
+                "model_path": str(tiny_checkpoint),
+                "reliable": True,
+                "qos_depth": 1000,
+                "diagnostics_period": 0.2,
+                **params,
+            }
+        )
         made.append(h)
         return h
 

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """A real-DDS test harness: the node under test and a peer node in one isolated rclpy context."""
+
 from __future__ import annotations
 
 import threading
@@ -30,8 +31,11 @@ class Harness:
 
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
-        self.node = CirclatNode(context=self.ctx, namespace=namespace,
-                                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.node = CirclatNode(
+            context=self.ctx,
+            namespace=namespace,
+            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+        )
         self.peer = rclpy.create_node("circlat_test_peer", context=self.ctx)
         self.ex = MultiThreadedExecutor(num_threads=4, context=self.ctx)
         self.ex.add_node(self.node)
@@ -87,8 +91,14 @@ def image_msg(img, stamp_ns, encoding="rgb8", frame_id="cam"):
     from ros2_circlat.imgcodec import image_fields
 
     f = image_fields(img, encoding)
-    m = Image(height=f["height"], width=f["width"], encoding=f["encoding"], is_bigendian=f["is_bigendian"],
-              step=f["step"], data=f["data"])
+    m = Image(
+        height=f["height"],
+        width=f["width"],
+        encoding=f["encoding"],
+        is_bigendian=f["is_bigendian"],
+        step=f["step"],
+        data=f["data"],
+    )
     m.header.stamp.sec, m.header.stamp.nanosec = stamp_ns // 10**9, stamp_ns % 10**9
     m.header.frame_id = frame_id
     return m

@@ -20,8 +20,8 @@ import time
 import numpy as np
 import pytest
 import yaml
-
 from conftest import REAL_BAGS, needs_real_bags
+
 from ros2_circlat.bag import topics as T
 from ros2_circlat.bag.info import bag_info
 from ros2_circlat.bag.read import iter_messages, iter_triples, open_bag
@@ -45,8 +45,10 @@ def bag(small_set, tmp_path_factory):
 def test_metadata_says_jazzy_with_the_type_hashes_rosbag2_records(bag):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["ros_distro"] == "jazzy"
-    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
-              for t in meta["topics_with_message_count"]}
+    hashes = {
+        t["topic_metadata"]["type"]: t["topic_metadata"]["type_description_hash"]
+        for t in meta["topics_with_message_count"]
+    }
     # RIHS01 of sensor_msgs/msg/Image as Jazzy's own sensor_msgs install records it (share/.../Image.json)
     assert hashes["sensor_msgs/msg/Image"] == "RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47"
 
@@ -61,15 +63,20 @@ def test_metadata_is_rosbag2_v9_mcap_with_qos(bag):
         qos = t["topic_metadata"]["offered_qos_profiles"]
         qos = yaml.safe_load(qos) if isinstance(qos, str) else qos
         q = qos[0]  # rosbag2 v9 writes the policies by name
-        assert (q["reliability"], q["durability"], q["history"], q["depth"]) == ("reliable", "volatile", "keep_last",
-                                                                                 10)
+        assert (q["reliability"], q["durability"], q["history"], q["depth"]) == (
+            "reliable",
+            "volatile",
+            "keep_last",
+            10,
+        )
     assert meta["duration"]["nanoseconds"] == pytest.approx(1.1e9, abs=1e6)  # 12 pairs at 10 Hz
     assert T.PAIRS_KEY in meta["custom_data"]
 
 
 def test_round_trip_is_bit_exact(bag, small_set):
-    records = json.loads(yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-                         ["custom_data"][T.PAIRS_KEY])
+    records = json.loads(
+        yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"][T.PAIRS_KEY]
+    )
     triples = list(iter_triples(bag))
     assert len(triples) == 12
     for tr, rec in zip(triples, records):
@@ -179,8 +186,10 @@ def test_info_on_real_rosbag2_bags():
 
 
 def test_bag_evaluate_cli(bag, tiny_checkpoint, tmp_path, capsys):
-    assert main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json",
-                 str(tmp_path / "e.json")]) == 0
+    assert (
+        main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json", str(tmp_path / "e.json")])
+        == 0
+    )
     out = capsys.readouterr().out
     assert "E_2pi" in out and "| 12 |" in out
     res = json.loads((tmp_path / "e.json").read_text())
@@ -191,10 +200,28 @@ def test_bag_make_cli_from_raw_scans(tmp_path, capsys):
     pytest.importorskip("pybullet")
     from ros2_circlat.data.synth import render_scans
 
-    scans = render_scans(tmp_path / "scans", n_objects=3, cameras="5", poses=120, width=96, height=80, seed=2,
-                         workers=1, progress=False)
-    assert main(["bag", "make", str(scans), str(tmp_path / "bag"), "--camera", "N5", "--pairs", "4",
-                 "--compress", "zstd", "--size", "64"]) == 0
+    scans = render_scans(
+        tmp_path / "scans", n_objects=3, cameras="5", poses=120, width=96, height=80, seed=2, workers=1, progress=False
+    )
+    assert (
+        main(
+            [
+                "bag",
+                "make",
+                str(scans),
+                str(tmp_path / "bag"),
+                "--camera",
+                "N5",
+                "--pairs",
+                "4",
+                "--compress",
+                "zstd",
+                "--size",
+                "64",
+            ]
+        )
+        == 0
+    )
     triples = list(iter_triples(tmp_path / "bag"))
     assert len(triples) == 4 and triples[0].reference.shape == (64, 64, 3)
     assert triples[0].record["camera"] == "N5"
@@ -202,10 +229,10 @@ def test_bag_make_cli_from_raw_scans(tmp_path, capsys):
 
 def test_play_delivers_in_order_over_dds(bag):
     rclpy = pytest.importorskip("rclpy")
+    from geometry_msgs.msg import QuaternionStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
-    from geometry_msgs.msg import QuaternionStamped
 
     from ros2_circlat.bag.play import play
 
@@ -216,8 +243,9 @@ def test_play_delivers_in_order_over_dds(bag):
         got = {T.REFERENCE: [], T.CURRENT: [], T.TRUTH: []}
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         for topic, typ in ((T.REFERENCE, Image), (T.CURRENT, Image), (T.TRUTH, QuaternionStamped)):
-            node.create_subscription(typ, topic, lambda m, t=topic: got[t].append(
-                m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
+            node.create_subscription(
+                typ, topic, lambda m, t=topic: got[t].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos
+            )
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         th = threading.Thread(target=ex.spin, daemon=True)
@@ -256,15 +284,15 @@ def test_bag_make_writes_crcs_that_an_independent_reader_verifies(small_set, tmp
     raw = f.read_bytes()  # and the first chunk's CRC field is not 0 (the offset from the MCAP spec)
     pos = 8
     while raw[pos] != 0x06:
-        pos += 9 + int.from_bytes(raw[pos + 1:pos + 9], "little")
-    assert int.from_bytes(raw[pos + 9 + 24:pos + 9 + 28], "little") != 0
+        pos += 9 + int.from_bytes(raw[pos + 1 : pos + 9], "little")
+    assert int.from_bytes(raw[pos + 9 + 24 : pos + 9 + 28], "little") != 0
 
 
 def _flip_inside_first_chunk(f):
     raw = bytearray(f.read_bytes())
     pos = 8
     while raw[pos] != 0x06:
-        pos += 9 + int.from_bytes(raw[pos + 1:pos + 9], "little")
+        pos += 9 + int.from_bytes(raw[pos + 1 : pos + 9], "little")
     raw[pos + 200] ^= 0x10  # inside the compressed records
     f.write_bytes(bytes(raw))
 
@@ -297,8 +325,9 @@ def test_truncated_bag_is_refused_then_recovered_to_its_complete_chunks(small_se
     assert 0 < rec["messages"] < 90  # the complete chunks only
     triples = list(iter_triples(tmp_path / "r"))
     assert len(triples) >= 10
-    assert all(np.array_equal(t.reference, want[t.stamp_ns].reference) and t.yaw == want[t.stamp_ns].yaw
-               for t in triples)
+    assert all(
+        np.array_equal(t.reference, want[t.stamp_ns].reference) and t.yaw == want[t.stamp_ns].yaw for t in triples
+    )
 
 
 def test_header_only_mcap_and_storage_file_paths(bag, tmp_path, capsys):
@@ -319,14 +348,22 @@ def test_header_only_mcap_and_storage_file_paths(bag, tmp_path, capsys):
     assert "bag recover" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("args", [
-    ["bag", "make", "SRC", "DST", "--rate", "nan"], ["bag", "make", "SRC", "DST", "--rate", "inf"],
-    ["bag", "make", "SRC", "DST", "--pairs", "-5"], ["bag", "make", "SRC", "DST", "--size", "-3"],
-    ["bag", "play", "BAG", "--rate", "nan"], ["data", "apc-proc", "SRC", "DST", "--background", "a,b,c"],
-    ["data", "apc-proc", "SRC", "DST", "--background", "999,0,0"], ["data", "apc-proc", "SRC", "DST", "--size", "0"],
-    ["data", "apc-proc", "SRC", "DST", "--margin", "-1"], ["data", "apc-proc", "SRC", "DST", "--margin", "nan"],
-    ["data", "procedural", "DST", "--objects", "0"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["bag", "make", "SRC", "DST", "--rate", "nan"],
+        ["bag", "make", "SRC", "DST", "--rate", "inf"],
+        ["bag", "make", "SRC", "DST", "--pairs", "-5"],
+        ["bag", "make", "SRC", "DST", "--size", "-3"],
+        ["bag", "play", "BAG", "--rate", "nan"],
+        ["data", "apc-proc", "SRC", "DST", "--background", "a,b,c"],
+        ["data", "apc-proc", "SRC", "DST", "--background", "999,0,0"],
+        ["data", "apc-proc", "SRC", "DST", "--size", "0"],
+        ["data", "apc-proc", "SRC", "DST", "--margin", "-1"],
+        ["data", "apc-proc", "SRC", "DST", "--margin", "nan"],
+        ["data", "procedural", "DST", "--objects", "0"],
+    ],
+)
 def test_bad_tool_arguments_are_one_line_at_parsing(args, capsys):
     with pytest.raises(SystemExit) as e:
         main(args)
@@ -351,10 +388,13 @@ def test_canonical_map_with_nan_is_refused(tmp_path):
         load_canonical_map(m, "angle")
 
 
-@pytest.mark.parametrize("cmd", [
-    ["bag", "make", "{ps}", "{dst}", "--pairs", "4000", "--rate", "30"],
-    ["data", "procedural", "{dst}", "--objects", "200", "--poses", "72", "--size", "64"],
-])
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["bag", "make", "{ps}", "{dst}", "--pairs", "4000", "--rate", "30"],
+        ["data", "procedural", "{dst}", "--objects", "200", "--poses", "72", "--size", "64"],
+    ],
+)
 def test_sigkill_leaves_no_debris_after_the_rerun(cmd, small_set, tmp_path):
     """SIGKILL mid-write, then the same command again: the destination is complete, no temporary left."""
     import os
@@ -366,8 +406,9 @@ def test_sigkill_leaves_no_debris_after_the_rerun(cmd, small_set, tmp_path):
     small_set.save(ps)
     dst = tmp_path / "out" / "dest"
     argv = [a.format(ps=ps, dst=dst) for a in cmd]
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", *argv], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ros2_circlat.cli", *argv], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not list(tmp_path.glob("out/.dest.*.tmp")):  # writing has begun
         time.sleep(0.05)
@@ -393,9 +434,12 @@ def test_qos_profile_overrides_file_is_validated_and_applied(tmp_path):
     ov = load_qos_overrides(good)
     q = apply_qos_override(QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), ov[T.CURRENT])
     assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.depth == 3
-    for body, named in (("/t:\n  reliabilty: reliable\n", "unknown key 'reliabilty'"),
-                        ("/t:\n  reliability: maybe\n", "use reliable or best_effort"),
-                        ("/t:\n  depth: -1\n", "positive integer"), ("- just a list\n", "one mapping per topic")):
+    for body, named in (
+        ("/t:\n  reliabilty: reliable\n", "unknown key 'reliabilty'"),
+        ("/t:\n  reliability: maybe\n", "use reliable or best_effort"),
+        ("/t:\n  depth: -1\n", "positive integer"),
+        ("- just a list\n", "one mapping per topic"),
+    ):
         bad = tmp_path / "b.yaml"
         bad.write_text(body)
         with pytest.raises(CirclatError, match=named):
@@ -419,6 +463,7 @@ def test_mcap_inside_says_jazzy_and_carries_topic_type_hashes(bag):
 def test_public_rosbags_api_fallback_reads_the_same_messages(bag):
     """Where rosbags has no per-file readers (a future version), iter_messages falls back to the
     public Reader.messages: on a bag whose QoS records agree it yields the same messages."""
+
     class PublicOnly:  # the Reader's public surface, without .storage
         def __init__(self, r):
             self.connections, self.path, self.messages = r.connections, r.path, r.messages

@@ -18,8 +18,7 @@ import numpy as np
 import pytest
 
 from ros2_circlat.angles import wrap_pi
-from ros2_circlat.bench.baselines import (check_rotation, moments_angle, polar_phase_correlation,
-                                          train_siamese)
+from ros2_circlat.bench.baselines import check_rotation, moments_angle, polar_phase_correlation, train_siamese
 from ros2_circlat.data.procedural import make_procedural, random_shape
 
 
@@ -28,7 +27,7 @@ def textured():
     rng = np.random.default_rng(3)
     img = random_shape(128, rng)
     yy, xx = np.mgrid[:128, :128]
-    inside = (xx - 63.5) ** 2 + (yy - 63.5) ** 2 < 45 ** 2
+    inside = (xx - 63.5) ** 2 + (yy - 63.5) ** 2 < 45**2
     img[inside] = np.clip(img[inside].astype(int) + rng.integers(0, 60, (inside.sum(), 3)), 0, 255).astype(np.uint8)
     return img
 
@@ -72,12 +71,35 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
     from ros2_circlat.cli import main
 
     assert main(["data", "procedural", str(tmp_path / "ds"), "--objects", "6", "--poses", "16", "--size", "32"]) == 0
-    rc = main(["bench", "accuracy", "--data", str(tmp_path / "ds"), "--steps", "20", "--size", "32",
-               "--pairs", "40", "--workdir", str(tmp_path / "w"), "--json", str(tmp_path / "a.json")])
+    rc = main(
+        [
+            "bench",
+            "accuracy",
+            "--data",
+            str(tmp_path / "ds"),
+            "--steps",
+            "20",
+            "--size",
+            "32",
+            "--pairs",
+            "40",
+            "--workdir",
+            str(tmp_path / "w"),
+            "--json",
+            str(tmp_path / "a.json"),
+        ]
+    )
     assert rc == 0
     out = capsys.readouterr().out
-    for name in ("paper architecture + BatchNorm", "polar encoder", "untrained control", "BatchNorm conv", "Siamese",
-                 "Polar phase", "moments"):
+    for name in (
+        "paper architecture + BatchNorm",
+        "polar encoder",
+        "untrained control",
+        "BatchNorm conv",
+        "Siamese",
+        "Polar phase",
+        "moments",
+    ):
         assert name in out
     import json
 
@@ -91,8 +113,23 @@ def test_accuracy_bench_runs_on_a_tiny_budget(tmp_path, capsys):
 def test_speed_bench_runs(tiny_checkpoint, capsys):
     from ros2_circlat.cli import main
 
-    assert main(["bench", "speed", "--checkpoint", str(tiny_checkpoint), "--repeats", "3", "--rates", "10",
-                 "--duration", "0.5"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "speed",
+                "--checkpoint",
+                str(tiny_checkpoint),
+                "--repeats",
+                "3",
+                "--rates",
+                "10",
+                "--duration",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "CPU:" in out and "encoder, batch 1" in out and "R=120" in out and "node end to end, 10 Hz" in out
     rows = {ln.split("|")[1].strip(): ln.split("|")[2].strip() for ln in out.splitlines() if ln.startswith("| ")}
@@ -106,8 +143,24 @@ def test_soak_bench_writes_its_series(tiny_checkpoint, tmp_path, capsys):
 
     from ros2_circlat.cli import main
 
-    assert main(["bench", "soak", "--checkpoint", str(tiny_checkpoint), "--minutes", "0.1", "--rate", "10",
-                 "--out", str(tmp_path), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "soak",
+                "--checkpoint",
+                str(tiny_checkpoint),
+                "--minutes",
+                "0.1",
+                "--rate",
+                "10",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     d = json.loads((tmp_path / "soak.json").read_text())
     s = d["summary"]
     assert s["sent"] == 60 and s["answered"] >= 55  # 6 s at 10 Hz; a pair lost to discovery at most

@@ -18,6 +18,7 @@ ament_copyright has no wheel on PyPI (checked for this session: no ros-jazzy-ame
 the generated test skips outside a ROS install; the second test checks the same Apache-2.0 header
 in every Python file and the LICENSE file, so the package passes ament_copyright where it exists.
 """
+
 from pathlib import Path
 
 import pytest
@@ -39,10 +40,17 @@ def test_every_python_file_has_the_apache_header_and_the_license_is_apache_2():
 
     files = subprocess.run(["git", "ls-files", "*.py"], cwd=ROOT, capture_output=True, text=True).stdout.split()
     if not files:  # not a git checkout (an sdist): walk the tree instead
-        files = [str(p.relative_to(ROOT)) for d in ("ros2_circlat", "test", "launch", "scripts")
-                 for p in (ROOT / d).rglob("*.py")] + ["setup.py"]
-    missing = [f for f in files if "# Copyright 2026 ros2_circlat maintainers" not in (ROOT / f).read_text()[:300]
-               or "Licensed under the Apache License, Version 2.0" not in (ROOT / f).read_text()[:1000]]
+        files = [
+            str(p.relative_to(ROOT))
+            for d in ("ros2_circlat", "test", "launch", "scripts")
+            for p in (ROOT / d).rglob("*.py")
+        ] + ["setup.py"]
+    missing = [
+        f
+        for f in files
+        if "# Copyright 2026 ros2_circlat maintainers" not in (ROOT / f).read_text()[:300]
+        or "Licensed under the Apache License, Version 2.0" not in (ROOT / f).read_text()[:1000]
+    ]
     assert not missing, missing
     # the canonical Apache-2.0 text (md5 of the apache.org file), as package.xml and setup.py declare
     assert hashlib.md5((ROOT / "LICENSE").read_bytes()).hexdigest() == "3b83ef96387f14655fc854ddc3c6bd57"

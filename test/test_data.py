@@ -17,15 +17,15 @@ import shutil
 import cv2
 import numpy as np
 import pytest
-
 from conftest import COIL20, needs_coil20
+
 from ros2_circlat.cli import main
 from ros2_circlat.data.apc import build_apc_proc, mask_path, read_mask, square_crop_box, write_apc_proc
 from ros2_circlat.data.coil import build_coil_proc, detect_naming, scan_coil
 from ros2_circlat.data.poseset import PairSampler, PoseSet, degenerate_objects, load_poseset, make_folds
 from ros2_circlat.data.procedural import make_procedural, random_shape
-from ros2_circlat.imaging import rotate_about_centre
 from ros2_circlat.errors import CirclatError
+from ros2_circlat.imaging import rotate_about_centre
 
 
 def write_coil_like(d, naming="angle", objects=(3, 7, 11, 12), size=48):
@@ -97,8 +97,9 @@ def test_synth_scan_layout_and_masks(tiny_scan):
 def test_synth_is_deterministic(tiny_scan, tmp_path):
     from ros2_circlat.data.synth import render_scans
 
-    again = render_scans(tmp_path / "again", n_objects=3, cameras="5", poses=12, width=160, height=128, seed=3,
-                         workers=1, progress=False)
+    again = render_scans(
+        tmp_path / "again", n_objects=3, cameras="5", poses=12, width=160, height=128, seed=3, workers=1, progress=False
+    )
     a = cv2.imread(str(tiny_scan / "synth_001" / "N5_60.jpg"))
     b = cv2.imread(str(again / "synth_001" / "N5_60.jpg"))
     assert np.array_equal(a, b)

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """The main job end to end: node process + bag player + collector over DDS."""
+
 import pytest
 
 pytest.importorskip("rclpy")
@@ -23,8 +24,19 @@ def test_demo_answers_every_pair(tiny_checkpoint, procedural_set, tmp_path, caps
     from ros2_circlat.cli import main
 
     bag = make_bag(procedural_set, tmp_path / "pairs", pairs=8, rate=5.0, progress=False)
-    rc = main(["demo", "--model", str(tiny_checkpoint), "--bag", str(bag), "--plots", str(tmp_path / "plots"),
-               "--timeout", "120"])
+    rc = main(
+        [
+            "demo",
+            "--model",
+            str(tiny_checkpoint),
+            "--bag",
+            str(bag),
+            "--plots",
+            str(tmp_path / "plots"),
+            "--timeout",
+            "120",
+        ]
+    )
     assert rc == 0
     captured = capsys.readouterr()
     out = captured.out

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """ament_flake8 as `ros2 pkg create` generates it, with the project's departures in ament_flake8.ini."""
+
 from pathlib import Path
 
 import pytest
@@ -26,4 +27,4 @@ CHECKED = ["ros2_circlat", "test", "launch", "scripts", "setup.py"]
 def test_flake8():
     main_with_errors = pytest.importorskip("ament_flake8.main").main_with_errors
     rc, errors = main_with_errors(argv=["--config", str(ROOT / "ament_flake8.ini")] + [str(ROOT / p) for p in CHECKED])
-    assert rc == 0, "Found %d code style errors / warnings:\n" % len(errors) + "\n".join(errors)
+    assert rc == 0, f"Found {len(errors)} code style errors / warnings:\n" + "\n".join(errors)

@@ -17,6 +17,7 @@
 Every malformed kind, stamp jumps, start-up mistakes, shutdown during inference. Each test process
 has its own ROS_DOMAIN_ID (conftest) and stays on localhost.
 """
+
 import math
 import os
 import signal
@@ -33,10 +34,10 @@ rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from rosharness import image_msg  # noqa: E402
 from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from rosharness import image_msg  # noqa: E402
 from ros2_circlat.errors import CirclatError  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -96,8 +97,13 @@ def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, proc
         time.sleep(0.05)
 
     def warned():
-        return [s.message for a in h.received["/diagnostics"] for s in a.status
-                if s.level == DiagnosticStatus.WARN and "none pair" in s.message]
+        return [
+            s.message
+            for a in h.received["/diagnostics"]
+            for s in a.status
+            if s.level == DiagnosticStatus.WARN and "none pair" in s.message
+        ]
+
     assert h.wait_for(lambda: warned(), timeout=5), [s.message for a in h.received["/diagnostics"] for s in a.status]
     assert "slop" in warned()[0]
 
@@ -119,17 +125,20 @@ def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
 def png(width, height, rows=b"", colour_type=2):
     def chunk(kind, body):
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+
     ihdr = struct.pack(">IIBBBBB", width, height, 8, colour_type, 0, 0, 0)
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b"")
 
 
 def bad_raw(img, rng):
     """(kind counter, message) for every malformed raw image kind, in a seeded random order."""
+
     def m(**kw):
         msg = image_msg(img, int(rng.integers(1, 10**6)))
         for k, v in kw.items():
             setattr(msg, k, v)
         return msg
+
     return [
         ("errors_encoding", m(encoding="yuv422_weird")),
         ("errors_encoding", m(encoding="16UC1")),  # a depth image
@@ -144,7 +153,7 @@ def bad_raw(img, rng):
 
 def bad_compressed(rng):
     ok, tif64 = __import__("cv2").imencode(".tiff", np.ones((8, 8, 3), np.float64))
-    ok, tif16s = __import__("cv2").imencode(".tiff", np.ones((8, 8, 3), np.int16))
+    _ok, tif16s = __import__("cv2").imencode(".tiff", np.ones((8, 8, 3), np.int16))
     good = png(4, 4, b"".join(b"\x00" + bytes(12) for _ in range(4)))
     return [
         ("errors_truncated", b"garbage"),
@@ -180,9 +189,14 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
     t0 = time.monotonic()
     n_valid = 0
     for rnd in range(12):
-        kinds = bad_raw(ims[0, 0], rng) if transport == "raw" else \
-            [(k, set_stamp(CompressedImage(format="png", data=d), int(rng.integers(1, 10**6)))) for k,
-             d in bad_compressed(rng)]
+        kinds = (
+            bad_raw(ims[0, 0], rng)
+            if transport == "raw"
+            else [
+                (k, set_stamp(CompressedImage(format="png", data=d), int(rng.integers(1, 10**6))))
+                for k, d in bad_compressed(rng)
+            ]
+        )
         for i in rng.permutation(len(kinds)):
             kind, m = kinds[i]
             (ref if rng.random() < 0.5 else cur).publish(m)
@@ -193,7 +207,7 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
         ref.publish(valid(ims[o, p], ns))
         cur.publish(valid(ims[o, q], ns))
         n_valid += 1
-        assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) > n, timeout=15), f"valid pair {rnd} unanswered"
+        assert h.wait_for(lambda n=n: len(h.received["/circlat/yaw"]) > n, timeout=15), f"valid pair {rnd} unanswered"
     total_bad = sum(sent.values())
     assert h.wait_for(lambda: h.node.diagnostics()["decode_errors"] == total_bad, timeout=15)
     d = h.node.diagnostics()
@@ -202,8 +216,9 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
     assert d["callback_errors"] == 0 and d["estimator_errors"] == 0
     assert len(h.received["/circlat/yaw"]) == n_valid
     assert all(math.isfinite(m.data) for m in h.received["/circlat/yaw"])
-    assert all(math.isfinite(v) for m in h.received["/circlat/confidence"] for v in (m.vector.x, m.vector.y,
-                                                                                     m.vector.z))
+    assert all(
+        math.isfinite(v) for m in h.received["/circlat/confidence"] for v in (m.vector.x, m.vector.y, m.vector.z)
+    )
     assert time.monotonic() - t0 < 60
 
 
@@ -222,8 +237,13 @@ def test_non_finite_latents_are_counted_and_never_published(harness_factory, pro
     ref.publish(image_msg(a, 5 * SEC))
     cur.publish(image_msg(b, 5 * SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["non_finite"] == 1)
-    assert h.wait_for(lambda: any(s.level == DiagnosticStatus.WARN and "non-finite" in s.message
-                                  for a in h.received["/diagnostics"] for s in a.status))
+    assert h.wait_for(
+        lambda: any(
+            s.level == DiagnosticStatus.WARN and "non-finite" in s.message
+            for a in h.received["/diagnostics"]
+            for s in a.status
+        )
+    )
     assert h.received["/circlat/yaw"] == [] and h.received["/circlat/confidence"] == []
     h.node.estimator.encode = real_encode
     assert send_pair(h, ref, cur, a, b, 6 * SEC)  # and it serves again
@@ -238,6 +258,7 @@ def test_no_exception_escapes_a_subscription_callback(harness_factory, procedura
 
     def broken(*a):
         raise RuntimeError("a bug in one message's path")
+
     h.node._offer = broken
     ref.publish(image_msg(procedural_set.images[0, 0], SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["callback_errors"] == 1)
@@ -265,15 +286,27 @@ def _env():
 
 
 STARTUP_MISTAKES = [
-    (["-p", "slop:=-1.0"], "slop"), (["-p", "slop:=-1"], "slop"), (["-p", "slop:=nan"], "slop"),
-    (["-p", "angle_offset:=inf"], "angle_offset"), (["-p", "threads:=300"], "threads"),
-    (["-p", "qos_depth:=0"], "qos_depth"), (["-p", "queue_size:=0"], "queue_size"),
-    (["-p", "diagnostics_period:=0.0"], "diagnostics_period"), (["-p", "reliable:=maybe"], "reliable"),
-    (["-p", "model_path:="], "model_path:="), (["--params-file", "/nonexistent/p.yaml"], "params file"),
-    (["--params-file", "MALFORMED"], "params file"), (["-p", "device:=bogus"], "device"),
-    (["-r", "::::"], "remap"), (["--bogus-flag"], "--bogus-flag"), (["-p", "axis_sign:=0"], "axis_sign"),
-    (["-p", "mode:=x"], "mode"), (["-p", "max_pixels:=0"], "max_pixels"), (["-p", "crop:=box"], "crop"),
-    (["-p", "model_path:=DIR"], "is a directory"), (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
+    (["-p", "slop:=-1.0"], "slop"),
+    (["-p", "slop:=-1"], "slop"),
+    (["-p", "slop:=nan"], "slop"),
+    (["-p", "angle_offset:=inf"], "angle_offset"),
+    (["-p", "threads:=300"], "threads"),
+    (["-p", "qos_depth:=0"], "qos_depth"),
+    (["-p", "queue_size:=0"], "queue_size"),
+    (["-p", "diagnostics_period:=0.0"], "diagnostics_period"),
+    (["-p", "reliable:=maybe"], "reliable"),
+    (["-p", "model_path:="], "model_path:="),
+    (["--params-file", "/nonexistent/p.yaml"], "params file"),
+    (["--params-file", "MALFORMED"], "params file"),
+    (["-p", "device:=bogus"], "device"),
+    (["-r", "::::"], "remap"),
+    (["--bogus-flag"], "--bogus-flag"),
+    (["-p", "axis_sign:=0"], "axis_sign"),
+    (["-p", "mode:=x"], "mode"),
+    (["-p", "max_pixels:=0"], "max_pixels"),
+    (["-p", "crop:=box"], "crop"),
+    (["-p", "model_path:=DIR"], "is a directory"),
+    (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
     (["-p", "qos_overrides./current/image_raw.subscription.reliability:=bogus"], "reliability"),
 ]
 
@@ -285,8 +318,13 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
     args = [a.replace("MALFORMED", str(bad_yaml)).replace("DIR", str(tmp_path)) for a in args]
     if not any(a.startswith("model_path") for a in args):
         args = ["-p", f"model_path:={tiny_checkpoint}"] + args
-    proc = subprocess.run([sys.executable, "-m", "ros2_circlat.node", "--ros-args", *args], capture_output=True,
-                          text=True, timeout=60, env=_env())
+    proc = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.node", "--ros-args", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=_env(),
+    )
     errors = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2, proc.stderr
     assert len(errors) == 1 and errors[0].startswith("circlat_node: error: ") and "Traceback" not in proc.stderr, errors
@@ -296,9 +334,24 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, procedural_set):
     """A publisher floods pairs; the signal lands while the worker is estimating."""
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__ns:=/circlat", "-p",
-                             f"model_path:={tiny_checkpoint}", "-p", "reliable:=true"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ros2_circlat.node",
+            "--ros-args",
+            "-r",
+            "__ns:=/circlat",
+            "-p",
+            f"model_path:={tiny_checkpoint}",
+            "-p",
+            "reliable:=true",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=_env(),
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     peer = rclpy.create_node("flood", context=ctx)
@@ -337,13 +390,19 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
 def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_set):
     h, ref, cur, img = diagnostics_harness(harness_factory, procedural_set)
     for k in range(1, 6):  # both cameras flowing and pairing ...
-        ref.publish(image_msg(img, k * SEC)); cur.publish(image_msg(img, k * SEC))
+        ref.publish(image_msg(img, k * SEC))
+        cur.publish(image_msg(img, k * SEC))
         time.sleep(0.1)
     for k in range(6, 30):  # ... then the current camera stops, the reference goes on
         ref.publish(image_msg(img, k * SEC))
         time.sleep(0.1)
 
     def stale():
-        return [s.message for a in h.received["/diagnostics"] for s in a.status
-                if s.level == DiagnosticStatus.WARN and "current input stale" in s.message]
+        return [
+            s.message
+            for a in h.received["/diagnostics"]
+            for s in a.status
+            if s.level == DiagnosticStatus.WARN and "current input stale" in s.message
+        ]
+
     assert h.wait_for(lambda: stale(), timeout=5)

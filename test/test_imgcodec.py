@@ -44,22 +44,34 @@ def test_grey_encodings(enc):
 
 
 def test_step_padding_and_big_endian():
-    g16 = (np.arange(12, dtype=np.uint16).reshape(3, 4) * 5000)
+    g16 = np.arange(12, dtype=np.uint16).reshape(3, 4) * 5000
     rows = g16.astype(">u2").tobytes()
-    padded = b"".join(rows[i * 8:(i + 1) * 8] + b"\xff" * 6 for i in range(3))
+    padded = b"".join(rows[i * 8 : (i + 1) * 8] + b"\xff" * 6 for i in range(3))
     out = decode_image(msg(height=3, width=4, encoding="mono16", is_bigendian=1, step=14, data=padded))
     assert np.array_equal(out[:, :, 0], (g16 >> 8).astype(np.uint8))
     rgb = np.random.default_rng(1).integers(0, 255, (4, 3, 3), dtype=np.uint8)
     data = b"".join(rgb[i].tobytes() + b"\x00" * 3 for i in range(4))
-    assert np.array_equal(decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12, data=data)),
-                          rgb)
-    assert np.array_equal(decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12,
-                                           data=np.frombuffer(data, np.uint8))), rgb)  # rosbags gives numpy
+    assert np.array_equal(
+        decode_image(msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12, data=data)), rgb
+    )
+    assert np.array_equal(
+        decode_image(
+            msg(height=4, width=3, encoding="rgb8", is_bigendian=0, step=12, data=np.frombuffer(data, np.uint8))
+        ),
+        rgb,
+    )  # rosbags gives numpy
 
 
-@pytest.mark.parametrize("bad,kind", [
-    (dict(encoding="nv12_weird"), "encoding"), (dict(step=2), "size"), (dict(width=0), "size"),
-    (dict(data=b"\x00" * 10), "truncated"), (dict(height=100000), "size")])
+@pytest.mark.parametrize(
+    "bad,kind",
+    [
+        (dict(encoding="nv12_weird"), "encoding"),
+        (dict(step=2), "size"),
+        (dict(width=0), "size"),
+        (dict(data=b"\x00" * 10), "truncated"),
+        (dict(height=100000), "size"),
+    ],
+)
 def test_malformed_messages_raise_with_a_kind(rgb, bad, kind):
     f = {**image_fields(rgb, "rgb8"), **bad}
     with pytest.raises(ImageDecodeError) as e:
@@ -75,9 +87,9 @@ HAND_BUILT = {
     "rgba8": (bytes([10, 20, 30, 255, 40, 50, 60, 0]), [[10, 20, 30], [40, 50, 60]]),
     "bgra8": (bytes([30, 20, 10, 255, 60, 50, 40, 0]), [[10, 20, 30], [40, 50, 60]]),
     "8UC4": (bytes([30, 20, 10, 255, 60, 50, 40, 0]), [[10, 20, 30], [40, 50, 60]]),
-    "mono8": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
-    "8UC1": (bytes([0x12, 0xab]), [[0x12], [0xab]]),
-    "mono16": (bytes([0x99, 0x12, 0x01, 0xab]), [[0x12], [0xab]]),  # little-endian: the high byte is kept
+    "mono8": (bytes([0x12, 0xAB]), [[0x12], [0xAB]]),
+    "8UC1": (bytes([0x12, 0xAB]), [[0x12], [0xAB]]),
+    "mono16": (bytes([0x99, 0x12, 0x01, 0xAB]), [[0x12], [0xAB]]),  # little-endian: the high byte is kept
     "rgb16": (bytes([0, 10, 0, 20, 0, 30, 0, 40, 0, 50, 0, 60]), [[10, 20, 30], [40, 50, 60]]),
     "bgr16": (bytes([0, 30, 0, 20, 0, 10, 0, 60, 0, 50, 0, 40]), [[10, 20, 30], [40, 50, 60]]),
     "rgba16": (bytes([0, 10, 0, 20, 0, 30, 255, 255, 0, 40, 0, 50, 0, 60, 0, 0]), [[10, 20, 30], [40, 50, 60]]),
@@ -151,8 +163,8 @@ def png_bytes(width, height, raw_rows: bytes, colour_type=2, bit_depth=8) -> byt
 def test_compressed_hand_built_png():
     rgb = png_bytes(2, 1, b"\x00" + bytes([10, 20, 30, 40, 50, 60]))  # filter byte 0, then the row
     assert decode_compressed(msg(format="png", data=rgb)).tolist() == [[[10, 20, 30], [40, 50, 60]]]
-    g16 = png_bytes(2, 1, b"\x00" + bytes([0x12, 0x99, 0xab, 0x01]), colour_type=0, bit_depth=16)  # big-endian
-    assert decode_compressed(msg(format="png", data=g16)).tolist() == [[[0x12], [0xab]]]
+    g16 = png_bytes(2, 1, b"\x00" + bytes([0x12, 0x99, 0xAB, 0x01]), colour_type=0, bit_depth=16)  # big-endian
+    assert decode_compressed(msg(format="png", data=g16)).tolist() == [[[0x12], [0xAB]]]
 
 
 def test_compressed_size_is_checked_before_decoding():
@@ -163,15 +175,16 @@ def test_compressed_size_is_checked_before_decoding():
     with pytest.raises(ImageDecodeError, match="side limit"):
         decode_compressed(msg(format="png", data=png_bytes(20000, 20000, b"")), max_pixels=None)
     with pytest.raises(ImageDecodeError, match="max_pixels"):
-        decode_image(msg(height=100, width=100, encoding="mono8", is_bigendian=0, step=100, data=bytes(10**4)),
-                     max_pixels=9999)
+        decode_image(
+            msg(height=100, width=100, encoding="mono8", is_bigendian=0, step=100, data=bytes(10**4)), max_pixels=9999
+        )
 
 
 @pytest.mark.parametrize("ext", [".jpg", ".png", ".tiff", ".bmp"])
 def test_compressed_header_sizes(ext):
     from ros2_circlat.imgcodec import compressed_size
 
-    ok, buf = cv2.imencode(ext, np.zeros((37, 53, 3), np.uint8))
+    _ok, buf = cv2.imencode(ext, np.zeros((37, 53, 3), np.uint8))
     assert compressed_size(buf.reshape(-1)) == (53, 37)
 
 
@@ -185,7 +198,7 @@ def test_compressed_tiff_of_other_pixel_types_is_refused(dtype):
 
 
 def test_compressed(rgb):
-    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    _ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     assert np.array_equal(decode_compressed(msg(format="png", data=png.tobytes())), rgb)
     with pytest.raises(ImageDecodeError, match="cannot be decoded"):
         decode_compressed(msg(format="jpeg", data=b"not a jpeg"))
@@ -238,7 +251,8 @@ def test_pairer_short_loop_resets_when_two_late_messages_pair():
     s = 10**9
     p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
     for t in (1, 2, 3):
-        p.add("reference", t * s // 10, t); p.add("current", t * s // 10, t)
+        p.add("reference", t * s // 10, t)
+        p.add("current", t * s // 10, t)
     loop2 = [p.add(side, t * s // 10, t) for t in (1, 2, 3) for side in ("reference", "current")]
     assert loop2 == [None, (s // 10, 1, 1), None, (2 * s // 10, 2, 2), None, (3 * s // 10, 3, 3)]
     assert p.resets == 1 and p.late_dropped == 0
@@ -248,7 +262,8 @@ def test_pairer_short_loop_resets_when_two_late_messages_pair():
 def test_pairer_resets_after_a_run_of_late_messages_that_never_pair():
     s = 10**9
     p = StampPairer(queue_size=2, jump_tolerance_s=1.0)
-    p.add("reference", 9 * s // 10, "r"); p.add("current", 9 * s // 10, "c")
+    p.add("reference", 9 * s // 10, "r")
+    p.add("current", 9 * s // 10, "c")
     got = [p.add("reference", k * s // 100, k) for k in range(1, 8)]  # one camera replays, the other is silent
     assert got == [None] * 7 and p.late_dropped == 5 and p.resets == 1  # the 6th late message resets
 

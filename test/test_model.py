@@ -18,11 +18,19 @@ import numpy as np
 import pytest
 import torch
 
-from ros2_circlat.angles import e_2pi, e_pi, fold_half_pi, wrap_pi, angle_error_summary
+from ros2_circlat.angles import angle_error_summary, e_2pi, e_pi, fold_half_pi, wrap_pi
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.inverse import brute_force_similarity, inverse_estimate
-from ros2_circlat.model import (ForwardNetwork, LossWeights, ModelConfig, circular_similarity, forward_loss,
-                                parameter_count, shift, shift_matrix)
+from ros2_circlat.model import (
+    ForwardNetwork,
+    LossWeights,
+    ModelConfig,
+    circular_similarity,
+    forward_loss,
+    parameter_count,
+    shift,
+    shift_matrix,
+)
 
 
 @pytest.mark.parametrize("R", [5, 72, 120])
@@ -68,6 +76,7 @@ def test_inverse_recovers_exact_shift_and_subbin():
 
     def smooth(c):
         return np.exp(np.cos(2 * np.pi * (i - c) / R) * 4)
+
     res = inverse_estimate(smooth(10.0)[None], smooth(10.0 + 7.4)[None])
     assert res.shift[0] == 7 and abs(res.shift_subbin[0] - 7.4) < 0.15
 
@@ -136,8 +145,8 @@ def test_bad_model_config_is_explained():
 
 
 def test_polar_encoder_is_rotation_equivariant_by_construction():
-    from ros2_circlat.preprocess import to_tensor
     from ros2_circlat.data.procedural import make_procedural
+    from ros2_circlat.preprocess import to_tensor
 
     ps = make_procedural(n_objects=4, poses=24, size=64, seed=2)
     torch.manual_seed(0)
@@ -145,7 +154,7 @@ def test_polar_encoder_is_rotation_equivariant_by_construction():
     with torch.inference_mode():
         z = m.encode(to_tensor(ps.images[0]))  # 24 rotations of one object, untrained encoder
     for k in (1, 5, 12, 23):
-        rel = (shift(z[:1], k) - z[k:k + 1]).norm() / z[:1].norm()
+        rel = (shift(z[:1], k) - z[k : k + 1]).norm() / z[:1].norm()
         assert rel < 0.1  # a rotation by 2 pi k / R is S_k of the latent (up to resampling)
     res = inverse_estimate(z[:1].repeat(23, 1), z[1:])
     assert np.array_equal(res.shift, np.arange(1, 24))

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Topic-level tests of the node over real DDS (Fast DDS, localhost, own domain)."""
+
 import math
 import time
 
@@ -24,11 +25,11 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rosharness import Harness, image_msg  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from rosharness import Harness, image_msg  # noqa: E402
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
@@ -62,7 +63,7 @@ def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set)
         ref.publish(image_msg(ps.images[o, p], t))
         cur.publish(image_msg(ps.images[o, (p + s) % 36], t, encoding="bgr8"))
         # one pair at a time, so that none is dropped for being behind
-        assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) >= i + 1)
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
     got = h.received["/circlat/rotation"]
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got]
     assert sorted(stamps) == sorted(truth)  # outputs carry the inputs' stamps
@@ -88,8 +89,10 @@ def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, 
     assert sent == 45
     # every pair is answered or, if inference fell behind, counted as dropped
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) + h.node.diagnostics()["pairs_dropped"] >= 15)
-    got = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: rep103_to_image(quat_yaw(m.quaternion))
-           for m in h.received["/circlat/rotation"]}
+    got = {
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: rep103_to_image(quat_yaw(m.quaternion))
+        for m in h.received["/circlat/rotation"]
+    }
     assert set(got) <= set(truth) and len(got) >= 10
     err = np.degrees(np.abs([wrap_pi(got[t] - truth[t]) for t in got]))
     assert np.median(err) < 10
@@ -109,6 +112,7 @@ def test_bag_replayed_with_loop_is_answered_in_every_loop(harness_factory, proce
     def stop():
         sent["n"] += 1
         return sent["n"] > 2 * 18  # two loops of 18 messages (6 pairs x reference, current, truth)
+
     play(bag, rate=0.5, node=counted, wait_subscribers=10.0, loop=True, stop=stop)
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) + h.node.diagnostics()["pairs_dropped"] >= 12)
     d = h.node.diagnostics()
@@ -190,15 +194,21 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
         m.data = bytes(m.data)[: len(m.data) // 2]
         ref.publish(m)
         if i % 100 == 99:  # bounded bursts, so no subscription queue overflows before the node reads it
-            assert h.wait_for(lambda: h.node.diagnostics()["decode_errors"] >= 3 * (i + 1), timeout=30)
+            assert h.wait_for(lambda i=i: h.node.diagnostics()["decode_errors"] >= 3 * (i + 1), timeout=30)
     d = h.node.diagnostics()
     assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n
     ims = procedural_set.images[0]
     ref.publish(image_msg(ims[0], 10**10))
     cur.publish(image_msg(ims[3], 10**10))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)  # still serving
-    assert h.wait_for(lambda: any(kv.key == "decode_errors" and int(kv.value) >= 3 * n
-                                  for a in h.received["/diagnostics"] for s in a.status for kv in s.values))
+    assert h.wait_for(
+        lambda: any(
+            kv.key == "decode_errors" and int(kv.value) >= 3 * n
+            for a in h.received["/diagnostics"]
+            for s in a.status
+            for kv in s.values
+        )
+    )
 
 
 def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint, procedural_set):
@@ -282,10 +292,27 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
 
     params = tmp_path / "p.yaml"  # keyed /** as the shipped file: it applies to a renamed node too
     params.write_text(f"/**:\n  ros__parameters:\n    model_path: {tiny_checkpoint}\n    mode: reference\n")
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "--params-file",
-                             str(params),
-                             "-p", "slop:=0.01", "-r", "__node:=renamed", "-r", "__ns:=/arm"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ros2_circlat.cli",
+            "node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+            "-p",
+            "slop:=0.01",
+            "-r",
+            "__node:=renamed",
+            "-r",
+            "__ns:=/arm",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=dict(os.environ),
+    )
     try:
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
@@ -308,7 +335,7 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
 def wide_frame(img, x0, y0, h=96, w=128):
     """The object image pasted at (x0, y0) of a larger black camera frame."""
     f = np.zeros((h, w, 3), np.uint8)
-    f[y0:y0 + img.shape[0], x0:x0 + img.shape[1]] = img
+    f[y0 : y0 + img.shape[0], x0 : x0 + img.shape[1]] = img
     return f
 
 
@@ -316,8 +343,12 @@ def crop_setup(harness_factory, crop, side_type, suffix):
     """A node in crop mode, yaw collected, publishers of both images and both side inputs, matched."""
     h = harness_factory(crop=crop, crop_scale=1.0)
     h.collect(Float64, "/circlat/yaw")
-    pubs = [h.publisher(Image, REF), h.publisher(Image, CUR),
-            h.publisher(side_type, REF + suffix), h.publisher(side_type, CUR + suffix)]
+    pubs = [
+        h.publisher(Image, REF),
+        h.publisher(Image, CUR),
+        h.publisher(side_type, REF + suffix),
+        h.publisher(side_type, CUR + suffix),
+    ]
     h.wait_matched(pubs)
     return (h, *pubs)
 
@@ -345,7 +376,7 @@ def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, p
 
     def mask(x0, y0):
         m = np.zeros((96, 128), np.uint8)
-        m[y0:y0 + 32, x0:x0 + 32] = 255
+        m[y0 : y0 + 32, x0 : x0 + 32] = 255
         return m
 
     mref.publish(image_msg(mask(70, 20), 9, encoding="mono8"))  # mask before its image
@@ -384,13 +415,15 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
         for h in (left, right):
             for ns in ("left", "right"):
                 h.collect(Float64, f"/{ns}/yaw")
-        pubs = {ns: (left.publisher(Image, f"/{ns}/reference/image_raw"), left.publisher(Image,
-                                                                                         f"/{ns}/current/image_raw"))
-                for ns in ("left", "right")}
+        pubs = {
+            ns: (left.publisher(Image, f"/{ns}/reference/image_raw"), left.publisher(Image, f"/{ns}/current/image_raw"))
+            for ns in ("left", "right")
+        }
         left.wait_matched([p for pair in pubs.values() for p in pair])
         # and the other way: both nodes' outputs discovered by the listener, so no answer is lost
-        assert left.wait_for(lambda: all(left.peer.count_publishers(f"/{ns}/yaw") > 0 for ns in ("left", "right")),
-                             timeout=20)
+        assert left.wait_for(
+            lambda: all(left.peer.count_publishers(f"/{ns}/yaw") > 0 for ns in ("left", "right")), timeout=20
+        )
         time.sleep(0.3)
         ims = procedural_set.images[0]
         for k, ns in enumerate(("left", "left", "right")):
@@ -412,8 +445,9 @@ def arrow_shape(size=128):
     import cv2
 
     img = np.zeros((size, size, 3), np.uint8)
-    pts = np.array([[40, 54], [80, 54], [80, 40], [100, 64], [80, 88], [80, 74], [52, 74], [52, 92], [40, 92]],
-                   np.int32)
+    pts = np.array(
+        [[40, 54], [80, 54], [80, 40], [100, 64], [80, 88], [80, 74], [52, 74], [52, 92], [40, 92]], np.int32
+    )
     cv2.fillPoly(img, [pts], (200, 180, 90))
     cv2.circle(img, (46, 60), 4, (30, 60, 230), -1)
     return img
@@ -436,10 +470,16 @@ def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation(axis):
 
     h = Harness({"model_path": str(default_model_path()), "reliable": True, "qos_depth": 100, "axis": axis})
     try:
-        for t, topic in ((QuaternionStamped, "/circlat/rotation"), (PoseStamped, "/circlat/pose"),
-                         (Marker, "/circlat/marker"), (Image, "/circlat/circlat_node/debug_image"),
-                         (QuaternionStamped, "/circlat/grasp"), (Float64, "/circlat/grasp_angle"),
-                         (Bool, "/circlat/ambiguous"), (Vector3Stamped, "/circlat/confidence")):
+        for t, topic in (
+            (QuaternionStamped, "/circlat/rotation"),
+            (PoseStamped, "/circlat/pose"),
+            (Marker, "/circlat/marker"),
+            (Image, "/circlat/circlat_node/debug_image"),
+            (QuaternionStamped, "/circlat/grasp"),
+            (Float64, "/circlat/grasp_angle"),
+            (Bool, "/circlat/ambiguous"),
+            (Vector3Stamped, "/circlat/confidence"),
+        ):
             h.collect(t, topic)
         ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
         h.wait_matched([ref, cur])
@@ -515,11 +555,13 @@ def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, p
         assert transition(Transition.TRANSITION_ACTIVATE) and state() == State.PRIMARY_STATE_ACTIVE
         h.wait_matched([ref, cur])
         ims = procedural_set.images[0]
-        ref.publish(image_msg(ims[0], 10**9)); cur.publish(image_msg(ims[3], 10**9))
+        ref.publish(image_msg(ims[0], 10**9))
+        cur.publish(image_msg(ims[3], 10**9))
         assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
         assert transition(Transition.TRANSITION_DEACTIVATE) and state() == State.PRIMARY_STATE_INACTIVE
         assert h.wait_for(lambda: ref.get_subscription_count() == 0, timeout=10)
-        ref.publish(image_msg(ims[0], 2 * 10**9)); cur.publish(image_msg(ims[3], 2 * 10**9))
+        ref.publish(image_msg(ims[0], 2 * 10**9))
+        cur.publish(image_msg(ims[3], 2 * 10**9))
         time.sleep(1.0)
         assert len(h.received["/circlat/yaw"]) == 1  # inactive: nothing received, nothing published
         assert transition(Transition.TRANSITION_CLEANUP) and state() == State.PRIMARY_STATE_UNCONFIGURED
@@ -535,9 +577,13 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
     import subprocess
     import sys
 
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p",
-                             f"model_path:={tiny_checkpoint}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, env=dict(os.environ))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p", f"model_path:={tiny_checkpoint}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=dict(os.environ),
+    )
     time.sleep(0.8)  # rclpy is up, the model (torch import, checkpoint) is loading
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=30)

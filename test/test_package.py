@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """The package stays a valid ament_python package that colcon builds, with working entry points."""
+
 import os
 import shutil
 import subprocess
@@ -75,8 +76,9 @@ def _graph_names_while(cmd, timeout=15.0):
     t.start()
     t0 = time.monotonic()
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                              env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=timeout, env=dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        )
     finally:
         dt = time.monotonic() - t0
         time.sleep(0.5)  # a participant that had started would still be announced
@@ -101,19 +103,26 @@ def test_node_help_prints_every_parameter_and_starts_no_node(cmd):
 
 
 def test_node_unknown_argument_is_one_line_error():
-    proc = subprocess.run([sys.executable, "-m", "ros2_circlat.node", "--bogus"], capture_output=True, text=True,
-                          timeout=30)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.node", "--bogus"], capture_output=True, text=True, timeout=30
+    )
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert "circlat_node: error: unknown arguments '--bogus'" in proc.stderr and "--ros-args" in proc.stderr
 
 
-@pytest.mark.skipif(shutil.which("colcon") is None and not (Path(sys.prefix) / "bin" / "colcon").exists(),
-                    reason="colcon not installed")
+@pytest.mark.skipif(
+    shutil.which("colcon") is None and not (Path(sys.prefix) / "bin" / "colcon").exists(), reason="colcon not installed"
+)
 def test_colcon_build_installs_runnable_executables(tmp_path):
     colcon = shutil.which("colcon") or str(Path(sys.prefix) / "bin" / "colcon")
     src = tmp_path / "ws" / "src" / "ros2_circlat"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv", "venv", "runs", "build", "install",
-                                                             "log", "__pycache__", "*.egg-info"))
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "venv", "runs", "build", "install", "log", "__pycache__", "*.egg-info"
+        ),
+    )
     r = subprocess.run([colcon, "build"], cwd=tmp_path / "ws", capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr
     inst = tmp_path / "ws" / "install" / "ros2_circlat"
@@ -122,8 +131,13 @@ def test_colcon_build_installs_runnable_executables(tmp_path):
     assert (inst / "share" / "ros2_circlat" / "launch" / "circlat.launch.py").is_file()
     site = inst / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     env = dict(os.environ, PYTHONPATH=str(site))
-    r = subprocess.run([sys.executable, str(exe), "--ros-args", "-p", "model_path:=/nonexistent/m.pt"],
-                       capture_output=True, text=True, timeout=60, env=env)
+    r = subprocess.run(
+        [sys.executable, str(exe), "--ros-args", "-p", "model_path:=/nonexistent/m.pt"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
     assert r.returncode == 2 and "/nonexistent/m.pt" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -138,8 +152,9 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     tree = ast.parse(src)
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
     env = {}
-    assigns = [n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS",
-                                                                                         "NODE_PARAMETERS")]
+    assigns = [
+        n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS", "NODE_PARAMETERS")
+    ]
     for n in assigns:
         env[n.targets[0].id] = ast.literal_eval(n.value)
     args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]

@@ -19,6 +19,7 @@ blank line after it, in the descriptive mood (numpy style "Returns ..." / a noun
 names spelled as in the code (``PoseStamped``, ``argparse``). Hence, on top of the ament convention:
 D205, D209, D213, D400 and D415 (layout), D401 (mood) and D403 (code names as first words).
 """
+
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,15 @@ DEPARTURES = ["D205", "D209", "D213", "D400", "D401", "D403", "D415"]
 @pytest.mark.pep257
 def test_pep257():
     main = pytest.importorskip("ament_pep257.main").main
-    rc = main(argv=["--add-ignore", *DEPARTURES, "--", str(ROOT / "ros2_circlat"), str(ROOT / "test"),
-                    str(ROOT / "launch"), str(ROOT / "setup.py")])
+    rc = main(
+        argv=[
+            "--add-ignore",
+            *DEPARTURES,
+            "--",
+            str(ROOT / "ros2_circlat"),
+            str(ROOT / "test"),
+            str(ROOT / "launch"),
+            str(ROOT / "setup.py"),
+        ]
+    )
     assert rc == 0, "Found code style errors / warnings"

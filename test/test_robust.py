@@ -15,6 +15,7 @@
 """The robustness slice: perturbation renderer, textures, the centred polar encoder's invariances,
 Fourier-Mellin, the robustness bench and its scoring. References are built by hand or by OpenCV,
 never by the code under test."""
+
 import math
 
 import cv2
@@ -70,8 +71,9 @@ def test_render_clean_view_and_black_background_match_opencv_rotation():
     img = np.zeros((64, 64, 3), np.uint8)
     cv2.rectangle(img, (20, 26), (44, 38), (200, 120, 60), -1)
     src, m = make_sources(img[None])
-    v = render(src, m, torch.tensor([math.radians(30.0)]), Perturbation(), 64, torch.Generator().manual_seed(0),
-               clean=True)
+    v = render(
+        src, m, torch.tensor([math.radians(30.0)]), Perturbation(), 64, torch.Generator().manual_seed(0), clean=True
+    )
     M = cv2.getRotationMatrix2D((31.5, 31.5), 30.0, 1.0)  # OpenCV: positive = counter-clockwise on the display
     ref = cv2.warpAffine(img, M, (64, 64), flags=cv2.INTER_LINEAR)
     got = to_uint8(v.images)[0]
@@ -212,12 +214,23 @@ def tiny_centred(tmp_path_factory):
     from ros2_circlat.train import TrainConfig, train
 
     out = tmp_path_factory.mktemp("centred") / "tiny_centred.pt"
-    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-                      model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
-                      loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
-                      perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2}, sources={"pad": 1.6},
-                      teacher=(0.3, 0.6), batch_size=32, lr=3e-3, steps=TINY_STEPS, eval_every=10**6,
-                      ckpt_every=10**6, out=str(out), seed=0, threads=2)
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
+        loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
+        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
+        sources={"pad": 1.6},
+        teacher=(0.3, 0.6),
+        batch_size=32,
+        lr=3e-3,
+        steps=TINY_STEPS,
+        eval_every=10**6,
+        ckpt_every=10**6,
+        out=str(out),
+        seed=0,
+        threads=2,
+    )
     train(cfg, progress=False, log=lambda *a: None)
     return out
 
@@ -227,10 +240,10 @@ MEASURED_TINY_E_PI = 0.0002  # E_pi 2.0e-4, median 0.52 deg (control: 0.358) on 
 
 
 def score_under(ckpt, perturbation, control=False, n=300):
+    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, poseset_pairs, untrained_like
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.procedural import make_procedural
-    from ros2_circlat.angles import angle_error_summary
 
     model, ck = load_checkpoint(ckpt)
     ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
@@ -260,18 +273,42 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     for k in range(4):
         cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
     out = tmp_path / "rb"
-    rc = main(["bench", "robustness", "--coil", str(coil), "--coil-objects", "2-4", "--model",
-               f"tiny={tiny_checkpoint}",
-               "--pairs", "12", "--families", "offset,robot", "--out", str(out), "--quiet"])
+    rc = main(
+        [
+            "bench",
+            "robustness",
+            "--coil",
+            str(coil),
+            "--coil-objects",
+            "2-4",
+            "--model",
+            f"tiny={tiny_checkpoint}",
+            "--pairs",
+            "12",
+            "--families",
+            "offset,robot",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     res = json.loads((out / "robustness.json").read_text())
     rows = res["datasets"]["coil20"]
     assert [r["family"] for r in rows] == ["clean"] + ["offset"] * 5 + ["robot"]
     assert list(rows[0]["methods"]) == [
-        "tiny", "tiny untrained", "tiny + crop:=roi (true box)", "tiny + crop:=mask (true mask)",
-        "tiny + crop:=mask (mask +-4 px)", "tiny untrained + crop:=mask (mask +-4 px)", "polar correlation",
-        "Fourier-Mellin", "moments", "polar correlation + crop:=mask (mask +-4 px)",
-        "Fourier-Mellin + crop:=mask (mask +-4 px)"]
+        "tiny",
+        "tiny untrained",
+        "tiny + crop:=roi (true box)",
+        "tiny + crop:=mask (true mask)",
+        "tiny + crop:=mask (mask +-4 px)",
+        "tiny untrained + crop:=mask (mask +-4 px)",
+        "polar correlation",
+        "Fourier-Mellin",
+        "moments",
+        "polar correlation + crop:=mask (mask +-4 px)",
+        "Fourier-Mellin + crop:=mask (mask +-4 px)",
+    ]
     # the classical polar correlation on clean in-plane pairs about the object: exact to its 1-degree bins
     assert rows[0]["methods"]["polar correlation"]["eq7"]["median_deg"] < 0.6
     assert "confidence" in rows[-1]["methods"]["tiny"] and res["coil_objects"] == [2, 3, 4]
@@ -285,8 +322,8 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
 
 def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path, capsys):
     from ros2_circlat.checkpoint import load_checkpoint
-    from ros2_circlat.estimator import Estimator
     from ros2_circlat.cli import main
+    from ros2_circlat.estimator import Estimator
 
     out = tmp_path / "z.pt"
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "zoom=4"]) == 0
@@ -308,10 +345,10 @@ def test_confidence_is_the_softmax_mass_near_the_peak():
     sim[0, 5] = 1.0  # one sharp peak
     sim[1, 5] = sim[1, 23] = 1.0  # the same peak and a 180-degree rival
     e, T = math.e, 0.1
-    p_peak = e ** 10 / (e ** 10 + (R - 1))
+    p_peak = e**10 / (e**10 + (R - 1))
     got = posterior_mass(sim, np.array([5, 5]), temperature=T, within_deg=10.0)
-    assert got[0] == pytest.approx(p_peak + 2 / (e ** 10 + R - 1))
-    assert got[1] == pytest.approx((e ** 10 + 2) / (2 * e ** 10 + R - 2))  # about one half
+    assert got[0] == pytest.approx(p_peak + 2 / (e**10 + R - 1))
+    assert got[1] == pytest.approx((e**10 + 2) / (2 * e**10 + R - 2))  # about one half
 
 
 def test_atomic_writes_get_ordinary_permissions(tmp_path):
@@ -365,11 +402,23 @@ def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_cent
     from ros2_circlat.train import TrainConfig, train
 
     out = tmp_path / "mask_stage.pt"
-    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-                      model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 16},
-                      perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2}, sources={"pad": 1.6},
-                      init_from=str(tiny_centred), train_only="mask", batch_size=32, lr=3e-3,
-                      steps=MASK_STAGE_STEPS, eval_every=10**6, ckpt_every=10**6, out=str(out), seed=1, threads=2)
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 16},
+        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
+        sources={"pad": 1.6},
+        init_from=str(tiny_centred),
+        train_only="mask",
+        batch_size=32,
+        lr=3e-3,
+        steps=MASK_STAGE_STEPS,
+        eval_every=10**6,
+        ckpt_every=10**6,
+        out=str(out),
+        seed=1,
+        threads=2,
+    )
     train(cfg, progress=False, log=lambda *a: None)
     before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
     outside = [k for k in after if not k.startswith("encoder.mask.")]
@@ -385,10 +434,16 @@ def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
     from ros2_circlat.errors import CirclatError
     from ros2_circlat.train import TrainConfig, train
 
-    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-                      model={"preset": "centred", "image_size": 32, "width": 12, "hidden": 64, "mask_width": 16},
-                      perturb={"offset": 0.10}, init_from=str(tiny_centred), train_only="mask", steps=1,
-                      out=str(tmp_path / "x.pt"))
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"preset": "centred", "image_size": 32, "width": 12, "hidden": 64, "mask_width": 16},
+        perturb={"offset": 0.10},
+        init_from=str(tiny_centred),
+        train_only="mask",
+        steps=1,
+        out=str(tmp_path / "x.pt"),
+    )
     with pytest.raises(CirclatError, match="differs from this one's in width"):
         train(cfg, progress=False, log=lambda *a: None)
     cfg.train_only = "decoder"

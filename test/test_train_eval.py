@@ -21,10 +21,10 @@ import pytest
 import torch
 
 from ros2_circlat.checkpoint import load_checkpoint, save_checkpoint
-from ros2_circlat.estimator import Estimator
 from ros2_circlat.cli import main
 from ros2_circlat.data.procedural import make_procedural
 from ros2_circlat.errors import CirclatError
+from ros2_circlat.estimator import Estimator
 from ros2_circlat.evaluate import evaluate_checkpoint
 
 
@@ -67,18 +67,50 @@ def test_bad_checkpoint_is_explained(tmp_path):
 
 def test_cli_train_then_evaluate(tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("data: procedural\nprocedural: {n_objects: 8, poses: 24, size: 32, seed: 1, k_folds: 4}\n"
-                   "model: {image_size: 32, width: 8, hidden: 64}\nloss: {lambda_shift: 1.0}\n"
-                   f"steps: 40\nbatch_size: 16\neval_every: 20\nckpt_every: 20\nout: {tmp_path / 'm.pt'}\n")
+    cfg.write_text(
+        "data: procedural\nprocedural: {n_objects: 8, poses: 24, size: 32, seed: 1, k_folds: 4}\n"
+        "model: {image_size: 32, width: 8, hidden: 64}\nloss: {lambda_shift: 1.0}\n"
+        f"steps: 40\nbatch_size: 16\neval_every: 20\nckpt_every: 20\nout: {tmp_path / 'm.pt'}\n"
+    )
     assert main(["train", "--config", str(cfg), "--quiet"]) == 0
     assert main(["train", "--config", str(cfg), "--quiet", "--resume", "--set", "steps=60"]) == 0
     assert load_checkpoint(tmp_path / "m.pt")[1]["step"] == 60
-    assert main(["data", "procedural", str(tmp_path / "ds"), "--objects", "8", "--poses", "24", "--size", "32",
-                 "--seed", "1"]) == 0
+    assert (
+        main(
+            [
+                "data",
+                "procedural",
+                str(tmp_path / "ds"),
+                "--objects",
+                "8",
+                "--poses",
+                "24",
+                "--size",
+                "32",
+                "--seed",
+                "1",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    rc = main(["evaluate", "--checkpoint", str(tmp_path / "m.pt"), "--checkpoint", str(tmp_path / "m.pt"),
-               "--data", str(tmp_path / "ds"), "--json", str(tmp_path / "r.json"), "--plots", str(tmp_path / "plots"),
-               "--n-forward", "16"])
+    rc = main(
+        [
+            "evaluate",
+            "--checkpoint",
+            str(tmp_path / "m.pt"),
+            "--checkpoint",
+            str(tmp_path / "m.pt"),
+            "--data",
+            str(tmp_path / "ds"),
+            "--json",
+            str(tmp_path / "r.json"),
+            "--plots",
+            str(tmp_path / "plots"),
+            "--n-forward",
+            "16",
+        ]
+    )
     assert rc == 0
     out = capsys.readouterr().out
     assert "| Mean |" in out and "E_2pi" in out and "SSIM x^a" in out
@@ -97,15 +129,25 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert "stepz" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("override,named", [
-    ("foo.bar=1", "unknown setting 'foo'"), ("steps=abc", "steps takes an int"),
-    ("loss.lambda_shfit=1", "unknown key 'lambda_shfit' in loss"), ("procedural.sede=1", "unknown key 'sede'"),
-    ("augment.jiter=0.5", "unknown key 'jiter' in augment"), ("model=3", "model takes a dict"),
-    ("steps", "write KEY=VALUE"), ("lr.x=1", "'lr' has no keys"), ("perturb=robot", "preset 'train'"),
-    ("model.batchnorm=maybe", "batchnorm takes a bool"), ("precision=fp16", "precision 'fp16': use fp32 or bf16"),
-    ("train_only=decoder", "train_only 'decoder'"), ("train_only=mask", "train_only: mask needs model.preset centred"),
-    ("textures.photos=3", "unknown key 'photos' in textures"),
-])
+@pytest.mark.parametrize(
+    "override,named",
+    [
+        ("foo.bar=1", "unknown setting 'foo'"),
+        ("steps=abc", "steps takes an int"),
+        ("loss.lambda_shfit=1", "unknown key 'lambda_shfit' in loss"),
+        ("procedural.sede=1", "unknown key 'sede'"),
+        ("augment.jiter=0.5", "unknown key 'jiter' in augment"),
+        ("model=3", "model takes a dict"),
+        ("steps", "write KEY=VALUE"),
+        ("lr.x=1", "'lr' has no keys"),
+        ("perturb=robot", "preset 'train'"),
+        ("model.batchnorm=maybe", "batchnorm takes a bool"),
+        ("precision=fp16", "precision 'fp16': use fp32 or bf16"),
+        ("train_only=decoder", "train_only 'decoder'"),
+        ("train_only=mask", "train_only: mask needs model.preset centred"),
+        ("textures.photos=3", "unknown key 'photos' in textures"),
+    ],
+)
 def test_config_mistakes_are_one_line_naming_the_key(override, named, tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
     cfg.write_text("data: procedural\nsteps: 1\n")
@@ -115,10 +157,16 @@ def test_config_mistakes_are_one_line_naming_the_key(override, named, tmp_path, 
     assert not (tmp_path / "m.pt").exists()
 
 
-@pytest.mark.parametrize("body,named", [
-    ("loss: {lambda_shfit: 1}\n", "lambda_shfit"), ("procedural: {sede: 1}\n", "sede"),
-    ("augment: {jiter: 0.5}\n", "jiter"), ("stepz: 3\n", "stepz"), ("model: {R: many}\n", "model.R takes an int"),
-])
+@pytest.mark.parametrize(
+    "body,named",
+    [
+        ("loss: {lambda_shfit: 1}\n", "lambda_shfit"),
+        ("procedural: {sede: 1}\n", "sede"),
+        ("augment: {jiter: 0.5}\n", "jiter"),
+        ("stepz: 3\n", "stepz"),
+        ("model: {R: many}\n", "model.R takes an int"),
+    ],
+)
 def test_nested_config_typos_in_the_file_are_refused(body, named, tmp_path):
     from ros2_circlat.train import TrainConfig
 
@@ -163,7 +211,7 @@ def test_evaluate_reports_eq7_as_written_against_a_literal_reference():
     oi = np.array([0, 0, 1, 1, 0, 1, 0, 1])
     p = np.array([0, 5, 3, 7, 11, 2, 20, 13])
     s = np.array([1, 4, 9, 0, 17, 23, 6, 12])
-    alpha, eq7, subbin, _ = inverse_on_pairs(lat.numpy(), p, s, oi, poses)
+    alpha, eq7, _subbin, _ = inverse_on_pairs(lat.numpy(), p, s, oi, poses)
     want = [eq7_literal(lat[o, a], lat[o, (a + b) % poses]) for o, a, b in zip(oi, p, s)]
     assert np.allclose(wrap_pi(eq7 - np.array(want)), 0.0)
     assert np.allclose(alpha, 2 * np.pi * s / poses)
@@ -196,9 +244,19 @@ def test_eq6_alone_the_papers_loss_learns():
 
     ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
     out = Path(__import__("tempfile").mkdtemp()) / "eq6.pt"
-    cfg = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-                      model={"image_size": 32, "width": 16, "hidden": 128}, loss={"lambda_shift": 0.0},
-                      batch_size=32, lr=2e-3, steps=400, eval_every=400, ckpt_every=400, out=str(out), seed=0)
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"image_size": 32, "width": 16, "hidden": 128},
+        loss={"lambda_shift": 0.0},
+        batch_size=32,
+        lr=2e-3,
+        steps=400,
+        eval_every=400,
+        ckpt_every=400,
+        out=str(out),
+        seed=0,
+    )
     train(cfg, progress=False, log=lambda *a: None)
     row = evaluate_checkpoint(out, ps, "test", n_forward=0)
     # measured here: eq. 7 E_2pi 0.0037, E_pi 0.0351 after 400 steps (chance 1/3 and 1/2)
@@ -222,6 +280,7 @@ def test_forward_metrics_of_a_perfect_prediction_are_mse_0_ssim_1():
 
         def forward(self, x, r):
             return x, x, torch.zeros(len(x), 8)
+
     o, p, s = np.zeros(6, int), np.arange(6), np.arange(1, 7)
     m = forward_metrics(Perfect(), ps, o, p, s, n=6)
     assert m == {"mse_rec": 0.0, "ssim_rec": 1.0, "mse_rot": 0.0, "ssim_rot": 1.0}
@@ -243,8 +302,11 @@ def test_polar_sign_reverses_the_direction_of_the_latent_shift():
     from ros2_circlat.model import ForwardNetwork, ModelConfig
 
     img = np.zeros((64, 64, 3), np.uint8)
-    cv2.fillPoly(img, [np.array([[20, 24], [44, 24], [44, 18], [54, 32], [44, 46], [44, 40], [20, 40]], np.int32)],
-                 (220, 200, 90))
+    cv2.fillPoly(
+        img,
+        [np.array([[20, 24], [44, 24], [44, 18], [54, 32], [44, 46], [44, 40], [20, 40]], np.int32)],
+        (220, 200, 90),
+    )
     turned = cv2.warpAffine(img, cv2.getRotationMatrix2D((31.5, 31.5), 60.0, 1.0), (64, 64))  # 60 deg CCW
     got = {}
     for sign in (1, -1):
@@ -258,8 +320,10 @@ def test_polar_sign_reverses_the_direction_of_the_latent_shift():
 
 def test_model_R_different_from_the_pose_count_is_one_line(tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("data: procedural\nprocedural: {n_objects: 6, poses: 36, size: 32, seed: 0}\n"
-                   "model: {R: 72, image_size: 32}\nsteps: 1\n")
+    cfg.write_text(
+        "data: procedural\nprocedural: {n_objects: 6, poses: 36, size: 32, seed: 0}\n"
+        "model: {R: 72, image_size: 32}\nsteps: 1\n"
+    )
     assert main(["train", "--config", str(cfg), "--quiet", "--out", str(tmp_path / "m.pt")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "model R=72" in err[0] and "36 poses" in err[0] and "set model.R to 36" in err[0]
@@ -293,24 +357,69 @@ def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
     cfg.write_text(DDP_CONFIG)
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     two, one = tmp_path / "two.pt", tmp_path / "one.pt"
-    run = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-                          "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out", str(two), "--quiet"],
-                         capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc_per_node",
+            "2",
+            "-m",
+            "ros2_circlat.cli",
+            "train",
+            "--config",
+            str(cfg),
+            "--out",
+            str(two),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+        cwd=tmp_path,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     assert "distributed: 2 ranks (gloo), batch 16 per rank = 32 pairs per step" in run.stdout
     assert "distributed: all 2 ranks hold identical weights" in run.stdout
     assert run.stdout.count(f"wrote {two}") == 1
-    single = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out",
-                             str(one), "--quiet"], capture_output=True, text=True, timeout=240, env=env)
+    single = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out", str(one), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+    )
     assert single.returncode == 0, single.stderr[-2000:]
     h2, h1 = (read_checkpoint(p)["meta"]["history"] for p in (two, one))
     assert h2[0]["loss"] == pytest.approx(h1[0]["loss"], rel=1e-6)
     assert h2[-1]["loss"] == pytest.approx(h1[-1]["loss"], rel=0.05)
     assert read_checkpoint(two)["meta"]["world_size"] == 2
-    resumed = subprocess.run([sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out",
-                              str(two), "--set", "steps=8", "--resume", "--quiet"], capture_output=True, text=True,
-                             timeout=240, env=env)
+    resumed = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ros2_circlat.cli",
+            "train",
+            "--config",
+            str(cfg),
+            "--out",
+            str(two),
+            "--set",
+            "steps=8",
+            "--resume",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+    )
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     ck = read_checkpoint(two)
-    assert ck["step"] == 8 and ck["meta"]["world_size"] == 1 and [h["step"] for h in ck["meta"]["history"]] == \
-        list(range(1, 9))
+    assert (
+        ck["step"] == 8
+        and ck["meta"]["world_size"] == 1
+        and [h["step"] for h in ck["meta"]["history"]] == list(range(1, 9))
+    )

@@ -13,21 +13,21 @@
 # limitations under the License.
 
 """``circlat bag evaluate``: the estimator straight over a bag's pairs (no DDS), against its truth."""
-from __future__ import annotations
 
+from __future__ import annotations
 
 import numpy as np
 
 from ..angles import angle_error_summary
-from ..estimator import Estimator
 from ..errors import CirclatError
+from ..estimator import Estimator
 from .read import iter_triples
 
 
 def evaluate_bag(bag, checkpoint, batch: int = 32, **topics) -> dict:
     est = Estimator(checkpoint)
     truth, yaw, amb, conf = [], [], [], []
-    buf = []
+    buf: list = []
 
     def flush():
         res = est.estimate([t.reference for t in buf], [t.current for t in buf])
@@ -48,14 +48,25 @@ def evaluate_bag(bag, checkpoint, batch: int = 32, **topics) -> dict:
     if not truth:
         raise CirclatError(f"bag {bag} holds no complete pairs.")
     s = angle_error_summary(np.array(truth), np.array(yaw))
-    s.update(ambiguous_rate=float(np.mean(amb)), mean_confidence=float(np.mean(conf)), bag=str(bag),
-             checkpoint=str(checkpoint))
+    s.update(
+        ambiguous_rate=float(np.mean(amb)),
+        mean_confidence=float(np.mean(conf)),
+        bag=str(bag),
+        checkpoint=str(checkpoint),
+    )
     return s
 
 
 def format_summary(s: dict) -> str:
-    keys = [("n", "pairs"), ("E_2pi", "E_2pi"), ("E_pi", "E_pi"), ("median_deg", "median deg"),
-            ("within_5", "<=5 deg"), ("flip_rate", "flip rate"), ("ambiguous_rate", "ambiguous")]
+    keys = [
+        ("n", "pairs"),
+        ("E_2pi", "E_2pi"),
+        ("E_pi", "E_pi"),
+        ("median_deg", "median deg"),
+        ("within_5", "<=5 deg"),
+        ("flip_rate", "flip rate"),
+        ("ambiguous_rate", "ambiguous"),
+    ]
     head = "| " + " | ".join(h for _, h in keys) + " |"
     row = "| " + " | ".join(str(s[k]) if k == "n" else f"{s[k]:.4f}" for k, _ in keys) + " |"
     return "\n".join([head, "|" + "---|" * len(keys), row])

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """``circlat bag info``: topics, types, counts, duration and storage of any rosbag2 bag."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -53,15 +54,27 @@ def bag_info(path, check: bool = False) -> dict:
 
     path = bag_folder(path)
     with open_bag(path) as r:
-        topics = [{"topic": c.topic, "type": c.msgtype, "count": c.msgcount,
-                   "serialization": getattr(c.ext, "serialization_format", "")} for c in r.connections]
-        info = {"path": str(path), "duration_s": r.duration / 1e9 if r.message_count else 0.0,
-                "start_ns": r.start_time if r.message_count else None,
-                "end_ns": r.end_time if r.message_count else None,
-                "messages": r.message_count,
-                "compression": f"{r.compression_mode or 'none'} {r.compression_format or ''}".strip(),
-                "ros_distro": r.ros_distro, "topics": topics}
+        topics = [
+            {
+                "topic": c.topic,
+                "type": c.msgtype,
+                "count": c.msgcount,
+                "serialization": getattr(c.ext, "serialization_format", ""),
+            }
+            for c in r.connections
+        ]
+        info = {
+            "path": str(path),
+            "duration_s": r.duration / 1e9 if r.message_count else 0.0,
+            "start_ns": r.start_time if r.message_count else None,
+            "end_ns": r.end_time if r.message_count else None,
+            "messages": r.message_count,
+            "compression": f"{r.compression_mode or 'none'} {r.compression_format or ''}".strip(),
+            "ros_distro": r.ros_distro,
+            "topics": topics,
+        }
     import yaml
+
     meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     info["storage"] = meta.get("storage_identifier")
     info["version"] = meta.get("version")
@@ -73,10 +86,14 @@ def bag_info(path, check: bool = False) -> dict:
 
 
 def format_info(info: dict) -> str:
-    lines = [f"Bag:          {info['path']}", f"Version:      {info['version']}",
-             f"Storage:      {info['storage']} ({', '.join(info['files'])})",
-             f"Compression:  {info['compression']}", f"Duration:     {info['duration_s']:.3f} s",
-             f"Messages:     {info['messages']}"]
+    lines = [
+        f"Bag:          {info['path']}",
+        f"Version:      {info['version']}",
+        f"Storage:      {info['storage']} ({', '.join(info['files'])})",
+        f"Compression:  {info['compression']}",
+        f"Duration:     {info['duration_s']:.3f} s",
+        f"Messages:     {info['messages']}",
+    ]
     if info.get("ros_distro"):
         lines.append(f"ROS distro:   {info['ros_distro']}")
     w = max([len(t["topic"]) for t in info["topics"]] + [5])
@@ -87,7 +104,8 @@ def format_info(info: dict) -> str:
         lines.append(f"Custom data:  {', '.join(info['custom_data_keys'])}")
     if "check" in info:
         c = info["check"]
-        lines.append(f"Check:        {'ok' if c['ok'] else 'FAILED'} ({c['chunks']} chunks, "
-                     f"{c['messages_read']} messages read)")
+        lines.append(
+            f"Check:        {'ok' if c['ok'] else 'FAILED'} ({c['chunks']} chunks, {c['messages_read']} messages read)"
+        )
         lines += [f"  {p}" for p in c["problems"]]
     return "\n".join(lines)

@@ -23,13 +23,14 @@ every CRC by the MCAP specification (https://mcap.dev/spec) and names the bad ch
 :func:`recover_messages` walks a truncated or damaged file record by record and yields the messages
 of every complete, intact chunk (what ``mcap recover`` does).
 """
+
 from __future__ import annotations
 
 import struct
 from binascii import crc32
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 from ..errors import CirclatError
 
@@ -81,7 +82,7 @@ class Chunk:
     payload: tuple[int, int]  # (start, end) of the compressed records
 
     def records(self, buf) -> bytes:
-        raw = _decompress(bytes(buf[self.payload[0]:self.payload[1]]), self.compression, self.uncompressed_size)
+        raw = _decompress(bytes(buf[self.payload[0] : self.payload[1]]), self.compression, self.uncompressed_size)
         if len(raw) != self.uncompressed_size:
             raise ValueError(f"size {len(raw)} != {self.uncompressed_size}")
         return raw
@@ -90,7 +91,7 @@ class Chunk:
 def _chunk(buf, index: int, off: int, b0: int) -> Chunk:
     usize, ucrc = struct.unpack_from("<QI", buf, b0 + 16)
     (clen,) = struct.unpack_from("<I", buf, b0 + 28)
-    comp = bytes(buf[b0 + 32:b0 + 32 + clen]).decode()
+    comp = bytes(buf[b0 + 32 : b0 + 32 + clen]).decode()
     (rlen,) = struct.unpack_from("<Q", buf, b0 + 32 + clen)
     p0 = b0 + 40 + clen
     return Chunk(index, off, b0 + 24, ucrc, comp, usize, (p0, p0 + rlen))
@@ -98,7 +99,7 @@ def _chunk(buf, index: int, off: int, b0: int) -> Chunk:
 
 def _open(path) -> bytearray:
     buf = bytearray(Path(path).read_bytes())
-    if buf[:len(MAGIC)] != MAGIC:
+    if buf[: len(MAGIC)] != MAGIC:
         raise CirclatError(f"{path} is not an MCAP file (no MCAP magic; {len(buf)} bytes).")
     return buf
 
@@ -119,7 +120,7 @@ def check_mcap(path) -> CheckReport:
     """Verify every CRC of an MCAP file (a stored 0 means 'not written' and is reported as such)."""
     buf = _open(path)
     rep = CheckReport(str(path))
-    for op, off, b0, n in _records(buf):
+    for op, off, b0, _n in _records(buf):
         if op == OP_CHUNK:
             ch = _chunk(buf, rep.chunks, off, b0)
             rep.chunks += 1
@@ -131,8 +132,9 @@ def check_mcap(path) -> CheckReport:
             if ch.stored_crc == 0:
                 rep.problems.append(f"chunk {ch.index} at byte {off}: no CRC written")
             elif got != ch.stored_crc:
-                rep.problems.append(f"chunk {ch.index} at byte {off}: CRC mismatch (stored {ch.stored_crc:#010x}, "
-                                    f"computed {got:#010x})")
+                rep.problems.append(
+                    f"chunk {ch.index} at byte {off}: CRC mismatch (stored {ch.stored_crc:#010x}, computed {got:#010x})"
+                )
         elif op == OP_DATA_END:
             (stored,) = struct.unpack_from("<I", buf, b0)
             if stored and stored != crc32(buf[:off]):
@@ -140,7 +142,7 @@ def check_mcap(path) -> CheckReport:
         elif op == OP_FOOTER:
             rep.complete = True
             summary_start, _, stored = struct.unpack_from("<QQI", buf, b0)
-            if summary_start and stored and stored != crc32(buf[summary_start:b0 + 16]):
+            if summary_start and stored and stored != crc32(buf[summary_start : b0 + 16]):
                 rep.problems.append(f"summary CRC mismatch (summary at byte {summary_start})")
     if not rep.complete:
         rep.problems.append(f"truncated: no footer ({len(buf)} bytes; {rep.chunks} complete chunks before the end)")
@@ -157,7 +159,7 @@ class Channel:
 
 def _string(buf, pos: int) -> tuple[str, int]:
     (n,) = struct.unpack_from("<I", buf, pos)
-    return bytes(buf[pos + 4:pos + 4 + n]).decode(), pos + 4 + n
+    return bytes(buf[pos + 4 : pos + 4 + n]).decode(), pos + 4 + n
 
 
 def recover_messages(path, report: list | None = None) -> Iterator[tuple[Channel, int, bytes]]:
@@ -172,7 +174,7 @@ def recover_messages(path, report: list | None = None) -> Iterator[tuple[Channel
     n_chunk = 0
 
     def walk(data, base_records):
-        for op, off, b0, n in base_records:
+        for op, _off, b0, n in base_records:
             if op == OP_SCHEMA:
                 (sid,) = struct.unpack_from("<H", data, b0)
                 schemas[sid], _ = _string(data, b0 + 2)
@@ -184,7 +186,7 @@ def recover_messages(path, report: list | None = None) -> Iterator[tuple[Channel
             elif op == OP_MESSAGE:
                 cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", data, b0)
                 if cid in channels:
-                    yield channels[cid], log_time, bytes(data[b0 + 22:b0 + n])
+                    yield channels[cid], log_time, bytes(data[b0 + 22 : b0 + n])
 
     for op, off, b0, n in _records(buf):
         if op == OP_CHUNK:
@@ -223,8 +225,13 @@ def rewrite_as_rosbag2(path, ros_distro: str = "jazzy", type_hashes: dict[str, s
         reader = make_reader(f)
         summary = reader.get_summary()
         chunks = summary.chunk_indexes if summary else []
-        compression = CompressionType.ZSTD if chunks and chunks[0].compression == "zstd" else \
-            CompressionType.LZ4 if chunks and chunks[0].compression == "lz4" else CompressionType.NONE
+        compression = (
+            CompressionType.ZSTD
+            if chunks and chunks[0].compression == "zstd"
+            else CompressionType.LZ4
+            if chunks and chunks[0].compression == "lz4"
+            else CompressionType.NONE
+        )
         metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp", dir=path.parent)
         n = 0
@@ -239,10 +246,16 @@ def rewrite_as_rosbag2(path, ros_distro: str = "jazzy", type_hashes: dict[str, s
                     if channel.id not in channel_ids:
                         meta = dict(channel.metadata)
                         meta["topic_type_hash"] = (type_hashes or {}).get(schema.name, meta.get("topic_type_hash", ""))
-                        channel_ids[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
-                                                                     schema_ids[schema.id], meta)
-                    w.add_message(channel_ids[channel.id], log_time=message.log_time, data=message.data,
-                                  publish_time=message.publish_time, sequence=message.sequence)
+                        channel_ids[channel.id] = w.register_channel(
+                            channel.topic, channel.message_encoding, schema_ids[schema.id], meta
+                        )
+                    w.add_message(
+                        channel_ids[channel.id],
+                        log_time=message.log_time,
+                        data=message.data,
+                        publish_time=message.publish_time,
+                        sequence=message.sequence,
+                    )
                     n += 1
                 for name, data in metadata:
                     if name == "rosbag2" and "serialized_metadata" in data:

@@ -18,6 +18,7 @@ A stand-in for ``ros2 bag play`` where rosbag2 is not installed (ROS from pip). 
 published with the QoS recorded in the bag's ``offered_qos_profiles``; ``--clock`` also
 publishes /clock; ``--loop`` repeats; Ctrl-C stops cleanly. Messages go out still serialized.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -41,8 +42,12 @@ def rclpy_qos(profiles):
     """The first recorded rosbags Qos -> rclpy QoSProfile (keep-last 10 reliable if none/unknown)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    q = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                   history=HistoryPolicy.KEEP_LAST)
+    q = QoSProfile(
+        depth=10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+    )
     if profiles:
         p = profiles[0]
         if p.reliability.name in ("RELIABLE", "BEST_EFFORT"):
@@ -56,8 +61,12 @@ def rclpy_qos(profiles):
     return q
 
 
-QOS_KEYS = {"reliability": ("reliable", "best_effort"), "durability": ("volatile", "transient_local"),
-            "history": ("keep_last", "keep_all"), "depth": None}
+QOS_KEYS = {
+    "reliability": ("reliable", "best_effort"),
+    "durability": ("volatile", "transient_local"),
+    "history": ("keep_last", "keep_all"),
+    "depth": None,
+}
 
 
 def load_qos_overrides(path) -> dict[str, dict]:
@@ -70,8 +79,10 @@ def load_qos_overrides(path) -> dict[str, dict]:
     except (OSError, yaml.YAMLError) as e:
         raise CirclatError(f"QoS overrides {path} cannot be read: {e}") from None
     if not isinstance(d, dict) or not all(isinstance(v, dict) for v in d.values()):
-        raise CirclatError(f"QoS overrides {path}: write one mapping per topic, e.g. /camera/image_raw: "
-                           "{reliability: best_effort, depth: 5}.")
+        raise CirclatError(
+            f"QoS overrides {path}: write one mapping per topic, e.g. /camera/image_raw: "
+            "{reliability: best_effort, depth: 5}."
+        )
     for topic, prof in d.items():
         for k, v in prof.items():
             if k not in QOS_KEYS:
@@ -98,9 +109,19 @@ def apply_qos_override(q, override: dict):
     return q
 
 
-def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None, clock: bool | float = False,
-         wait_subscribers: float = 0.0, node=None, stop=None, log=print, remap: dict[str, str] | None = None,
-         qos_overrides: dict[str, dict] | None = None) -> int:
+def play(
+    path,
+    rate: float = 1.0,
+    loop: bool = False,
+    topics: list[str] | None = None,
+    clock: bool | float = False,
+    wait_subscribers: float = 0.0,
+    node=None,
+    stop=None,
+    log=print,
+    remap: dict[str, str] | None = None,
+    qos_overrides: dict[str, dict] | None = None,
+) -> int:
     """Publish the bag; returns the number of messages published. ``stop``: a callable that ends play early.
 
     ``remap`` {bag topic: published topic} as ``ros2 bag play --remap``; ``qos_overrides`` {bag topic:
@@ -126,8 +147,10 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
             remap = remap or {}
             unknown = sorted(set(remap) - {c.topic for c in reader.connections})
             if unknown:
-                raise CirclatError(f"--remap {unknown[0]}: the bag has no such topic (topics: "
-                                   f"{sorted({c.topic for c in reader.connections})}).")
+                raise CirclatError(
+                    f"--remap {unknown[0]}: the bag has no such topic (topics: "
+                    f"{sorted({c.topic for c in reader.connections})})."
+                )
             for c in conns:
                 if c.topic not in pubs:
                     q = rclpy_qos(c.ext.offered_qos_profiles)
@@ -137,6 +160,7 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
             if clock is not False and clock is not None:
                 from builtin_interfaces.msg import Time
                 from rosgraph_msgs.msg import Clock
+
                 clock_pub = node.create_publisher(Clock, "/clock", 10)
             if wait_subscribers:
                 deadline = time.monotonic() + wait_subscribers
@@ -174,9 +198,16 @@ def play(path, rate: float = 1.0, loop: bool = False, topics: list[str] | None =
     return sent
 
 
-def main_play(bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-              clock: bool | float = False, wait_subscribers: float = 0.0, remap: dict[str, str] | None = None,
-              qos_overrides_path: str | None = None) -> int:
+def main_play(
+    bag,
+    rate: float = 1.0,
+    loop: bool = False,
+    topics: list[str] | None = None,
+    clock: bool | float = False,
+    wait_subscribers: float = 0.0,
+    remap: dict[str, str] | None = None,
+    qos_overrides_path: str | None = None,
+) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 

@@ -18,14 +18,15 @@
 ``iter_triples`` yields synchronised (reference, current, truth) pairs from a bag made by
 ``circlat bag make`` (or any bag with two image topics and a QuaternionStamped truth).
 """
+
 from __future__ import annotations
 
 import contextlib
 import importlib
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import yaml
@@ -42,8 +43,10 @@ def bag_folder(path) -> Path:
     if path.is_file() and path.suffix in (".mcap", ".db3"):
         if (path.parent / "metadata.yaml").is_file():
             return path.parent
-        raise CirclatError(f"{path} is a storage file without its metadata.yaml; pass the bag folder, or rebuild "
-                           f"one with `circlat bag recover {path} NEW_BAG`.")
+        raise CirclatError(
+            f"{path} is a storage file without its metadata.yaml; pass the bag folder, or rebuild "
+            f"one with `circlat bag recover {path} NEW_BAG`."
+        )
     return path
 
 
@@ -64,8 +67,10 @@ def open_bag(path):
     except ReaderError as e:
         raise CirclatError(f"bag {path} cannot be read: {e}") from None
     except (OSError, ValueError, KeyError, TypeError, IndexError, EOFError, yaml.YAMLError) as e:
-        raise CirclatError(f"bag {path} cannot be read ({type(e).__name__}: {e}); if it was cut short, "
-                           f"`circlat bag recover {path} NEW_BAG` keeps its complete chunks.") from None
+        raise CirclatError(
+            f"bag {path} cannot be read ({type(e).__name__}: {e}); if it was cut short, "
+            f"`circlat bag recover {path} NEW_BAG` keeps its complete chunks."
+        ) from None
     try:
         yield reader
     finally:
@@ -90,8 +95,17 @@ def corruption_errors() -> tuple[type[BaseException], ...]:
 
     from rosbags.rosbag2.errors import ReaderError
 
-    errs: list[type[BaseException]] = [ReaderError, ValueError, KeyError, OSError, EOFError, TypeError, IndexError,
-                                       struct.error, sqlite3.Error]
+    errs: list[type[BaseException]] = [
+        ReaderError,
+        ValueError,
+        KeyError,
+        OSError,
+        EOFError,
+        TypeError,
+        IndexError,
+        struct.error,
+        sqlite3.Error,
+    ]
     for mod in ("compression.zstd", "backports.zstd"):
         try:
             errs.append(importlib.import_module(mod).ZstdError)
@@ -126,8 +140,10 @@ def iter_messages(reader, topics=None):
             for sconn, t, raw in storage.messages([x for x in storage.connections if x.id in conns]):
                 yield conns[sconn.id], t, (_zstd().decompress(raw) if message_compressed else raw)
     except corruption_errors() as e:
-        raise CirclatError(f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e} "
-                           f"(`circlat bag info --check` names the bad chunk)") from None
+        raise CirclatError(
+            f"bag {reader.path} is corrupt or truncated: {type(e).__name__}: {e} "
+            f"(`circlat bag info --check` names the bad chunk)"
+        ) from None
 
 
 def custom_data(path) -> dict:
@@ -151,8 +167,10 @@ def custom_json(path, key: str, default):
     try:
         return json.loads(text)
     except (json.JSONDecodeError, TypeError) as e:
-        raise CirclatError(f"bag {bag_folder(path)}: custom_data {key!r} is not valid JSON ({e}); "
-                           f"rewrite the bag with `circlat bag make`, or remove the key.") from None
+        raise CirclatError(
+            f"bag {bag_folder(path)}: custom_data {key!r} is not valid JSON ({e}); "
+            f"rewrite the bag with `circlat bag make`, or remove the key."
+        ) from None
 
 
 @dataclass
@@ -171,8 +189,9 @@ def truth_is_rep103(path) -> bool:
     return isinstance(info, dict) and str(info.get("yaw_convention", "")).startswith("rep103")
 
 
-def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT,
-                 truth_topic: str = T.TRUTH) -> Iterator[Triple]:
+def iter_triples(
+    path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT, truth_topic: str = T.TRUTH
+) -> Iterator[Triple]:
     """Pairs synchronised by header stamp; the truth is optional (None when absent)."""
     from rosbags.typesys import Stores, get_typestore
 
@@ -193,8 +212,9 @@ def iter_triples(path, reference_topic: str = T.REFERENCE, current_topic: str = 
             if types[t] != T.IMAGE_TYPE:
                 raise CirclatError(f"bag {path}: topic {t} holds {types[t]}, not {T.IMAGE_TYPE}.")
         if truth_topic in types and types[truth_topic] != T.TRUTH_TYPE:
-            raise CirclatError(f"bag {path}: the truth topic {truth_topic} holds {types[truth_topic]}, "
-                               f"not {T.TRUTH_TYPE}.")
+            raise CirclatError(
+                f"bag {path}: the truth topic {truth_topic} holds {types[truth_topic]}, not {T.TRUTH_TYPE}."
+            )
         with_truth = truth_topic in have
         pending: dict[int, dict] = {}
         for conn, _, raw in iter_messages(reader, {reference_topic, current_topic, truth_topic}):

@@ -19,6 +19,7 @@ geometry_msgs/QuaternionStamped with the true relative yaw about z, all three wi
 stamp. Per-pair records (object, camera, poses, yaw) go to the bag's ``custom_data``
 (key ``circlat.pairs``, JSON). The bag is written under a temporary name and renamed when done.
 """
+
 from __future__ import annotations
 
 import json
@@ -38,9 +39,11 @@ from ..imgcodec import image_fields
 from . import topics as T
 
 START_NS = 1_700_000_000 * 10**9  # a fixed epoch start keeps bags reproducible
-YAW_CONVENTION = ("rep103: the truth quaternion turns about +z of the image's optical frame (right-hand, "
-                  "as the node publishes); the records' yaw is the image convention (counter-clockwise "
-                  "on the display, the direction of increasing pose index)")
+YAW_CONVENTION = (
+    "rep103: the truth quaternion turns about +z of the image's optical frame (right-hand, "
+    "as the node publishes); the records' yaw is the image convention (counter-clockwise "
+    "on the display, the direction of increasing pose index)"
+)
 
 
 def resolve_source(src, camera: str = "N5") -> PoseSet:
@@ -55,14 +58,27 @@ def resolve_source(src, camera: str = "N5") -> PoseSet:
         from ..data.apc import build_apc_proc
 
         return build_apc_proc(src, cam, progress=False)[int(cam[1:])]
-    raise CirclatError(f"{src} is neither a pose set, an apc-proc folder with {cam}/, nor APC-layout scans "
-                       f"with */{cam}_0.jpg.")
+    raise CirclatError(
+        f"{src} is neither a pose set, an apc-proc folder with {cam}/, nor APC-layout scans with */{cam}_0.jpg."
+    )
 
 
-def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: str | None = None, seed: int = 0,
-             objects: str = "test", frame_id: str = "circlat_camera", size: int | None = None,
-             reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT, truth_topic: str = T.TRUTH,
-             overwrite: bool = False, progress: bool = True) -> Path:
+def make_bag(
+    ps: PoseSet,
+    dst,
+    pairs: int = 100,
+    rate: float = 5.0,
+    compress: str | None = None,
+    seed: int = 0,
+    objects: str = "test",
+    frame_id: str = "circlat_camera",
+    size: int | None = None,
+    reference_topic: str = T.REFERENCE,
+    current_topic: str = T.CURRENT,
+    truth_topic: str = T.TRUTH,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
     from rosbags.typesys import Stores, get_typestore
@@ -77,8 +93,10 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
     if size is not None and size < 1:
         raise CirclatError(f"--size {size}: use a positive number of pixels.")
     if len({reference_topic, current_topic, truth_topic}) < 3:
-        raise CirclatError(f"the reference, current and truth topics must differ (got {reference_topic}, "
-                           f"{current_topic}, {truth_topic}).")
+        raise CirclatError(
+            f"the reference, current and truth topics must differ (got {reference_topic}, "
+            f"{current_topic}, {truth_topic})."
+        )
     if size:
         ps = ps.resized(size)
     if objects == "test" and ps.folds:
@@ -119,13 +137,34 @@ def make_bag(ps: PoseSet, dst, pairs: int = 100, rate: float = 5.0, compress: st
                 qx, qy, qz, qw = axis_quaternion("z", float(image_to_rep103(yaw)))  # as the node publishes
                 q = Quat(x=qx, y=qy, z=qz, w=qw)
                 w.write(c_tru, t, ts.serialize_cdr(QS(header=hdr, quaternion=q), T.TRUTH_TYPE))
-                records.append({"stamp_ns": t, "object": ps.objects[o], "camera": camera, "reference_pose": p,
-                                "current_pose": (p + s) % ps.n_poses, "yaw": yaw})
+                records.append(
+                    {
+                        "stamp_ns": t,
+                        "object": ps.objects[o],
+                        "camera": camera,
+                        "reference_pose": p,
+                        "current_pose": (p + s) % ps.n_poses,
+                        "yaw": yaw,
+                    }
+                )
             w.set_custom_data(T.PAIRS_KEY, json.dumps(records, separators=(",", ":")))
-            w.set_custom_data(T.INFO_KEY, json.dumps({
-                "dataset": ps.name, "camera": camera, "poses": ps.n_poses, "seed": seed, "rate_hz": rate,
-                "objects": names, "reference_topic": reference_topic, "current_topic": current_topic,
-                "truth_topic": truth_topic, "yaw_convention": YAW_CONVENTION}))
+            w.set_custom_data(
+                T.INFO_KEY,
+                json.dumps(
+                    {
+                        "dataset": ps.name,
+                        "camera": camera,
+                        "poses": ps.n_poses,
+                        "seed": seed,
+                        "rate_hz": rate,
+                        "objects": names,
+                        "reference_topic": reference_topic,
+                        "current_topic": current_topic,
+                        "truth_topic": truth_topic,
+                        "yaw_convention": YAW_CONVENTION,
+                    }
+                ),
+            )
         finish_bag(tmp, tmpdir)
     return dst
 
@@ -138,8 +177,10 @@ def finish_bag(written: Path, final_tmp: Path) -> None:
     meta = yaml.safe_load(meta_path.read_text())
     info = meta["rosbag2_bagfile_information"]
     info["ros_distro"] = "jazzy"
-    hashes = {t["topic_metadata"]["type"]: t["topic_metadata"].get("type_description_hash", "")
-              for t in info.get("topics_with_message_count", [])}
+    hashes = {
+        t["topic_metadata"]["type"]: t["topic_metadata"].get("type_description_hash", "")
+        for t in info.get("topics_with_message_count", [])
+    }
     for f in sorted(written.glob("*.mcap")):  # CRCs, ros_distro and topic_type_hash inside the file too
         rewrite_as_rosbag2(f, "jazzy", hashes)
     meta_path.write_text(yaml.safe_dump(meta, sort_keys=False))
@@ -184,8 +225,9 @@ def recover_bag(src, dst, overwrite: bool = False) -> dict:
                             skipped.append(f"topic {ch.topic}: type {ch.schema_name!r} unknown to the Jazzy typestore")
                             conns[ch.topic] = None
                             continue
-                        conns[ch.topic] = w.add_connection(ch.topic, ch.schema_name, typestore=ts,
-                                                           offered_qos_profiles=[T.camera_qos()])
+                        conns[ch.topic] = w.add_connection(
+                            ch.topic, ch.schema_name, typestore=ts, offered_qos_profiles=[T.camera_qos()]
+                        )
                     if conns[ch.topic] is not None:
                         w.write(conns[ch.topic], t, raw)
                         counts[ch.topic] = counts.get(ch.topic, 0) + 1

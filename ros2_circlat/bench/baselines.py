@@ -22,6 +22,7 @@
 
 Angles follow the datasets' convention: positive = counter-clockwise in the image.
 """
+
 from __future__ import annotations
 
 import math
@@ -33,9 +34,9 @@ import torch
 import torch.nn as nn
 
 from ..angles import wrap_pi
-from ..preprocess import to_tensor
 from ..imaging import rotate_about_centre
 from ..model import FastEncoder, ModelConfig, parameter_count
+from ..preprocess import to_tensor
 
 
 def _grey(img: np.ndarray) -> np.ndarray:
@@ -58,8 +59,9 @@ def object_centre(img: np.ndarray, threshold: float = 10.0) -> tuple[float, floa
     return float(M["m10"] / M["m00"]), float(M["m01"] / M["m00"])
 
 
-def polar_phase_correlation(ref: np.ndarray, cur: np.ndarray, bins: int = 360, resolve_flip: bool = True,
-                            centre: str = "object") -> float:
+def polar_phase_correlation(
+    ref: np.ndarray, cur: np.ndarray, bins: int = 360, resolve_flip: bool = True, centre: str = "object"
+) -> float:
     """Relative in-plane rotation (radians, counter-clockwise positive) from ref to cur."""
     g1, g2 = _grey(ref), _grey(cur)
     h, w = g1.shape
@@ -123,8 +125,17 @@ class SiameseRegressor(nn.Module):
         return np.arctan2(out[:, 0].numpy(), out[:, 1].numpy())
 
 
-def train_siamese(ps, train_idx, minutes: float, every_rot: int = 1, batch: int = 64, lr: float = 1e-3,
-                  seed: int = 0, max_steps: int | None = None, **kw) -> tuple[SiameseRegressor, dict]:
+def train_siamese(
+    ps,
+    train_idx,
+    minutes: float,
+    every_rot: int = 1,
+    batch: int = 64,
+    lr: float = 1e-3,
+    seed: int = 0,
+    max_steps: int | None = None,
+    **kw,
+) -> tuple[SiameseRegressor, dict]:
     from ..data.poseset import PairSampler
 
     torch.manual_seed(seed)
@@ -174,8 +185,13 @@ def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360, band: floa
 
     def logpolar(g):
         mag = np.abs(np.fft.fftshift(np.fft.fft2((g - g.mean()) * win))).astype(np.float32) * hp
-        lp = cv2.warpPolar(np.log1p(mag), (w // 2, bins), (w / 2, h / 2), band * min(h, w) / 2,
-                           cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
+        lp = cv2.warpPolar(
+            np.log1p(mag),
+            (w // 2, bins),
+            (w / 2, h / 2),
+            band * min(h, w) / 2,
+            cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS,
+        )
         lp = lp - lp.mean(axis=0, keepdims=True)  # the radial profile is the same at every angle
         return lp * np.hanning(lp.shape[1])[None, :].astype(np.float32)  # periodic in angle, not in radius
 

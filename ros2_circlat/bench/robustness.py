@@ -28,6 +28,7 @@ Writes a Markdown table, JSON, sensitivity curves (E_pi against magnitude, one l
 the confidence ROC of the default model on the robot level (AUROC for "within 10 degrees", error of
 the kept pairs at 90 % and 50 % coverage).
 """
+
 from __future__ import annotations
 
 import json
@@ -42,10 +43,10 @@ from tqdm import tqdm
 
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
 from ..checkpoint import load_checkpoint
-from ..estimator import Estimator
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
+from ..estimator import Estimator
 from ..inverse import estimate_from_similarity
 from ..model import ForwardNetwork, circular_similarity
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
@@ -80,8 +81,10 @@ def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) ->
     j = torch.randint(len(si), (n,), generator=g)
     t = torch.rand(n, generator=g) * 2 * math.pi
     alpha = (torch.rand(n, generator=g) * 2 - 1) * math.pi
-    (a, ma), (b, mb) = (camera_frames(si[j], sm[j], t, p, size, g, backgrounds, (si, sm)),
-                        camera_frames(si[j], sm[j], t + alpha, p, size, g, backgrounds, (si, sm)))
+    (a, ma), (b, mb) = (
+        camera_frames(si[j], sm[j], t, p, size, g, backgrounds, (si, sm)),
+        camera_frames(si[j], sm[j], t + alpha, p, size, g, backgrounds, (si, sm)),
+    )
     return PairSet(a, b, alpha.double().numpy(), ma, mb)
 
 
@@ -96,8 +99,10 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
     t = torch.rand(n, generator=g) * 2 * math.pi
     ia, ma = make_sources(ps.images[o, p1], pad=1.6)
     ib, mb = make_sources(ps.images[o, (p1 + q) % P], pad=1.6)
-    (a, ka), (b, kb) = (camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma)),
-                        camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma)))
+    (a, ka), (b, kb) = (
+        camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma)),
+        camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma)),
+    )
     return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb)
 
 
@@ -152,8 +157,9 @@ class LatentMethod:
         self.crop = crop
 
     def encode(self, imgs, batch: int = 256) -> torch.Tensor:
-        return torch.from_numpy(np.concatenate([self.est.encode(list(imgs[i:i + batch]))
-                                                for i in range(0, len(imgs), batch)]))
+        return torch.from_numpy(
+            np.concatenate([self.est.encode(list(imgs[i : i + batch])) for i in range(0, len(imgs), batch)])
+        )
 
     def __call__(self, pairs: PairSet) -> dict:
         if self.crop != "none":
@@ -164,8 +170,9 @@ class LatentMethod:
         R = self.cfg.R
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
-        res = estimate_from_similarity(circular_similarity(zr, zc).numpy().astype(np.float64),
-                                       temperature=self.temperature)
+        res = estimate_from_similarity(
+            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature
+        )
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
 
@@ -178,11 +185,16 @@ def classical(fn, crop: str = "none"):
         if crop == "none":
             refs, curs = pairs.ref, pairs.cur
         else:
+
             def cut(ims, ms):
-                return [cv2.resize(np.ascontiguousarray(x), (64, 64), interpolation=cv2.INTER_AREA)
-                        for x in node_crop(ims, ms, crop)]
+                return [
+                    cv2.resize(np.ascontiguousarray(x), (64, 64), interpolation=cv2.INTER_AREA)
+                    for x in node_crop(ims, ms, crop)
+                ]
+
             refs, curs = cut(pairs.ref, pairs.ref_mask), cut(pairs.cur, pairs.cur_mask)
         return {"eq7": np.array([fn(a, b) for a, b in zip(refs, curs)])}
+
     return run
 
 
@@ -214,10 +226,19 @@ def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
     return angle_error_summary(alpha[idx], yaw[idx])
 
 
-def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, seed: int = 0,
-                   families: list[str] | None = None, control: bool = True, out: str | None = None,
-                   progress: bool = True, log=print, coil_objects: list[int] | None = None,
-                   crops: tuple = ("roi", "mask", "mask-noisy")) -> dict:
+def run_robustness(
+    datasets: dict,
+    models: dict[str, str],
+    n_pairs: int = 200,
+    seed: int = 0,
+    families: list[str] | None = None,
+    control: bool = True,
+    out: str | None = None,
+    progress: bool = True,
+    log=print,
+    coil_objects: list[int] | None = None,
+    crops: tuple = ("roi", "mask", "mask-noisy"),
+) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control, confidence, and the node's crop modes
     fed with each view's true box or mask are reported)."""
@@ -235,13 +256,17 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
         if i == 0 and control:
             methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
         if i == 0 and crops:
-            names = {"roi": "crop:=roi (true box)", "mask": "crop:=mask (true mask)",
-                     "mask-noisy": "crop:=mask (mask +-4 px)"}
+            names = {
+                "roi": "crop:=roi (true box)",
+                "mask": "crop:=mask (true mask)",
+                "mask-noisy": "crop:=mask (mask +-4 px)",
+            }
             for crop in crops:
                 methods[f"{label} + {names[crop]}"] = LatentMethod(model, temp, crop)
             if control and "mask-noisy" in crops:
-                methods[f"{label} untrained + {names['mask-noisy']}"] = \
-                    LatentMethod(untrained_like(model, seed), temp, "mask-noisy")
+                methods[f"{label} untrained + {names['mask-noisy']}"] = LatentMethod(
+                    untrained_like(model, seed), temp, "mask-noisy"
+                )
     methods["polar correlation"] = classical(polar_phase_correlation)
     methods["Fourier-Mellin"] = classical(fourier_mellin)
     methods["moments"] = classical(moments_angle)
@@ -249,13 +274,19 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
         methods["polar correlation + crop:=mask (mask +-4 px)"] = classical(polar_phase_correlation, "mask-noisy")
         methods["Fourier-Mellin + crop:=mask (mask +-4 px)"] = classical(fourier_mellin, "mask-noisy")
     bank = texture_bank("test")
-    results: dict = {"n_pairs": n_pairs, "seed": seed, "frame_px": FRAME, "models": dict(models), "datasets": {},
-                     "coil_objects": coil_objects or "all"}
+    results: dict = {
+        "n_pairs": n_pairs,
+        "seed": seed,
+        "frame_px": FRAME,
+        "models": dict(models),
+        "datasets": {},
+        "coil_objects": coil_objects or "all",
+    }
     first = next(iter(models), None)
     for dname, dpath in datasets.items():
         if dname == "coil20":
             srcs = coil_sources(dpath, objects=coil_objects)
-            make = lambda p, s: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
+            make = lambda p, s, srcs=srcs: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
         else:
             from ..data.poseset import degenerate_objects, load_poseset
             from ..train import detect_pose_sign
@@ -265,8 +296,10 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
             bad = {k: v for k, v in degenerate_objects(ps).items() if k in {ps.objects[i] for i in test_idx}}
             if bad:
                 test_idx = np.array([i for i in test_idx if ps.objects[i] not in bad])
-                log(f"{dname}: {len(bad)} test objects left out, their renders carry no shape: "
-                    + "; ".join(f"{k} ({v})" for k, v in bad.items()))
+                log(
+                    f"{dname}: {len(bad)} test objects left out, their renders carry no shape: "
+                    + "; ".join(f"{k} ({v})" for k, v in bad.items())
+                )
             results.setdefault("excluded_objects", {})[dname] = bad
             sign = detect_pose_sign(ps, test_idx)
             make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(ps, t, p, n_pairs, s, bank, sg)  # noqa: E731
@@ -285,12 +318,12 @@ def run_robustness(datasets: dict, models: dict[str, str], n_pairs: int = 200, s
                     entry["subbin"] = angle_error_summary(pairs.alpha, est["subbin"])
                 if mname == first and "confidence" in est:
                     ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
-                    entry["confidence"] = {"auroc_within_10": auroc(est["confidence"], ok),
-                                           "auroc_peak_within_10": auroc(est["peak"], ok),
-                                           "keep_90": coverage_errors(pairs.alpha, est["subbin"],
-                                                                      est["confidence"], 0.9),
-                                           "keep_50": coverage_errors(pairs.alpha, est["subbin"],
-                                                                      est["confidence"], 0.5)}
+                    entry["confidence"] = {
+                        "auroc_within_10": auroc(est["confidence"], ok),
+                        "auroc_peak_within_10": auroc(est["peak"], ok),
+                        "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
+                        "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5),
+                    }
                     if fam == "robot":
                         row["_roc"] = (est["confidence"], ok)
                 row["methods"][mname] = entry
@@ -318,10 +351,12 @@ def markdown(results: dict) -> str:
         lines += [f"### {dname}: E_2pi / E_pi, {results['n_pairs']} pairs per level, seed {results['seed']}", ""]
         bad = results.get("excluded_objects", {}).get(dname)
         if bad:
-            lines += [f"Test objects left out ({len(bad)}; their renders carry no shape, "
-                      "`data.poseset.degenerate_objects`): " + "; ".join(f"{k}: {v}" for k, v in bad.items()), ""]
-        lines += [
-                  "| family | level | " + " | ".join(heads) + " |", "|---|---|" + "---|" * len(heads)]
+            lines += [
+                f"Test objects left out ({len(bad)}; their renders carry no shape, "
+                "`data.poseset.degenerate_objects`): " + "; ".join(f"{k}: {v}" for k, v in bad.items()),
+                "",
+            ]
+        lines += ["| family | level | " + " | ".join(heads) + " |", "|---|---|" + "---|" * len(heads)]
         for r in rows:
             cells = []
             for m in names:
@@ -329,17 +364,24 @@ def markdown(results: dict) -> str:
                 if "subbin" in r["methods"][m]:
                     cells.append(_cell(r["methods"][m], "subbin"))
             lines.append(f"| {r['family']} | {r['level']} | " + " | ".join(cells) + " |")
-        conf = [(r["family"], r["level"], e["confidence"])
-                for r in rows for e in r["methods"].values() if "confidence" in e]
+        conf = [
+            (r["family"], r["level"], e["confidence"]) for r in rows for e in r["methods"].values() if "confidence" in e
+        ]
         if conf:
-            lines += ["", "Confidence of the first model (the published one: posterior mass within 10 deg; and the "
-                      "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
-                      "E_pi of the most confident 90 % / 50 % of the pairs", "",
-                      "| family | level | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
-                      "|---|---|---|---|---|---|"]
+            lines += [
+                "",
+                "Confidence of the first model (the published one: posterior mass within 10 deg; and the "
+                "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
+                "E_pi of the most confident 90 % / 50 % of the pairs",
+                "",
+                "| family | level | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
+                "|---|---|---|---|---|---|",
+            ]
             for fam, lev, c in conf:
-                lines.append(f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
-                             f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |")
+                lines.append(
+                    f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
+                    f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |"
+                )
         lines.append("")
     return "\n".join(lines)
 
@@ -375,23 +417,37 @@ def write_outputs(results: dict, out: Path) -> None:
             sel = [clean] + [r for r in rows if r["family"] == fam]
             for k, m in enumerate(names):
                 key = "subbin" if "subbin" in clean["methods"][m] else "eq7"
-                ax.plot(range(len(sel)), [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel], marker="o",
-                        markersize=3, color=plt.cm.tab20(k % 20), linestyle="-" if key == "subbin" else "--",
-                        label=m)
-            ax.set_xticks(range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7,
-                          ha="right")
+                ax.plot(
+                    range(len(sel)),
+                    [max(r["methods"][m][key]["E_pi"], 1e-6) for r in sel],
+                    marker="o",
+                    markersize=3,
+                    color=plt.cm.tab20(k % 20),
+                    linestyle="-" if key == "subbin" else "--",
+                    label=m,
+                )
+            ax.set_xticks(
+                range(len(sel)), ["none"] + [r["level"] for r in sel[1:]], rotation=25, fontsize=7, ha="right"
+            )
             ax.set_yscale("log")
             ax.set_title(fam)
             ax.set_ylabel("E_pi")
-        for ax in axes.ravel()[len(fams):]:
+        for ax in axes.ravel()[len(fams) :]:
             ax.axis("off")
         fig.suptitle(f"{dname}: E_pi against perturbation magnitude (latent methods: sub-bin readout)")
         fig.tight_layout()
         handles, labels = axes[0, 0].get_legend_handles_labels()
-        spare = axes.ravel()[len(fams):]
+        spare = axes.ravel()[len(fams) :]
         if len(spare):  # the legend in the empty panels (after the layout, so the panels keep their size)
-            spare[0].legend(handles, labels, fontsize=7, loc="upper left", ncol=2 if len(spare) > 1 else 1,
-                            title="solid: learned (sub-bin); dashed: training-free", title_fontsize=7)
+            spare[0].legend(
+                handles,
+                labels,
+                fontsize=7,
+                loc="upper left",
+                ncol=2 if len(spare) > 1 else 1,
+                title="solid: learned (sub-bin); dashed: training-free",
+                title_fontsize=7,
+            )
         else:
             fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=4)
         fig.savefig(out / f"sensitivity_{dname}.png", dpi=90)
@@ -413,9 +469,17 @@ def write_outputs(results: dict, out: Path) -> None:
         plt.close(fig)
 
 
-def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str], n_pairs: int, seed: int,
-                    families: list[str] | None, out: str, progress: bool = True,
-                    coil_objects: str | None = None) -> dict:
+def main_robustness(
+    coil: str | None,
+    poseset: str | None,
+    models: dict[str, str],
+    n_pairs: int,
+    seed: int,
+    families: list[str] | None,
+    out: str,
+    progress: bool = True,
+    coil_objects: str | None = None,
+) -> dict:
     datasets = {}
     if coil:
         datasets["coil20"] = coil
@@ -423,8 +487,9 @@ def main_robustness(coil: str | None, poseset: str | None, models: dict[str, str
         datasets["synth-n5"] = poseset
     if not datasets:
         raise CirclatError("give --coil and/or --poseset: the data to perturb.")
-    res = run_robustness(datasets, models, n_pairs, seed, families, out=out, progress=progress,
-                         coil_objects=parse_objects(coil_objects))
+    res = run_robustness(
+        datasets, models, n_pairs, seed, families, out=out, progress=progress, coil_objects=parse_objects(coil_objects)
+    )
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")
     return res

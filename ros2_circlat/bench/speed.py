@@ -16,6 +16,7 @@
 
 Repeated runs; medians and p95; the machine's CPU and torch thread count are printed first.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,9 +32,10 @@ import torch
 
 def cpu_name() -> str:
     try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
     except OSError:
         pass
     return platform.processor() or "unknown"
@@ -59,20 +61,28 @@ def encoder_rows(checkpoint: str, repeats: int) -> list[dict]:
     rows = []
     for b in (1, 2):
         imgs = list(rng.integers(0, 255, (b, s, s, c), dtype=np.uint8))
-        med, p95 = timeit(lambda: est.encode(imgs), repeats)
-        rows.append({"what": f"encoder, batch {b} ({'1 image' if b == 1 else 'one pair'})", "median_ms": med,
-                     "p95_ms": p95})
+        med, p95 = timeit(lambda imgs=imgs: est.encode(imgs), repeats)
+        rows.append(
+            {"what": f"encoder, batch {b} ({'1 image' if b == 1 else 'one pair'})", "median_ms": med, "p95_ms": p95}
+        )
     imgs = list(rng.integers(0, 255, (2, s, s, c), dtype=np.uint8))
     med, p95 = timeit(lambda: est.estimate(imgs[:1], imgs[1:]), repeats)
     rows.append({"what": f"pair estimate (2 encodes + eq. 7), {s} px inputs", "median_ms": med, "p95_ms": p95})
     frames = list(rng.integers(0, 255, (2, 128, 128, c), dtype=np.uint8))
     med, p95 = timeit(lambda: est.estimate(frames[:1], frames[1:]), repeats)
-    rows.append({"what": "pair estimate from 128 px frames (resize to the input included)", "median_ms": med,
-                 "p95_ms": p95})
+    rows.append(
+        {"what": "pair estimate from 128 px frames (resize to the input included)", "median_ms": med, "p95_ms": p95}
+    )
     big = list(rng.integers(0, 255, (128, s, s, c), dtype=np.uint8))
     med, _ = timeit(lambda: est.estimate(big[:64], big[64:]), max(3, repeats // 10))
-    rows.append({"what": "batched throughput, 64 pairs", "median_ms": med, "p95_ms": float("nan"),
-                 "pairs_per_s": 64 / (med / 1e3)})
+    rows.append(
+        {
+            "what": "batched throughput, 64 pairs",
+            "median_ms": med,
+            "p95_ms": float("nan"),
+            "pairs_per_s": 64 / (med / 1e3),
+        }
+    )
     return rows
 
 
@@ -83,25 +93,39 @@ def inverse_rows(repeats: int) -> list[dict]:
     for R in (72, 120):
         for b in (1, 1024):
             z1, z2 = torch.randn(b, R), torch.randn(b, R)
-            med, p95 = timeit(lambda: inverse_estimate(z1, z2), repeats)
-            rows.append({"what": f"inverse network (FFT, sub-bin, confidence), R={R}, batch {b}",
-                         "median_ms": med, "p95_ms": p95, "us_per_pair": med * 1e3 / b})
+            med, p95 = timeit(lambda z1=z1, z2=z2: inverse_estimate(z1, z2), repeats)
+            rows.append(
+                {
+                    "what": f"inverse network (FFT, sub-bin, confidence), R={R}, batch {b}",
+                    "median_ms": med,
+                    "p95_ms": p95,
+                    "us_per_pair": med * 1e3 / b,
+                }
+            )
     return rows
 
 
 def rss_kb(pid: int) -> int:
     """Resident memory of a process in kB (Linux /proc), 0 where unreadable."""
     try:
-        for line in open(f"/proc/{pid}/status"):
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
     except OSError:
         pass
     return 0
 
 
-def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss_every: float = 0.0,
-               progress: bool = False, node_params: list[str] | None = None) -> dict:
+def drive_node(
+    checkpoint: str,
+    hz: float,
+    duration: float,
+    size: int = 128,
+    rss_every: float = 0.0,
+    progress: bool = False,
+    node_params: list[str] | None = None,
+) -> dict:
     """Start the node as its own process (as deployed), publish ``size`` px rgb8 pairs at ``hz`` for
     ``duration`` seconds from this process, and measure: answered/sent, end-to-end latency per pair,
     the node's /diagnostics, and (``rss_every`` > 0) the node's RSS series."""
@@ -121,21 +145,46 @@ def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss
     f = image_fields(img, "rgb8")
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    proc = subprocess.Popen([sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", "__ns:=/circlat",
-                             "-p", f"model_path:={checkpoint}", "-p", "reliable:=true", "-p", "qos_depth:=10",
-                             *[a for prm in node_params or [] for a in ("-p", prm)]],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ros2_circlat.cli",
+            "node",
+            "--ros-args",
+            "-r",
+            "__ns:=/circlat",
+            "-p",
+            f"model_path:={checkpoint}",
+            "-p",
+            "reliable:=true",
+            "-p",
+            "qos_depth:=10",
+            *[a for prm in node_params or [] for a in ("-p", prm)],
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     out = {"hz": hz, "duration_s": duration, "frame_px": size, "rss": [], "node_params": list(node_params or [])}
     try:
         peer = rclpy.create_node("bench_peer", context=ctx)
-        sent, got, diag = {}, {}, {}
-        peer.create_subscription(QuaternionStamped, "/circlat/rotation",
-                                 lambda m: got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
-                                                          time.perf_counter()),
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        peer.create_subscription(DiagnosticArray, "/diagnostics",
-                                 lambda m: diag.update({kv.key: kv.value for st in m.status
-                                                        if "circlat_node" in st.name for kv in st.values}), 10)
+        sent: dict[int, float] = {}
+        got: dict[int, float] = {}
+        diag: dict[str, str] = {}
+        peer.create_subscription(
+            QuaternionStamped,
+            "/circlat/rotation",
+            lambda m: got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.perf_counter()),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        peer.create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            lambda m: diag.update(
+                {kv.key: kv.value for st in m.status if "circlat_node" in st.name for kv in st.values}
+            ),
+            10,
+        )
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
         pr = peer.create_publisher(Image, "/circlat/reference/image_raw", qos)
         pc = peer.create_publisher(Image, "/circlat/current/image_raw", qos)
@@ -181,16 +230,24 @@ def drive_node(checkpoint: str, hz: float, duration: float, size: int = 128, rss
     return out
 
 
-def node_rows(checkpoint: str, rates=(10, 30, 60), duration: float = 5.0,
-              node_params: list[str] | None = None) -> list[dict]:
+def node_rows(
+    checkpoint: str, rates=(10, 30, 60), duration: float = 5.0, node_params: list[str] | None = None
+) -> list[dict]:
     rows = []
     for hz in rates:
         r = drive_node(checkpoint, hz, duration, node_params=node_params)
         lat = np.array(r["latency_ms"])
         med = float(np.median(lat)) if lat.size else math.nan
-        rows.append({"what": f"node end to end, {hz} Hz for {duration:.0f} s", "median_ms": med,
-                     "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
-                     "sent": r["sent"], "answered": r["answered"], "not_answered": r["sent"] - r["answered"]})
+        rows.append(
+            {
+                "what": f"node end to end, {hz} Hz for {duration:.0f} s",
+                "median_ms": med,
+                "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
+                "sent": r["sent"],
+                "answered": r["answered"],
+                "not_answered": r["sent"] - r["answered"],
+            }
+        )
         rows += breakdown_rows(r["diagnostics"], med)
     return rows
 
@@ -201,12 +258,20 @@ def soak(checkpoint: str, minutes: float, hz: float, out: str | None = None, pro
     r = drive_node(checkpoint, hz, minutes * 60, rss_every=5.0, progress=progress)
     lat = np.array(r["latency_ms"])
     rss = [kb for _, kb in r["rss"]]
-    summary = {"minutes": minutes, "hz": hz, "sent": r["sent"], "answered": r["answered"],
-               "answered_share": r["answered"] / max(1, r["sent"]),
-               "latency_p50_ms": float(np.median(lat)) if lat.size else math.nan,
-               "latency_p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
-               "rss_start_kb": rss[0] if rss else 0, "rss_end_kb": rss[-1] if rss else 0,
-               "rss_max_kb": max(rss) if rss else 0, "cpu": cpu_name(), "checkpoint": str(checkpoint)}
+    summary = {
+        "minutes": minutes,
+        "hz": hz,
+        "sent": r["sent"],
+        "answered": r["answered"],
+        "answered_share": r["answered"] / max(1, r["sent"]),
+        "latency_p50_ms": float(np.median(lat)) if lat.size else math.nan,
+        "latency_p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
+        "rss_start_kb": rss[0] if rss else 0,
+        "rss_end_kb": rss[-1] if rss else 0,
+        "rss_max_kb": max(rss) if rss else 0,
+        "cpu": cpu_name(),
+        "checkpoint": str(checkpoint),
+    }
     if out:
         from pathlib import Path
 
@@ -219,8 +284,10 @@ def soak(checkpoint: str, minutes: float, hz: float, out: str | None = None, pro
 
         Path(out).mkdir(parents=True, exist_ok=True)
         with atomic_file(Path(out) / "soak.json", "w") as fh:
-            json.dump({"summary": summary, "rss": r["rss"], "latency_ms": r["latency_ms"],
-                       "diagnostics": r["diagnostics"]}, fh)
+            json.dump(
+                {"summary": summary, "rss": r["rss"], "latency_ms": r["latency_ms"], "diagnostics": r["diagnostics"]},
+                fh,
+            )
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=False)
         a1.plot([t / 60 for t, _ in r["rss"]], [kb / 1024 for _, kb in r["rss"]])
         a1.set_ylabel("node RSS (MiB)")
@@ -247,36 +314,62 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
             return float(diag[key])
         except (KeyError, ValueError):
             return math.nan
-    rows = [{"what": f"  in node: {s}" + (" (per image)" if s == "decode" else ""), "median_ms": val(f"{s}_p50_ms"),
-             "p95_ms": math.nan} for s in CirclatNode.STAGES]
+
+    rows = [
+        {
+            "what": f"  in node: {s}" + (" (per image)" if s == "decode" else ""),
+            "median_ms": val(f"{s}_p50_ms"),
+            "p95_ms": math.nan,
+        }
+        for s in CirclatNode.STAGES
+    ]
     node_total = val("latency_p50_ms")
-    rows.append({"what": "  in node: receipt to publish (total)", "median_ms": node_total,
-                 "p95_ms": val("latency_p95_ms")})
-    rows.append({"what": "  outside the node: DDS, executors, (de)serialisation",
-                 "median_ms": e2e_median_ms - node_total, "p95_ms": math.nan})
+    rows.append(
+        {"what": "  in node: receipt to publish (total)", "median_ms": node_total, "p95_ms": val("latency_p95_ms")}
+    )
+    rows.append(
+        {
+            "what": "  outside the node: DDS, executors, (de)serialisation",
+            "median_ms": e2e_median_ms - node_total,
+            "p95_ms": math.nan,
+        }
+    )
     return rows
 
 
-def main_speed(checkpoint: str | None = None, repeats: int = 50, rates: tuple[int, ...] = (10, 30, 60),
-               duration: float = 5.0, threads: int | None = None, no_node: bool = False, json_path: str | None = None,
-               node_params: list[str] | None = None) -> None:
+def main_speed(
+    checkpoint: str | None = None,
+    repeats: int = 50,
+    rates: tuple[int, ...] = (10, 30, 60),
+    duration: float = 5.0,
+    threads: int | None = None,
+    no_node: bool = False,
+    json_path: str | None = None,
+    node_params: list[str] | None = None,
+) -> None:
     from ..resources import default_model_path
 
     ck = checkpoint or default_model_path()
     if threads:
         torch.set_num_threads(threads)
-    print(f"CPU: {cpu_name()} ({__import__('os').cpu_count()} logical cores), torch {torch.__version__}, "
-          f"threads {torch.get_num_threads()}\ncheckpoint: {ck}\n")
+    print(
+        f"CPU: {cpu_name()} ({__import__('os').cpu_count()} logical cores), torch {torch.__version__}, "
+        f"threads {torch.get_num_threads()}\ncheckpoint: {ck}\n"
+    )
     rows = encoder_rows(ck, repeats) + inverse_rows(repeats)
     if not no_node:
         rows += node_rows(ck, rates, duration, node_params)
     print("| measurement | median ms | p95 ms | extra |")
     print("|---|---|---|---|")
     for r in rows:
-        extra = ", ".join(f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()
-                          if k not in ("what", "median_ms", "p95_ms"))
+        extra = ", ".join(
+            f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in r.items()
+            if k not in ("what", "median_ms", "p95_ms")
+        )
         print(f"| {r['what']} | {r['median_ms']:.3f} | {r['p95_ms']:.3f} | {extra} |")
     if json_path:
         from ..atomic import atomic_file
+
         with atomic_file(json_path, "w") as f:
             json.dump({"cpu": cpu_name(), "threads": torch.get_num_threads(), "rows": rows}, f, indent=2)

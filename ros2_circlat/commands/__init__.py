@@ -14,6 +14,7 @@
 
 """The command groups of ``circlat`` (as ros2cli's verbs): one module each, each with a
 ``register(sub)`` adding its subparser; ``ros2_circlat.cli`` is only the entry point."""
+
 from . import bag, bench, data, demo, export, library, node, train
 
 GROUPS = (train, node, data, bag, library, demo, bench, export)

@@ -14,6 +14,7 @@
 
 """argparse types shared by the command groups: each refuses a bad value with a message naming
 what is allowed (argparse prefixes the option)."""
+
 from __future__ import annotations
 
 import argparse

@@ -16,20 +16,34 @@
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
 import json
 
-from .argtypes import positive_float, nonnegative_float, positive_int
 from ..errors import CirclatError
+from .argtypes import nonnegative_float, positive_float, positive_int
 
 
 def _bag_make(a):
     from ..bag.write import make_bag, resolve_source
 
     ps = resolve_source(a.src, a.camera)
-    make_bag(ps, a.dst, a.pairs, a.rate, a.compress, a.seed, a.objects, a.frame_id, a.size,
-             a.reference_topic, a.current_topic, a.truth_topic, a.overwrite)
+    make_bag(
+        ps,
+        a.dst,
+        a.pairs,
+        a.rate,
+        a.compress,
+        a.seed,
+        a.objects,
+        a.frame_id,
+        a.size,
+        a.reference_topic,
+        a.current_topic,
+        a.truth_topic,
+        a.overwrite,
+    )
     print(f"wrote {a.dst}: {a.pairs} pairs at {a.rate} Hz from {ps.name}")
 
 
@@ -61,18 +75,22 @@ def _bag_recover(a):
     r = recover_bag(a.src, a.dst, a.overwrite)
     for line in r["skipped"]:
         print(f"skipped: {line}")
-    print(f"wrote {a.dst}: {r['messages']} messages recovered "
-          f"({', '.join(f'{t} {n}' for t, n in sorted(r['topics'].items()))})")
+    print(
+        f"wrote {a.dst}: {r['messages']} messages recovered "
+        f"({', '.join(f'{t} {n}' for t, n in sorted(r['topics'].items()))})"
+    )
 
 
 def _bag_evaluate(a):
     from ..bag.evaluate import evaluate_bag, format_summary
 
-    s = evaluate_bag(a.bag, a.checkpoint, reference_topic=a.reference_topic, current_topic=a.current_topic,
-                     truth_topic=a.truth_topic)
+    s = evaluate_bag(
+        a.bag, a.checkpoint, reference_topic=a.reference_topic, current_topic=a.current_topic, truth_topic=a.truth_topic
+    )
     print(format_summary(s))
     if a.json:
         from ..atomic import atomic_file
+
         with atomic_file(a.json, "w") as f:
             json.dump(s, f, indent=2)
     print(json.dumps(s))
@@ -107,8 +125,9 @@ def register(sub) -> None:
     i = bs.add_parser("info", help="topics, types, counts, duration, storage of any rosbag2 bag")
     i.add_argument("bag")
     i.add_argument("--json", action="store_true")
-    i.add_argument("--check", action="store_true",
-                   help="verify every chunk CRC and read every message; exit 1 on any problem")
+    i.add_argument(
+        "--check", action="store_true", help="verify every chunk CRC and read every message; exit 1 on any problem"
+    )
     i.set_defaults(func=_bag_info)
 
     r = bs.add_parser("recover", help="the intact chunks of a truncated or damaged MCAP bag -> a new bag")
@@ -122,13 +141,28 @@ def register(sub) -> None:
     p.add_argument("--rate", type=positive_float, default=1.0)
     p.add_argument("--loop", action="store_true")
     p.add_argument("--topics", nargs="+")
-    p.add_argument("--clock", nargs="?", type=nonnegative_float, const=0.0, default=None, metavar="HZ",
-                   help="also publish /clock: with every message, or at HZ (as ros2 bag play --clock HZ)")
+    p.add_argument(
+        "--clock",
+        nargs="?",
+        type=nonnegative_float,
+        const=0.0,
+        default=None,
+        metavar="HZ",
+        help="also publish /clock: with every message, or at HZ (as ros2 bag play --clock HZ)",
+    )
     p.add_argument("--remap", nargs="+", metavar="FROM:=TO", help="publish a bag topic under another name")
-    p.add_argument("--qos-profile-overrides-path", metavar="YAML",
-                   help="per-topic QoS (reliability, durability, history, depth) as ros2 bag play takes it")
-    p.add_argument("--wait-subscribers", type=nonnegative_float, default=0.0, metavar="S",
-                   help="wait up to S seconds for a subscriber on every topic before playing")
+    p.add_argument(
+        "--qos-profile-overrides-path",
+        metavar="YAML",
+        help="per-topic QoS (reliability, durability, history, depth) as ros2 bag play takes it",
+    )
+    p.add_argument(
+        "--wait-subscribers",
+        type=nonnegative_float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every topic before playing",
+    )
     p.set_defaults(func=_bag_play)
 
     e = bs.add_parser("evaluate", help="estimator over a bag's pairs (no DDS) vs its ground truth")

@@ -16,17 +16,28 @@
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
-from .argtypes import positive_float, positive_int
 from ..errors import CirclatError
+from .argtypes import positive_float, positive_int
 
 
 def _bench_accuracy(a):
     from ..bench.accuracy import main_accuracy
 
-    main_accuracy(a.data, a.camera, a.methods.split(",") if a.methods else None, a.budget, a.steps, a.size, a.pairs,
-                  a.seed, a.workdir, a.json)
+    main_accuracy(
+        a.data,
+        a.camera,
+        a.methods.split(",") if a.methods else None,
+        a.budget,
+        a.steps,
+        a.size,
+        a.pairs,
+        a.seed,
+        a.workdir,
+        a.json,
+    )
 
 
 def _bench_soak(a):
@@ -36,17 +47,27 @@ def _bench_soak(a):
     r = soak(a.checkpoint or str(default_model_path()), a.minutes, a.rate, a.out, progress=not a.quiet)
     print("| minutes | Hz | answered / sent | p50 ms | p95 ms | RSS start MiB | RSS end MiB | RSS max MiB |")
     print("|---|---|---|---|---|---|---|---|")
-    print(f"| {r['minutes']:g} | {r['hz']:g} | {r['answered']} / {r['sent']} | {r['latency_p50_ms']:.1f} | "
-          f"{r['latency_p95_ms']:.1f} | {r['rss_start_kb'] / 1024:.1f} | {r['rss_end_kb'] / 1024:.1f} | "
-          f"{r['rss_max_kb'] / 1024:.1f} |")
+    print(
+        f"| {r['minutes']:g} | {r['hz']:g} | {r['answered']} / {r['sent']} | {r['latency_p50_ms']:.1f} | "
+        f"{r['latency_p95_ms']:.1f} | {r['rss_start_kb'] / 1024:.1f} | {r['rss_end_kb'] / 1024:.1f} | "
+        f"{r['rss_max_kb'] / 1024:.1f} |"
+    )
     print(f"wrote {a.out}/soak.json, soak.png")
 
 
 def _bench_speed(a):
     from ..bench.speed import main_speed
 
-    main_speed(a.checkpoint, a.repeats, tuple(int(r) for r in a.rates.split(",")), a.duration, a.threads, a.no_node,
-               a.json, a.node_param)
+    main_speed(
+        a.checkpoint,
+        a.repeats,
+        tuple(int(r) for r in a.rates.split(",")),
+        a.duration,
+        a.threads,
+        a.no_node,
+        a.json,
+        a.node_param,
+    )
 
 
 def _bench_robustness(a):
@@ -57,16 +78,18 @@ def _bench_robustness(a):
     for spec in a.model or []:
         label, sep, path = spec.partition("=")
         if not sep or not label or not path:
-            raise CirclatError(f"--model {spec!r}: use LABEL=CHECKPOINT, "
-                               "e.g. --model default=models/circlat_robust.pt.")
+            raise CirclatError(
+                f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_robust.pt."
+            )
         models[label] = path
     if not models:
         models = {"default model": str(default_model_path())}
     fams = [f.strip() for f in a.families.split(",")] if a.families else None
     if a.pairs < 10:
         raise CirclatError(f"--pairs {a.pairs}: use at least 10 pairs per level.")
-    main_robustness(a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet,
-                    coil_objects=a.coil_objects)
+    main_robustness(
+        a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet, coil_objects=a.coil_objects
+    )
 
 
 def register(sub) -> None:
@@ -75,8 +98,12 @@ def register(sub) -> None:
     a = bs.add_parser("accuracy", help="train+evaluate five methods on one split with one time budget each")
     a.add_argument("--data", required=True, nargs="+", help="pose-set folder(s), or an apc-proc root with --camera")
     a.add_argument("--camera", help="with an apc-proc root: N1,N5")
-    a.add_argument("--steps", type=positive_int, default=2000,
-                   help="optimiser steps per trained method (batch 64), the same on any machine")
+    a.add_argument(
+        "--steps",
+        type=positive_int,
+        default=2000,
+        help="optimiser steps per trained method (batch 64), the same on any machine",
+    )
     a.add_argument("--budget", type=positive_float, help="training minutes per trained method instead of --steps")
     a.add_argument("--size", type=int, default=64, help="model input size")
     a.add_argument("--pairs", type=int, default=2000, help="test pairs per dataset")
@@ -89,11 +116,17 @@ def register(sub) -> None:
     r.add_argument("--coil", help="COIL-20/100 image folder (objK__i.png): real objects turned in-plane")
     r.add_argument("--coil-objects", help="COIL object numbers, e.g. 11-20 (those a model never saw); default all")
     r.add_argument("--poseset", help="pose-set folder (e.g. runs/apc80/N5): its test objects at their own poses")
-    r.add_argument("--model", action="append", metavar="LABEL=CHECKPOINT",
-                   help="repeatable; the first is the default model (untrained control, confidence); default: shipped")
+    r.add_argument(
+        "--model",
+        action="append",
+        metavar="LABEL=CHECKPOINT",
+        help="repeatable; the first is the default model (untrained control, confidence); default: shipped",
+    )
     r.add_argument("--pairs", type=int, default=200, help="pairs per perturbation level (same pairs for every method)")
-    r.add_argument("--families", help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,"
-                                      "background,occlusion,robot")
+    r.add_argument(
+        "--families",
+        help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,background,occlusion,robot",
+    )
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
     r.add_argument("--quiet", action="store_true")

@@ -16,10 +16,11 @@
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
-from .argtypes import positive_int, fraction, rgb_triple
 from ..errors import CirclatError
+from .argtypes import fraction, positive_int, rgb_triple
 
 
 def _data_procedural(a):
@@ -39,8 +40,10 @@ def _data_coil(a):
         objects = a.objects if a.objects in (None, "all") else a.objects.split(",")
         ps = build_coil_proc(a.src, a.naming, a.canonical, objects, a.size, 72, a.folds, a.seed, a.grey)
     ps.save(a.dst, overwrite=a.overwrite)
-    print(f"wrote {a.dst}: {len(ps.objects)} objects x {ps.n_poses} poses, {ps.size} px, "
-          f"{len(ps.folds)} folds, naming {ps.meta['naming']}")
+    print(
+        f"wrote {a.dst}: {len(ps.objects)} objects x {ps.n_poses} poses, {ps.size} px, "
+        f"{len(ps.folds)} folds, naming {ps.meta['naming']}"
+    )
 
 
 def _data_apc(a):
@@ -50,8 +53,9 @@ def _data_apc(a):
     if len(bg) != 3:
         raise CirclatError(f"--background {a.background!r}: give R,G,B such as 0,0,0.")
     report: dict = {}
-    sets = build_apc_proc(a.src, a.camera, a.size, a.margin, bg, 120, a.skip_missing, a.mask_polarity,
-                          a.n_test, a.seed, report=report)
+    sets = build_apc_proc(
+        a.src, a.camera, a.size, a.margin, bg, 120, a.skip_missing, a.mask_polarity, a.n_test, a.seed, report=report
+    )
     write_apc_proc(sets, a.dst, overwrite=a.overwrite)
     for cam, ps in sets.items():
         print(f"N{cam}: {len(ps.objects)} objects x {ps.n_poses} poses, test objects {ps.folds[0]}")
@@ -87,10 +91,17 @@ def register(sub) -> None:
     c = ds.add_parser("coil-proc", help="COIL-proc (section 5.1) from COIL-100 or COIL-20 images")
     c.add_argument("src", help="folder of objK__A.png images")
     c.add_argument("dst")
-    c.add_argument("--naming", default="auto", choices=["auto", "angle", "index"],
-                   help="angle: COIL-100 (A in degrees); index: COIL-20 processed (A = pose index)")
-    c.add_argument("--canonical", help="YAML map object -> canonical angle in degrees (default: the paper's "
-                                       "24-object map for COIL-100, first pose otherwise)")
+    c.add_argument(
+        "--naming",
+        default="auto",
+        choices=["auto", "angle", "index"],
+        help="angle: COIL-100 (A in degrees); index: COIL-20 processed (A = pose index)",
+    )
+    c.add_argument(
+        "--canonical",
+        help="YAML map object -> canonical angle in degrees (default: the paper's "
+        "24-object map for COIL-100, first pose otherwise)",
+    )
     c.add_argument("--objects", help="comma list of objects, or 'all' (default: the map's objects, else all)")
     c.add_argument("--size", type=positive_int, default=128)
     c.add_argument("--folds", type=positive_int, default=4)
@@ -107,8 +118,9 @@ def register(sub) -> None:
     a.add_argument("--size", type=positive_int, default=128)
     a.add_argument("--margin", type=fraction, default=0.05, help="crop margin, share of the crop side")
     a.add_argument("--background", type=rgb_triple, default="0,0,0", help="R,G,B of erased pixels")
-    a.add_argument("--mask-polarity", default="auto", choices=["auto", "black", "white"],
-                   help="which mask colour is the object")
+    a.add_argument(
+        "--mask-polarity", default="auto", choices=["auto", "black", "white"], help="which mask colour is the object"
+    )
     a.add_argument("--skip-missing", action="store_true", help="drop objects with missing files, and report them")
     a.add_argument("--n-test", type=int, help="test objects per camera (default 7 of 27, scaled)")
     a.add_argument("--seed", type=int, default=0)

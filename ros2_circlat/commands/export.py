@@ -16,6 +16,7 @@
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
 from ..errors import CirclatError
@@ -35,6 +36,7 @@ def _export(a):
             raise CirclatError(f"--set {kv!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
     save_checkpoint(a.out, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=a.half)
     import os
+
     print(f"wrote {a.out} ({os.path.getsize(a.out) / 1e6:.2f} MB, step {ck.get('step')}, no optimizer state)")
 
 

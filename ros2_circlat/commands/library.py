@@ -16,6 +16,7 @@
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
 

@@ -14,6 +14,7 @@
 
 """``circlat node``: the ROS 2 node. Everything after ``node`` goes to rclpy, so the entry point
 hands it over before argparse runs (:func:`ros2_circlat.cli.main`); this only lists it in the help."""
+
 from __future__ import annotations
 
 

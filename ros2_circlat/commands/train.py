@@ -17,6 +17,7 @@ metrics on held-out objects (Tables 1/2).
 
 The handlers parse arguments and call typed library functions, imported only when the command
 runs (so ``circlat data ...`` never imports rclpy)."""
+
 from __future__ import annotations
 
 import os
@@ -46,8 +47,9 @@ def register(sub) -> None:
     t.add_argument("--config", required=True, help="training config (see configs/)")
     t.add_argument("--out", help="checkpoint path (overrides the config's `out`)")
     t.add_argument("--resume", action="store_true", help="continue from the checkpoint at `out`")
-    t.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a setting, e.g. steps=500 or model.R=72")
+    t.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a setting, e.g. steps=500 or model.R=72"
+    )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)
 

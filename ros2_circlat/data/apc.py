@@ -23,6 +23,7 @@ Every pixel outside the mask is erased (background colour configurable). The cro
 that holds the object in all 120 poses of that camera, computed from the masks plus a margin
 (the paper's script hard-coded it), then resized to the model size.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -101,7 +102,7 @@ def crop_padded(img: np.ndarray, x0: int, y0: int, side: int, fill) -> np.ndarra
     out[...] = fill
     sx0, sy0, sx1, sy1 = max(x0, 0), max(y0, 0), min(x0 + side, w), min(y0 + side, h)
     if sx1 > sx0 and sy1 > sy0:
-        out[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0] = img[sy0:sy1, sx0:sx1]
+        out[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = img[sy0:sy1, sx0:sx1]
     return out
 
 
@@ -114,8 +115,9 @@ def list_objects(src: Path) -> list[str]:
     return objs
 
 
-def process_object(src: Path, obj: str, cam: int, angles: list[int], size: int, margin: float,
-                   background, polarity: str) -> np.ndarray:
+def process_object(
+    src: Path, obj: str, cam: int, angles: list[int], size: int, margin: float, background, polarity: str
+) -> np.ndarray:
     """(poses, size, size, 3) uint8 of one object and camera; raises CirclatError naming a bad file."""
     masks = []
     for a in angles:
@@ -129,8 +131,9 @@ def process_object(src: Path, obj: str, cam: int, angles: list[int], size: int, 
         if im is None:
             raise CirclatError(f"image {ip} is missing or not a readable JPEG.")
         if im.shape[:2] != masks[i].shape:
-            raise CirclatError(f"image {ip} is {im.shape[1]}x{im.shape[0]} but its mask is "
-                               f"{masks[i].shape[1]}x{masks[i].shape[0]}.")
+            raise CirclatError(
+                f"image {ip} is {im.shape[1]}x{im.shape[0]} but its mask is {masks[i].shape[1]}x{masks[i].shape[0]}."
+            )
         im = cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
         im[~masks[i]] = background
         crop = crop_padded(im, x0, y0, side, background)
@@ -138,10 +141,20 @@ def process_object(src: Path, obj: str, cam: int, angles: list[int], size: int, 
     return out
 
 
-def build_apc_proc(src, cameras="all", size: int = 128, margin: float = 0.05, background=(0, 0, 0),
-                   poses: int = 120, skip_missing: bool = False, mask_polarity: str = "auto",
-                   n_test: int | None = None, seed: int = 0, progress: bool = True,
-                   report: dict | None = None) -> dict[int, PoseSet]:
+def build_apc_proc(
+    src,
+    cameras="all",
+    size: int = 128,
+    margin: float = 0.05,
+    background=(0, 0, 0),
+    poses: int = 120,
+    skip_missing: bool = False,
+    mask_polarity: str = "auto",
+    n_test: int | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    report: dict | None = None,
+) -> dict[int, PoseSet]:
     """{camera: PoseSet}. Missing/unreadable files raise, or with ``skip_missing`` drop that object
     (counted in ``report['skipped']``)."""
     src = Path(src)
@@ -163,9 +176,13 @@ def build_apc_proc(src, cameras="all", size: int = 128, margin: float = 0.05, ba
         if len(names) < 2:
             raise CirclatError(f"camera N{cam}: only {len(names)} complete object(s) in {src}; need at least 2.")
         folds = make_folds(names, 1, seed, n_test=n_test if n_test is not None else max(1, round(len(names) * 7 / 27)))
-        result[cam] = PoseSet(np.stack(stacks), names, f"apc-proc-N{cam}", folds,
-                              {"camera": f"N{cam}", "source": str(src), "axis": "turntable", "step_deg": 360 / poses,
-                               "margin": margin})
+        result[cam] = PoseSet(
+            np.stack(stacks),
+            names,
+            f"apc-proc-N{cam}",
+            folds,
+            {"camera": f"N{cam}", "source": str(src), "axis": "turntable", "step_deg": 360 / poses, "margin": margin},
+        )
     return result
 
 

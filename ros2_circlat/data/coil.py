@@ -19,6 +19,7 @@ SRC holds COIL images ``objK__A.png``: in COIL-100 A is the turntable angle in d
 Each object's canonical image is padded onto a canvas twice its size (so every rotation fits),
 rotated about the centre in 72 steps of 5 degrees and resized to the model size.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,8 +32,8 @@ import yaml
 from tqdm import tqdm
 
 from ..errors import CirclatError
-from .poseset import PoseSet, make_folds
 from ..imaging import rotate_about_centre
+from .poseset import PoseSet, make_folds
 
 NAME = re.compile(r"^obj(\d+)__(\d+)\.png$", re.IGNORECASE)
 CANONICAL_COIL100 = Path(__file__).with_name("coil100_canonical.yaml")
@@ -78,8 +79,9 @@ def load_canonical_map(path: Path | None, naming: str) -> dict[str, float] | Non
         raise CirclatError(f"canonical-pose map {path} must map object names to angles in degrees (obj5: 0).")
     bad = [k for k, v in d.items() if not math.isfinite(v)]
     if bad:
-        raise CirclatError(f"canonical-pose map {path}: the angle of {bad[0]} is {d[bad[0]]}; use a finite number "
-                           "of degrees.")
+        raise CirclatError(
+            f"canonical-pose map {path}: the angle of {bad[0]} is {d[bad[0]]}; use a finite number of degrees."
+        )
     return {str(k): float(v) for k, v in d.items()}
 
 
@@ -87,15 +89,24 @@ def pad_rotate_resize(img: np.ndarray, deg: float, size: int) -> np.ndarray:
     """Pad onto a canvas twice the size (black), rotate about the centre, resize to size."""
     h, w = img.shape[:2]
     canvas = np.zeros((2 * h, 2 * w) + img.shape[2:], img.dtype)
-    canvas[h // 2:h // 2 + h, w // 2:w // 2 + w] = img
+    canvas[h // 2 : h // 2 + h, w // 2 : w // 2 + w] = img
     rot = rotate_about_centre(canvas, deg)
     out = cv2.resize(rot, (size, size), interpolation=cv2.INTER_AREA)
     return out.reshape(size, size, *img.shape[2:])
 
 
-def build_coil_proc(src, naming: str = "auto", canonical: str | None = None, objects: list[str] | str | None = None,
-                    size: int = 128, poses: int = 72, k_folds: int = 4, seed: int = 0, grey: bool = False,
-                    progress: bool = True) -> PoseSet:
+def build_coil_proc(
+    src,
+    naming: str = "auto",
+    canonical: str | None = None,
+    objects: list[str] | str | None = None,
+    size: int = 128,
+    poses: int = 72,
+    k_folds: int = 4,
+    seed: int = 0,
+    grey: bool = False,
+    progress: bool = True,
+) -> PoseSet:
     src = Path(src)
     found = scan_coil(src)
     naming = detect_naming(found) if naming == "auto" else naming
@@ -138,13 +149,24 @@ def build_coil_proc(src, naming: str = "auto", canonical: str | None = None, obj
             im = (im / 257).astype(np.uint8)
         imgs.append(np.stack([pad_rotate_resize(im, p * step, size) for p in range(poses)]))
     arr = np.stack(imgs)
-    return PoseSet(arr, list(names), "coil-proc", make_folds(list(names), k_folds, seed),
-                   {"source": str(src), "naming": naming, "canonical": {n: (cmap or {}).get(n) for n in names},
-                    "axis": "image plane, counter-clockwise", "step_deg": step})
+    return PoseSet(
+        arr,
+        list(names),
+        "coil-proc",
+        make_folds(list(names), k_folds, seed),
+        {
+            "source": str(src),
+            "naming": naming,
+            "canonical": {n: (cmap or {}).get(n) for n in names},
+            "axis": "image plane, counter-clockwise",
+            "step_deg": step,
+        },
+    )
 
 
-def build_coil_turntable(src, size: int = 128, grey: bool = False, seed: int = 0, k_folds: int = 4,
-                         progress: bool = True) -> PoseSet:
+def build_coil_turntable(
+    src, size: int = 128, grey: bool = False, seed: int = 0, k_folds: int = 4, progress: bool = True
+) -> PoseSet:
     """COIL's own 72 turntable views per object as a pose set (out-of-plane rotation, no padding)."""
     src = Path(src)
     found = scan_coil(src)
@@ -162,5 +184,10 @@ def build_coil_turntable(src, size: int = 128, grey: bool = False, seed: int = 0
             im = cv2.cvtColor(im, cv2.COLOR_BGR2GRAY)[:, :, None] if grey else cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
             row.append(cv2.resize(im, (size, size), interpolation=cv2.INTER_AREA).reshape(size, size, -1))
         imgs.append(np.stack(row))
-    return PoseSet(np.stack(imgs), names, "coil-turntable", make_folds(names, k_folds, seed),
-                   {"source": str(src), "naming": naming, "axis": "turntable (out of plane)", "step_deg": 5.0})
+    return PoseSet(
+        np.stack(imgs),
+        names,
+        "coil-turntable",
+        make_folds(names, k_folds, seed),
+        {"source": str(src), "naming": naming, "axis": "turntable (out of plane)", "step_deg": 5.0},
+    )

@@ -28,6 +28,7 @@ One renderer serves training (domain randomisation) and ``circlat bench robustne
 Sources are premultiplied (object pixels times mask, black elsewhere) in (b, c, h, w) float [0, 1];
 all random draws come from one ``torch.Generator`` so a run is reproducible from its seed.
 """
+
 from __future__ import annotations
 
 import math
@@ -65,7 +66,7 @@ class Perturbation:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Perturbation":
+    def from_dict(cls, d: dict) -> Perturbation:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:
@@ -80,8 +81,20 @@ ROBOT = Perturbation(offset=0.10, scale=0.15, gain=0.4, gamma=(0.7, 1.4), noise=
 """The combined "robot" level: offset +-10 % of the frame, scale +-15 %, gain 0.6-1.4, gamma 0.7-1.4,
 noise sigma 6 grey levels, a real texture photograph as background."""
 
-TRAIN = Perturbation(offset=0.15, scale=0.25, gain=0.5, contrast=0.3, gamma=(0.6, 1.6), white_balance=0.2,
-                     noise=10.0, blur=1.2, background="mixed", clutter=2, occlusion=0.2, grey=0.3)
+TRAIN = Perturbation(
+    offset=0.15,
+    scale=0.25,
+    gain=0.5,
+    contrast=0.3,
+    gamma=(0.6, 1.6),
+    white_balance=0.2,
+    noise=10.0,
+    blur=1.2,
+    background="mixed",
+    clutter=2,
+    occlusion=0.2,
+    grey=0.3,
+)
 """Domain randomisation used for training the default model (wider than every bench level)."""
 
 
@@ -92,16 +105,22 @@ def sweep_families() -> dict[str, list[tuple[str, Perturbation]]]:
         "clean": [("none", P())],
         "offset": [(f"{int(m * 100)} %", P(offset=m)) for m in (0.01, 0.02, 0.05, 0.10, 0.20)],
         "scale": [(f"+-{int(m * 100)} %", P(scale=m)) for m in (0.05, 0.10, 0.15, 0.25)],
-        "light": [(f"gain +-{m:.1f}, gamma {1 - 0.75 * m:.2f}-{1 + m:.2f}",
-                   P(gain=m, contrast=m / 2, gamma=(1 - 0.75 * m, 1 + m)))
-                  for m in (0.1, 0.2, 0.4)],
+        "light": [
+            (
+                f"gain +-{m:.1f}, gamma {1 - 0.75 * m:.2f}-{1 + m:.2f}",
+                P(gain=m, contrast=m / 2, gamma=(1 - 0.75 * m, 1 + m)),
+            )
+            for m in (0.1, 0.2, 0.4)
+        ],
         "white balance": [(f"+-{int(m * 100)} %", P(white_balance=m)) for m in (0.1, 0.2, 0.3)],
         "noise": [(f"sigma {m:g}", P(noise=m)) for m in (2.0, 6.0, 12.0)],
         "blur": [(f"sigma {m:g} px", P(blur=m)) for m in (0.5, 1.0, 2.0)],
         "jpeg": [(f"quality {q}", P(jpeg=q)) for q in (90, 50, 20)],
-        "background": [("texture", P(background="texture")),
-                       ("texture + 1 distractor", P(background="texture", clutter=1)),
-                       ("texture + 3 distractors", P(background="texture", clutter=3))],
+        "background": [
+            ("texture", P(background="texture")),
+            ("texture + 1 distractor", P(background="texture", clutter=1)),
+            ("texture + 3 distractors", P(background="texture", clutter=3)),
+        ],
         "occlusion": [(f"{int(m * 100)} %", P(occlusion=m)) for m in (0.1, 0.2, 0.3)],
         "robot": [("robot", ROBOT)],
     }
@@ -160,9 +179,17 @@ class Views:
     clean: torch.Tensor | None = None
 
 
-def render(src: torch.Tensor, mask: torch.Tensor, rot: torch.Tensor, p: Perturbation, size: int,
-           gen: torch.Generator, backgrounds: torch.Tensor | None = None, distractors: tuple | None = None,
-           clean: bool = False) -> Views:
+def render(
+    src: torch.Tensor,
+    mask: torch.Tensor,
+    rot: torch.Tensor,
+    p: Perturbation,
+    size: int,
+    gen: torch.Generator,
+    backgrounds: torch.Tensor | None = None,
+    distractors: tuple | None = None,
+    clean: bool = False,
+) -> Views:
     """Render one view per source with independent draws of every perturbation in ``p``.
 
     src (b, c, h, w) premultiplied object in [0, 1]; mask (b, 1, h, w); rot (b,) radians.
@@ -188,8 +215,13 @@ def render(src: torch.Tensor, mask: torch.Tensor, rot: torch.Tensor, p: Perturba
             r = _uniform(gen, b, 1.0, 1.5)  # centre near or beyond the frame's edge: a neighbour in the bin
             d = torch.stack([torch.cos(ang) * r, torch.sin(ang) * r], 1)
             spin = torch.rand(b, generator=gen) * 2 * math.pi
-            dv = warp(torch.cat([as_float(di[j]), as_float(dm[j])], 1).to(dev, src.dtype), spin,
-                      d.to(dev), _uniform(gen, b, 0.6, 1.0).to(dev), size)
+            dv = warp(
+                torch.cat([as_float(di[j]), as_float(dm[j])], 1).to(dev, src.dtype),
+                spin,
+                d.to(dev),
+                _uniform(gen, b, 0.6, 1.0).to(dev),
+                size,
+            )
             out = dv[:, :c] + out * (1 - dv[:, c:].clamp(0, 1))
     out = img + out * (1 - m)
     if p.occlusion > 0:
@@ -206,7 +238,7 @@ def as_float(t: torch.Tensor) -> torch.Tensor:
 
 def _occlude(img, m, share, gen):
     """Cover about U(share/2, share) of each object's mask area with a flat grey disc."""
-    b, c, S, _ = img.shape
+    b, _c, S, _ = img.shape
     ys, xs = torch.meshgrid(torch.arange(S, dtype=img.dtype), torch.arange(S, dtype=img.dtype), indexing="ij")
     area = m.sum((1, 2, 3)).cpu()
     frac = _uniform(gen, b, share / 2, share)
@@ -217,7 +249,7 @@ def _occlude(img, m, share, gen):
     pick = (torch.rand(b, generator=gen) * cs[:, -1].clamp_min(1)).ceil()
     idx = (cs < pick[:, None]).sum(1).clamp_max(S * S - 1)
     cy, cx = (idx // S).to(img.dtype), (idx % S).to(img.dtype)
-    disc = (((ys[None] - cy[:, None, None]) ** 2 + (xs[None] - cx[:, None, None]) ** 2) <= rad[:, None, None] ** 2)
+    disc = ((ys[None] - cy[:, None, None]) ** 2 + (xs[None] - cx[:, None, None]) ** 2) <= rad[:, None, None] ** 2
     disc = disc.to(img.device, img.dtype)[:, None]
     grey = torch.rand(b, 1, 1, 1, generator=gen).to(img.device, img.dtype)
     return img * (1 - disc) + grey * disc, m * (1 - disc)
@@ -247,8 +279,9 @@ def photometric(x: torch.Tensor, p: Perturbation, gen: torch.Generator) -> torch
     return x.clamp(0, 1)
 
 
-def sample_backgrounds(bank: torch.Tensor, b: int, size: int, gen: torch.Generator,
-                       mixed: bool = False) -> torch.Tensor:
+def sample_backgrounds(
+    bank: torch.Tensor, b: int, size: int, gen: torch.Generator, mixed: bool = False
+) -> torch.Tensor:
     """Random crops of the texture bank (random rotation, zoom, flip); ``mixed`` adds flat colours."""
     j = torch.randint(len(bank), (b,), generator=gen)
     rot = torch.rand(b, generator=gen) * 2 * math.pi
@@ -275,7 +308,7 @@ def to_uint8(x: torch.Tensor, jpeg: int = 0) -> np.ndarray:
         out = np.empty_like(a)
         for i, im in enumerate(a):
             bgr = im if im.shape[2] == 1 else im[:, :, ::-1]
-            ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg)])
+            _ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg)])
             dec = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
             out[i] = dec.reshape(im.shape) if im.shape[2] == 1 else dec[:, :, ::-1]
         a = out
@@ -294,9 +327,19 @@ class RandomisedPairs:
     Views are rendered at twice the model size and area-averaged (as the node's resize does).
     """
 
-    def __init__(self, images: torch.Tensor, masks: torch.Tensor, R: int, size: int, p: Perturbation,
-                 backgrounds: torch.Tensor | None, seed: int = 0, pose_sign: int = 1, inplane: bool = True,
-                 every_rot: int = 1):
+    def __init__(
+        self,
+        images: torch.Tensor,
+        masks: torch.Tensor,
+        R: int,
+        size: int,
+        p: Perturbation,
+        backgrounds: torch.Tensor | None,
+        seed: int = 0,
+        pose_sign: int = 1,
+        inplane: bool = True,
+        every_rot: int = 1,
+    ):
         self.images, self.masks, self.R, self.size, self.p = images, masks, R, size, p
         self.P = images.shape[1]
         if R % self.P and self.P > 1:
@@ -321,9 +364,27 @@ class RandomisedPairs:
         r = (self.pose_sign * q * (self.R // self.P) + k) % self.R
         rot2 = t + 2 * math.pi * k / self.R
         S = 2 * self.size
-        va = render(as_float(self.images[o, p]), as_float(self.masks[o, p]), t, self.p, S, g, self.backgrounds,
-                    self.distractors, clean=True)
-        vb = render(as_float(self.images[o, p2]), as_float(self.masks[o, p2]), rot2, self.p, S, g, self.backgrounds,
-                    self.distractors, clean=True)
+        va = render(
+            as_float(self.images[o, p]),
+            as_float(self.masks[o, p]),
+            t,
+            self.p,
+            S,
+            g,
+            self.backgrounds,
+            self.distractors,
+            clean=True,
+        )
+        vb = render(
+            as_float(self.images[o, p2]),
+            as_float(self.masks[o, p2]),
+            rot2,
+            self.p,
+            S,
+            g,
+            self.backgrounds,
+            self.distractors,
+            clean=True,
+        )
         pool = lambda v: F.avg_pool2d(v, 2)  # noqa: E731
         return (pool(va.images), pool(vb.images), r, (pool(va.masks), pool(vb.masks)), (pool(va.clean), pool(vb.clean)))

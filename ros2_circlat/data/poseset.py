@@ -22,6 +22,7 @@ On disk (written atomically by :meth:`PoseSet.save`)::
 In memory it is one uint8 array (objects, poses, h, w, c). ``folds`` is a list of test-object
 lists: a k-fold split has k entries, a single train/test split has one.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -47,8 +48,10 @@ class PoseSet:
 
     def __post_init__(self):
         if self.images.ndim != 5 or self.images.dtype != np.uint8:
-            raise CirclatError(f"pose set {self.name!r} needs uint8 images (objects, poses, h, w, c), "
-                               f"got {self.images.dtype} {self.images.shape}.")
+            raise CirclatError(
+                f"pose set {self.name!r} needs uint8 images (objects, poses, h, w, c), "
+                f"got {self.images.dtype} {self.images.shape}."
+            )
         if len(self.objects) != self.images.shape[0]:
             raise CirclatError(f"pose set {self.name!r}: {len(self.objects)} names for {self.images.shape[0]} objects.")
 
@@ -81,7 +84,7 @@ class PoseSet:
         train = np.array([i for i in range(len(self.objects)) if i not in set(test.tolist())], dtype=np.int64)
         return train, test
 
-    def resized(self, size: int, channels: int | None = None) -> "PoseSet":
+    def resized(self, size: int, channels: int | None = None) -> PoseSet:
         """Resize every image to (size, size) and convert channels (RGB <-> grey) if asked."""
         channels = channels or self.channels
         if size == self.size and channels == self.channels:
@@ -97,8 +100,9 @@ class PoseSet:
                 im = np.repeat(im, 3, axis=2)
             r = cv2.resize(im, (size, size), interpolation=interp) if size != self.size else im
             out[i] = r.reshape(size, size, channels)
-        return PoseSet(out.reshape(o, p, size, size, channels), list(self.objects), self.name, self.folds,
-                       dict(self.meta))
+        return PoseSet(
+            out.reshape(o, p, size, size, channels), list(self.objects), self.name, self.folds, dict(self.meta)
+        )
 
     def save(self, dst, overwrite: bool = False) -> Path:
         dst = Path(dst)
@@ -110,9 +114,17 @@ class PoseSet:
                     im = self.images[oi, p]
                     im = im[:, :, 0] if im.shape[2] == 1 else cv2.cvtColor(im, cv2.COLOR_RGB2BGR)
                     cv2.imwrite(str(d / f"{p:03d}.png"), im)
-            manifest = {"format": FORMAT, "name": self.name, "poses": self.n_poses,
-                        "step_deg": 360.0 / self.n_poses, "size": self.size, "channels": self.channels,
-                        "objects": list(self.objects), "folds": [list(f) for f in self.folds], "meta": self.meta}
+            manifest = {
+                "format": FORMAT,
+                "name": self.name,
+                "poses": self.n_poses,
+                "step_deg": 360.0 / self.n_poses,
+                "size": self.size,
+                "channels": self.channels,
+                "objects": list(self.objects),
+                "folds": [list(f) for f in self.folds],
+                "meta": self.meta,
+            }
             (tmp / "manifest.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
         return dst
 
@@ -137,8 +149,10 @@ def load_poseset(src) -> PoseSet:
     src = Path(src)
     man_path = src / "manifest.yaml"
     if not man_path.is_file():
-        raise CirclatError(f"{src} is not a processed dataset: {man_path.name} is missing "
-                           f"(build one with `circlat data coil-proc|apc-proc|procedural`).")
+        raise CirclatError(
+            f"{src} is not a processed dataset: {man_path.name} is missing "
+            f"(build one with `circlat data coil-proc|apc-proc|procedural`)."
+        )
     try:
         man = yaml.safe_load(man_path.read_text())
     except yaml.YAMLError as e:
@@ -158,12 +172,14 @@ def load_poseset(src) -> PoseSet:
             if im.shape[:2] != (size, size):
                 raise CirclatError(f"{f} is {im.shape[1]}x{im.shape[0]}, the manifest says {size}x{size}.")
             images[oi, p] = im[:, :, None] if ch == 1 else cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
-    return PoseSet(images, objects, man.get("name", src.name), [list(f) for f in man.get("folds", [])],
-                   man.get("meta") or {})
+    return PoseSet(
+        images, objects, man.get("name", src.name), [list(f) for f in man.get("folds", [])], man.get("meta") or {}
+    )
 
 
-def degenerate_objects(ps: PoseSet, threshold: int = 12, min_area: float = 0.005, min_share: float = 0.5,
-                       every: int = 10) -> dict[str, str]:
+def degenerate_objects(
+    ps: PoseSet, threshold: int = 12, min_area: float = 0.005, min_share: float = 0.5, every: int = 10
+) -> dict[str, str]:
     """Objects whose renders carry no usable shape, {name: reason}: in some pose (every ``every``-th
     checked) the foreground (any channel above ``threshold`` on the black background) covers less
     than ``min_area`` of the frame (an empty or vanishing render), or its largest connected part holds
@@ -178,7 +194,7 @@ def degenerate_objects(ps: PoseSet, threshold: int = 12, min_area: float = 0.005
             if area < min_area * frame:
                 out[name] = f"pose {p}: foreground {area} px, under {min_area:.1%} of the frame"
                 break
-            n, _, stats, _ = cv2.connectedComponentsWithStats(fg)
+            _n, _, stats, _ = cv2.connectedComponentsWithStats(fg)
             share = stats[1:, cv2.CC_STAT_AREA].max() / area
             if share < min_share:
                 out[name] = f"pose {p}: largest connected part {share:.0%} of the foreground (scattered dots)"

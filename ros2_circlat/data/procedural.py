@@ -17,6 +17,7 @@
 It stands in for COIL-proc where no real data is at hand (tests, smoke runs): every object is
 a random non-symmetric textured polygon on black, rotated about the image centre in P steps.
 """
+
 from __future__ import annotations
 
 import cv2
@@ -44,15 +45,21 @@ def random_shape(size: int, rng: np.random.Generator, channels: int = 3) -> np.n
     tex = stripes[..., None] * col_a + (1 - stripes[..., None]) * col_b
     img = (tex * (mask[..., None] / 255.0)).astype(np.uint8)
     k = int(rng.integers(len(pts)))
-    cv2.circle(img, tuple(int(v) for v in (0.6 * pts[k] + 0.4 * c)), max(2, size // 12),
-               tuple(int(v) for v in rng.uniform(100, 255, 3)), -1)
+    cv2.circle(
+        img,
+        tuple(int(v) for v in (0.6 * pts[k] + 0.4 * c)),
+        max(2, size // 12),
+        tuple(int(v) for v in rng.uniform(100, 255, 3)),
+        -1,
+    )
     if channels == 1:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)[..., None]
     return img
 
 
-def make_procedural(n_objects: int = 12, poses: int = 36, size: int = 32, channels: int = 3, seed: int = 0,
-                    k_folds: int = 4) -> PoseSet:
+def make_procedural(
+    n_objects: int = 12, poses: int = 36, size: int = 32, channels: int = 3, seed: int = 0, k_folds: int = 4
+) -> PoseSet:
     rng = np.random.default_rng(seed)
     images = np.empty((n_objects, poses, size, size, channels), np.uint8)
     for o in range(n_objects):
@@ -60,5 +67,10 @@ def make_procedural(n_objects: int = 12, poses: int = 36, size: int = 32, channe
         for p in range(poses):
             images[o, p] = rotate_about_centre(base, 360.0 * p / poses)
     objects = [f"shape{o:03d}" for o in range(n_objects)]
-    return PoseSet(images, objects, "procedural", make_folds(objects, k_folds, seed),
-                   {"source": "procedural", "seed": seed, "axis": "image plane, counter-clockwise"})
+    return PoseSet(
+        images,
+        objects,
+        "procedural",
+        make_folds(objects, k_folds, seed),
+        {"source": "procedural", "seed": seed, "axis": "image plane, counter-clockwise"},
+    )

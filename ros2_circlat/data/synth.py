@@ -20,6 +20,7 @@ off the turntable centre like APC, with varied colours, textures and light. The 
 exact layout ``apc-proc`` reads (JPEG images, PBM masks with the object black on white), so the
 whole pipeline runs unchanged on it. Seeded and deterministic. Needs the ``[synth]`` extra.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,16 @@ from ..atomic import atomic_dir
 from ..errors import CirclatError
 
 ELEVATIONS_DEG = (10.0, 30.0, 50.0, 70.0, 89.0)  # N1 (front) .. N5 (overhead)
-TEXTURED = ("duck_vhacd.urdf", "teddy_vhacd.urdf", "objects/mug.urdf", "lego/lego.urdf", "jenga/jenga.urdf",
-            "cube_small.urdf", "block.urdf", "domino/domino.urdf")
+TEXTURED = (
+    "duck_vhacd.urdf",
+    "teddy_vhacd.urdf",
+    "objects/mug.urdf",
+    "lego/lego.urdf",
+    "jenga/jenga.urdf",
+    "cube_small.urdf",
+    "block.urdf",
+    "domino/domino.urdf",
+)
 TEXTURES = ("checker_blue.png", "cube.png", "duckCM.png", "colors16.png", "checker_grid.jpg")
 
 
@@ -47,8 +56,9 @@ def _pybullet():
         import pybullet as p
         import pybullet_data
     except ImportError:
-        raise CirclatError("synth-scans needs pybullet: pip install 'ros2_circlat[synth]' "
-                           "(or pip install pybullet).") from None
+        raise CirclatError(
+            "synth-scans needs pybullet: pip install 'ros2_circlat[synth]' (or pip install pybullet)."
+        ) from None
     return p, pybullet_data
 
 
@@ -80,7 +90,7 @@ def make_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
     cat = mesh_catalogue()
     n_tex = len([c for c in cat if not c.startswith("random_urdfs")])
     picks = []
-    for i in range(n_objects):
+    for _ in range(n_objects):
         if rng.random() < 0.15 and n_tex:
             picks.append(cat[int(rng.integers(n_tex))])
         else:
@@ -90,13 +100,21 @@ def make_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
         r, th = rng.uniform(0.0, 0.05), rng.uniform(0, 2 * math.pi)
         ld = rng.normal(size=3)
         ld[2] = abs(ld[2]) + 1.0
-        specs.append(ObjectSpec(
-            name=f"synth_{i:03d}", urdf=urdf, size_m=float(rng.uniform(0.09, 0.15)),
-            offset=(float(r * math.cos(th)), float(r * math.sin(th))), yaw0=float(rng.uniform(0, 2 * math.pi)),
-            lying=bool(rng.random() < 0.25), rgba=tuple(float(v) for v in (*rng.uniform(0.15, 1.0, 3), 1.0)),
-            texture=(TEXTURES[int(rng.integers(len(TEXTURES)))] if rng.random() < 0.4 else None),
-            light_dir=tuple(float(v) for v in ld), ambient=float(rng.uniform(0.3, 0.7)),
-            diffuse=float(rng.uniform(0.4, 0.9))))
+        specs.append(
+            ObjectSpec(
+                name=f"synth_{i:03d}",
+                urdf=urdf,
+                size_m=float(rng.uniform(0.09, 0.15)),
+                offset=(float(r * math.cos(th)), float(r * math.sin(th))),
+                yaw0=float(rng.uniform(0, 2 * math.pi)),
+                lying=bool(rng.random() < 0.25),
+                rgba=tuple(float(v) for v in (*rng.uniform(0.15, 1.0, 3), 1.0)),
+                texture=(TEXTURES[int(rng.integers(len(TEXTURES)))] if rng.random() < 0.4 else None),
+                light_dir=tuple(float(v) for v in ld),
+                ambient=float(rng.uniform(0.3, 0.7)),
+                diffuse=float(rng.uniform(0.4, 0.9)),
+            )
+        )
     return specs
 
 
@@ -110,7 +128,7 @@ def _render_object(args) -> str:
         p.changeVisualShape(plane, -1, rgbaColor=[0.55, 0.55, 0.5, 1], physicsClientId=cid)
         body = p.loadURDF(spec.urdf, physicsClientId=cid)
         lo, hi = p.getAABB(body, physicsClientId=cid)
-        extent = max(h - l for h, l in zip(hi, lo)) or 1.0
+        extent = max(top - bottom for top, bottom in zip(hi, lo)) or 1.0
         p.removeBody(body, physicsClientId=cid)
         body = p.loadURDF(spec.urdf, globalScaling=spec.size_m / extent, physicsClientId=cid)
         p.changeVisualShape(body, -1, rgbaColor=list(spec.rgba), physicsClientId=cid)
@@ -141,22 +159,42 @@ def _render_object(args) -> str:
             for cam in cameras:
                 view = p.computeViewMatrixFromYawPitchRoll([0, 0, top / 2], 0.62, 0.0, -ELEVATIONS_DEG[cam - 1], 0.0, 2)
                 w, h, rgba, _, seg = p.getCameraImage(
-                    width, height, view, proj, renderer=p.ER_TINY_RENDERER, lightDirection=list(spec.light_dir),
-                    lightAmbientCoeff=spec.ambient, lightDiffuseCoeff=spec.diffuse, lightSpecularCoeff=0.2,
-                    shadow=0, physicsClientId=cid)
+                    width,
+                    height,
+                    view,
+                    proj,
+                    renderer=p.ER_TINY_RENDERER,
+                    lightDirection=list(spec.light_dir),
+                    lightAmbientCoeff=spec.ambient,
+                    lightDiffuseCoeff=spec.diffuse,
+                    lightSpecularCoeff=0.2,
+                    shadow=0,
+                    physicsClientId=cid,
+                )
                 rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[:, :, :3]
                 mask = np.asarray(seg).reshape(h, w) == body
                 ang = round(a_i * 360 / poses)
-                cv2.imwrite(str(d / f"N{cam}_{ang}.jpg"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
-                            [cv2.IMWRITE_JPEG_QUALITY, 92])
+                cv2.imwrite(
+                    str(d / f"N{cam}_{ang}.jpg"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92]
+                )
                 cv2.imwrite(str(d / "masks" / f"N{cam}_{ang}_mask.pbm"), np.where(mask, 0, 255).astype(np.uint8))
     finally:
         p.disconnect(cid)
     return spec.name
 
 
-def render_scans(dst, n_objects: int = 10, cameras="1-5", poses: int = 120, width: int = 320, height: int = 256,
-                 seed: int = 0, workers: int | None = None, overwrite: bool = False, progress: bool = True) -> Path:
+def render_scans(
+    dst,
+    n_objects: int = 10,
+    cameras="1-5",
+    poses: int = 120,
+    width: int = 320,
+    height: int = 256,
+    seed: int = 0,
+    workers: int | None = None,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Path:
     """Render ``n_objects`` turntable scans into dst/ (atomic: dst appears only when complete)."""
     from .apc import parse_cameras
 
@@ -177,8 +215,18 @@ def render_scans(dst, n_objects: int = 10, cameras="1-5", poses: int = 120, widt
                 _render_object(j)
                 bar.update(1)
         bar.close()
-        (tmp / "synth.yaml").write_text(yaml.safe_dump({
-            "generator": "ros2_circlat synth-scans", "seed": seed, "poses": poses, "cameras": [f"N{c}" for c in cams],
-            "elevations_deg": {f"N{c}": ELEVATIONS_DEG[c - 1] for c in cams}, "image_size": [width, height],
-            "objects": [asdict(s) for s in specs]}, sort_keys=False))
+        (tmp / "synth.yaml").write_text(
+            yaml.safe_dump(
+                {
+                    "generator": "ros2_circlat synth-scans",
+                    "seed": seed,
+                    "poses": poses,
+                    "cameras": [f"N{c}" for c in cams],
+                    "elevations_deg": {f"N{c}": ELEVATIONS_DEG[c - 1] for c in cams},
+                    "image_size": [width, height],
+                    "objects": [asdict(s) for s in specs],
+                },
+                sort_keys=False,
+            )
+        )
     return Path(dst)

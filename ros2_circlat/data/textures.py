@@ -21,6 +21,7 @@ never shows a model a background it was trained on:
 - ``TRAIN_TEXTURES`` (training): the other shipped photographs, plus procedural textures
   (random sinusoid gratings, blobs and noise in random colours).
 """
+
 from __future__ import annotations
 
 import math
@@ -33,8 +34,22 @@ import torch
 from ..errors import CirclatError
 
 TEST_TEXTURES = ("brick", "grass", "gravel", "coffee", "rocket")
-TRAIN_TEXTURES = ("camera", "astronaut", "chelsea", "coins", "moon", "page", "text", "immunohistochemistry",
-                  "retina", "colorwheel", "cell", "clock", "hubble_deep_field", "checkerboard")
+TRAIN_TEXTURES = (
+    "camera",
+    "astronaut",
+    "chelsea",
+    "coins",
+    "moon",
+    "page",
+    "text",
+    "immunohistochemistry",
+    "retina",
+    "colorwheel",
+    "cell",
+    "clock",
+    "hubble_deep_field",
+    "checkerboard",
+)
 
 
 def _load(name: str, size: int) -> np.ndarray:
@@ -51,7 +66,7 @@ def _load(name: str, size: int) -> np.ndarray:
     im = im[:, :, :3]
     s = min(im.shape[:2])
     y0, x0 = (im.shape[0] - s) // 2, (im.shape[1] - s) // 2
-    return cv2.resize(np.ascontiguousarray(im[y0:y0 + s, x0:x0 + s]), (size, size), interpolation=cv2.INTER_AREA)
+    return cv2.resize(np.ascontiguousarray(im[y0 : y0 + s, x0 : x0 + s]), (size, size), interpolation=cv2.INTER_AREA)
 
 
 def procedural_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
@@ -113,8 +128,8 @@ def structured_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
         else:  # fine multi-octave noise in two colours: grass, carpet, sand
             acc = np.zeros((size, size), np.float32)
             for o in range(int(rng.integers(2, 5))):
-                g = rng.random((int(size / 2 ** o / rng.uniform(1, 3)) + 2,) * 2).astype(np.float32)
-                acc += cv2.resize(g, (size, size), interpolation=cv2.INTER_LINEAR) / 2 ** o
+                g = rng.random((int(size / 2**o / rng.uniform(1, 3)) + 2,) * 2).astype(np.float32)
+                acc += cv2.resize(g, (size, size), interpolation=cv2.INTER_LINEAR) / 2**o
             if rng.random() < 0.5:  # streaks, as grass blades
                 acc = cv2.blur(acc, (1, int(rng.integers(3, 15))))
             acc = (acc - acc.min()) / max(1e-6, float(np.ptp(acc)))
@@ -126,8 +141,9 @@ def structured_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
     return out
 
 
-def texture_bank(split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0,
-                 n_structured: int = 0) -> torch.Tensor:
+def texture_bank(
+    split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0, n_structured: int = 0
+) -> torch.Tensor:
     """(n, 3, size, size) float [0, 1] texture bank of the ``train`` or ``test`` split; the ``train``
     split holds the training photographs, ``n_procedural`` :func:`procedural_textures` and
     ``n_structured`` :func:`structured_textures`."""
@@ -171,8 +187,8 @@ def make_sources(images: np.ndarray, pad: float = 1.0, size: int | None = None) 
         canvas = np.zeros((H, H, im.shape[2]), np.uint8)
         mc = np.zeros((H, H), np.uint8)
         y0, x0 = (H - h) // 2, (H - w) // 2
-        canvas[y0:y0 + h, x0:x0 + w] = im * m[:, :, None]
-        mc[y0:y0 + h, x0:x0 + w] = m
+        canvas[y0 : y0 + h, x0 : x0 + w] = im * m[:, :, None]
+        mc[y0 : y0 + h, x0 : x0 + w] = m
         if size and size != H:
             canvas = cv2.resize(canvas, (size, size), interpolation=cv2.INTER_AREA).reshape(size, size, -1)
             mc = cv2.resize(mc.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA)
@@ -197,15 +213,16 @@ def parse_objects(spec: str | None) -> list[int] | None:
     return out
 
 
-def coil_sources(src: str, views: tuple = (0, 18, 36, 54), objects: list[int] | None = None
-                 ) -> tuple[torch.Tensor, torch.Tensor]:
+def coil_sources(
+    src: str, views: tuple = (0, 18, 36, 54), objects: list[int] | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Real COIL-20 objects (``objK__i.png``), several turntable views each as in-plane sources,
     padded 2x as COIL-proc does: (n, 3, 256, 256) premultiplied and masks."""
-    src = Path(src)
+    folder = Path(src)
     ims = []
     for k in objects or range(1, 101):
         for v in views:
-            f = src / f"obj{k}__{v}.png"
+            f = folder / f"obj{k}__{v}.png"
             if f.is_file():
                 g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
                 ims.append(np.repeat(g[:, :, None], 3, 2))

@@ -25,28 +25,26 @@ import math
 import sys
 import threading
 import time
-from collections import deque
-from typing import Any
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
-from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker
 
-from .angles import axis_quaternion, fold_half_pi, image_to_rep103, wrap_pi
+from .angles import fold_half_pi, image_to_rep103, wrap_pi
 from .errors import CirclatError
 from .imaging import crop_mask, crop_roi
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
+from .node_outputs import Outputs
 from .node_params import PARAMS, RUNTIME, Param, help_text
+from .node_stats import NodeStats
+from .node_worker import LatestOnlyWorker
 from .pairing import StampPairer
 from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
 
@@ -75,10 +73,9 @@ class CirclatNode(LifecycleNode):
         super().__init__("circlat_node", **kwargs)
         for prm in PARAMS:
             self._declare(prm)
-        self.lock = threading.Lock()
-        self.cond = threading.Condition(self.lock)
-        self.running = False
-        self.worker = None
+        self.lock = threading.Lock()  # pairing and the node's state (callbacks vs. worker)
+        self.worker: LatestOnlyWorker | None = None
+        self.out: Outputs | None = None
         self.estimator = None
         self.library = None
         self.p = {n: self.get_parameter(n).value for n in self._names}
@@ -170,45 +167,18 @@ class CirclatNode(LifecycleNode):
 
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
-        self.latest: tuple | None = None  # newest pair waiting for the model
         self.reference = None  # reference mode: (stamp, latent)
         self.capture_next = False
         self._reference_pending = None
         self._reference_image = None  # reference mode: the image behind self.reference (debug image)
-        self.counters = {
-            "pairs_processed": 0,
-            "pairs_dropped": 0,
-            "decode_errors": 0,
-            "low_confidence": 0,
-            "errors_encoding": 0,
-            "errors_size": 0,
-            "errors_truncated": 0,
-            "errors_depth": 0,
-            "estimator_errors": 0,
-            "non_finite": 0,
-            "callback_errors": 0,
-            "crop_missing": 0,
-            "crop_errors": 0,
-        }
-        self.last_problem: dict[str, str] = {}  # counter -> the last message of that kind, for /diagnostics
-        self.t_start = time.monotonic()
-        self.t_last_pair = None  # when the pairer last completed a job
-        self.history: deque = deque()  # (monotonic time, counters) at each diagnostics tick, the last 5 s
-        self.rois: dict[str, tuple[int, int, int, int] | None] = {
-            "reference": None,
-            "current": None,
-        }  # crop roi: the latest (x, y, w, h) per side
+        self.stats = NodeStats()
+        # crop roi: the latest (x, y, w, h) per side
+        self.rois: dict[str, tuple[int, int, int, int] | None] = {"reference": None, "current": None}
         # crop mask: each side pairs its image with its mask by stamp before the two sides pair
         self.mask_pairers = {
             side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
             for side in ("reference", "current")
         }
-        # arrival times of the last RATE_WINDOW s
-        self.arrivals: dict[str, deque] = {"reference": deque(), "current": deque()}
-        self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale-input warning)
-        self.latency_ms: deque = deque(maxlen=500)
-        # latency breakdown, see diagnostics()
-        self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in self.STAGES}
 
     def _activate(self) -> None:
         p = self.p
@@ -225,20 +195,8 @@ class CirclatNode(LifecycleNode):
         msg_type = Image if transport == "raw" else CompressedImage
         suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
-        out_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        # publishers first: a message may arrive as soon as a subscription exists
-        self.pub_rot = self.create_publisher(QuaternionStamped, "rotation", out_qos)
-        self.pub_grasp_q = self.create_publisher(QuaternionStamped, "grasp", out_qos)
-        self.pub_yaw = self.create_publisher(Float64, "yaw", out_qos)
-        self.pub_grasp = self.create_publisher(Float64, "grasp_angle", out_qos)
-        self.pub_conf = self.create_publisher(Vector3Stamped, "confidence", out_qos)
-        self.pub_amb = self.create_publisher(Bool, "ambiguous", out_qos)
-        self.pub_pose = self.create_publisher(PoseStamped, "pose", out_qos)  # RViz: Pose display
-        self.pub_marker = self.create_publisher(Marker, "marker", out_qos)  # RViz: Marker display
-        self.pub_debug = self.create_publisher(Image, "~/debug_image", out_qos)  # built only when subscribed
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.running = True
-        self.worker = threading.Thread(target=self._work, name="circlat-inference", daemon=True)
+        self.out = Outputs(self)  # publishers first: a message may arrive as soon as a subscription exists
+        self.worker = LatestOnlyWorker(self._process_job, self._worker_error)
         self.worker.start()
         self.subs = [
             self.create_subscription(
@@ -285,11 +243,8 @@ class CirclatNode(LifecycleNode):
         self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
 
     def _stop_worker(self) -> None:
-        with self.cond:
-            self.running = False
-            self.cond.notify_all()
-        if self.worker is not None and self.worker.is_alive() and self.worker is not threading.current_thread():
-            self.worker.join(timeout=5.0)
+        if self.worker is not None:
+            self.worker.stop()
         self.worker = None
 
     def _deactivate(self) -> None:
@@ -303,23 +258,9 @@ class CirclatNode(LifecycleNode):
                 destroy(getattr(self, name))
                 setattr(self, name, None)
         self._stop_worker()
-        for name in (
-            "pub_rot",
-            "pub_grasp_q",
-            "pub_yaw",
-            "pub_grasp",
-            "pub_conf",
-            "pub_amb",
-            "pub_pose",
-            "pub_marker",
-            "pub_debug",
-            "pub_diag",
-        ):
-            if getattr(self, name, None) is not None:
-                self.destroy_publisher(getattr(self, name))
-                setattr(self, name, None)
-        with self.lock:
-            self.latest = None
+        if self.out is not None:
+            self.out.destroy()
+            self.out = None
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, prm: Param):
@@ -340,24 +281,11 @@ class CirclatNode(LifecycleNode):
         self.declare_parameter(prm.name, prm.default, desc)
 
     def _on_set_parameters(self, params):
+        """Runtime changes. rclpy has already refused read-only parameters, other types and values
+        outside the declared ranges (the descriptors of :data:`node_params.PARAMS`); what is left to
+        check needs the node: an object_id must be in the loaded library."""
         for prm in params:
-            if prm.name.startswith("qos_overrides."):
-                continue
-            if prm.name not in RUNTIME:  # (declared read-only, so rclpy refuses these first)
-                return SetParametersResult(
-                    successful=False, reason=f"{prm.name} is read at start-up only; restart the node to change it."
-                )
             v = prm.value
-            if prm.name == "slop" and not (isinstance(v, float) and 0.0 <= v <= 10.0):
-                return SetParametersResult(successful=False, reason="slop must be a float in [0, 10] seconds.")
-            if prm.name == "confidence_threshold" and not (isinstance(v, float) and -1.0 <= v <= 1.0):
-                return SetParametersResult(successful=False, reason="confidence_threshold must be a float in [-1, 1].")
-            if prm.name == "ambiguity_margin" and not (isinstance(v, float) and 0.0 <= v <= 2.0):
-                return SetParametersResult(successful=False, reason="ambiguity_margin must be a float in [0, 2].")
-            if prm.name == "angle_offset" and not (isinstance(v, float) and math.isfinite(v) and abs(v) <= math.pi):
-                return SetParametersResult(successful=False, reason="angle_offset must be a finite float in [-pi, pi].")
-            if prm.name == "axis_sign" and v not in (-1, 1):
-                return SetParametersResult(successful=False, reason="axis_sign must be 1 or -1.")
             if prm.name == "object_id" and self.library is not None and v and v not in self.library["names"]:
                 return SetParametersResult(successful=False, reason=f"object_id {v!r} is not in the library.")
         with self.lock:
@@ -390,17 +318,11 @@ class CirclatNode(LifecycleNode):
         return run
 
     def _count(self, counter: str, problem: str | None = None, *also: str) -> None:
-        with self.lock:
-            for c in (counter, *also):
-                self.counters[c] = self.counters.get(c, 0) + 1
-            if problem is not None:
-                self.last_problem[counter] = problem
+        self.stats.count(counter, problem, *also)
 
     def _on_image(self, side: str, msg):
         t_rx = time.monotonic()
-        with self.lock:
-            self.arrivals[side].append(t_rx)
-            self.t_last_image[side] = t_rx
+        self.stats.arrived(side, t_rx)
         try:
             max_px = self.p["max_pixels"]
             img = decode_image(msg, max_px) if isinstance(msg, Image) else decode_compressed(msg, max_px)
@@ -408,7 +330,7 @@ class CirclatNode(LifecycleNode):
             self._count("decode_errors", f"{side}: {e}", f"errors_{e.kind}")
             self.get_logger().warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
             return
-        self.stage_ms["decode"].append((time.monotonic() - t_rx) * 1e3)
+        self.stats.stage("decode", (time.monotonic() - t_rx) * 1e3)
         crop = self.p["crop"]
         if crop == "mask":
             with self.lock:
@@ -419,8 +341,7 @@ class CirclatNode(LifecycleNode):
         if crop == "roi":
             roi = self.rois[side]
             if roi is None:
-                with self.lock:
-                    self.counters["crop_missing"] += 1  # no ROI yet on this side: the whole frame is used
+                self.stats.count("crop_missing")  # no ROI yet on this side: the whole frame is used
             else:
                 try:
                     img = crop_roi(img, *roi, scale=self.p["crop_scale"])
@@ -463,9 +384,9 @@ class CirclatNode(LifecycleNode):
                 pair = self.pairer.add(side, stamp, (header, img, t_rx))
                 if pair is None:
                     return
-                self.t_last_pair = t_rx
+                self.stats.t_last_pair = t_rx
                 (_, ref_img, t_ref), (cur_header, cur_img, t_cur) = pair[1], pair[2]
-                self.stage_ms["pairing"].append(abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
+                self.stats.stage("pairing", abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
                 job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()))
             elif side == "reference":
@@ -477,11 +398,9 @@ class CirclatNode(LifecycleNode):
                     self._reference_pending = img
                     return
                 job = (mode, header, None, img, (t_rx, time.monotonic()))
-                self.t_last_pair = t_rx
-            if self.latest is not None:
-                self.counters["pairs_dropped"] += 1
-            self.latest = job
-            self.cond.notify()
+                self.stats.t_last_pair = t_rx
+            if self.worker is not None and self.worker.submit(job):
+                self.stats.count("pairs_dropped")
 
     def _on_capture(self, request, response):
         if self.p["mode"] != "reference":
@@ -495,28 +414,24 @@ class CirclatNode(LifecycleNode):
         return response
 
     # ------------------------------------------------------------------ inference
-    def _work(self):
-        while True:
-            with self.cond:
-                while self.running and self.latest is None:
-                    self.cond.wait(0.5)
-                if not self.running:
-                    return
-                job, self.latest = self.latest, None
-                pending, self._reference_pending = self._reference_pending, None
-            try:
-                self._process(job, pending)
-            except Exception as e:  # the node keeps serving whatever one pair does
-                if not self.running or not self.context.ok():
-                    return  # shutting down: the context went while a pair was in flight
-                self._count("estimator_errors", f"{type(e).__name__}: {str(e)[:200]}")
-                self.get_logger().error(f"estimation failed: {type(e).__name__}: {e}", throttle_duration_sec=5.0)
+    def _process_job(self, job) -> None:
+        with self.lock:
+            pending, self._reference_pending = self._reference_pending, None
+        self._process(job, pending)
+
+    def _worker_error(self, e: BaseException) -> bool:
+        """The worker's handler: count and log, and keep serving (False: shutting down, stop)."""
+        if self.worker is None or not self.worker.running or not self.context.ok():
+            return False  # shutting down: the context went while a pair was in flight
+        self._count("estimator_errors", f"{type(e).__name__}: {str(e)[:200]}")
+        self.get_logger().error(f"estimation failed: {type(e).__name__}: {e}", throttle_duration_sec=5.0)
+        return True
 
     def _process(self, job, pending_reference):
         mode, header, ref_img, cur_img, (t_rx, t_queued) = job
         from .inverse import inverse_estimate
 
-        self.stage_ms["queue"].append((time.monotonic() - t_queued) * 1e3)
+        self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
         tm: dict = {}
         if mode == "pair":
             z = self.estimator.encode([ref_img, cur_img], tm)
@@ -549,61 +464,35 @@ class CirclatNode(LifecycleNode):
             return
         with self.lock:
             p = dict(self.p)
-        conf = Vector3Stamped()
-        conf.header = header
-        conf.vector.x, conf.vector.y, conf.vector.z = confidence, peak, 1.0 if amb else 0.0
-        self.pub_conf.publish(conf)
-        self.pub_amb.publish(Bool(data=amb))
+        out = self.out
+        if out is None:  # deactivated while this pair was in flight
+            return
+        out.confidence(header, confidence, peak, amb)
         if not confidence >= p["confidence_threshold"]:
-            with self.lock:
-                self.counters["low_confidence"] += 1
-                self.counters["pairs_processed"] += 1
+            self.stats.count("low_confidence")
+            self.stats.processed()
             return
         # REP 103: a right-hand angle about +axis of the image's frame (the viewing axis of an optical
         # frame); axis_sign -1 gives the image convention (counter-clockwise on the display)
         yaw = float(wrap_pi(p["axis_sign"] * float(image_to_rep103(res.yaw[0])) + p["angle_offset"]))
         grasp = float(fold_half_pi(yaw))
-        for pub, ang in ((self.pub_rot, yaw), (self.pub_grasp_q, grasp)):
-            q = QuaternionStamped()
-            q.header = header
-            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(p["axis"], ang)
-            pub.publish(q)
-        self._publish_rviz(header, p["axis"], yaw)
-        if self.pub_debug.get_subscription_count() > 0:
+        out.orientation(header, p["axis"], yaw, grasp)
+        if out.wants_debug():
             self._publish_debug(header, mode, ref_img, cur_img, float(res.yaw[0]), confidence, amb, yaw)
-        self.pub_yaw.publish(Float64(data=yaw))
-        self.pub_grasp.publish(Float64(data=grasp))
+        out.angles(yaw, grasp)
         t_end = time.monotonic()
-        with self.lock:
-            self.counters["pairs_processed"] += 1
-            self.latency_ms.append((t_end - t_rx) * 1e3)
-            for stage, ms in (
-                ("preprocess", tm.get("preprocess_ms")),
-                ("encode", tm.get("encode_ms")),
-                ("inverse", (t_pub - t_inv) * 1e3),
-                ("publish", (t_end - t_pub) * 1e3),
-            ):
-                if ms is not None:
-                    self.stage_ms[stage].append(ms)
-
-    def _publish_rviz(self, header, axis: str, yaw: float) -> None:
-        """PoseStamped (orientation = the estimate; position zero: without depth the object's
-        distance is unknown) and an arrow Marker along the turned +x axis, both in the image's frame."""
-        x, y, z, w = axis_quaternion(axis, yaw)
-        pose = PoseStamped()
-        pose.header = header
-        pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
-        self.pub_pose.publish(pose)
-        m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
-        m.header = header
-        m.pose = pose.pose
-        m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
-        m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
-        self.pub_marker.publish(m)
+        self.stats.processed(
+            (t_end - t_rx) * 1e3,
+            {
+                "preprocess": tm.get("preprocess_ms"),
+                "encode": tm.get("encode_ms"),
+                "inverse": (t_pub - t_inv) * 1e3,
+                "publish": (t_end - t_pub) * 1e3,
+            },
+        )
 
     def _publish_debug(self, header, mode, ref_img, cur_img, yaw_image, confidence, amb, yaw) -> None:
         from .debug_image import annotate
-        from .imgcodec import image_fields
         from .preprocess import fit_image
 
         cfg = self.estimator.cfg
@@ -617,74 +506,17 @@ class CirclatNode(LifecycleNode):
             amb,
             yaw,
         )
-        f = image_fields(img, "rgb8")
-        msg = Image(
-            height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"], data=f["data"]
-        )
-        msg.header = header
-        self.pub_debug.publish(msg)
+        if self.out is not None:
+            self.out.debug(header, img)
 
     # ------------------------------------------------------------------ diagnostics
-    RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged
-    # where a pair's time goes inside the node: decode (per image, in its callback), pairing (the first
-    # image's wait for its partner), queue (complete pair -> worker), preprocess (crop, resize),
-    # encode (the encoder), inverse (eq. 7 and confidence), publish (all outputs)
-    STAGES = ("decode", "pairing", "queue", "preprocess", "encode", "inverse", "publish")
-    PROBLEMS = {  # counter -> (level, what it means), most serious first
-        "estimator_errors": ("ERROR", "estimation failing"),
-        "non_finite": ("WARN", "non-finite latents or scores (not published)"),
-        "callback_errors": ("WARN", "messages that could not be handled"),
-        "decode_errors": ("WARN", "malformed images"),
-        "crop_errors": ("WARN", "crop failures"),
-    }
-
     def diagnostics(self) -> dict:
-        now = time.monotonic()
-        with self.lock:
-            c: dict[str, Any] = dict(self.counters)
-            c["unpaired_dropped"] = self.pairer.unpaired_dropped
-            c["late_dropped"] = self.pairer.late_dropped
-            c["stamp_resets"] = self.pairer.resets
-            c["queued_mb"] = round(self.pairer.bytes / 2**20, 3)
-            lat = np.array(self.latency_ms) if self.latency_ms else None
-            for side, q in self.arrivals.items():
-                while q and now - q[0] > self.RATE_WINDOW:
-                    q.popleft()
-                span = min(self.RATE_WINDOW, now - self.t_start)
-                c[f"{side}_rate_hz"] = round(len(q) / span, 3) if q and span > 0 else 0.0
-        with self.lock:
-            stages = {s: np.array(q) for s, q in self.stage_ms.items()}
-        for s, a in stages.items():
-            c[f"{s}_p50_ms"] = round(float(np.median(a)), 3) if a.size else float("nan")
-        c["latency_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat is not None else float("nan")
-        c["latency_p95_ms"] = round(float(np.percentile(lat, 95)), 3) if lat is not None else float("nan")
-        return c
+        """The key/values /diagnostics publishes (:meth:`NodeStats.snapshot`)."""
+        return self.stats.snapshot(self.pairer)
 
     def status(self, c: dict) -> tuple[str, str]:
-        """(level, message) from what changed in the last RATE_WINDOW seconds: the real cause, named."""
-        now = time.monotonic()
-        self.history.append((now, c))
-        while len(self.history) > 1 and now - self.history[0][0] > self.RATE_WINDOW:
-            self.history.popleft()
-        old = self.history[0][1]
-        for key, (level, what) in self.PROBLEMS.items():
-            new = c[key] - old[key] if len(self.history) > 1 else c[key]
-            if new > 0:
-                last = self.last_problem.get(key, "")
-                return level, f"{what}: {new} in the last {self.RATE_WINDOW:g} s (last: {last})"[:400]
         needs = ("current",) if self.p["mode"] != "pair" else ("reference", "current")
-        for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
-            t_last = self.t_last_image.get(side)
-            if t_last is not None and now - t_last > self.RATE_WINDOW:
-                return "WARN", f"{side} input stale: no image for {now - t_last:.0f} s (it was arriving before)"
-        arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
-        quiet = self.t_last_pair is None or now - self.t_last_pair > self.RATE_WINDOW
-        if arriving and quiet and now - self.t_start > self.RATE_WINDOW:
-            return "WARN", (
-                f"images arrive but none pair in {self.RATE_WINDOW:g} s: check the stamps of both "
-                f"topics and slop ({self.p['slop']} s)"
-            )
-        return "OK", "ok"
+        return self.stats.status(c, needs, self.p["slop"])
 
     def _publish_diagnostics(self):
         c = self.diagnostics()
@@ -697,7 +529,8 @@ class CirclatNode(LifecycleNode):
         ]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        if self.out is not None:
+            self.out.diagnostics(arr)
 
     def destroy_node(self):
         self._stop_worker()  # before the context goes: no publish on a dead context

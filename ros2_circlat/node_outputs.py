@@ -1,0 +1,110 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What the node publishes (see README "Topics"), each from one estimate.
+
+:class:`Outputs` creates the publishers on a node (relative names, so namespaces and remaps apply)
+and turns one estimate into messages: the confidence first (also for estimates under the
+threshold), then the rotation and grasp quaternions, the RViz pose and arrow, the debug image (only
+while someone subscribes) and the plain angles.
+"""
+
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+from std_msgs.msg import Bool, Float64
+from visualization_msgs.msg import Marker
+
+from .angles import axis_quaternion
+
+
+class Outputs:
+    TOPICS = (  # attribute, type, topic
+        ("rotation", QuaternionStamped, "rotation"),
+        ("grasp_q", QuaternionStamped, "grasp"),
+        ("yaw", Float64, "yaw"),
+        ("grasp", Float64, "grasp_angle"),
+        ("confidence", Vector3Stamped, "confidence"),
+        ("ambiguous", Bool, "ambiguous"),
+        ("pose", PoseStamped, "pose"),  # RViz: Pose display
+        ("marker", Marker, "marker"),  # RViz: Marker display
+        ("debug", Image, "~/debug_image"),  # built only when subscribed
+    )
+
+    def __init__(self, node):
+        self.node = node
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pubs = {attr: node.create_publisher(t, topic, qos) for attr, t, topic in self.TOPICS}
+        self.pubs["diagnostics"] = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+    def confidence(self, header, confidence: float, peak: float, ambiguous: bool) -> None:
+        """``confidence`` x: the posterior mass near the estimate, y: the peak cosine, z: 1 if ambiguous."""
+        msg = Vector3Stamped()
+        msg.header = header
+        msg.vector.x, msg.vector.y, msg.vector.z = confidence, peak, 1.0 if ambiguous else 0.0
+        self.pubs["confidence"].publish(msg)
+        self.pubs["ambiguous"].publish(Bool(data=ambiguous))
+
+    def orientation(self, header, axis: str, yaw: float, grasp: float) -> None:
+        """The rotation and grasp quaternions about ``axis``, and the RViz pose and arrow."""
+        for attr, ang in (("rotation", yaw), ("grasp_q", grasp)):
+            q = QuaternionStamped()
+            q.header = header
+            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(axis, ang)
+            self.pubs[attr].publish(q)
+        self.rviz(header, axis, yaw)
+
+    def rviz(self, header, axis: str, yaw: float) -> None:
+        """PoseStamped (orientation = the estimate; position zero: without depth the object's
+        distance is unknown) and an arrow Marker along the turned +x axis, both in the image's frame."""
+        x, y, z, w = axis_quaternion(axis, yaw)
+        pose = PoseStamped()
+        pose.header = header
+        pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
+        self.pubs["pose"].publish(pose)
+        m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
+        m.header = header
+        m.pose = pose.pose
+        m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
+        m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
+        self.pubs["marker"].publish(m)
+
+    def wants_debug(self) -> bool:
+        return self.pubs["debug"].get_subscription_count() > 0
+
+    def debug(self, header, rgb) -> None:
+        """An (h, w, 3) uint8 RGB panel as ``~/debug_image``."""
+        from .imgcodec import image_fields
+
+        f = image_fields(rgb, "rgb8")
+        msg = Image(
+            height=f["height"], width=f["width"], encoding="rgb8", is_bigendian=0, step=f["step"], data=f["data"]
+        )
+        msg.header = header
+        self.pubs["debug"].publish(msg)
+
+    def angles(self, yaw: float, grasp: float) -> None:
+        self.pubs["yaw"].publish(Float64(data=yaw))
+        self.pubs["grasp"].publish(Float64(data=grasp))
+
+    def diagnostics(self, arr: DiagnosticArray) -> None:
+        self.pubs["diagnostics"].publish(arr)
+
+    def destroy(self) -> None:
+        for pub in self.pubs.values():
+            self.node.destroy_publisher(pub)
+        self.pubs = {}

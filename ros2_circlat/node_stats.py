@@ -1,0 +1,150 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The node's counters, rates, latencies and status (no ROS): what ``/diagnostics`` says.
+
+:class:`NodeStats` is filled by the node's callbacks and worker (thread-safe) and read by its
+diagnostics timer: :meth:`NodeStats.snapshot` gives the published key/values, :meth:`NodeStats.status`
+the level and a message naming the real cause from what changed in the last ``RATE_WINDOW`` seconds.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged
+# where a pair's time goes inside the node: decode (per image, in its callback), pairing (the first
+# image's wait for its partner), queue (complete pair -> worker), preprocess (crop, resize),
+# encode (the encoder), inverse (eq. 7 and confidence), publish (all outputs)
+STAGES = ("decode", "pairing", "queue", "preprocess", "encode", "inverse", "publish")
+PROBLEMS = {  # counter -> (level, what it means), most serious first
+    "estimator_errors": ("ERROR", "estimation failing"),
+    "non_finite": ("WARN", "non-finite latents or scores (not published)"),
+    "callback_errors": ("WARN", "messages that could not be handled"),
+    "decode_errors": ("WARN", "malformed images"),
+    "crop_errors": ("WARN", "crop failures"),
+}
+COUNTERS = (
+    "pairs_processed",
+    "pairs_dropped",
+    "decode_errors",
+    "low_confidence",
+    "errors_encoding",
+    "errors_size",
+    "errors_truncated",
+    "errors_depth",
+    "estimator_errors",
+    "non_finite",
+    "callback_errors",
+    "crop_missing",
+    "crop_errors",
+)
+SIDES = ("reference", "current")
+
+
+class NodeStats:
+    """Counters (with the last message of each problem), arrival times per side, end-to-end latency
+    and the per-stage breakdown (the last 500 of each)."""
+
+    def __init__(self, clock=time.monotonic):
+        self.clock = clock
+        self.lock = threading.Lock()
+        self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self.last_problem: dict[str, str] = {}  # counter -> the last message of that kind
+        self.t_start = clock()
+        self.t_last_pair: float | None = None  # when a job was last completed (paired)
+        self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale input)
+        self.arrivals: dict[str, deque] = {s: deque() for s in SIDES}  # arrival times, the last RATE_WINDOW s
+        self.latency_ms: deque = deque(maxlen=500)
+        self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in STAGES}
+        self.history: deque = deque()  # (time, snapshot) at each status() call, the last RATE_WINDOW s
+
+    def count(self, counter: str, problem: str | None = None, *also: str) -> None:
+        """One more of ``counter`` (and of each of ``also``); ``problem`` is remembered for the status."""
+        with self.lock:
+            for c in (counter, *also):
+                self.counters[c] = self.counters.get(c, 0) + 1
+            if problem is not None:
+                self.last_problem[counter] = problem
+
+    def arrived(self, side: str, t: float) -> None:
+        with self.lock:
+            self.arrivals[side].append(t)
+            self.t_last_image[side] = t
+
+    def stage(self, name: str, ms: float | None) -> None:
+        if ms is not None:
+            self.stage_ms[name].append(ms)
+
+    def processed(self, latency_ms: float | None = None, stages: dict[str, float | None] | None = None) -> None:
+        """A pair answered (or, without ``latency_ms``, judged and not published: low confidence)."""
+        with self.lock:
+            self.counters["pairs_processed"] += 1
+            if latency_ms is not None:
+                self.latency_ms.append(latency_ms)
+            for name, ms in (stages or {}).items():
+                self.stage(name, ms)
+
+    def snapshot(self, pairer) -> dict[str, Any]:
+        """Every counter, the pairer's drops and queue, input rates over RATE_WINDOW, p50 per stage and
+        the end-to-end latency p50/p95 (NaN before the first pair)."""
+        now = self.clock()
+        with self.lock:
+            c: dict[str, Any] = dict(self.counters)
+            c["unpaired_dropped"] = pairer.unpaired_dropped
+            c["late_dropped"] = pairer.late_dropped
+            c["stamp_resets"] = pairer.resets
+            c["queued_mb"] = round(pairer.bytes / 2**20, 3)
+            lat = np.array(self.latency_ms) if self.latency_ms else None
+            for side, q in self.arrivals.items():
+                while q and now - q[0] > RATE_WINDOW:
+                    q.popleft()
+                span = min(RATE_WINDOW, now - self.t_start)
+                c[f"{side}_rate_hz"] = round(len(q) / span, 3) if q and span > 0 else 0.0
+            stages = {s: np.array(q) for s, q in self.stage_ms.items()}
+        for s, a in stages.items():
+            c[f"{s}_p50_ms"] = round(float(np.median(a)), 3) if a.size else float("nan")
+        c["latency_p50_ms"] = round(float(np.percentile(lat, 50)), 3) if lat is not None else float("nan")
+        c["latency_p95_ms"] = round(float(np.percentile(lat, 95)), 3) if lat is not None else float("nan")
+        return c
+
+    def status(self, c: dict, needs: tuple[str, ...], slop: float) -> tuple[str, str]:
+        """(level, message) from what changed in the last RATE_WINDOW seconds: the real cause, named.
+        ``needs``: the sides that must arrive (both in pair mode); ``slop``: for the pairing hint."""
+        now = self.clock()
+        self.history.append((now, c))
+        while len(self.history) > 1 and now - self.history[0][0] > RATE_WINDOW:
+            self.history.popleft()
+        old = self.history[0][1]
+        for key, (level, what) in PROBLEMS.items():
+            new = c[key] - old[key] if len(self.history) > 1 else c[key]
+            if new > 0:
+                last = self.last_problem.get(key, "")
+                return level, f"{what}: {new} in the last {RATE_WINDOW:g} s (last: {last})"[:400]
+        for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
+            t_last = self.t_last_image.get(side)
+            if t_last is not None and now - t_last > RATE_WINDOW:
+                return "WARN", f"{side} input stale: no image for {now - t_last:.0f} s (it was arriving before)"
+        arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
+        quiet = self.t_last_pair is None or now - self.t_last_pair > RATE_WINDOW
+        if arriving and quiet and now - self.t_start > RATE_WINDOW:
+            return "WARN", (
+                f"images arrive but none pair in {RATE_WINDOW:g} s: check the stamps of both topics and slop ({slop} s)"
+            )
+        return "OK", "ok"

@@ -1,0 +1,122 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The node's ROS-free parts: the latest-only worker and the statistics behind /diagnostics."""
+
+import threading
+import time
+
+from ros2_circlat.node_stats import NodeStats
+from ros2_circlat.node_worker import LatestOnlyWorker
+
+
+class Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+class Pairer:  # what NodeStats.snapshot reads of a StampPairer
+    unpaired_dropped, late_dropped, resets, bytes = 2, 1, 0, 3 * 2**20
+
+
+def test_worker_runs_the_newest_job_and_reports_drops():
+    started, release, done = threading.Event(), threading.Event(), []
+
+    def process(job):
+        started.set()
+        release.wait(5)
+        done.append(job)
+
+    w = LatestOnlyWorker(process, on_error=lambda e: True)
+    w.start()
+    try:
+        assert w.submit("a") is False
+        assert started.wait(5)  # "a" is in flight; the next three arrive meanwhile
+        assert [w.submit(j) for j in ("b", "c", "d")] == [False, True, True]  # b, then c replaced unstarted
+        release.set()
+        deadline = time.monotonic() + 5
+        while len(done) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert done == ["a", "d"]
+    finally:
+        w.stop()
+    assert w.thread is None
+
+
+def test_worker_survives_a_failing_job_and_stops_when_told():
+    errors, done = [], []
+
+    def process(job):
+        if job == "bad":
+            raise ValueError("boom")
+        done.append(job)
+
+    w = LatestOnlyWorker(process, on_error=lambda e: errors.append(str(e)) or True)
+    w.start()
+    try:
+        for job in ("bad", "good"):
+            w.submit(job)
+            deadline = time.monotonic() + 5
+            while w.latest is not None and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(0.05)
+        assert errors == ["boom"] and done == ["good"]
+    finally:
+        w.stop()
+
+
+def test_stats_snapshot_rates_latencies_and_pairer():
+    clock = Clock()
+    s = NodeStats(clock)
+    for k in range(10):  # 10 reference images in the last 5 s of a node up for 10 s: 2 Hz
+        clock.t = 105.0 + 0.5 * k
+        s.arrived("reference", clock.t)
+    clock.t = 110.0
+    for ms in (10.0, 20.0, 30.0):
+        s.processed(ms, {"encode": ms / 2, "inverse": None})
+    c = s.snapshot(Pairer())
+    assert c["reference_rate_hz"] == 2.0 and c["current_rate_hz"] == 0.0
+    assert c["pairs_processed"] == 3 and c["latency_p50_ms"] == 20.0 and c["latency_p95_ms"] == 29.0
+    assert c["encode_p50_ms"] == 10.0 and c["inverse_p50_ms"] != c["inverse_p50_ms"]  # NaN: never measured
+    assert (c["unpaired_dropped"], c["late_dropped"], c["queued_mb"]) == (2, 1, 3.0)
+
+
+def test_stats_status_names_the_cause_of_the_last_window():
+    clock = Clock()
+    s = NodeStats(clock)
+    both = ("reference", "current")
+    assert s.status(s.snapshot(Pairer()), both, 0.0) == ("OK", "ok")
+    s.count("decode_errors", "current: bad encoding 'yuv9'", "errors_encoding")
+    level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert level == "WARN" and msg == "malformed images: 1 in the last 5 s (last: current: bad encoding 'yuv9')"
+    s.count("estimator_errors", "RuntimeError: x")  # the most serious problem is named first
+    assert s.status(s.snapshot(Pairer()), both, 0.0)[0] == "ERROR"
+    for _ in range(6):  # the diagnostics timer ticks each second; a window later with nothing new: OK
+        clock.t += 1.0
+        level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert (level, msg) == ("OK", "ok")
+    s.arrived("reference", clock.t)
+    s.arrived("current", clock.t)  # both arrive, nothing pairs for more than a window since start
+    level, msg = s.status(s.snapshot(Pairer()), both, 0.02)
+    assert level == "WARN" and msg.startswith("images arrive but none pair in 5 s") and "slop (0.02 s)" in msg
+    for _ in range(7):  # then both inputs stop
+        clock.t += 1.0
+        level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert (level, msg) == (
+        "WARN",
+        "reference input stale: no image for 7 s (it was arriving before)",
+    )

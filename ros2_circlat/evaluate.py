@@ -148,11 +148,48 @@ def evaluate_checkpoint(
         row.update(untrained_E_2pi=ctl["E_2pi"], untrained_E_pi=ctl["E_pi"])
     if n_forward > 0 and not np.any((s * model.cfg.R) % ps.n_poses):
         row.update(forward_metrics(model, ps, idx[oi], p, s, n_forward))
+    row["per_object"] = per_object(names, oi, alpha, eq7, amb)
     row["history"] = meta.get("history", [])
     row["_errors"] = np.degrees(np.abs((eq7 - alpha + math.pi) % (2 * math.pi) - math.pi))
     if keep_latents:
         row["_latents"], row["_images"] = lat, ps.images[idx]
     return row
+
+
+def per_object(names: list[str], oi: np.ndarray, alpha: np.ndarray, eq7: np.ndarray, amb: np.ndarray) -> dict:
+    """Eq. 7's errors object by object ({name: E_2pi, E_pi, median_deg, flip_rate, ambiguous_rate,
+    share_E_pi}), so a reader sees which objects carry the mean: an object whose yaw cannot be seen
+    (a body of revolution, a 180-degree symmetric box) shows as a high E_2pi or flip rate, and its
+    ambiguous_rate says whether the confidence flagged it. ``share_E_pi``: its part of the mean E_pi."""
+    total = float(np.sum(np.sin(eq7 - alpha) ** 2)) or 1.0
+    out = {}
+    for k, name in enumerate(names):
+        sel = oi == k
+        if not sel.any():
+            continue
+        e = angle_error_summary(alpha[sel], eq7[sel])
+        out[name] = {
+            **{m: e[m] for m in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
+            "ambiguous_rate": float(amb[sel].mean()),
+            "share_E_pi": float(np.sum(np.sin(eq7[sel] - alpha[sel]) ** 2)) / total,
+        }
+    return out
+
+
+def per_object_table(row: dict, top: int = 10) -> str:
+    """The objects that carry a row's mean E_pi, worst first."""
+    objs = sorted(row.get("per_object", {}).items(), key=lambda kv: -kv[1]["E_pi"])[:top]
+    lines = [
+        f"{row['label']}: per object (eq. 7), worst {len(objs)} of {len(row.get('per_object', {}))}",
+        "| object | E_2pi | E_pi | median deg | flip rate | flagged ambiguous | share of E_pi |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, e in objs:
+        lines.append(
+            f"| {name} | {e['E_2pi']:.4f} | {e['E_pi']:.4f} | {e['median_deg']:.2f} | {e['flip_rate']:.3f} | "
+            f"{e['ambiguous_rate']:.3f} | {e['share_E_pi']:.0%} |"
+        )
+    return "\n".join(lines)
 
 
 # presets whose polar grid makes an in-plane turn a latent shift by construction: their rows carry the
@@ -218,6 +255,9 @@ def run_evaluate(
     ps = load_poseset(data)
     rows = [evaluate_checkpoint(c, ps, objects, every_rot, n_forward, keep_latents=bool(plots)) for c in checkpoints]
     log(markdown_table(rows))
+    for r in rows:
+        log("")
+        log(per_object_table(r))
     result = {"data": str(data), "rows": [public(r) for r in rows]}
     if len(rows) > 1:
         result["mean"] = mean_row(rows)

@@ -423,3 +423,21 @@ def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
         and ck["meta"]["world_size"] == 1
         and [h["step"] for h in ck["meta"]["history"]] == list(range(1, 9))
     )
+
+
+def test_per_object_errors_name_the_objects_that_carry_the_mean():
+    """Hand-made estimates: object "box" exact, "can" (a body of revolution) answered at random and
+    flagged ambiguous half the time, "cup" one 90-degree error; known E_pi, flips and shares."""
+    from ros2_circlat.evaluate import per_object, per_object_table
+
+    oi = np.array([0, 0, 1, 1, 2, 2])
+    alpha = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    eq7 = alpha + np.array([0.0, 0.0, np.pi, np.pi / 2, 0.0, np.pi / 2])
+    amb = np.array([False, False, True, False, False, False])
+    got = per_object(["box", "can", "cup"], oi, alpha, eq7, amb)
+    assert got["box"]["E_pi"] == 0.0 and got["box"]["share_E_pi"] == 0.0
+    assert got["can"]["E_pi"] == pytest.approx(0.5) and got["can"]["flip_rate"] == 0.5
+    assert got["can"]["ambiguous_rate"] == 0.5 and got["can"]["E_2pi"] == pytest.approx((1 + 0.25) / 2)
+    assert got["cup"]["E_pi"] == pytest.approx(0.5) and got["can"]["share_E_pi"] == pytest.approx(0.5)
+    table = per_object_table({"label": "N5", "per_object": got}).splitlines()
+    assert table[0] == "N5: per object (eq. 7), worst 3 of 3" and table[-1].startswith("| box | 0.0000 | 0.0000")

@@ -46,7 +46,7 @@ from .node_params import PARAMS, RUNTIME, Param, help_text
 from .node_stats import NodeStats
 from .node_worker import LatestOnlyWorker
 from .pairing import StampPairer
-from .resources import default_model_path, shipped_file  # noqa: F401  (shipped_file re-exported for callers)
+from .resources import default_model_path
 
 
 def _stamp_ns(header) -> int:

@@ -39,21 +39,29 @@ def fit_image(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
 
     Colour images are RGB(A) order. Grey models take luminance; RGB models replicate grey.
     """
+    return resize_square(square_crop(with_channels(img, cfg.channels), cfg), cfg.image_size)
+
+
+def with_channels(img: np.ndarray, channels: int) -> np.ndarray:
+    """(h, w) or (h, w, 1|3|4) uint8, RGB(A) order -> (h, w, channels): luminance for 1, grey
+    replicated for 3 (alpha dropped)."""
     if img.ndim == 2:
         img = img[:, :, None]
     if img.shape[2] == 4:
         img = img[:, :, :3]
-    if cfg.channels == 1 and img.shape[2] == 3:
+    if channels == 1 and img.shape[2] == 3:
         img = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)[:, :, None]
-    elif cfg.channels == 3 and img.shape[2] == 1:
+    elif channels == 3 and img.shape[2] == 1:
         img = np.repeat(img, 3, axis=2)
-    img = square_crop(img, cfg)
-    if img.shape[0] != cfg.image_size or img.shape[1] != cfg.image_size:
-        shrink = img.shape[0] > cfg.image_size
+    return img
+
+
+def resize_square(img: np.ndarray, size: int) -> np.ndarray:
+    """(h, w, c) -> (size, size, c): area averaging when shrinking (no aliasing), linear when growing."""
+    if img.shape[0] != size or img.shape[1] != size:
+        shrink = img.shape[0] > size
         img = cv2.resize(
-            np.ascontiguousarray(img),
-            (cfg.image_size, cfg.image_size),
-            interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR,
+            np.ascontiguousarray(img), (size, size), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
         )
         if img.ndim == 2:
             img = img[:, :, None]

@@ -92,14 +92,10 @@ class PoseSet:
         o, p = self.images.shape[:2]
         flat = self.images.reshape(o * p, *self.images.shape[2:])
         out = np.empty((o * p, size, size, channels), np.uint8)
-        interp = cv2.INTER_AREA if size < self.size else cv2.INTER_LINEAR
+        from ..preprocess import resize_square, with_channels
+
         for i, im in enumerate(flat):
-            if channels == 1 and im.shape[2] == 3:
-                im = cv2.cvtColor(im, cv2.COLOR_RGB2GRAY)[:, :, None]
-            elif channels == 3 and im.shape[2] == 1:
-                im = np.repeat(im, 3, axis=2)
-            r = cv2.resize(im, (size, size), interpolation=interp) if size != self.size else im
-            out[i] = r.reshape(size, size, channels)
+            out[i] = resize_square(with_channels(im, channels), size)
         return PoseSet(
             out.reshape(o, p, size, size, channels), list(self.objects), self.name, self.folds, dict(self.meta)
         )

@@ -145,7 +145,8 @@ def _deconv_bn(cin, cout):
 
 
 class FastEncoder(nn.Module):
-    """BatchNorm conv encoder: stride-2 stages down to 4x4, then two dense layers to R."""
+    """BatchNorm conv encoder: stride-2 stages down to 4x4, then two dense layers to R.
+    (b, c, h, w) normalised images -> (b, R) latents."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -165,6 +166,8 @@ class FastEncoder(nn.Module):
 
 
 class FastDecoder(nn.Module):
+    """Dense layer to 4x4, then stride-2 deconvolutions: (b, R) latents -> (b, c, h, w) images in [0, 1]."""
+
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         n = int(round(math.log2(cfg.image_size // 4)))
@@ -185,7 +188,8 @@ class FastDecoder(nn.Module):
 
 
 class PaperEncoder(nn.Module):
-    """Section 6.1: two conv layers alternated with max-pooling, then three dense layers."""
+    """Section 6.1: two conv layers alternated with max-pooling, then three dense layers.
+    (b, c, h, w) normalised images -> (b, R) latents."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -218,7 +222,8 @@ class PaperEncoder(nn.Module):
 
 
 class PaperDecoder(nn.Module):
-    """Section 6.1: three dense layers followed by three deconvolution layers (x4, x2, x2)."""
+    """Section 6.1: three dense layers followed by three deconvolution layers (x4, x2, x2).
+    (b, R) latents -> (b, c, h, w) images in [0, 1]."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -284,7 +289,7 @@ class PolarEncoder(nn.Module):
     radii), so a rotation by 2 pi k / R is a circular shift by 2k rows; convolutions circular in
     angle, a stride 2 in angle and pooling over the radius keep that, giving S_k of the latent
     (eq. 1) exactly for in-plane rotations. Training then only has to make the latent distinctive
-    (and, for off-axis views, approximately equivariant)."""
+    (and, for off-axis views, approximately equivariant). (b, c, h, w) normalised images -> (b, R)."""
 
     grid: torch.Tensor  # (1, 2R, size/2, 2) the polar sampling grid (buffer)
 

@@ -93,3 +93,21 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
             "it would publish NaN: retrain or pick an earlier checkpoint."
         )
     return model.to(device).eval(), ckpt
+
+
+INFERENCE_FIELDS = ("zoom",)  # model settings an export may change: the weights stay as trained
+
+
+def export_checkpoint(src, dst, settings: dict[str, str] | None = None, half: bool = False) -> tuple[int, int]:
+    """A training checkpoint -> a shippable one: no optimizer state, optionally float16 weights and
+    inference settings (``INFERENCE_FIELDS``, values as text). Returns (bytes written, training step)."""
+    model, ck = load_checkpoint(src)
+    for k, v in (settings or {}).items():
+        if k not in INFERENCE_FIELDS:
+            raise CirclatError(f"export can set {', '.join(INFERENCE_FIELDS)}; got {k!r}.")
+        try:
+            setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
+        except ValueError:
+            raise CirclatError(f"export {k}={v!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
+    save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=half)
+    return Path(dst).stat().st_size, int(ck.get("step", 0))

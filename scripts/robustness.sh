@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce the default model and docs/robustness (about 90 minutes on 2 CPU cores).
+# Reproduce the default model and docs/robustness (about 3 hours on 2 CPU cores).
 # Usage: scripts/robustness.sh COIL20_DIR
 set -euo pipefail
 COIL=${1:?usage: scripts/robustness.sh COIL20_DIR}
@@ -7,7 +7,10 @@ circlat data synth-scans runs/scans80 --objects 80 --cameras 5 --poses 120 --see
 circlat data apc-proc runs/scans80 runs/apc80 --camera N5 --n-test 20                        # 1 min
 circlat train --config configs/robust_n5.yaml                                                 # stage 1
 circlat train --config configs/robust_n5_stage2.yaml --set coil.src="$COIL"                   # stage 2
-circlat export --checkpoint runs/robust_n5_stage2/model.pt --out models/circlat_robust.pt --set zoom=4
+circlat train --config configs/robust_n5_mask.yaml --set coil.src="$COIL"                     # stage 3: mask head
+circlat train --config configs/robust_n5_mask_b.yaml --set coil.src="$COIL"                   # stage 3b
+circlat export --checkpoint runs/robust_n5_mask_b/model.pt --out models/circlat_robust.pt
+python3 scripts/teacher_probe.py models/circlat_robust.pt "$COIL" --poseset runs/apc80/N5        # where the error lies
 circlat train --config configs/synth_n5_paper.yaml                                            # paper preset
 circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \
     --model default=models/circlat_robust.pt --model "overhead polar (old default)"=models/circlat_n5.pt \

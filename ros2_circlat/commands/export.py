@@ -23,24 +23,16 @@ from ..errors import CirclatError
 
 
 def _export(a):
-    from ..checkpoint import load_checkpoint, save_checkpoint
+    from ..checkpoint import export_checkpoint
 
-    model, ck = load_checkpoint(a.checkpoint)
-    for kv in a.set or []:  # inference-side model settings only: the weights stay as trained
+    settings = {}
+    for kv in a.set or []:
         k, sep, v = kv.partition("=")
-        if not sep or k not in INFERENCE_FIELDS:
-            raise CirclatError(f"--set {kv!r}: export can set {', '.join(INFERENCE_FIELDS)} (as KEY=VALUE).")
-        try:
-            setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
-        except ValueError:
-            raise CirclatError(f"--set {kv!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
-    save_checkpoint(a.out, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=a.half)
-    import os
-
-    print(f"wrote {a.out} ({os.path.getsize(a.out) / 1e6:.2f} MB, step {ck.get('step')}, no optimizer state)")
-
-
-INFERENCE_FIELDS = ("zoom",)
+        if not sep:
+            raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. zoom=4.")
+        settings[k] = v
+    size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half)
+    print(f"wrote {a.out} ({size / 1e6:.2f} MB, step {step}, no optimizer state)")
 
 
 def register(sub) -> None:

@@ -62,18 +62,19 @@ class NodeStats:
     """Counters (with the last message of each problem), arrival times per side, end-to-end latency
     and the per-stage breakdown (the last 500 of each)."""
 
-    def __init__(self, clock=time.monotonic):
+    def __init__(self, clock=time.monotonic, window: float = RATE_WINDOW):
         self.clock = clock
+        self.window = window  # seconds over which rates and recent problems are judged
         self.lock = threading.Lock()
         self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.last_problem: dict[str, str] = {}  # counter -> the last message of that kind
         self.t_start = clock()
         self.t_last_pair: float | None = None  # when a job was last completed (paired)
         self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale input)
-        self.arrivals: dict[str, deque] = {s: deque() for s in SIDES}  # arrival times, the last RATE_WINDOW s
+        self.arrivals: dict[str, deque] = {s: deque() for s in SIDES}  # arrival times, the last window
         self.latency_ms: deque = deque(maxlen=500)
         self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in STAGES}
-        self.history: deque = deque()  # (time, snapshot) at each status() call, the last RATE_WINDOW s
+        self.history: deque = deque()  # (time, snapshot) at each status() call, the last window
 
     def count(self, counter: str, problem: str | None = None, *also: str) -> None:
         """One more of ``counter`` (and of each of ``also``); ``problem`` is remembered for the status."""
@@ -113,9 +114,9 @@ class NodeStats:
             c["queued_mb"] = round(pairer.bytes / 2**20, 3)
             lat = np.array(self.latency_ms) if self.latency_ms else None
             for side, q in self.arrivals.items():
-                while q and now - q[0] > RATE_WINDOW:
+                while q and now - q[0] > self.window:
                     q.popleft()
-                span = min(RATE_WINDOW, now - self.t_start)
+                span = min(self.window, now - self.t_start)
                 c[f"{side}_rate_hz"] = round(len(q) / span, 3) if q and span > 0 else 0.0
             stages = {s: np.array(q) for s, q in self.stage_ms.items()}
         for s, a in stages.items():
@@ -125,26 +126,26 @@ class NodeStats:
         return c
 
     def status(self, c: dict, needs: tuple[str, ...], slop: float) -> tuple[str, str]:
-        """(level, message) from what changed in the last RATE_WINDOW seconds: the real cause, named.
+        """(level, message) from what changed in the last windoweconds: the real cause, named.
         ``needs``: the sides that must arrive (both in pair mode); ``slop``: for the pairing hint."""
         now = self.clock()
         self.history.append((now, c))
-        while len(self.history) > 1 and now - self.history[0][0] > RATE_WINDOW:
+        while len(self.history) > 1 and now - self.history[0][0] > self.window:
             self.history.popleft()
         old = self.history[0][1]
         for key, (level, what) in PROBLEMS.items():
             new = c[key] - old[key] if len(self.history) > 1 else c[key]
             if new > 0:
                 last = self.last_problem.get(key, "")
-                return level, f"{what}: {new} in the last {RATE_WINDOW:g} s (last: {last})"[:400]
+                return level, f"{what}: {new} in the last {self.window:g} s (last: {last})"[:400]
         for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
             t_last = self.t_last_image.get(side)
-            if t_last is not None and now - t_last > RATE_WINDOW:
+            if t_last is not None and now - t_last > self.window:
                 return "WARN", f"{side} input stale: no image for {now - t_last:.0f} s (it was arriving before)"
         arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
-        quiet = self.t_last_pair is None or now - self.t_last_pair > RATE_WINDOW
-        if arriving and quiet and now - self.t_start > RATE_WINDOW:
+        quiet = self.t_last_pair is None or now - self.t_last_pair > self.window
+        if arriving and quiet and now - self.t_start > self.window:
             return "WARN", (
-                f"images arrive but none pair in {RATE_WINDOW:g} s: check the stamps of both topics and slop ({slop} s)"
+                f"images arrive but none pair in {self.window:g} s: check the stamps of both topics and slop ({slop} s)"
             )
         return "OK", "ok"

@@ -79,7 +79,7 @@ def test_backward_jump_future_and_zero_stamps_never_silence_the_node(harness_fac
 def diagnostics_harness(harness_factory, procedural_set):
     """A node judging its status over a 1 s window, /diagnostics collected, both publishers matched."""
     h = harness_factory()
-    h.node.RATE_WINDOW = 1.0
+    h.node.stats.window = 1.0
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
@@ -112,7 +112,7 @@ def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
     h = harness_factory()
     ref = h.publisher(Image, REF)
     h.wait_matched([ref])
-    h.node.t_start -= 10.0  # as if the node had been up longer than the 5 s window
+    h.node.stats.t_start -= 10.0  # as if the node had been up longer than the 5 s window
     img = procedural_set.images[0, 0]
     for k in range(600):  # 600 images in about a second: 120 Hz over the 5 s window
         ref.publish(image_msg(img, (k + 1) * SEC))
@@ -225,7 +225,7 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
 # ---------------------------------------------------------------------------- non-finite and escaping errors
 def test_non_finite_latents_are_counted_and_never_published(harness_factory, procedural_set):
     h = harness_factory()
-    h.node.RATE_WINDOW = 2.0
+    h.node.stats.window = 2.0
     h.collect(Float64, "/circlat/yaw")
     h.collect(Vector3Stamped, "/circlat/confidence")
     h.collect(DiagnosticArray, "/diagnostics")

@@ -385,7 +385,28 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-MEASURED_SHIPPED_E_PI = 0.00049  # measured: E_pi 4.9e-4, median 0.70 deg, no flip (60 pairs, seed 11)
+MEASURED_SHIPPED_E_PI = 0.00038  # measured: E_pi 3.8e-4, median 0.75 deg, no flip (60 pairs, seed 11)
+
+
+@needs_coil20
+def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
+    """The mask head of stage 3 (configs/robust_n5_mask.yaml) on real texture photographs it never saw
+    as backgrounds (the bench's test textures), COIL-20 objects 11-20: the previous default (the
+    stage-2 head) scored E_pi 0.090 on these very pairs, the shipped one 0.016."""
+    from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    srcs = coil_sources(str(COIL20), objects=list(range(11, 21)))
+    pairs = coil_pairs(srcs, Perturbation(background="texture"), 100, 11, texture_bank("test"))
+    s = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
+    assert s["E_pi"] < 3 * MEASURED_SHIPPED_TEXTURE_E_PI, s
+
+
+MEASURED_SHIPPED_TEXTURE_E_PI = 0.016  # measured: E_pi 0.0160, median 1.98 deg, 90 % within 10 deg
 
 
 def test_fourier_mellin_survives_flat_and_empty_images():

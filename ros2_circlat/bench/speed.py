@@ -307,7 +307,7 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
     """Where the end-to-end time goes: the node's own stage medians (from its /diagnostics), and the
     rest (DDS transport both ways, the executors, serialisation) as end to end minus the node's part.
     The stage medians are over the node's last 500 pairs, not the same pairs one by one."""
-    from ..node import CirclatNode
+    from ..node_stats import STAGES
 
     def val(key):
         try:
@@ -321,7 +321,7 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
             "median_ms": val(f"{s}_p50_ms"),
             "p95_ms": math.nan,
         }
-        for s in CirclatNode.STAGES
+        for s in STAGES
     ]
     node_total = val("latency_p50_ms")
     rows.append(

@@ -36,13 +36,13 @@ TWO_PI = 2.0 * math.pi
 # The node publishes REP 103 angles (about +axis of the image's frame); bags store their truth so.
 
 
-def image_to_rep103(yaw_image):
+def image_to_rep103(yaw_image) -> np.ndarray:
     """Image-convention yaw (counter-clockwise on the display) -> right-hand angle about the
     camera's viewing axis (+z of an optical frame, REP 103)."""
     return wrap_pi(-np.asarray(yaw_image, dtype=np.float64))
 
 
-def rep103_to_image(yaw_rep103):
+def rep103_to_image(yaw_rep103) -> np.ndarray:
     """The inverse of :func:`image_to_rep103` (the conversion is its own inverse)."""
     return wrap_pi(-np.asarray(yaw_rep103, dtype=np.float64))
 
@@ -59,28 +59,28 @@ def quaternion_yaw(q) -> float:
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
-def shift_to_angle(r, R: int):
+def shift_to_angle(r, R: int) -> np.ndarray:
     """Eq. 2: alpha = 2 pi r / R (works for fractional r from sub-bin estimates)."""
     return TWO_PI * np.asarray(r, dtype=np.float64) / R
 
 
-def wrap_pi(a):
+def wrap_pi(a) -> np.ndarray:
     """Wrap to [-pi, pi)."""
     return (np.asarray(a, dtype=np.float64) + math.pi) % TWO_PI - math.pi
 
 
-def fold_half_pi(a):
+def fold_half_pi(a) -> np.ndarray:
     """Fold a pi-periodic (grasp) angle to [-pi/2, pi/2)."""
     return (np.asarray(a, dtype=np.float64) + math.pi / 2) % math.pi - math.pi / 2
 
 
-def e_2pi(alpha, alpha_hat):
+def e_2pi(alpha, alpha_hat) -> np.ndarray:
     """Eq. 8: E_2pi = (atan2(sin(a - a^), cos(a - a^)) / pi)^2; 1 at a 180-degree error."""
     d = np.asarray(alpha, dtype=np.float64) - np.asarray(alpha_hat, dtype=np.float64)
     return (np.arctan2(np.sin(d), np.cos(d)) / math.pi) ** 2
 
 
-def e_pi(alpha, alpha_hat):
+def e_pi(alpha, alpha_hat) -> np.ndarray:
     """Eq. 9: E_pi = sin^2(a - a^); blind to 180-degree flips, 1 at 90 degrees."""
     d = np.asarray(alpha, dtype=np.float64) - np.asarray(alpha_hat, dtype=np.float64)
     return np.sin(d) ** 2

@@ -46,7 +46,9 @@ def encode_objects(model: ForwardNetwork, ps: PoseSet, objects: np.ndarray, batc
     return torch.cat(out).numpy().reshape(len(objects), ps.n_poses, -1)
 
 
-def inverse_on_pairs(latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int, chunk: int = 65536):
+def inverse_on_pairs(
+    latents: np.ndarray, p: np.ndarray, s: np.ndarray, oi: np.ndarray, poses: int, chunk: int = 65536
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The inverse network on (object row oi, pose p, pose shift s) pairs.
 
     Returns (alpha, eq. 7 as written: integer argmax of the plain cosine over the R shifts; the

@@ -161,7 +161,7 @@ class FastEncoder(nn.Module):
             nn.Linear(cfg.hidden, cfg.R),
         )
 
-    def forward(self, x):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.dense(self.conv(x).flatten(1))
 
 
@@ -183,7 +183,7 @@ class FastDecoder(nn.Module):
         ups.append(nn.ConvTranspose2d(chans[-1], cfg.channels, 4, 2, 1))
         self.up = nn.Sequential(*ups)
 
-    def forward(self, z):
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.up(self.dense(z).view(-1, self.c0, 4, 4)))
 
 
@@ -217,7 +217,7 @@ class PaperEncoder(nn.Module):
         ]
         self.dense = nn.Sequential(*layers)
 
-    def forward(self, x):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.dense(self.conv(x).flatten(1))
 
 
@@ -245,7 +245,7 @@ class PaperDecoder(nn.Module):
             nn.ConvTranspose2d(16, cfg.channels, 4, 2, 1),
         )
 
-    def forward(self, z):
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.up(self.dense(z).view(-1, 64, self.s, self.s)))
 
 
@@ -258,7 +258,7 @@ def _circ_conv(cin, cout, stride=(1, 1)):
             self.conv = nn.Conv2d(cin, cout, 3, stride, padding=(0, 1), bias=False)  # zeros along the radius
             self.bn = nn.BatchNorm2d(cout)
 
-        def forward(self, x):
+        def forward(self, x: torch.Tensor) -> torch.Tensor:
             return F.relu(self.bn(self.conv(F.pad(x, (0, 0, 1, 1), mode="circular"))), inplace=True)
 
     return CircConv()
@@ -303,7 +303,7 @@ class PolarEncoder(nn.Module):
         self.register_buffer("grid", torch.stack([gx, gy], -1)[None], persistent=False)  # (1, A, nr, 2)
         self.conv, self.head = _polar_stack(cfg.channels, cfg.width, cfg.hidden)
 
-    def forward(self, x):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         polar = F.grid_sample(
             x, self.grid.expand(x.shape[0], -1, -1, -1), mode="bilinear", padding_mode="zeros", align_corners=False
         )
@@ -327,7 +327,7 @@ class MaskHead(nn.Module):
         layers.append(nn.Conv2d(w, 1, 1))
         self.net = nn.Sequential(*layers)
 
-    def forward(self, x):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
 
 
@@ -374,7 +374,9 @@ class CentredPolarEncoder(nn.Module):
         self.mask = MaskHead(cfg.channels, cfg.mask_width)
         self.conv, self.head = _polar_stack(cfg.channels + 1, cfg.width, cfg.hidden)
 
-    def forward(self, x, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0):
+    def forward(
+        self, x: torch.Tensor, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0
+    ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """``teacher`` (b, 1, h, w) true masks, mixed in with ``teacher_weight`` (training warm-up:
         the polar stack learns on true masks while the mask head learns to find them).
 
@@ -429,7 +431,7 @@ class ForwardNetwork(nn.Module):
         """e_phi: images in [0, 1], (b, c, h, w) -> circular latents (b, R)."""
         return self.encoder(self.normalise(x01))
 
-    def forward(self, x01: torch.Tensor, r):
+    def forward(self, x01: torch.Tensor, r) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Eqs. 3-5. Returns (x~, x~^(alpha), z) with x~ images in [0, 1]."""
         z = self.encode(x01)
         both = self.decoder(torch.cat([z, shift(z, r)], 0))

@@ -532,7 +532,7 @@ class CirclatNode(LifecycleNode):
         if self.out is not None:
             self.out.diagnostics(arr)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self._stop_worker()  # before the context goes: no publish on a dead context
         return super().destroy_node()
 
@@ -609,7 +609,7 @@ def _init_quietly(argv) -> None:
         sys.stderr.write(held.read().decode(errors="replace"))
 
 
-def main(args=None):
+def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     user = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if "-h" in user or "--help" in user:

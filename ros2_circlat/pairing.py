@@ -80,7 +80,7 @@ class StampPairer:
         self.bytes -= nbytes
         self.unpaired_dropped += 1
 
-    def add(self, side: str, stamp_ns: int, item):
+    def add(self, side: str, stamp_ns: int, item) -> tuple | None:
         """Offer one message; returns (stamp_ns, reference_item, current_item) when it completes a pair."""
         if stamp_ns != 0 and stamp_ns <= self.last_emitted_ns:
             backwards = self.last_emitted_ns - stamp_ns > self.jump_ns

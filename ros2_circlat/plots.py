@@ -33,7 +33,7 @@ def _save(fig, path):
     plt.close(fig)
 
 
-def loss_curves(history: list[dict], path, title: str = ""):
+def loss_curves(history: list[dict], path, title: str = "") -> None:
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
     if history:
         steps = [h["step"] for h in history]
@@ -50,7 +50,7 @@ def loss_curves(history: list[dict], path, title: str = ""):
     _save(fig, path)
 
 
-def error_histogram(errors_deg: np.ndarray, path, title: str = ""):
+def error_histogram(errors_deg: np.ndarray, path, title: str = "") -> None:
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.hist(errors_deg, bins=np.arange(0, 181, 2.5))
     ax.set_yscale("log")
@@ -60,7 +60,7 @@ def error_histogram(errors_deg: np.ndarray, path, title: str = ""):
     _save(fig, path)
 
 
-def latent_figure(images: np.ndarray, latents: np.ndarray, path, title: str = "", n: int = 6):
+def latent_figure(images: np.ndarray, latents: np.ndarray, path, title: str = "", n: int = 6) -> None:
     """As the paper's Figure 8: n rotations of one object and their circular latents."""
     P = len(images)
     poses = [round(i * P / n) % P for i in range(n)]
@@ -78,7 +78,7 @@ def latent_figure(images: np.ndarray, latents: np.ndarray, path, title: str = ""
     _save(fig, path)
 
 
-def true_vs_estimated(truth: np.ndarray, est: np.ndarray, path, title: str = ""):
+def true_vs_estimated(truth: np.ndarray, est: np.ndarray, path, title: str = "") -> None:
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.scatter(np.degrees(truth), np.degrees(est), s=10)
     ax.plot([-180, 180], [-180, 180], "k--", lw=0.8)
@@ -90,7 +90,7 @@ def true_vs_estimated(truth: np.ndarray, est: np.ndarray, path, title: str = "")
     _save(fig, path)
 
 
-def pair_gallery(pairs, path, n: int = 6):
+def pair_gallery(pairs, path, n: int = 6) -> None:
     """pairs: list of (ref_img, cur_img, true_rad, est_rad)."""
     pairs = pairs[:n]
     fig, ax = plt.subplots(2, len(pairs), figsize=(2.2 * len(pairs), 4.6), squeeze=False)

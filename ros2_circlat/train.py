@@ -254,7 +254,9 @@ def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=
     log(f"initialised from {path} (step {init['step']})" + ("; a fresh mask head" if fresh_head else ""))
 
 
-def augment_pair(x: torch.Tensor, y: torch.Tensor, aug: dict, gen: torch.Generator):
+def augment_pair(
+    x: torch.Tensor, y: torch.Tensor, aug: dict, gen: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Shared colour jitter and translation of both images of a pair (b, c, h, w) in [0, 1]."""
     b = x.shape[0]
     j = float(aug.get("jitter", 0.0))
@@ -301,7 +303,7 @@ def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
 
 def build_randomised(
     cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print, stream: int = 0
-):
+) -> tuple:
     """RandomisedPairs over the training objects (drawn from ``seed + stream``: one stream per rank),
     and a fixed validation batch (robot level, training textures) over the validation objects."""
     from .data.perturb import ROBOT, TRAIN, Perturbation, RandomisedPairs
@@ -358,7 +360,7 @@ class MixedPairs:
     def __init__(self, parts):
         self.parts = parts
 
-    def sample(self, b: int):
+    def sample(self, b: int) -> tuple:
         sizes = [int(round(b * w)) for _, w in self.parts]
         sizes[0] += b - sum(sizes)
         got = [smp.sample(n) for (smp, _), n in zip(self.parts, sizes) if n > 0]

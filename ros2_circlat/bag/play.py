@@ -25,12 +25,16 @@ import importlib
 import math
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import CirclatError
 from .read import iter_messages, open_bag
 
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
 
-def message_class(msgtype: str):
+
+def message_class(msgtype: str) -> type:
     pkg, kind, name = msgtype.split("/")
     try:
         return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
@@ -38,7 +42,7 @@ def message_class(msgtype: str):
         raise CirclatError(f"message type {msgtype} is not installed in this ROS environment.") from None
 
 
-def rclpy_qos(profiles):
+def rclpy_qos(profiles) -> QoSProfile:
     """The first recorded rosbags Qos -> rclpy QoSProfile (keep-last 10 reliable if none/unknown)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -95,7 +99,7 @@ def load_qos_overrides(path) -> dict[str, dict]:
     return {str(t): {k: (v if k == "depth" else str(v).lower()) for k, v in p.items()} for t, p in d.items()}
 
 
-def apply_qos_override(q, override: dict):
+def apply_qos_override(q: QoSProfile, override: dict) -> QoSProfile:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
     if "reliability" in override:
@@ -153,7 +157,7 @@ def play(
                 )
             for c in conns:
                 if c.topic not in pubs:
-                    q = rclpy_qos(c.ext.offered_qos_profiles)
+                    q = rclpy_qos(getattr(c.ext, "offered_qos_profiles", []))  # rosbag2 connections carry QoS
                     q = apply_qos_override(q, (qos_overrides or {}).get(c.topic, {}))
                     pubs[c.topic] = node.create_publisher(message_class(c.msgtype), remap.get(c.topic, c.topic), q)
             clock_pub = None

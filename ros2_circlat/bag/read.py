@@ -27,6 +27,7 @@ import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -35,6 +36,10 @@ from ..angles import quaternion_yaw, rep103_to_image
 from ..errors import CirclatError
 from ..imgcodec import decode_image
 from . import topics as T
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection
+    from rosbags.rosbag2 import Reader
 
 
 def bag_folder(path) -> Path:
@@ -51,7 +56,7 @@ def bag_folder(path) -> Path:
 
 
 @contextlib.contextmanager
-def open_bag(path):
+def open_bag(path) -> Iterator[Reader]:
     """A rosbags Reader, opened; errors name the bag and the problem."""
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
@@ -114,7 +119,7 @@ def corruption_errors() -> tuple[type[BaseException], ...]:
     return tuple(errs)
 
 
-def iter_messages(reader, topics=None):
+def iter_messages(reader, topics=None) -> Iterator[tuple[Connection, int, bytes]]:
     """(connection, timestamp_ns, rawdata) in log-time order per storage file.
 
     Connections are matched by topic and type only. rosbags' public ``Reader.messages`` also
@@ -158,7 +163,7 @@ def custom_data(path) -> dict:
     return data if isinstance(data, dict) else {}
 
 
-def custom_json(path, key: str, default):
+def custom_json(path, key: str, default: Any) -> Any:
     """One JSON value of ``custom_data`` (``default`` when the key is absent); a value that is not
     valid JSON is an error naming the bag and the key, not silently ignored."""
     text = custom_data(path).get(key)

@@ -16,6 +16,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Qos
+
 REFERENCE = "/circlat/reference/image_raw"
 CURRENT = "/circlat/current/image_raw"
 TRUTH = "/circlat/truth/relative_yaw"
@@ -25,7 +30,7 @@ PAIRS_KEY = "circlat.pairs"  # custom_data: JSON list of per-pair records (objec
 INFO_KEY = "circlat.info"  # custom_data: JSON dict (dataset, camera, topics, seed)
 
 
-def camera_qos():
+def camera_qos() -> Qos:
     """Reliable, volatile, keep-last 10: what camera drivers offer."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 

@@ -55,7 +55,7 @@ LABELS = {
 }
 
 
-def eval_pairs(ps, test_idx, n_pairs: int, seed: int):
+def eval_pairs(ps, test_idx, n_pairs: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     smp = PairSampler(ps, test_idx, 1, seed)
     o, p, s = smp.all_pairs()
     rng = np.random.default_rng(seed)
@@ -74,7 +74,7 @@ def per_pair_ms(fn, ps, o, p, s, n: int = 50) -> float:
     return float(np.median(ts[5:] if len(ts) > 5 else ts))
 
 
-def run_classical(fn, ps, o, p, s):
+def run_classical(fn, ps, o, p, s) -> tuple[np.ndarray, float]:
     est = np.array([fn(ps.images[oi, pi], ps.images[oi, (pi + si) % ps.n_poses]) for oi, pi, si in zip(o, p, s)])
     return est, per_pair_ms(fn, ps, o, p, s)
 

@@ -115,7 +115,7 @@ class SiameseRegressor(nn.Module):
         self.encoder = FastEncoder(self.cfg)
         self.head = nn.Sequential(nn.Linear(2 * feat, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, 2))
 
-    def forward(self, a, b):
+    def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         fa, fb = self.encoder((a - 0.5) / 0.25), self.encoder((b - 0.5) / 0.25)
         return self.head(torch.cat([fa, fb], 1))
 

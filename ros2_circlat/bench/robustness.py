@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -176,7 +177,7 @@ class LatentMethod:
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
 
-def classical(fn, crop: str = "none"):
+def classical(fn, crop: str = "none") -> Callable[[PairSet], dict]:
     """A training-free peer on the same pairs; ``crop`` as in :func:`node_crop`, resized to 64 px as
     the model's input is, so both see the same cut-out."""
     import cv2

@@ -350,7 +350,7 @@ class RandomisedPairs:
         flat_m = masks.reshape(-1, *masks.shape[2:])
         self.distractors = (flat_i, flat_m)
 
-    def sample(self, b: int):
+    def sample(self, b: int) -> tuple:
         """-> (x, x^alpha) (b, c, size, size) in [0, 1], r (b,) int64, masks (m, m^alpha), clean (x, x^alpha)."""
         g = self.gen
         n_objects = self.images.shape[0]

@@ -215,14 +215,14 @@ class PairSampler:
     def __len__(self):
         return len(self.objects) * self.ps.n_poses * len(self.shifts)
 
-    def sample(self, b: int):
+    def sample(self, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A random batch: (x (b,h,w,c), x_rot (b,h,w,c), r (b,)) uint8, uint8, int64."""
         o = self.objects[self.rng.integers(len(self.objects), size=b)]
         p = self.rng.integers(self.ps.n_poses, size=b)
         r = self.shifts[self.rng.integers(len(self.shifts), size=b)]
         return self.ps.images[o, p], self.ps.images[o, (p + r) % self.ps.n_poses], r
 
-    def all_pairs(self):
+    def all_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every (object, pose, shift) triple, as three int arrays."""
         o, p, r = np.meshgrid(self.objects, np.arange(self.ps.n_poses), self.shifts, indexing="ij")
         return o.ravel(), p.ravel(), r.ravel()

@@ -119,15 +119,3 @@ def estimate_from_similarity(
         similarity=sim,
         confidence=posterior_mass(sim, k, temperature, within_deg),
     )
-
-
-def brute_force_similarity(z_ref: np.ndarray, z_cur: np.ndarray) -> np.ndarray:
-    """Eq. 7's similarities by explicit rolling: the reference the FFT path is tested against."""
-    z_ref = z_ref - z_ref.mean(1, keepdims=True)
-    z_cur = z_cur - z_cur.mean(1, keepdims=True)
-    R = z_ref.shape[1]
-    out = np.empty((z_ref.shape[0], R))
-    for r in range(R):
-        s = np.roll(z_ref, r, axis=1)
-        out[:, r] = (s * z_cur).sum(1) / (np.linalg.norm(s, axis=1) * np.linalg.norm(z_cur, axis=1))
-    return out

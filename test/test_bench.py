@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from ros2_circlat.angles import wrap_pi
-from ros2_circlat.bench.baselines import check_rotation, moments_angle, polar_phase_correlation, train_siamese
+from ros2_circlat.bench.baselines import moments_angle, polar_phase_correlation, train_siamese
 from ros2_circlat.data.procedural import make_procedural, random_shape
+from ros2_circlat.imaging import rotate_about_centre
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +35,7 @@ def textured():
 
 @pytest.mark.parametrize("deg", [7.0, 45.0, 123.0, 181.0, -90.0, 300.0])
 def test_polar_phase_correlation_recovers_exact_rotation(textured, deg):
-    est = polar_phase_correlation(textured, check_rotation(textured, deg), centre="image")
+    est = polar_phase_correlation(textured, rotate_about_centre(textured, deg), centre="image")
     assert abs(math.degrees(wrap_pi(est - math.radians(deg)))) < 1.0
 
 
@@ -43,7 +44,7 @@ def test_polar_phase_correlation_centres_on_the_object(textured):
     canvas = np.zeros((160, 160, 3), np.uint8)
     canvas[10:138, 25:153] = textured  # object off the image centre
     rot = np.zeros_like(canvas)
-    rot[10:138, 25:153] = check_rotation(textured, 60.0)
+    rot[10:138, 25:153] = rotate_about_centre(textured, 60.0)
     est = polar_phase_correlation(canvas, rot, centre="object")
     assert abs(math.degrees(wrap_pi(est - math.radians(60.0)))) < 3.0
 
@@ -52,7 +53,7 @@ def test_moments_recover_rotation_modulo_pi():
     img = np.zeros((96, 96, 3), np.uint8)
     img[40:56, 18:78] = 200  # an elongated bar
     for deg in (20.0, 70.0, 160.0):
-        est = moments_angle(img, check_rotation(img, deg))
+        est = moments_angle(img, rotate_about_centre(img, deg))
         assert math.sin(est - math.radians(deg)) ** 2 < 1e-3
 
 

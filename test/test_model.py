@@ -20,7 +20,7 @@ import torch
 
 from ros2_circlat.angles import angle_error_summary, e_2pi, e_pi, fold_half_pi, wrap_pi
 from ros2_circlat.errors import CirclatError
-from ros2_circlat.inverse import brute_force_similarity, inverse_estimate
+from ros2_circlat.inverse import inverse_estimate
 from ros2_circlat.model import (
     ForwardNetwork,
     LossWeights,
@@ -44,6 +44,19 @@ def test_shift_equals_matrix_power(R):
     a, b = 3, R - 1
     assert torch.equal(shift(shift(z, b), a), shift(z, a + b))  # S_a S_b = S_(a+b)
     assert torch.allclose(shift_matrix(R, a) @ shift_matrix(R, b), shift_matrix(R, a + b))
+
+
+def brute_force_similarity(z_ref: np.ndarray, z_cur: np.ndarray) -> np.ndarray:
+    """Eq. 7's similarities by explicit rolling: the reference the FFT path is tested against
+    (mean-centred cosine of z_cur against every roll of z_ref)."""
+    z_ref = z_ref - z_ref.mean(1, keepdims=True)
+    z_cur = z_cur - z_cur.mean(1, keepdims=True)
+    R = z_ref.shape[1]
+    out = np.empty((z_ref.shape[0], R))
+    for r in range(R):
+        s = np.roll(z_ref, r, axis=1)
+        out[:, r] = (s * z_cur).sum(1) / (np.linalg.norm(s, axis=1) * np.linalg.norm(z_cur, axis=1))
+    return out
 
 
 def test_shift_per_sample():

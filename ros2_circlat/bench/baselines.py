@@ -34,7 +34,6 @@ import torch
 import torch.nn as nn
 
 from ..angles import wrap_pi
-from ..imaging import rotate_about_centre
 from ..model import FastEncoder, ModelConfig, parameter_count
 from ..preprocess import to_tensor
 
@@ -155,11 +154,6 @@ def train_siamese(
         step += 1
     model.eval()
     return model, {"steps": step, "train_seconds": time.perf_counter() - t0, "parameters": parameter_count(model)}
-
-
-def check_rotation(img: np.ndarray, deg: float) -> np.ndarray:
-    """An exact in-plane rotation about the image centre (what the baseline tests use)."""
-    return rotate_about_centre(img, deg)
 
 
 def _hann2(h: int, w: int) -> np.ndarray:

@@ -59,7 +59,7 @@ def run_demo(
     from .bag import topics as T
     from .bag.play import play
     from .bag.read import iter_triples
-    from .resources import default_model_path
+    from .resources import default_model_path, node_command
 
     model = model or default_model_path()
     bag = bag or default_bag_path()
@@ -75,23 +75,7 @@ def run_demo(
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ros2_circlat.cli",
-            "node",
-            "--ros-args",
-            "-r",
-            "__ns:=/circlat",
-            "-p",
-            f"model_path:={model}",
-            "-p",
-            "reliable:=true",
-            "-p",
-            "qos_depth:=10",
-            "-p",
-            "diagnostics_period:=0.5",
-        ],
+        node_command(str(model), "diagnostics_period:=0.5"),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,

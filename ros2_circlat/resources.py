@@ -45,3 +45,14 @@ def shipped_file(*parts: str) -> Path:
 def default_model_path() -> str:
     """The shipped default model (see models/README.md)."""
     return str(shipped_file("models", DEFAULT_MODEL))
+
+
+def node_command(model_path: str, *params: str, namespace: str = "/circlat") -> list[str]:
+    """The command line that starts the node as its own process (as on a robot) with a reliable
+    depth-10 QoS, for the demo and the benchmarks: ``params`` are extra ``name:=value`` settings."""
+    import sys
+
+    argv = [sys.executable, "-m", "ros2_circlat.cli", "node", "--ros-args", "-r", f"__ns:={namespace}"]
+    for prm in (f"model_path:={model_path}", "reliable:=true", "qos_depth:=10", *params):
+        argv += ["-p", prm]
+    return argv

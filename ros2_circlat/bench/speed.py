@@ -23,7 +23,6 @@ import json
 import math
 import platform
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -140,28 +139,14 @@ def drive_node(
     from tqdm import tqdm
 
     from ..imgcodec import image_fields
+    from ..resources import node_command
 
     img = np.random.default_rng(0).integers(0, 255, (size, size, 3), dtype=np.uint8)
     f = image_fields(img, "rgb8")
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ros2_circlat.cli",
-            "node",
-            "--ros-args",
-            "-r",
-            "__ns:=/circlat",
-            "-p",
-            f"model_path:={checkpoint}",
-            "-p",
-            "reliable:=true",
-            "-p",
-            "qos_depth:=10",
-            *[a for prm in node_params or [] for a in ("-p", prm)],
-        ],
+        node_command(str(checkpoint), *(node_params or [])),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )

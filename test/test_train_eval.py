@@ -357,65 +357,25 @@ def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
     cfg.write_text(DDP_CONFIG)
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     two, one = tmp_path / "two.pt", tmp_path / "one.pt"
-    run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "torch.distributed.run",
-            "--standalone",
-            "--nproc_per_node",
-            "2",
-            "-m",
-            "ros2_circlat.cli",
-            "train",
-            "--config",
-            str(cfg),
-            "--out",
-            str(two),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=240,
-        env=env,
-        cwd=tmp_path,
-    )
+
+    def train(out, *extra, launcher=()):
+        cmd = [sys.executable, "-m", *launcher, "ros2_circlat.cli", "train", "--config", str(cfg), "--out", str(out)]
+        return subprocess.run(
+            [*cmd, *extra, "--quiet"], capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path
+        )
+
+    run = train(two, launcher=("torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m"))
     assert run.returncode == 0, run.stderr[-2000:]
     assert "distributed: 2 ranks (gloo), batch 16 per rank = 32 pairs per step" in run.stdout
     assert "distributed: all 2 ranks hold identical weights" in run.stdout
     assert run.stdout.count(f"wrote {two}") == 1
-    single = subprocess.run(
-        [sys.executable, "-m", "ros2_circlat.cli", "train", "--config", str(cfg), "--out", str(one), "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=240,
-        env=env,
-    )
+    single = train(one)
     assert single.returncode == 0, single.stderr[-2000:]
     h2, h1 = (read_checkpoint(p)["meta"]["history"] for p in (two, one))
     assert h2[0]["loss"] == pytest.approx(h1[0]["loss"], rel=1e-6)
     assert h2[-1]["loss"] == pytest.approx(h1[-1]["loss"], rel=0.05)
     assert read_checkpoint(two)["meta"]["world_size"] == 2
-    resumed = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "ros2_circlat.cli",
-            "train",
-            "--config",
-            str(cfg),
-            "--out",
-            str(two),
-            "--set",
-            "steps=8",
-            "--resume",
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=240,
-        env=env,
-    )
+    resumed = train(two, "--set", "steps=8", "--resume")
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     ck = read_checkpoint(two)
     assert (

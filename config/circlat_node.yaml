@@ -15,6 +15,7 @@
     qos_depth: 5
     queue_size: 10               # pairing queue per topic
     max_queue_mb: 256            # bound on decoded images waiting to pair, MiB
+    max_pending: 1               # pairs waiting for the model: 1 = newest only (live); more for bag replay
     max_pixels: 16777216         # largest image (w x h); compressed: checked before decoding
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp)

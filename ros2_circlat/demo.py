@@ -75,7 +75,7 @@ def run_demo(
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
     proc = subprocess.Popen(
-        node_command(str(model), "diagnostics_period:=0.5"),
+        node_command(str(model), "diagnostics_period:=0.5", "max_pending:=64"),  # a replay: answer every pair
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,

@@ -83,6 +83,15 @@ class Estimator:
             out.append(fit_image(crop_square(sq, (c[0] + 1) * S / 2 - 0.5, (c[1] + 1) * S / 2 - 0.5, side), self.cfg))
         return to_tensor(np.stack(out)).to(self.device)
 
+    def warm_up(self) -> None:
+        """Run the whole path once on blank frames (a pair and a single image), so that the first
+        real pair does not pay torch's lazy initialisation (hundreds of ms on a CPU): a node that is
+        active answers its first pairs as fast as the later ones instead of dropping them."""
+        blank = np.zeros((self.cfg.image_size, self.cfg.image_size, self.cfg.channels), np.uint8)
+        z = self.encode([blank, blank])
+        self.encode([blank])
+        inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
+
     def estimate(self, reference_images, current_images) -> InverseResult:
         z = self.encode(list(reference_images) + list(current_images))
         n = len(z) // 2

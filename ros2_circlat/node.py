@@ -155,6 +155,7 @@ class CirclatNode(LifecycleNode):
             device = "cpu"
         self.device = device
         self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"])
+        self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None
         if p["mode"] == "library":
             from .library import load_library
@@ -196,7 +197,7 @@ class CirclatNode(LifecycleNode):
         suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
         self.out = Outputs(self)  # publishers first: a message may arrive as soon as a subscription exists
-        self.worker = LatestOnlyWorker(self._process_job, self._worker_error)
+        self.worker = LatestOnlyWorker(self._process_job, self._worker_error, capacity=p["max_pending"])
         self.worker.start()
         self.subs = [
             self.create_subscription(

@@ -80,6 +80,13 @@ PARAMS: tuple[Param, ...] = (
         range=(1, 65536),
     ),
     Param(
+        "max_pending",
+        1,
+        "complete pairs that may wait for the model; beyond this the oldest waiting pair is dropped "
+        "(1 = only the newest: live cameras, never a stale answer; more: bag replay, every pair answered)",
+        range=(1, 1000),
+    ),
+    Param(
         "max_pixels",
         4096 * 4096,
         "largest image accepted (width x height); a compressed image's declared size is checked before it is decoded",

@@ -12,29 +12,36 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A latest-only inference worker (no ROS): one thread runs the model on the newest job.
+"""A latest-only inference worker (no ROS): one thread runs the model on the newest jobs.
 
-Callbacks :meth:`LatestOnlyWorker.submit` complete pairs and return at once; a job that the model
-has not started when a newer one arrives is dropped (counted by the caller), so the estimate never
-lags behind the camera. Whatever one job raises goes to ``on_error``; the thread keeps serving.
+Callbacks :meth:`LatestOnlyWorker.submit` complete pairs and return at once. At most ``capacity``
+jobs wait; when one more arrives the oldest waiting job is dropped (counted by the caller), so with
+capacity 1 the estimate never lags behind the camera, and with more a replayed bag is answered pair
+by pair. Whatever one job raises goes to ``on_error``; the thread keeps serving.
 """
 
 from __future__ import annotations
 
 import threading
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 
 class LatestOnlyWorker:
     def __init__(
-        self, process: Callable[[Any], None], on_error: Callable[[BaseException], bool], name: str = "circlat-inference"
+        self,
+        process: Callable[[Any], None],
+        on_error: Callable[[BaseException], bool],
+        name: str = "circlat-inference",
+        capacity: int = 1,
     ):
         """``process(job)`` runs on the worker thread; ``on_error(e)`` returns False to stop the
-        thread (shutting down), True to go on."""
+        thread (shutting down), True to go on; ``capacity``: how many jobs may wait."""
         self.process, self.on_error, self.name = process, on_error, name
         self.cond = threading.Condition()
-        self.latest: Any = None
+        self.capacity = max(1, int(capacity))
+        self.jobs: deque = deque()
         self.running = False
         self.thread: threading.Thread | None = None
 
@@ -44,23 +51,31 @@ class LatestOnlyWorker:
         self.thread = threading.Thread(target=self._run, name=self.name, daemon=True)
         self.thread.start()
 
-    def submit(self, job) -> bool:
-        """Hand over the newest job; True if it replaced one the model had not started (a drop)."""
+    @property
+    def latest(self) -> Any:
+        """The newest waiting job (None when none waits)."""
         with self.cond:
-            dropped = self.latest is not None
-            self.latest = job
+            return self.jobs[-1] if self.jobs else None
+
+    def submit(self, job) -> bool:
+        """Hand over a job; True if that pushed out the oldest waiting one (a drop)."""
+        with self.cond:
+            self.jobs.append(job)
+            dropped = len(self.jobs) > self.capacity
+            if dropped:
+                self.jobs.popleft()
             self.cond.notify()
         return dropped
 
     def clear(self) -> None:
         with self.cond:
-            self.latest = None
+            self.jobs.clear()
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop taking jobs; wait for the one in flight (not from the worker thread itself)."""
         with self.cond:
             self.running = False
-            self.latest = None
+            self.jobs.clear()
             self.cond.notify_all()
         t = self.thread
         if t is not None and t.is_alive() and t is not threading.current_thread():
@@ -70,11 +85,11 @@ class LatestOnlyWorker:
     def _run(self) -> None:
         while True:
             with self.cond:
-                while self.running and self.latest is None:
+                while self.running and not self.jobs:
                     self.cond.wait(0.5)
                 if not self.running:
                     return
-                job, self.latest = self.latest, None
+                job = self.jobs.popleft()
             try:
                 self.process(job)
             except Exception as e:  # the node keeps serving whatever one job does

@@ -120,3 +120,29 @@ def test_stats_status_names_the_cause_of_the_last_window():
         "WARN",
         "reference input stale: no image for 7 s (it was arriving before)",
     )
+
+
+def test_worker_with_capacity_keeps_the_newest_jobs_in_order():
+    """max_pending > 1 (bag replay): up to capacity jobs wait and run in arrival order; one more
+    pushes out the oldest waiting job."""
+    started, release, done = threading.Event(), threading.Event(), []
+
+    def process(job):
+        started.set()
+        release.wait(5)
+        done.append(job)
+
+    w = LatestOnlyWorker(process, on_error=lambda e: True, capacity=3)
+    w.start()
+    try:
+        w.submit("a")
+        assert started.wait(5)
+        assert [w.submit(j) for j in ("b", "c", "d", "e")] == [False, False, False, True]  # "b" pushed out
+        assert w.latest == "e"
+        release.set()
+        deadline = time.monotonic() + 5
+        while len(done) < 4 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert done == ["a", "c", "d", "e"]
+    finally:
+        w.stop()

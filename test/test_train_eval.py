@@ -401,3 +401,15 @@ def test_per_object_errors_name_the_objects_that_carry_the_mean():
     assert got["cup"]["E_pi"] == pytest.approx(0.5) and got["can"]["share_E_pi"] == pytest.approx(0.5)
     table = per_object_table({"label": "N5", "per_object": got}).splitlines()
     assert table[0] == "N5: per object (eq. 7), worst 3 of 3" and table[-1].startswith("| box | 0.0000 | 0.0000")
+
+
+def test_estimator_warm_up_changes_nothing(tiny_checkpoint, procedural_set):
+    """The node warms its estimator up at configure (so the first pairs are not dropped while torch
+    initialises); warming up must leave every estimate as it was (eval mode, no state)."""
+    a, b = procedural_set.images[0, 0], procedural_set.images[0, 5]
+    cold = Estimator(tiny_checkpoint).estimate([a], [b])
+    est = Estimator(tiny_checkpoint)
+    est.warm_up()
+    warm = est.estimate([a], [b])
+    assert np.array_equal(cold.yaw, warm.yaw) and np.array_equal(cold.confidence, warm.confidence)
+    assert not est.model.training

@@ -26,6 +26,11 @@ import sys
 import threading
 import time
 
+if __name__ == "__main__":  # run as a program: Ctrl-C while the imports below still run exits quietly
+    import signal
+
+    _default_sigint = signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
+
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -657,4 +662,5 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGINT, _default_sigint)  # imports done: main() and rclpy handle Ctrl-C from here
     sys.exit(main())

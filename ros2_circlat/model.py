@@ -453,6 +453,18 @@ class LossWeights:
     lambda_geom: float = 0.1  # centred preset: mask centre error (px) + 10 |log radius ratio|, inside lambda_mask
 
 
+def _mask_head_terms(logits, c_pred, r_pred, masks, size: int) -> tuple[torch.Tensor, ...]:
+    """The mask head against the true masks (b, 1, h, w): (pooled target, binary cross-entropy, centre
+    error in px of the ``size`` px input, abs log radius ratio); the centre and radius are what place
+    the polar grid (:func:`mask_moments`), both errors scale-free."""
+    tgt = F.adaptive_avg_pool2d(masks, logits.shape[-2:])
+    bce = F.binary_cross_entropy_with_logits(logits, tgt)
+    c_true, r_true = mask_moments(tgt)
+    centre_px = ((c_pred - c_true).abs().sum(1) * size / 2).mean()
+    log_radius = (torch.log(r_pred) - torch.log(r_true)).abs().mean()
+    return tgt, bce, centre_px, log_radius
+
+
 def mask_loss(model: ForwardNetwork, x01: torch.Tensor, masks: torch.Tensor, w: LossWeights) -> dict[str, torch.Tensor]:
     """The centred preset's mask head alone (training stage ``train_only: mask``): binary
     cross-entropy + soft Dice against the true masks (b, 1, h, w), plus ``lambda_geom`` times the
@@ -463,13 +475,8 @@ def mask_loss(model: ForwardNetwork, x01: torch.Tensor, masks: torch.Tensor, w: 
         raise TypeError("mask_loss needs the centred preset (it has no mask head otherwise).")
     logits = enc.mask(model.normalise(x01))
     p = torch.sigmoid(logits)
-    tgt = F.adaptive_avg_pool2d(masks, logits.shape[-2:])
-    bce = F.binary_cross_entropy_with_logits(logits, tgt)
+    tgt, bce, centre_px, radius = _mask_head_terms(logits, *mask_moments(p), masks, x01.shape[-1])
     dice = 1 - ((2 * (p * tgt).sum((1, 2, 3)) + 1) / (p.sum((1, 2, 3)) + tgt.sum((1, 2, 3)) + 1)).mean()
-    c_pred, r_pred = mask_moments(p)
-    c_true, r_true = mask_moments(tgt)
-    centre_px = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean()
-    radius = (torch.log(r_pred) - torch.log(r_true)).abs().mean()
     total = w.lambda_mask * (bce + dice + w.lambda_geom * (centre_px + 10 * radius))
     return {
         "loss": total,
@@ -498,6 +505,9 @@ def forward_loss(
     perturbed); ``masks`` (m, m^alpha), (b, 1, h, w) in [0, 1], trains the centred preset's mask head
     (and, with ``teacher_weight`` > 0, is mixed into the polar grid's mask: the warm-up).
     """
+    bce: torch.Tensor | None = None
+    geom: torch.Tensor | None = None
+    z_rot: torch.Tensor | None = None
     if masks is not None and isinstance(model.encoder, CentredPolarEncoder):
         mm = torch.cat(masks, 0)
         zz, logits, c_pred, r_pred = model.encoder(
@@ -506,22 +516,16 @@ def forward_loss(
         z, z_rot = zz.split(x01.shape[0], 0)
         both = model.decoder(torch.cat([z, shift(z, r)], 0))
         x_rec, x_pred = both.split(z.shape[0], 0)
-        tgt = F.adaptive_avg_pool2d(mm, logits.shape[-2:])
-        bce = F.binary_cross_entropy_with_logits(logits, tgt)
-        c_true, r_true = mask_moments(tgt)
-        # centre error in pixels of the model input, radius as a log ratio (both scale-free)
-        geom = ((c_pred - c_true).abs().sum(1) * x01.shape[-1] / 2).mean() + 10 * (
-            torch.log(r_pred) - torch.log(r_true)
-        ).abs().mean()
+        _, bce, centre_px, log_radius = _mask_head_terms(logits, c_pred, r_pred, mm, x01.shape[-1])
+        geom = centre_px + 10 * log_radius
     else:
         x_rec, x_pred, z = model(x01, r)
-        z_rot, bce, geom = None, None, None
     t_rec, t_rot = targets if targets is not None else (x01, x_rot01)
     mse_rec = F.mse_loss(x_rec, t_rec)
     mse_rot = F.mse_loss(x_pred, t_rot)
     total = w.lambda_1 * mse_rec + w.lambda_2 * mse_rot
     out = {"mse_rec": mse_rec.detach(), "mse_rot": mse_rot.detach()}
-    if bce is not None:
+    if bce is not None and geom is not None:
         total = total + w.lambda_mask * (bce + w.lambda_geom * geom)
         out["mask_bce"] = bce.detach()
         out["centre_px"] = geom.detach()

@@ -76,6 +76,16 @@ def test_backward_jump_future_and_zero_stamps_never_silence_the_node(harness_fac
     assert len(h.received["/circlat/yaw"]) == 9
 
 
+def warnings(h, text: str) -> list[str]:
+    """The WARN messages received on /diagnostics that contain ``text``."""
+    return [
+        s.message
+        for a in h.received["/diagnostics"]
+        for s in a.status
+        if s.level == DiagnosticStatus.WARN and text in s.message
+    ]
+
+
 def diagnostics_harness(harness_factory, procedural_set):
     """A node judging its status over a 1 s window, /diagnostics collected, both publishers matched."""
     h = harness_factory()
@@ -96,16 +106,8 @@ def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, proc
         cur.publish(image_msg(img, k * SEC + 1000))
         time.sleep(0.05)
 
-    def warned():
-        return [
-            s.message
-            for a in h.received["/diagnostics"]
-            for s in a.status
-            if s.level == DiagnosticStatus.WARN and "none pair" in s.message
-        ]
-
-    assert h.wait_for(lambda: warned(), timeout=5), [s.message for a in h.received["/diagnostics"] for s in a.status]
-    assert "slop" in warned()[0]
+    assert h.wait_for(lambda: warnings(h, "none pair"), timeout=5), warnings(h, "")
+    assert "slop" in warnings(h, "none pair")[0]
 
 
 def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
@@ -237,13 +239,7 @@ def test_non_finite_latents_are_counted_and_never_published(harness_factory, pro
     ref.publish(image_msg(a, 5 * SEC))
     cur.publish(image_msg(b, 5 * SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["non_finite"] == 1)
-    assert h.wait_for(
-        lambda: any(
-            s.level == DiagnosticStatus.WARN and "non-finite" in s.message
-            for a in h.received["/diagnostics"]
-            for s in a.status
-        )
-    )
+    assert h.wait_for(lambda: warnings(h, "non-finite"))
     assert h.received["/circlat/yaw"] == [] and h.received["/circlat/confidence"] == []
     h.node.estimator.encode = real_encode
     assert send_pair(h, ref, cur, a, b, 6 * SEC)  # and it serves again
@@ -397,12 +393,4 @@ def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_s
         ref.publish(image_msg(img, k * SEC))
         time.sleep(0.1)
 
-    def stale():
-        return [
-            s.message
-            for a in h.received["/diagnostics"]
-            for s in a.status
-            if s.level == DiagnosticStatus.WARN and "current input stale" in s.message
-        ]
-
-    assert h.wait_for(lambda: stale(), timeout=5)
+    assert h.wait_for(lambda: warnings(h, "current input stale"), timeout=5)

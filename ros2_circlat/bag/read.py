@@ -111,11 +111,10 @@ def corruption_errors() -> tuple[type[BaseException], ...]:
         struct.error,
         sqlite3.Error,
     ]
-    for mod in ("compression.zstd", "backports.zstd"):
-        try:
-            errs.append(importlib.import_module(mod).ZstdError)
-        except (ImportError, AttributeError):
-            pass
+    try:
+        errs.append(_zstd().ZstdError)
+    except (ImportError, AttributeError):
+        pass
     return tuple(errs)
 
 

@@ -615,6 +615,20 @@ def _init_quietly(argv) -> None:
         sys.stderr.write(held.read().decode(errors="replace"))
 
 
+def _leave_graph() -> None:
+    """Shut the rclpy context down now (leave the DDS graph), unless a signal already did.
+
+    rclpy's signal handler shuts the context down from its own thread, so ``ok()`` can still read True
+    an instant before ``shutdown()`` finds it done (RCLError "rcl_shutdown already called").
+    """
+    try:
+        if rclpy.ok():
+            rclpy.shutdown()
+    except Exception:
+        if rclpy.ok():
+            raise
+
+
 def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     user = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
@@ -635,15 +649,13 @@ def main(args=None) -> int:
         initialised = True
         node = CirclatNode()
     except (KeyboardInterrupt, ExternalShutdownException):
-        if rclpy.ok():
-            rclpy.shutdown()  # leave the DDS graph now, not when the participant's lease expires
+        _leave_graph()  # leave the DDS graph now, not when the participant's lease expires
         return 0
     except Exception as e:  # a start-up mistake is one line naming it, never a traceback
         if initialised and not rclpy.ok():
             return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
         print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
-        if rclpy.ok():
-            rclpy.shutdown()
+        _leave_graph()
         return 2
     try:
         rclpy.spin(node)
@@ -656,8 +668,7 @@ def main(args=None) -> int:
         # wait set (RCLError "context is not valid"): an ordinary shutdown, not an error
     finally:
         node.destroy_node()  # stops the inference worker before the context goes
-        if rclpy.ok():
-            rclpy.shutdown()
+        _leave_graph()
     return 0
 
 

@@ -20,6 +20,7 @@
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp)
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
+    mask_rotations: 0            # 0 = the checkpoint's; 4 = mask averaged over quarter turns (slower, better)
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
     confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin

@@ -95,7 +95,7 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
     return model.to(device).eval(), ckpt
 
 
-INFERENCE_FIELDS = ("zoom",)  # model settings an export may change: the weights stay as trained
+INFERENCE_FIELDS = ("zoom", "mask_rotations")  # model settings an export may change: the weights stay as trained
 
 
 def export_checkpoint(src, dst, settings: dict[str, str] | None = None, half: bool = False) -> tuple[int, int]:
@@ -109,5 +109,6 @@ def export_checkpoint(src, dst, settings: dict[str, str] | None = None, half: bo
             setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
         except ValueError:
             raise CirclatError(f"export {k}={v!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
+    ModelConfig.from_dict(model.cfg.to_dict())  # the settings' own checks (e.g. mask_rotations in 1, 2, 4)
     save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=half)
     return Path(dst).stat().st_size, int(ck.get("step", 0))

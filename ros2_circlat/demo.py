@@ -154,7 +154,8 @@ def run_demo(
         report_new()
         bar.close()
         time.sleep(0.6)  # one more diagnostics message
-        ex.shutdown(timeout_sec=2.0)
+        ex.shutdown(timeout_sec=5.0)
+        th.join(timeout=5.0)  # the spin thread has left before the nodes go
         player.destroy_node()
         peer.destroy_node()
     finally:

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from .checkpoint import load_checkpoint
+from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
 from .model import ForwardNetwork
 from .preprocess import fit_image, square_crop, to_tensor
@@ -38,12 +39,24 @@ class Estimator:
         device: str = "cpu",
         ambiguity_margin: float = 0.05,
         model: ForwardNetwork | None = None,
+        mask_rotations: int = 0,
     ):
+        """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
+        augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`)."""
         if model is None:
             self.model, self.ckpt = load_checkpoint(checkpoint, device)
         else:  # an in-memory model (benchmarks, the untrained control)
             self.model, self.ckpt = model.to(device).eval(), {}
         self.cfg = self.model.cfg
+        if mask_rotations:
+            if mask_rotations not in (1, 2, 4):
+                raise CirclatError(f"mask_rotations={mask_rotations}: use 0 (the checkpoint's setting), 1, 2 or 4.")
+            if mask_rotations > 1 and self.cfg.preset != "centred":
+                raise CirclatError(
+                    f"mask_rotations={mask_rotations} needs an object-centred model (preset centred); "
+                    f"this one is {self.cfg.preset!r}: use 0 or 1."
+                )
+            self.cfg.mask_rotations = mask_rotations
         self.device = device
         self.ambiguity_margin = ambiguity_margin
         # the confidence reads the similarities at the temperature the shift-consistency loss used

@@ -57,6 +57,8 @@ class ModelConfig:
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
     zoom: float = 0.0  # centred preset, inference: 0 = one pass; k > 0 = a second pass on the original image
     # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
+    mask_rotations: int = 1  # centred preset, inference: average the mask over 1, 2 or 4 exact quarter
+    # turns of the input (test-time augmentation; see CentredPolarEncoder.mask_probability)
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)
@@ -70,6 +72,8 @@ class ModelConfig:
             raise CirclatError(f"polar_sign={self.polar_sign}; use 1 or -1.")
         if self.channels not in (1, 3):
             raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
+        if self.mask_rotations not in (1, 2, 4):
+            raise CirclatError(f"mask_rotations={self.mask_rotations}; use 1, 2 or 4.")
         if self.input_fit not in ("center_crop", "resize"):
             raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
         div = 16 if self.preset == "paper" else 8
@@ -383,6 +387,10 @@ class CentredPolarEncoder(nn.Module):
         The mask head is trained by its own losses only (mask cross-entropy, centre and radius): the
         polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
         mask (a faint uniform mask is the old image-centred polar grid again)."""
+        if not aux and teacher is None and self.cfg.mask_rotations > 1:
+            pf = self.mask_probability(x, self.cfg.mask_rotations)
+            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+            return self._polar_latent(x, pf, centre, radius)
         logits = self.mask(x)
         p = torch.sigmoid(logits)
         centre_pred, radius_pred = mask_moments(p)
@@ -393,6 +401,27 @@ class CentredPolarEncoder(nn.Module):
         else:
             centre, radius = centre_pred.detach(), radius_pred.detach()
         pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
+        z = self._polar_latent(x, pf, centre, radius)
+        return (z, logits, centre_pred, radius_pred) if aux else z
+
+    def mask_probability(self, x: torch.Tensor, rotations: int) -> torch.Tensor:
+        """Test-time augmentation of the mask head over the cyclic group of quarter turns: the head
+        sees the input turned by k x 90 degrees (k < ``rotations``; 2 = 0 and 180 degrees, 4 = all
+        four), each probability map is upsampled to the input's resolution (the stride-2 head's
+        output grid is not symmetric under a quarter turn, the input's pixel grid is), turned back and
+        averaged. With 4 the mask, and so the centroid, radius and latent, are exactly equivariant
+        to quarter turns of the input (the 4 inputs are the same set, permuted), and errors of the
+        head that are not equivariant partly average out. (b, c, h, w) -> (b, 1, h, w) in [0, 1]."""
+        step = 4 // rotations
+        ks = [step * i for i in range(rotations)]
+        logits = self.mask(torch.cat([torch.rot90(x, k, (2, 3)) for k in ks], 0))
+        p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
+        back = [torch.rot90(pk, -k, (2, 3)) for k, pk in zip(ks, p.split(x.shape[0], 0))]
+        return torch.stack(back).mean(0)
+
+    def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:
+        """The polar stack: the masked, normalised image and the mask on the grid about ``centre``
+        reaching ``polar_extent * radius``, then circular convolutions -> (b, R)."""
         tot = pf.sum((2, 3), keepdim=True) + 1e-3
         mu = (pf * x).sum((2, 3), keepdim=True) / tot
         sd = ((pf * (x - mu) ** 2).sum((2, 3), keepdim=True) / tot).clamp_min(1e-4).sqrt()
@@ -400,8 +429,7 @@ class CentredPolarEncoder(nn.Module):
         grid = centre[:, None, None, :] + self.unit * (self.cfg.polar_extent * radius)[:, None, None, None]
         polar = F.grid_sample(feat, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
         f = self.conv(polar)  # (b, c, R, r')
-        z = self.head(torch.cat([f.mean(3), f.amax(3)], 1))[:, 0]
-        return (z, logits, centre_pred, radius_pred) if aux else z
+        return self.head(torch.cat([f.mean(3), f.amax(3)], 1))[:, 0]
 
 
 class ForwardNetwork(nn.Module):

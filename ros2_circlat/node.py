@@ -144,7 +144,8 @@ class CirclatNode(LifecycleNode):
             raise CirclatError(f"parameter axis={p['axis']!r}: use x, y or z.")
         for prm in PARAMS:
             if prm.choices and p[prm.name] not in prm.choices:
-                raise CirclatError(f"parameter {prm.name}={p[prm.name]!r}: use one of {', '.join(prm.choices)}.")
+                allowed = ", ".join(str(c) for c in prm.choices)
+                raise CirclatError(f"parameter {prm.name}={p[prm.name]!r}: use one of {allowed}.")
 
         if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
             raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
@@ -159,7 +160,7 @@ class CirclatNode(LifecycleNode):
             self.get_logger().warning("CUDA is not available; running the model on the CPU.")
             device = "cpu"
         self.device = device
-        self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"])
+        self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"], mask_rotations=p["mask_rotations"])
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None
         if p["mode"] == "library":

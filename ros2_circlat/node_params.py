@@ -29,7 +29,7 @@ class Param:
     default: object
     description: str
     range: tuple | None = None  # (low, high) for numbers
-    choices: tuple | None = None  # allowed strings
+    choices: tuple | None = None  # allowed values (strings, or ints)
     runtime: bool = False  # may change while the node runs (`ros2 param set`)
 
     @property
@@ -38,7 +38,7 @@ class Param:
 
     def allowed(self) -> str:
         if self.choices:
-            return " | ".join(self.choices)
+            return " | ".join(str(c) for c in self.choices)
         if self.range:
             lo, hi = self.range
             return f"[{lo:g}, {hi:g}]" if isinstance(lo, float) else f"[{lo}, {hi}]"
@@ -112,6 +112,13 @@ PARAMS: tuple[Param, ...] = (
         2.0,
         "crop mode: side of the square crop in units of the ROI's or mask's longer side",
         range=(1.0, 8.0),
+    ),
+    Param(
+        "mask_rotations",
+        0,
+        "object-centred models: average the mask head over 1, 2 or 4 quarter turns of each image "
+        "(4: about half the robot-level error, about 2x the encoder's time); 0 = the checkpoint's setting",
+        choices=(0, 1, 2, 4),
     ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
     Param(

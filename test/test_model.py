@@ -157,6 +157,31 @@ def test_bad_model_config_is_explained():
         ModelConfig.from_dict({"R": 8, "colour": 3})
 
 
+def test_mask_rotations_4_make_the_centred_encoder_exact_under_quarter_turns():
+    """mask_rotations=4 averages the mask head over the four quarter turns of its input: a quarter
+    turn of the image then permutes the four inputs, so the latent is S_{R/4} of the unturned one up to
+    float rounding; one pass (the head is a plain CNN, not equivariant) is off by far more."""
+    torch.manual_seed(0)
+    R = 24
+    m = ForwardNetwork(ModelConfig(R=R, image_size=32, preset="centred", width=8, hidden=32, mask_width=8)).eval()
+    m.encoder.mask.net[-1].weight.data *= 30  # a decisive (if untrained) mask: far from flat
+    g = torch.Generator().manual_seed(1)
+    x = torch.rand(3, 3, 32, 32, generator=g)
+    x[:, :, 6:20, 9:27] += 0.8  # an off-centre object on a noisy background
+    x = x.clamp(0, 1)
+    rel = {}
+    with torch.inference_mode():
+        for n in (1, 4):
+            m.cfg.mask_rotations = n
+            z, zq = m.encode(x), m.encode(torch.rot90(x, 1, (2, 3)))
+            # a counter-clockwise quarter turn of the array; the latent turns one way or the other
+            rel[n] = min(float((shift(z, s) - zq).norm() / z.norm()) for s in (R // 4, -R // 4))
+    assert rel[4] < 5e-7, rel  # measured 6e-8 (float rounding of the polar grid)
+    assert rel[1] > 100 * rel[4], rel  # measured 1.6e-4
+    with pytest.raises(CirclatError, match="mask_rotations"):
+        ModelConfig(preset="centred", mask_rotations=3)
+
+
 def test_polar_encoder_is_rotation_equivariant_by_construction():
     from ros2_circlat.data.procedural import make_procedural
     from ros2_circlat.preprocess import to_tensor

@@ -262,6 +262,40 @@ def test_tiny_centred_model_beats_chance_under_offset_and_scale(tiny_centred):
     assert trained["median_deg"] < 1.6 and trained["flip_rate"] < 0.01, trained
 
 
+def test_bench_scores_a_centred_default_also_with_mask_rotations(tiny_centred, procedural_set, tmp_path):
+    """An object-centred default gets a "+ mask_rotations:=4" column (the node's test-time setting),
+    scored on the same pairs."""
+    from ros2_circlat.bench.robustness import run_robustness
+
+    coil = tmp_path / "coil"
+    coil.mkdir()
+    for k in range(3):
+        cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
+    res = run_robustness(
+        {"coil20": str(coil)},
+        {"tiny": str(tiny_centred)},
+        8,
+        families=["clean"],
+        control=False,
+        crops=(),
+        progress=False,
+    )
+    methods = res["datasets"]["coil20"][0]["methods"]
+    assert list(methods)[:2] == ["tiny", "tiny + mask_rotations:=4"]
+    assert methods["tiny"]["subbin"] != methods["tiny + mask_rotations:=4"]["subbin"]  # another estimate, not a copy
+    res = run_robustness(
+        {"coil20": str(coil)},
+        {"tiny": str(tiny_centred)},
+        8,
+        families=["clean"],
+        control=False,
+        crops=(),
+        progress=False,
+        mask_rotations=0,
+    )
+    assert "tiny + mask_rotations:=4" not in res["datasets"]["coil20"][0]["methods"]
+
+
 def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, procedural_set, tmp_path, capsys):
     """The command end to end on COIL-named images of procedural shapes (no ../shared needed)."""
     import json
@@ -333,8 +367,12 @@ def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path
     img = np.zeros((64, 64, 3), np.uint8)
     cv2.circle(img, (40, 24), 9, (200, 80, 30), -1)
     assert est.encode([img]).shape == (1, model.cfg.R)
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "mask_rotations=4"]) == 0
+    assert load_checkpoint(out)[0].cfg.mask_rotations == 4
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "mask_rotations=3"]) == 2
+    assert "mask_rotations=3; use 1, 2 or 4" in capsys.readouterr().err
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "R=3"]) == 2
-    assert "export can set zoom" in capsys.readouterr().err
+    assert "export can set zoom, mask_rotations" in capsys.readouterr().err
 
 
 def test_confidence_is_the_softmax_mass_near_the_peak():

@@ -31,6 +31,7 @@ the kept pairs at 90 % and 50 % coverage).
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import time
@@ -239,10 +240,12 @@ def run_robustness(
     log=print,
     coil_objects: list[int] | None = None,
     crops: tuple = ("roi", "mask", "mask-noisy"),
+    mask_rotations: int = 4,
 ) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control, confidence, and the node's crop modes
-    fed with each view's true box or mask are reported)."""
+    fed with each view's true box or mask are reported; an object-centred one also with the node's
+    ``mask_rotations:=N``, N = ``mask_rotations``, 0 = not)."""
     fams = sweep_families()
     if families:
         unknown = sorted(set(families) - set(fams))
@@ -256,6 +259,10 @@ def run_robustness(
         methods[label] = LatentMethod(model, temp)
         if i == 0 and control:
             methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
+        if i == 0 and mask_rotations > 1 and model.cfg.preset == "centred" and model.cfg.mask_rotations == 1:
+            tta = copy.deepcopy(model)
+            tta.cfg.mask_rotations = mask_rotations
+            methods[f"{label} + mask_rotations:={mask_rotations}"] = LatentMethod(tta, temp)
         if i == 0 and crops:
             names = {
                 "roi": "crop:=roi (true box)",
@@ -480,6 +487,7 @@ def main_robustness(
     out: str,
     progress: bool = True,
     coil_objects: str | None = None,
+    mask_rotations: int = 4,
 ) -> dict:
     datasets = {}
     if coil:
@@ -489,7 +497,15 @@ def main_robustness(
     if not datasets:
         raise CirclatError("give --coil and/or --poseset: the data to perturb.")
     res = run_robustness(
-        datasets, models, n_pairs, seed, families, out=out, progress=progress, coil_objects=parse_objects(coil_objects)
+        datasets,
+        models,
+        n_pairs,
+        seed,
+        families,
+        out=out,
+        progress=progress,
+        coil_objects=parse_objects(coil_objects),
+        mask_rotations=mask_rotations,
     )
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")

@@ -203,7 +203,8 @@ def drive_node(
         time.sleep(1.5)  # the last answers, and one more /diagnostics (every second)
         lat = np.array([(got[k] - sent[k]) * 1e3 for k in sorted(got) if k in sent])
         out.update(sent=n, answered=len(lat), latency_ms=lat.tolist(), diagnostics=dict(diag))
-        ex.shutdown(timeout_sec=2)
+        ex.shutdown(timeout_sec=5)
+        th.join(timeout=5)  # the spin thread has left before the node goes (no callback on a destroyed node)
         peer.destroy_node()
     finally:
         proc.terminate()

@@ -87,8 +87,19 @@ def _bench_robustness(a):
     fams = [f.strip() for f in a.families.split(",")] if a.families else None
     if a.pairs < 10:
         raise CirclatError(f"--pairs {a.pairs}: use at least 10 pairs per level.")
+    if a.mask_rotations not in (0, 2, 4):
+        raise CirclatError(f"--mask-rotations {a.mask_rotations}: use 0 (no such column), 2 or 4.")
     main_robustness(
-        a.coil, a.poseset, models, a.pairs, a.seed, fams, a.out, progress=not a.quiet, coil_objects=a.coil_objects
+        a.coil,
+        a.poseset,
+        models,
+        a.pairs,
+        a.seed,
+        fams,
+        a.out,
+        progress=not a.quiet,
+        coil_objects=a.coil_objects,
+        mask_rotations=a.mask_rotations,
     )
 
 
@@ -128,6 +139,12 @@ def register(sub) -> None:
         help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,background,occlusion,robot",
     )
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument(
+        "--mask-rotations",
+        type=int,
+        default=4,
+        help="also score an object-centred default model with the node's mask_rotations:=N (0 = not)",
+    )
     r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=_bench_robustness)

@@ -62,7 +62,8 @@ class TrainConfig:
     perturb: dict | str = field(default_factory=dict)
     # Randomised pairs: canvas pad factor, extra in-plane rotations, pose direction (+1/-1/"auto")
     sources: dict = field(default_factory=lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"})
-    val_objects: int = 0  # training objects held out for validation (0: validate on the test objects)
+    val_objects: int = 0  # training objects held out for validation; 0: no validation split, and the
+    # periodic evaluation (labelled "test objects" in the log and in meta["validated_on"]) is on the test objects
     # centred preset warm-up: true masks place the polar grid for the first `teacher[0]` share of the
     # steps, then fade out linearly until `teacher[1]` (the mask head learns meanwhile)
     teacher: tuple = (0.0, 0.0)
@@ -440,7 +441,18 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     train_idx, test_idx = ps.split(cfg.fold)
     val_idx = test_idx
     if cfg.val_objects:
+        if cfg.val_objects >= len(train_idx):
+            raise CirclatError(
+                f"val_objects {cfg.val_objects}: fold {cfg.fold} has only {len(train_idx)} training objects; "
+                "hold out fewer."
+            )
         train_idx, val_idx = train_idx[: -cfg.val_objects], train_idx[-cfg.val_objects :]
+    val_name = "val" if cfg.val_objects else "test objects"
+    if not cfg.val_objects and ranks.main:
+        log(
+            "no validation split (val_objects 0): the periodic E_2pi / E_pi are on the test objects, "
+            "labelled so; set val_objects: N to hold N training objects out instead"
+        )
     weights = LossWeights(**cfg.loss)
     if mc.preset == "polar" and "polar_sign" not in cfg.model and not resume:
         mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
@@ -493,6 +505,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         "test_objects": [ps.objects[i] for i in test_idx],
         "poses": ps.n_poses,
         "val_objects": [ps.objects[i] for i in val_idx],
+        "validated_on": "held-out training objects" if cfg.val_objects else "test objects (val_objects 0)",
         "parameters": parameter_count(model),
         "world_size": ranks.world,
     }
@@ -587,7 +600,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
                     "val_E_pi": round(val["E_pi"], 6),
                 }
             )
-            bar.write(f"step {step}: loss {running['loss']:.4f}  val E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}")
+            bar.write(
+                f"step {step}: loss {running['loss']:.4f}  {val_name} E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}"
+            )
         if (step % cfg.ckpt_every == 0 or done or timed_out) and ranks.main:
             checkpoint(step)
         if timed_out:

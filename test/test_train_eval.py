@@ -413,3 +413,37 @@ def test_estimator_warm_up_changes_nothing(tiny_checkpoint, procedural_set):
     warm = est.estimate([a], [b])
     assert np.array_equal(cold.yaw, warm.yaw) and np.array_equal(cold.confidence, warm.confidence)
     assert not est.model.training
+
+
+def test_validation_split_is_held_out_of_training_and_named_in_the_log(tmp_path):
+    """val_objects N holds N training objects out (never trained on, never test objects) and the log
+    says "val"; val_objects 0 evaluates on the test objects and the log and checkpoint say so."""
+    from ros2_circlat.train import TrainConfig, train
+
+    metas, logs = {}, {}
+    for n in (0, 2):
+        out = tmp_path / f"v{n}.pt"
+        lines: list[str] = []
+        cfg = TrainConfig(
+            data="procedural",
+            procedural={"n_objects": 12, "poses": 12, "size": 32, "seed": 0},
+            model={"image_size": 32, "width": 8, "hidden": 32},
+            batch_size=8,
+            steps=4,
+            eval_every=4,
+            ckpt_every=4,
+            val_objects=n,
+            out=str(out),
+        )
+        train(cfg, progress=False, log=lines.append)
+        metas[n], logs[n] = load_checkpoint(out)[1]["meta"], "\n".join(lines)
+    m0, m2 = metas[0], metas[2]
+    assert m0["validated_on"] == "test objects (val_objects 0)" and m0["val_objects"] == m0["test_objects"]
+    assert "no validation split (val_objects 0)" in logs[0]
+    assert m2["validated_on"] == "held-out training objects" and len(m2["val_objects"]) == 2
+    assert not set(m2["val_objects"]) & (set(m2["train_objects"]) | set(m2["test_objects"]))
+    assert set(m2["val_objects"]) | set(m2["train_objects"]) == set(m0["train_objects"])
+    assert "no validation split" not in logs[2]
+    too_many = TrainConfig(data="procedural", procedural={"n_objects": 12, "poses": 12, "size": 32}, val_objects=99)
+    with pytest.raises(CirclatError, match="val_objects 99"):
+        train(too_many, progress=False, log=lambda *a: None)

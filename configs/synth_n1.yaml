@@ -1,4 +1,4 @@
-# The shipped default model: overhead camera (N1-like (front)), synthetic APC-layout scans.
+# Front camera (N1): synthetic APC-layout scans, the rotation out of plane (a learned latent).
 # Data: circlat data synth-scans runs/scans80 --objects 80 --cameras 1,5 --seed 0
 #       circlat data apc-proc runs/scans80 runs/apc80 --camera N1,N5 --n-test 20
 data: runs/apc80/N1

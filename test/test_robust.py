@@ -447,6 +447,35 @@ def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
 MEASURED_SHIPPED_TEXTURE_E_PI = 0.016  # measured: E_pi 0.0160, median 1.98 deg, 90 % within 10 deg
 
 
+@needs_coil20
+def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
+    """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
+    unseen texture photographs), unseen COIL-20 objects 11-20: measured on these 100 pairs E_pi
+    0.0704 with one pass and 0.0429 with four (the same model, the same pairs; seeds 1-3: 0.041 ->
+    0.030, 0.075 -> 0.052, 0.108 -> 0.090)."""
+    import copy
+
+    from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.perturb import ROBOT
+    from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    tta = copy.deepcopy(model)
+    tta.cfg.mask_rotations = 4
+    srcs = coil_sources(str(COIL20), objects=list(range(11, 21)))
+    pairs = coil_pairs(srcs, ROBOT, 100, 0, texture_bank("test"))
+    one = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
+    four = angle_error_summary(pairs.alpha, LatentMethod(tta)(pairs)["subbin"])
+    assert four["E_pi"] < 3 * MEASURED_ROTATIONS_E_PI, (one, four)
+    assert four["E_pi"] < one["E_pi"], (one, four)
+
+
+MEASURED_ROTATIONS_E_PI = 0.043  # E_pi 0.0429 (one pass: 0.0704), 100 pairs, seed 0
+
+
 def test_fourier_mellin_survives_flat_and_empty_images():
     flat = np.full((64, 64, 3), 77, np.uint8)  # nothing to correlate: a spurious scale must not break it
     assert math.isfinite(fourier_mellin(flat, flat))

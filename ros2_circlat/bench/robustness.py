@@ -253,6 +253,7 @@ def run_robustness(
             raise CirclatError(f"unknown perturbation families {unknown}; known: {sorted(fams)}.")
         fams = {k: v for k, v in fams.items() if k in families or k == "clean"}
     methods: dict = {}
+    rated = set(list(models)[:1])  # the methods whose confidence is rated: the first model (and its rotations)
     for i, (label, path) in enumerate(models.items()):
         model, ck = load_checkpoint(path)
         temp = float((ck.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
@@ -263,6 +264,7 @@ def run_robustness(
             tta = copy.deepcopy(model)
             tta.cfg.mask_rotations = mask_rotations
             methods[f"{label} + mask_rotations:={mask_rotations}"] = LatentMethod(tta, temp)
+            rated.add(f"{label} + mask_rotations:={mask_rotations}")
         if i == 0 and crops:
             names = {
                 "roi": "crop:=roi (true box)",
@@ -324,7 +326,7 @@ def run_robustness(
                 entry = {"eq7": angle_error_summary(pairs.alpha, est["eq7"]), "ms_per_pair": ms}
                 if "subbin" in est:
                     entry["subbin"] = angle_error_summary(pairs.alpha, est["subbin"])
-                if mname == first and "confidence" in est:
+                if mname in rated and "confidence" in est:
                     ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
                     entry["confidence"] = {
                         "auroc_within_10": auroc(est["confidence"], ok),
@@ -332,7 +334,7 @@ def run_robustness(
                         "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
                         "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5),
                     }
-                    if fam == "robot":
+                    if fam == "robot" and mname == first:
                         row["_roc"] = (est["confidence"], ok)
                 row["methods"][mname] = entry
             rows.append(row)
@@ -373,21 +375,25 @@ def markdown(results: dict) -> str:
                     cells.append(_cell(r["methods"][m], "subbin"))
             lines.append(f"| {r['family']} | {r['level']} | " + " | ".join(cells) + " |")
         conf = [
-            (r["family"], r["level"], e["confidence"]) for r in rows for e in r["methods"].values() if "confidence" in e
+            (r["family"], r["level"], m, e["confidence"])
+            for r in rows
+            for m, e in r["methods"].items()
+            if "confidence" in e
         ]
         if conf:
             lines += [
                 "",
-                "Confidence of the first model (the published one: posterior mass within 10 deg; and the "
+                "Confidence of the first model (the published one, and its mask_rotations column: posterior "
+                "mass within 10 deg; and the "
                 "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
                 "E_pi of the most confident 90 % / 50 % of the pairs",
                 "",
-                "| family | level | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
-                "|---|---|---|---|---|---|",
+                "| family | level | model | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
+                "|---|---|---|---|---|---|---|",
             ]
-            for fam, lev, c in conf:
+            for fam, lev, m, c in conf:
                 lines.append(
-                    f"| {fam} | {lev} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
+                    f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
                     f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |"
                 )
         lines.append("")

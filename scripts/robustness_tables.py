@@ -17,8 +17,8 @@
     python3 scripts/robustness_tables.py docs/robustness [SEED_DIR ...]
 
 Headline rows per dataset (eq. 7 as written, E_2pi / E_pi), the crop-mode rows at the robot level and
-the confidence of the first model; with SEED_DIRs (runs of the same models with --families robot,offset
-and other seeds) also the median robot row over them.
+the confidence of the first model (and of its mask_rotations column); with SEED_DIRs (runs of the same
+models with --families robot,... and other seeds) also the median robot row and AUROC over them.
 """
 
 import json
@@ -49,7 +49,6 @@ def cell(entry, key="eq7"):
 def main(out: str, seeds: list[str]) -> None:
     res = json.loads((Path(out) / "robustness.json").read_text())
     runs = [json.loads((Path(d) / "robustness.json").read_text()) for d in seeds]
-    first = next(iter(res["models"]))
     for ds, rows in res["datasets"].items():
         names = list(rows[0]["methods"])
         cols = [m for m in names if "crop:=" not in m]
@@ -82,21 +81,22 @@ def main(out: str, seeds: list[str]) -> None:
         for m in names:
             if "crop:=" in m:
                 print(f"| {m} | {cell(robot[m])} |")
-        c = robot[first].get("confidence")
-        if c:
+        for m in [n for n in names if "confidence" in robot[n]]:  # the first model (and its rotations)
+            c = robot[m]["confidence"]
             auroc = f"AUROC {c['auroc_within_10']:.3f} (peak {c['auroc_peak_within_10']:.3f})"
             keep = f"most confident 90 % {c['keep_90']['E_pi']:.4f}, 50 % {c['keep_50']['E_pi']:.4f}"
-            print(
-                f"\nconfidence of {first!r} (robot): {auroc}, E_pi of all {robot[first]['subbin']['E_pi']:.4f}, {keep}"
-            )
+            print(f"\nconfidence of {m!r} (robot): {auroc}, E_pi of all {robot[m]['subbin']['E_pi']:.4f}, {keep}")
             if runs:
                 au = [
-                    next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"][first]["confidence"][
+                    next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"][m]["confidence"][
                         "auroc_within_10"
                     ]
                     for run in runs
+                    if "confidence"
+                    in next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"].get(m, {})
                 ]
-                print(f"AUROC median of seeds: {statistics.median(au):.3f}")
+                if au:
+                    print(f"AUROC median of seeds: {statistics.median(au):.3f}")
 
 
 if __name__ == "__main__":

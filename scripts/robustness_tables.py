@@ -18,7 +18,8 @@
 
 Headline rows per dataset (eq. 7 as written, E_2pi / E_pi), the crop-mode rows at the robot level and
 the confidence of the first model (and of its mask_rotations column); with SEED_DIRs (runs of the same
-models with --families robot,... and other seeds) also the median robot row and AUROC over them.
+models with --families robot,... and other seeds) also the median over them of every headline row they
+all have, and of the AUROC.
 """
 
 import json
@@ -62,20 +63,25 @@ def main(out: str, seeds: list[str]) -> None:
         for key in ROWS:
             if key in by:
                 print(f"| {key[0]} {key[1]} | " + " | ".join(cell(by[key]["methods"][m]) for m in cols) + " |")
-        if runs:
-            med = []
-            for m in cols:
-                vals = [
-                    next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"].get(m) for run in runs
+        if runs:  # the median over the seed runs of every headline row they all have
+            print(f"\nmedian of seeds {[r['seed'] for r in runs]}:\n| level | " + " | ".join(cols) + " |")
+            print("|---|" + "---|" * len(cols))
+            for key in ROWS:
+                found = [
+                    next((r for r in run["datasets"][ds] if (r["family"], r["level"]) == key), None) for run in runs
                 ]
-                vals = [v for v in vals if v]
-                med.append(
-                    "-"
-                    if not vals
-                    else f"{statistics.median(v['eq7']['E_2pi'] for v in vals):.4f} / "
-                    f"{statistics.median(v['eq7']['E_pi'] for v in vals):.4f}"
-                )
-            print(f"| robot, median of seeds {[r['seed'] for r in runs]} | " + " | ".join(med) + " |")
+                if any(f is None for f in found):
+                    continue
+                med = []
+                for m in cols:
+                    vals = [f["methods"][m] for f in found if m in f["methods"]]
+                    med.append(
+                        "-"
+                        if not vals
+                        else f"{statistics.median(v['eq7']['E_2pi'] for v in vals):.4f} / "
+                        f"{statistics.median(v['eq7']['E_pi'] for v in vals):.4f}"
+                    )
+                print(f"| {key[0]} {key[1]} | " + " | ".join(med) + " |")
         robot = by[("robot", "robot")]["methods"]
         print("\n| robot level, crop modes | E_2pi / E_pi |\n|---|---|")
         for m in names:

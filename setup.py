@@ -81,7 +81,7 @@ setup(
     entry_points={
         "console_scripts": [
             "circlat = ros2_circlat.cli:main",
-            "circlat_node = ros2_circlat.node:main",
+            "circlat_node = ros2_circlat.node:entry",
         ],
     },
 )

@@ -48,7 +48,7 @@ def main(argv=None) -> int:
             return 0
         from . import node
 
-        return node.main(["circlat_node"] + argv[1:])
+        return node.finish(node.main(["circlat_node"] + argv[1:]))
     args = build_parser().parse_args(argv)
     try:
         rc = args.func(args)

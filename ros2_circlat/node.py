@@ -616,6 +616,9 @@ def _init_quietly(argv) -> None:
         sys.stderr.write(held.read().decode(errors="replace"))
 
 
+_stopped_by_signal = False  # main() returned because of SIGINT/SIGTERM (see the __main__ block)
+
+
 def _leave_graph() -> None:
     """Shut the rclpy context down now (leave the DDS graph), unless a signal already did.
 
@@ -628,6 +631,30 @@ def _leave_graph() -> None:
     except Exception:
         if rclpy.ok():
             raise
+
+
+def _stopped() -> None:
+    global _stopped_by_signal
+    _stopped_by_signal = True
+
+
+def finish(rc: int) -> int:
+    """After :func:`main`: when a signal stopped the node, end the process here (everything is shut
+    down; stdout/stderr are flushed), skipping the interpreter's and the extensions' finalisation,
+    where a SIGINT that rclpy's handler still holds could end the process as killed by SIGINT (rc -2)
+    although main returned 0 (seen in about 1 start-up in 10). Otherwise return ``rc``."""
+    if _stopped_by_signal:
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    return rc
+
+
+def entry() -> int:
+    """The ``circlat_node`` console script."""
+    return finish(main())
 
 
 def main(args=None) -> int:
@@ -650,10 +677,12 @@ def main(args=None) -> int:
         initialised = True
         node = CirclatNode()
     except (KeyboardInterrupt, ExternalShutdownException):
+        _stopped()
         _leave_graph()  # leave the DDS graph now, not when the participant's lease expires
         return 0
     except Exception as e:  # a start-up mistake is one line naming it, never a traceback
         if initialised and not rclpy.ok():
+            _stopped()
             return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
         print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
         _leave_graph()
@@ -661,10 +690,11 @@ def main(args=None) -> int:
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        _stopped()
     except Exception:
         if rclpy.ok():
             raise
+        _stopped()
         # SIGINT/SIGTERM: rclpy's handler shut the context down while the executor was building its
         # wait set (RCLError "context is not valid"): an ordinary shutdown, not an error
     finally:
@@ -675,4 +705,4 @@ def main(args=None) -> int:
 
 if __name__ == "__main__":
     signal.signal(signal.SIGINT, _default_sigint)  # imports done: main() and rclpy handle Ctrl-C from here
-    sys.exit(main())
+    sys.exit(finish(main()))

@@ -116,11 +116,16 @@ def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
     h.wait_matched([ref])
     h.node.stats.t_start -= 10.0  # as if the node had been up longer than the 5 s window
     img = procedural_set.images[0, 0]
+    t0 = time.monotonic()
     for k in range(600):  # 600 images in about a second: 120 Hz over the 5 s window
         ref.publish(image_msg(img, (k + 1) * SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] >= 600 - 10, timeout=10)
     rate = h.node.diagnostics()["reference_rate_hz"]
-    assert rate >= 600 / 5.0 * 0.9, rate  # the old 200-entry buffer over 5 s capped this at 40 Hz
+    # all 600 arrived within the 5 s window (120 Hz), or, on a slow machine, the window holds the
+    # last 5 s of a run that took longer: at least the mean arrival rate, which stays far above 40 Hz
+    expected = 600 / max(time.monotonic() - t0, 5.0)
+    assert expected > 60, f"the 600 images took {time.monotonic() - t0:.1f} s to arrive"
+    assert rate >= 0.9 * expected, (rate, expected)  # the old 200-entry buffer over 5 s capped this at 40 Hz
 
 
 # ---------------------------------------------------------------------------- fuzz

@@ -271,29 +271,16 @@ def test_bench_scores_a_centred_default_also_with_mask_rotations(tiny_centred, p
     coil.mkdir()
     for k in range(3):
         cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
-    res = run_robustness(
-        {"coil20": str(coil)},
-        {"tiny": str(tiny_centred)},
-        8,
-        families=["clean"],
-        control=False,
-        crops=(),
-        progress=False,
-    )
-    methods = res["datasets"]["coil20"][0]["methods"]
+
+    def bench(**kw):
+        kw.update(families=["clean"], control=False, crops=(), progress=False)
+        res = run_robustness({"coil20": str(coil)}, {"tiny": str(tiny_centred)}, 8, **kw)
+        return res["datasets"]["coil20"][0]["methods"]
+
+    methods = bench()
     assert list(methods)[:2] == ["tiny", "tiny + mask_rotations:=4"]
     assert methods["tiny"]["subbin"] != methods["tiny + mask_rotations:=4"]["subbin"]  # another estimate, not a copy
-    res = run_robustness(
-        {"coil20": str(coil)},
-        {"tiny": str(tiny_centred)},
-        8,
-        families=["clean"],
-        control=False,
-        crops=(),
-        progress=False,
-        mask_rotations=0,
-    )
-    assert "tiny + mask_rotations:=4" not in res["datasets"]["coil20"][0]["methods"]
+    assert "tiny + mask_rotations:=4" not in bench(mask_rotations=0)
 
 
 def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, procedural_set, tmp_path, capsys):

@@ -117,7 +117,7 @@ PARAMS: tuple[Param, ...] = (
         "mask_rotations",
         0,
         "object-centred models: average the mask head over 1, 2 or 4 quarter turns of each image "
-        "(4: about half the robot-level error, about 2x the encoder's time); 0 = the checkpoint's setting",
+        "(4: about a third less error on cluttered input at about 2.5x the time a pair); 0 = the checkpoint's setting",
         choices=(0, 1, 2, 4),
     ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),

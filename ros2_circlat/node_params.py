@@ -116,7 +116,8 @@ PARAMS: tuple[Param, ...] = (
     Param(
         "mask_rotations",
         0,
-        "object-centred models: average the mask head over 1, 2 or 4 quarter turns of each image "
+        "object-centred models: average the mask head over each image turned by 0 and 180 degrees (2) or by "
+        "every quarter turn (4), 1 = one pass "
         "(4: about a third less error on cluttered input at about 2.5x the time a pair); 0 = the checkpoint's setting",
         choices=(0, 1, 2, 4),
     ),

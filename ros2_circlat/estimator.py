@@ -24,9 +24,8 @@ import numpy as np
 import torch
 
 from .checkpoint import load_checkpoint
-from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
-from .model import ForwardNetwork
+from .model import ForwardNetwork, ModelConfig
 from .preprocess import fit_image, square_crop, to_tensor
 
 
@@ -48,14 +47,8 @@ class Estimator:
         else:  # an in-memory model (benchmarks, the untrained control)
             self.model, self.ckpt = model.to(device).eval(), {}
         self.cfg = self.model.cfg
-        if mask_rotations:
-            if mask_rotations not in (1, 2, 4):
-                raise CirclatError(f"mask_rotations={mask_rotations}: use 0 (the checkpoint's setting), 1, 2 or 4.")
-            if mask_rotations > 1 and self.cfg.preset != "centred":
-                raise CirclatError(
-                    f"mask_rotations={mask_rotations} needs an object-centred model (preset centred); "
-                    f"this one is {self.cfg.preset!r}: use 0 or 1."
-                )
+        if mask_rotations:  # an inference setting over the checkpoint's, checked as the config checks it
+            ModelConfig.from_dict({**self.cfg.to_dict(), "mask_rotations": mask_rotations})
             self.cfg.mask_rotations = mask_rotations
         self.device = device
         self.ambiguity_margin = ambiguity_margin

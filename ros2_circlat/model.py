@@ -74,6 +74,11 @@ class ModelConfig:
             raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
         if self.mask_rotations not in (1, 2, 4):
             raise CirclatError(f"mask_rotations={self.mask_rotations}; use 1, 2 or 4.")
+        if self.mask_rotations > 1 and self.preset != "centred":
+            raise CirclatError(
+                f"mask_rotations={self.mask_rotations} needs an object-centred model (preset centred); "
+                f"this one is {self.preset!r}: use 1."
+            )
         if self.input_fit not in ("center_crop", "resize"):
             raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
         div = 16 if self.preset == "paper" else 8

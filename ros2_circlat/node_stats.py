@@ -126,7 +126,7 @@ class NodeStats:
         return c
 
     def status(self, c: dict, needs: tuple[str, ...], slop: float) -> tuple[str, str]:
-        """(level, message) from what changed in the last windoweconds: the real cause, named.
+        """(level, message) from what changed in the last ``window`` seconds: the real cause, named.
         ``needs``: the sides that must arrive (both in pair mode); ``slop``: for the pairing hint."""
         now = self.clock()
         self.history.append((now, c))

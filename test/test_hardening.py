@@ -123,8 +123,9 @@ def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
     rate = h.node.diagnostics()["reference_rate_hz"]
     # all 600 arrived within the 5 s window (120 Hz), or, on a slow machine, the window holds the
     # last 5 s of a run that took longer: at least the mean arrival rate, which stays far above 40 Hz
-    expected = 600 / max(time.monotonic() - t0, 5.0)
-    assert expected > 60, f"the 600 images took {time.monotonic() - t0:.1f} s to arrive"
+    elapsed = time.monotonic() - t0
+    expected = 600 / max(elapsed, 5.0)
+    assert expected > 60, f"the 600 images took {elapsed:.1f} s to arrive"
     assert rate >= 0.9 * expected, (rate, expected)  # the old 200-entry buffer over 5 s capped this at 40 Hz
 
 

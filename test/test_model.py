@@ -180,6 +180,8 @@ def test_mask_rotations_4_make_the_centred_encoder_exact_under_quarter_turns():
     assert rel[1] > 100 * rel[4], rel  # measured 1.6e-4
     with pytest.raises(CirclatError, match="mask_rotations"):
         ModelConfig(preset="centred", mask_rotations=3)
+    with pytest.raises(CirclatError, match="object-centred"):
+        ModelConfig(preset="polar", mask_rotations=4)  # only the centred preset has a mask head
 
 
 def test_polar_encoder_is_rotation_equivariant_by_construction():

@@ -87,8 +87,6 @@ def _bench_robustness(a):
     fams = [f.strip() for f in a.families.split(",")] if a.families else None
     if a.pairs < 10:
         raise CirclatError(f"--pairs {a.pairs}: use at least 10 pairs per level.")
-    if a.mask_rotations not in (0, 2, 4):
-        raise CirclatError(f"--mask-rotations {a.mask_rotations}: use 0 (no such column), 2 or 4.")
     main_robustness(
         a.coil,
         a.poseset,
@@ -142,6 +140,7 @@ def register(sub) -> None:
     r.add_argument(
         "--mask-rotations",
         type=int,
+        choices=(0, 2, 4),
         default=4,
         help="also score an object-centred default model with the node's mask_rotations:=N (0 = not)",
     )

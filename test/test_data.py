@@ -141,6 +141,20 @@ def test_apc_proc_bad_inputs(tiny_scan, tmp_path, capsys):
     assert "N5_" in capsys.readouterr().err
 
 
+def test_apc_proc_takes_the_pose_count_from_our_renderer(tiny_scan, tmp_path, capsys):
+    # tiny_scan was rendered at 12 poses (30-degree steps): without --poses apc-proc reads that from
+    # synth.yaml instead of assuming APC's 120 (whose N1_3.jpg does not exist there)
+    assert main(["data", "apc-proc", str(tiny_scan), str(tmp_path / "out"), "--camera", "N1", "--size", "32"]) == 0
+    assert load_poseset(tmp_path / "out" / "N1").images.shape == (3, 12, 32, 32, 3)
+    assert "N1: 3 objects x 12 poses" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_scan, bad)
+    (bad / "synth.yaml").write_text((bad / "synth.yaml").read_text().replace("poses: 12", "poses: twelve"))
+    assert main(["data", "apc-proc", str(bad), str(tmp_path / "out2"), "--camera", "N1"]) == 2
+    assert "poses 'twelve' is not a positive whole number" in capsys.readouterr().err
+    assert not (tmp_path / "out2").exists()
+
+
 def test_folds_and_pairs():
     names = [f"o{i}" for i in range(24)]
     folds = make_folds(names, 4, seed=0)

@@ -54,7 +54,7 @@ def _data_apc(a):
         raise CirclatError(f"--background {a.background!r}: give R,G,B such as 0,0,0.")
     report: dict = {}
     sets = build_apc_proc(
-        a.src, a.camera, a.size, a.margin, bg, 120, a.skip_missing, a.mask_polarity, a.n_test, a.seed, report=report
+        a.src, a.camera, a.size, a.margin, bg, a.poses, a.skip_missing, a.mask_polarity, a.n_test, a.seed, report=report
     )
     write_apc_proc(sets, a.dst, overwrite=a.overwrite)
     for cam, ps in sets.items():
@@ -120,6 +120,9 @@ def register(sub) -> None:
     a.add_argument("--background", type=rgb_triple, default="0,0,0", help="R,G,B of erased pixels")
     a.add_argument(
         "--mask-polarity", default="auto", choices=["auto", "black", "white"], help="which mask colour is the object"
+    )
+    a.add_argument(
+        "--poses", type=positive_int, help="turntable poses (default: SRC/synth.yaml's, else 120 as in APC)"
     )
     a.add_argument("--skip-missing", action="store_true", help="drop objects with missing files, and report them")
     a.add_argument("--n-test", type=int, help="test objects per camera (default 7 of 27, scaled)")

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import yaml
 from tqdm import tqdm
 
 from ..atomic import atomic_dir
@@ -141,13 +142,24 @@ def process_object(
     return out
 
 
+def scan_poses(src: Path) -> int:
+    """Turntable poses of a scan folder: SRC/synth.yaml's ``poses`` (our renderer), else 120 (APC)."""
+    meta = src / "synth.yaml"
+    if not meta.is_file():
+        return 120
+    n = (yaml.safe_load(meta.read_text()) or {}).get("poses", 120)
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise CirclatError(f"{meta}: poses {n!r} is not a positive whole number.")
+    return n
+
+
 def build_apc_proc(
     src,
     cameras="all",
     size: int = 128,
     margin: float = 0.05,
     background=(0, 0, 0),
-    poses: int = 120,
+    poses: int | None = None,
     skip_missing: bool = False,
     mask_polarity: str = "auto",
     n_test: int | None = None,
@@ -156,9 +168,11 @@ def build_apc_proc(
     report: dict | None = None,
 ) -> dict[int, PoseSet]:
     """{camera: PoseSet}. Missing/unreadable files raise, or with ``skip_missing`` drop that object
-    (counted in ``report['skipped']``)."""
+    (counted in ``report['skipped']``). ``poses`` None: the ``poses`` that ``circlat data synth-scans``
+    wrote in SRC/synth.yaml, else the APC layout's 120 (3-degree steps)."""
     src = Path(src)
     objs = list_objects(src)
+    poses = poses or scan_poses(src)
     angles = [round(i * 360 / poses) for i in range(poses)]
     report = report if report is not None else {}
     report.setdefault("skipped", [])

@@ -121,9 +121,7 @@ def register(sub) -> None:
     a.add_argument(
         "--mask-polarity", default="auto", choices=["auto", "black", "white"], help="which mask colour is the object"
     )
-    a.add_argument(
-        "--poses", type=positive_int, help="turntable poses (default: SRC/synth.yaml's, else 120 as in APC)"
-    )
+    a.add_argument("--poses", type=positive_int, help="turntable poses (default: SRC/synth.yaml's, else 120 as in APC)")
     a.add_argument("--skip-missing", action="store_true", help="drop objects with missing files, and report them")
     a.add_argument("--n-test", type=int, help="test objects per camera (default 7 of 27, scaled)")
     a.add_argument("--seed", type=int, default=0)

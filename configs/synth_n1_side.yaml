@@ -15,7 +15,7 @@ every_rot: 1
 batch_size: 64
 lr: 0.001
 lr_schedule: cosine
-steps: 2500
+steps: 1500
 augment: {translate: 0.04, jitter: 0.15}
 seed: 0
 threads: 1

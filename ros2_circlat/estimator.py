@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -39,9 +41,13 @@ class Estimator:
         ambiguity_margin: float = 0.05,
         model: ForwardNetwork | None = None,
         mask_rotations: int = 0,
+        trace: bool = True,
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
-        augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`)."""
+        augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
+
+        ``trace``: run the encoder as a TorchScript trace (:func:`trace_encoder`; the same numbers,
+        :attr:`traced` says whether it took) instead of op by op from Python."""
         if model is None:
             self.model, self.ckpt = load_checkpoint(checkpoint, device)
         else:  # an in-memory model (benchmarks, the untrained control)
@@ -54,6 +60,9 @@ class Estimator:
         self.ambiguity_margin = ambiguity_margin
         # the confidence reads the similarities at the temperature the shift-consistency loss used
         self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
+        traced = trace_encoder(self.model, device) if trace else None
+        self.traced = traced is not None
+        self._encode: Callable[[torch.Tensor], torch.Tensor] = traced if traced is not None else self.model.encode
 
     @property
     def R(self) -> int:
@@ -69,7 +78,7 @@ class Estimator:
         t1 = time.perf_counter()
         if self.cfg.preset == "centred" and self.cfg.zoom > 0:
             x = self._zoomed(images, x)
-        z = self.model.encode(x).cpu().numpy()
+        z = self._encode(x).cpu().numpy()
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
@@ -90,15 +99,59 @@ class Estimator:
         return to_tensor(np.stack(out)).to(self.device)
 
     def warm_up(self) -> None:
-        """Run the whole path once on blank frames (a pair and a single image), so that the first
-        real pair does not pay torch's lazy initialisation (hundreds of ms on a CPU): a node that is
-        active answers its first pairs as fast as the later ones instead of dropping them."""
+        """Run the whole path on blank frames (a pair and a single image, three times each: the
+        TorchScript executor profiles its first calls), so that the first real pair does not pay
+        torch's lazy initialisation (hundreds of ms on a CPU): a node that is active answers its
+        first pairs as fast as the later ones instead of dropping them."""
         blank = np.zeros((self.cfg.image_size, self.cfg.image_size, self.cfg.channels), np.uint8)
-        z = self.encode([blank, blank])
-        self.encode([blank])
+        for _ in range(3):
+            z = self.encode([blank, blank])
+            self.encode([blank])
         inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
 
     def estimate(self, reference_images, current_images) -> InverseResult:
         z = self.encode(list(reference_images) + list(current_images))
         n = len(z) // 2
         return inverse_estimate(z[:n], z[n:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
+
+
+class _Encode(torch.nn.Module):
+    """``ForwardNetwork.encode`` as a module's forward, for tracing."""
+
+    def __init__(self, model: ForwardNetwork):
+        super().__init__()
+        self.model = model
+
+    def forward(self, x01: torch.Tensor) -> torch.Tensor:
+        return self.model.encode(x01)
+
+
+def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.ScriptModule | None:
+    """The encoder (normalisation included) as a TorchScript trace, or None where tracing fails (a
+    warning names why; the caller then runs it eagerly).
+
+    Why: eagerly, every one of the encoder's few dozen ops returns to Python and must take the GIL
+    back; in the node the executor thread holds it while it takes in messages, so an encode that
+    costs 3-4 ms alone took 9-12 ms there. The trace runs the whole graph in C++ without
+    the GIL: `circlat bench speed`. The trace records operations, not shapes that the code reads as
+    Python numbers, so it serves any batch size; it is checked against the eager encoder on a batch
+    of 3 before it is used (not frozen: BatchNorm stays a separate op, so the numbers are the eager
+    ones). TorchScript is deprecated in recent torch; where a release drops it, this returns None
+    and the encoder runs eagerly, as before."""
+    cfg = model.cfg
+    gen = torch.Generator().manual_seed(0)
+    x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=gen).to(device)
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", torch.jit.TracerWarning)
+            warnings.simplefilter("ignore", DeprecationWarning)  # recent torch points to torch.export
+            traced = torch.jit.trace(_Encode(model.eval()), x[:2], check_trace=False)
+            ok = torch.allclose(traced(x), model.encode(x), rtol=1e-4, atol=1e-5)
+    except Exception as e:  # noqa: BLE001 - any tracing failure falls back to the eager encoder
+        msg = f"TorchScript trace of the encoder failed ({type(e).__name__}: {e}); running it eagerly."
+        warnings.warn(msg, stacklevel=2)
+        return None
+    if not ok:
+        warnings.warn("the encoder's TorchScript trace differs from it; running it eagerly.", stacklevel=2)
+        return None
+    return traced

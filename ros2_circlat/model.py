@@ -421,7 +421,8 @@ class CentredPolarEncoder(nn.Module):
         ks = [step * i for i in range(rotations)]
         logits = self.mask(torch.cat([torch.rot90(x, k, (2, 3)) for k in ks], 0))
         p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
-        back = [torch.rot90(pk, -k, (2, 3)) for k, pk in zip(ks, p.split(x.shape[0], 0))]
+        p = p.view(len(ks), -1, *p.shape[1:])  # (rotations, b, 1, h, w); no batch size read (traceable)
+        back = [torch.rot90(p[i], -k, (2, 3)) for i, k in enumerate(ks)]
         return torch.stack(back).mean(0)
 
     def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:

@@ -116,7 +116,8 @@ class CirclatNode(LifecycleNode):
             return self._failed("activate", e)
         self.get_logger().info(
             f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
-            f"px, {self.estimator.cfg.preset}) on {self.device}; mode {self.p['mode']}"
+            f"px, {self.estimator.cfg.preset}, {'traced' if self.estimator.traced else 'eager'} encoder) on "
+            f"{self.device}; mode {self.p['mode']}"
         )
         return super().on_activate(state)
 

@@ -531,3 +531,24 @@ MASK_STAGE_STEPS = 250
 # measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
 MEASURED_MASK_STAGE_E_PI = 0.00023
 MEASURED_MASK_STAGE_CENTRE_PX = 0.25
+
+
+@pytest.mark.parametrize(
+    "preset,extra",
+    [("fast", {}), ("paper", {"batchnorm": True}), ("polar", {}), ("centred", {}), ("centred", {"mask_rotations": 4})],
+)
+def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra):
+    from ros2_circlat.estimator import Estimator
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
+    net = ForwardNetwork(cfg).eval()
+    traced, eager = Estimator(None, model=net), Estimator(None, model=net, trace=False)
+    assert traced.traced and not eager.traced
+    assert isinstance(traced._encode, torch.jit.ScriptModule)
+    rng = np.random.default_rng(1)
+    for b in (1, 2, 5):  # traced with a pair; the graph serves any batch
+        imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
+        zt, ze = traced.encode(imgs), eager.encode(imgs)
+        assert zt.shape == (b, 24)
+        np.testing.assert_allclose(zt, ze, rtol=1e-5, atol=1e-6)

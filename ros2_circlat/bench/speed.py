@@ -133,7 +133,7 @@ def drive_node(
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import QuaternionStamped
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
     from tqdm import tqdm
@@ -173,7 +173,7 @@ def drive_node(
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
         pr = peer.create_publisher(Image, "/circlat/reference/image_raw", qos)
         pc = peer.create_publisher(Image, "/circlat/current/image_raw", qos)
-        ex = MultiThreadedExecutor(num_threads=2, context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
         th = threading.Thread(target=ex.spin, daemon=True)
         th.start()

@@ -5,7 +5,7 @@
   ros__parameters:
     model_path: ""               # "" = the shipped default (models/circlat_robust.pt); any checkpoint works
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
-    threads: 0                   # torch CPU threads, 0 = torch default
+    threads: 0                   # torch CPU threads, 0 = half the logical CPUs (at least 1)
     mode: pair                   # pair | reference | library
     reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw
     current_topic: current/image_raw

@@ -22,6 +22,7 @@ newest pair only, and pairs it could not get to are counted as dropped. See READ
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
@@ -154,8 +155,7 @@ class CirclatNode(LifecycleNode):
 
         from .estimator import Estimator
 
-        if p["threads"] > 0:
-            torch.set_num_threads(p["threads"])
+        torch.set_num_threads(p["threads"] or default_threads())
         device = p["device"]
         if device.startswith("cuda") and not torch.cuda.is_available():
             self.get_logger().warning("CUDA is not available; running the model on the CPU.")
@@ -656,6 +656,13 @@ def finish(rc: int) -> int:
 def entry() -> int:
     """The ``circlat_node`` console script."""
     return finish(main())
+
+
+def default_threads() -> int:
+    """torch threads for ``threads:=0``: half the logical CPUs, at least 1. The node shares the
+    machine with its executor, DDS and the camera driver; on 2 cores one torch thread answered 60 Hz
+    pairs with p50 10.0 ms against 12.2 ms for two (docs/benchmarks.md "Speed")."""
+    return max(1, (os.cpu_count() or 2) // 2)
 
 
 def main(args=None) -> int:

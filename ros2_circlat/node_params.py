@@ -52,7 +52,7 @@ PARAMS: tuple[Param, ...] = (
         "trained checkpoint (.pt); '' = the shipped default model; the file carries R, input size and normalisation",
     ),
     Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
-    Param("threads", 0, "torch CPU threads (0 = torch default)", range=(0, 256)),
+    Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256)),
     Param(
         "mode",
         "pair",

@@ -402,3 +402,11 @@ def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_s
         time.sleep(0.1)
 
     assert h.wait_for(lambda: warnings(h, "current input stale"), timeout=5)
+
+
+def test_threads_0_means_half_the_logical_cpus(monkeypatch):
+    from ros2_circlat import node
+
+    for cpus, want in ((2, 1), (1, 1), (16, 8), (None, 1)):
+        monkeypatch.setattr(node.os, "cpu_count", lambda cpus=cpus: cpus)
+        assert node.default_threads() == want

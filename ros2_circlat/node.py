@@ -645,8 +645,6 @@ def finish(rc: int) -> int:
     where a SIGINT that rclpy's handler still holds could end the process as killed by SIGINT (rc -2)
     although main returned 0 (seen in about 1 start-up in 10). Otherwise return ``rc``."""
     if _stopped_by_signal:
-        import os
-
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(rc)

@@ -93,14 +93,8 @@ def main(out: str, seeds: list[str]) -> None:
             keep = f"most confident 90 % {c['keep_90']['E_pi']:.4f}, 50 % {c['keep_50']['E_pi']:.4f}"
             print(f"\nconfidence of {m!r} (robot): {auroc}, E_pi of all {robot[m]['subbin']['E_pi']:.4f}, {keep}")
             if runs:
-                au = [
-                    next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"][m]["confidence"][
-                        "auroc_within_10"
-                    ]
-                    for run in runs
-                    if "confidence"
-                    in next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"].get(m, {})
-                ]
+                robots = [next(r for r in run["datasets"][ds] if r["family"] == "robot")["methods"] for run in runs]
+                au = [rm[m]["confidence"]["auroc_within_10"] for rm in robots if "confidence" in rm.get(m, {})]
                 if au:
                     print(f"AUROC median of seeds: {statistics.median(au):.3f}")
 

@@ -384,9 +384,8 @@ def markdown(results: dict) -> str:
             lines += [
                 "",
                 "Confidence of the first model (the published one, and its mask_rotations column: posterior "
-                "mass within 10 deg; and the "
-                "peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: every pair was within), "
-                "E_pi of the most confident 90 % / 50 % of the pairs",
+                "mass within 10 deg; and the peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: "
+                "every pair was within), E_pi of the most confident 90 % / 50 % of the pairs",
                 "",
                 "| family | level | model | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
                 "|---|---|---|---|---|---|---|",

@@ -4,6 +4,7 @@
 /**:  # any node name and namespace (a file keyed circlat_node: is ignored after -r __node:=other)
   ros__parameters:
     model_path: ""               # "" = the shipped default (models/circlat_robust.pt); any checkpoint works
+    camera_elevation_deg: -1.0   # with model_path "": the shipped model nearest this elevation (10/30/50/70/89); -1 = default
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
     threads: 0                   # torch CPU threads, 0 = half the logical CPUs (at least 1)
     mode: pair                   # pair | reference | library

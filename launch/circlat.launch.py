@@ -34,18 +34,27 @@ from launch_ros.parameter_descriptions import ParameterValue
 
 from launch import LaunchDescription
 
-# launch argument -> (default, description); the last five are node parameters of the same name
+# launch argument -> (default, description); the last six are node parameters of the same name
 ARGUMENTS = {
     "namespace": ("circlat", "namespace of the node and of all its topics"),
     "node_name": ("circlat_node", "node name"),
     "params_file": (None, "parameters YAML (default: share/ros2_circlat/config/circlat_node.yaml)"),
     "use_sim_time": ("false", "use /clock (e.g. with `ros2 bag play --clock`)"),
     "model_path": ("", "checkpoint .pt; '' = the shipped default model"),
+    "camera_elevation_deg": ("-1.0", "camera elevation above the table (0-90): the shipped model for it; -1 = default"),
     "reference_topic": ("reference/image_raw", "reference image topic"),
     "current_topic": ("current/image_raw", "current image topic"),
     "transport": ("raw", "raw or compressed"),
 }
-NODE_PARAMETERS = ("use_sim_time", "model_path", "reference_topic", "current_topic", "transport")
+NODE_PARAMETERS = (
+    "use_sim_time",
+    "model_path",
+    "camera_elevation_deg",
+    "reference_topic",
+    "current_topic",
+    "transport",
+)
+VALUE_TYPES = {"use_sim_time": bool, "camera_elevation_deg": float}  # the others are strings
 
 
 def generate_launch_description():
@@ -56,7 +65,7 @@ def generate_launch_description():
         for name, (default, text) in ARGUMENTS.items()
     ]
     overrides = {
-        name: ParameterValue(LaunchConfiguration(name), value_type=bool if name == "use_sim_time" else str)
+        name: ParameterValue(LaunchConfiguration(name), value_type=VALUE_TYPES.get(name, str))
         for name in NODE_PARAMETERS
     }
     node = Node(

@@ -43,11 +43,19 @@ def save_checkpoint(
     optimizer: torch.optim.Optimizer | None = None,
     meta: dict | None = None,
     half: bool = False,
+    encoder_only: bool = False,
 ) -> None:
-    """Write atomically (temporary name, then rename). ``half`` stores float16 weights (shipping)."""
-    sd = {k: (v.half() if half and v.is_floating_point() else v).cpu() for k, v in model.state_dict().items()}
+    """Write atomically (temporary name, then rename). ``half`` stores float16 weights (shipping);
+    ``encoder_only`` leaves the decoder out: the inverse network (eq. 7, the node) needs only the
+    encoder, and the fast preset's decoder is more than half its weights."""
+    sd = {
+        k: (v.half() if half and v.is_floating_point() else v).cpu()
+        for k, v in model.state_dict().items()
+        if not (encoder_only and k.startswith("decoder."))
+    }
     ckpt = {
         "format": FORMAT,
+        "encoder_only": bool(encoder_only),
         "model_config": model.cfg.to_dict(),
         "train_config": train_config or {},
         "state_dict": sd,
@@ -78,14 +86,23 @@ def read_checkpoint(path) -> dict:
 
 
 def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
-    """Rebuild the forward network from the checkpoint alone; returns (model in eval mode, ckpt)."""
+    """Rebuild the forward network from the checkpoint alone; returns (model in eval mode, ckpt).
+
+    An encoder-only checkpoint (``circlat export --encoder-only``) gives a network whose
+    ``has_decoder`` is False: its decoder is not the trained one, and ``forward`` refuses to run."""
     ckpt = read_checkpoint(path)
+    encoder_only = bool(ckpt.get("encoder_only", False))
     try:
         model = ForwardNetwork(ModelConfig.from_dict(ckpt["model_config"]))
         sd = {k: v.float() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()}
-        model.load_state_dict(sd)
+        missing, unexpected = model.load_state_dict(sd, strict=False)
+        if encoder_only:
+            missing = [k for k in missing if not k.startswith("decoder.")]
+        if missing or unexpected:
+            raise RuntimeError(f"missing {missing[:3]}, unexpected {unexpected[:3]}")
     except (KeyError, RuntimeError, TypeError) as e:
         raise CirclatError(f"checkpoint {path} does not match its model config: {str(e)[:300]}") from None
+    model.has_decoder = not encoder_only
     bad = [k for k, v in sd.items() if v.is_floating_point() and not torch.isfinite(v).all()]
     if bad:
         raise CirclatError(
@@ -98,9 +115,12 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
 INFERENCE_FIELDS = ("zoom", "mask_rotations")  # model settings an export may change: the weights stay as trained
 
 
-def export_checkpoint(src, dst, settings: dict[str, str] | None = None, half: bool = False) -> tuple[int, int]:
-    """A training checkpoint -> a shippable one: no optimizer state, optionally float16 weights and
-    inference settings (``INFERENCE_FIELDS``, values as text). Returns (bytes written, training step)."""
+def export_checkpoint(
+    src, dst, settings: dict[str, str] | None = None, half: bool = False, encoder_only: bool = False
+) -> tuple[int, int]:
+    """A training checkpoint -> a shippable one: no optimizer state, optionally float16 weights, no
+    decoder (``encoder_only``: all the node needs) and inference settings (``INFERENCE_FIELDS``,
+    values as text). Returns (bytes written, training step)."""
     model, ck = load_checkpoint(src)
     for k, v in (settings or {}).items():
         if k not in INFERENCE_FIELDS:
@@ -110,5 +130,7 @@ def export_checkpoint(src, dst, settings: dict[str, str] | None = None, half: bo
         except ValueError:
             raise CirclatError(f"export {k}={v!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
     ModelConfig.from_dict(model.cfg.to_dict())  # the settings' own checks (e.g. mask_rotations in 1, 2, 4)
-    save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, ck.get("meta"), half=half)
+    encoder_only = encoder_only or not model.has_decoder
+    meta = ck.get("meta")
+    save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, meta, half, encoder_only)
     return Path(dst).stat().st_size, int(ck.get("step", 0))

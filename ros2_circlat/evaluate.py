@@ -30,7 +30,7 @@ import torch
 
 from .angles import angle_error_summary, shift_to_angle, wrap_pi
 from .checkpoint import load_checkpoint
-from .data.poseset import PairSampler, PoseSet, load_poseset
+from .data.poseset import PairSampler, PoseSet, degenerate_objects, load_poseset
 from .errors import CirclatError
 from .inverse import estimate_from_similarity
 from .model import ForwardNetwork, circular_similarity
@@ -148,9 +148,17 @@ def evaluate_checkpoint(
         _, eq7_c, _, _ = inverse_on_pairs(encode_objects(control, ps, idx), p, s, oi, ps.n_poses)
         ctl = angle_error_summary(alpha, eq7_c)
         row.update(untrained_E_2pi=ctl["E_2pi"], untrained_E_pi=ctl["E_pi"])
-    if n_forward > 0 and not np.any((s * model.cfg.R) % ps.n_poses):
+    if n_forward > 0 and model.has_decoder and not np.any((s * model.cfg.R) % ps.n_poses):
         row.update(forward_metrics(model, ps, idx[oi], p, s, n_forward))
     row["per_object"] = per_object(names, oi, alpha, eq7, amb)
+    # objects whose renders carry no shape (an empty or scattered-dot mesh): no method can read their
+    # yaw; the row says which, and gives the errors without them as their own columns
+    bad = degenerate_objects(PoseSet(ps.images[idx], names, ps.name))
+    row["degenerate_objects"] = bad
+    if bad and len(bad) < len(names):
+        ok = ~np.isin(oi, [names.index(n) for n in bad])
+        usable = angle_error_summary(alpha[ok], eq7[ok])
+        row.update(usable_E_2pi=usable["E_2pi"], usable_E_pi=usable["E_pi"])
     row["history"] = meta.get("history", [])
     row["_errors"] = np.degrees(np.abs((eq7 - alpha + math.pi) % (2 * math.pi) - math.pi))
     if keep_latents:
@@ -215,6 +223,8 @@ COLUMNS = [
     ("subbin_E_pi", "E_pi sub-bin"),
     ("untrained_E_2pi", "E_2pi untrained"),
     ("untrained_E_pi", "E_pi untrained"),
+    ("usable_E_2pi", "E_2pi without no-shape objects"),
+    ("usable_E_pi", "E_pi without no-shape objects"),
 ]
 
 
@@ -260,6 +270,10 @@ def run_evaluate(
     for r in rows:
         log("")
         log(per_object_table(r))
+        if r.get("degenerate_objects"):
+            named = ", ".join(f"{n} ({why})" for n, why in sorted(r["degenerate_objects"].items()))
+            n_bad = len(r["degenerate_objects"])
+            log(f"{r['label']}: {n_bad} of {len(r['objects'])} objects render no usable shape: {named}")
     result = {"data": str(data), "rows": [public(r) for r in rows]}
     if len(rows) > 1:
         result["mean"] = mean_row(rows)

@@ -455,6 +455,7 @@ class ForwardNetwork(nn.Module):
         }[cfg.preset]
         self.encoder = enc(cfg)
         self.decoder = dec(cfg)
+        self.has_decoder = True  # False: loaded from an encoder-only checkpoint (the decoder is untrained)
         self.register_buffer("mean", torch.tensor(cfg.norm_mean).view(1, -1, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(cfg.norm_std).view(1, -1, 1, 1), persistent=False)
 
@@ -467,6 +468,11 @@ class ForwardNetwork(nn.Module):
 
     def forward(self, x01: torch.Tensor, r) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Eqs. 3-5. Returns (x~, x~^(alpha), z) with x~ images in [0, 1]."""
+        if not self.has_decoder:
+            raise CirclatError(
+                "this model was loaded from an encoder-only checkpoint: it has no trained decoder "
+                "(the forward network); use the training checkpoint."
+            )
         z = self.encode(x01)
         both = self.decoder(torch.cat([z, shift(z, r)], 0))
         x_rec, x_rot = both.split(z.shape[0], 0)

@@ -51,6 +51,14 @@ PARAMS: tuple[Param, ...] = (
         "",
         "trained checkpoint (.pt); '' = the shipped default model; the file carries R, input size and normalisation",
     ),
+    Param(
+        "camera_elevation_deg",
+        -1.0,
+        "the camera's elevation above the table in degrees (0 = level, 90 = straight down): with model_path '', "
+        "the shipped model for the nearest of 10, 30, 50 (side views), 70 (the overhead polar model) and 89 "
+        "degrees (the default); -1 = the default model",
+        range=(-1.0, 90.0),
+    ),
     Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
     Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256)),
     Param(

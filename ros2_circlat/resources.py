@@ -42,9 +42,32 @@ def shipped_file(*parts: str) -> Path:
         return cands[0]
 
 
+# The shipped model for each camera elevation (degrees above the table; the APC layout's N1..N5,
+# ``data.synth.ELEVATIONS_DEG``): the node's ``camera_elevation_deg`` picks the nearest. From 10 to 50
+# degrees the turn is out of the image plane: a learned latent per camera (N1-N3). At 70 degrees the
+# overhead polar model beats one trained on that camera's views (models/README.md, "Side views"),
+# so it serves there; straight down, the default model.
+CAMERA_MODELS: dict[float, str] = {
+    10.0: "circlat_n1.pt",
+    30.0: "circlat_n2.pt",
+    50.0: "circlat_n3.pt",
+    70.0: "circlat_n5.pt",
+    89.0: DEFAULT_MODEL,
+}
+
+
 def default_model_path() -> str:
     """The shipped default model (see models/README.md)."""
     return str(shipped_file("models", DEFAULT_MODEL))
+
+
+def model_for_elevation(elevation_deg: float) -> tuple[float, str]:
+    """(the elevation the model was trained for, its path): the shipped model whose camera elevation
+    is nearest ``elevation_deg`` (0 = a camera level with the table, 90 = straight down)."""
+    if not 0.0 <= elevation_deg <= 90.0:
+        raise ValueError(f"camera elevation {elevation_deg} is outside [0, 90] degrees")
+    best = min(CAMERA_MODELS, key=lambda e: (abs(e - elevation_deg), -e))
+    return best, str(shipped_file("models", CAMERA_MODELS[best]))
 
 
 def node_command(model_path: str, *params: str, namespace: str = "/circlat") -> list[str]:

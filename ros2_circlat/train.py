@@ -237,6 +237,10 @@ def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=
     one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
     head keeps its fresh initialisation."""
     init = read_checkpoint(path)
+    if init.get("encoder_only"):
+        raise CirclatError(
+            f"init_from {path}: an encoder-only export has no decoder; start from the training checkpoint."
+        )
     theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
     if fresh_head:

@@ -311,6 +311,9 @@ STARTUP_MISTAKES = [
     (["-p", "mask_rotations:=4"], "object-centred"),
     (["-p", "model_path:=DIR"], "is a directory"),
     (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
+    (["-p", "camera_elevation_deg:=95.0"], "camera_elevation_deg"),
+    (["-p", "camera_elevation_deg:=-0.5"], "camera_elevation_deg"),
+    (["-p", "camera_elevation_deg:=45.0"], "model_path and camera_elevation_deg both set"),
     (["-p", "qos_overrides./current/image_raw.subscription.reliability:=bogus"], "reliability"),
 ]
 

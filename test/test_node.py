@@ -76,6 +76,21 @@ def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set)
     assert d["pairs_processed"] == 24 and d["pairs_dropped"] == 0 and d["decode_errors"] == 0
 
 
+def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):
+    h = harness_factory(model_path="", camera_elevation_deg=45.0)
+    assert h.node.p["model_path"].endswith("models/circlat_n3.pt")  # the 50-degree camera's model
+    assert h.node.estimator.cfg.channels == 1 and h.node.estimator.R == 72  # what that file carries
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    for i in range(2):
+        t = 2_000_000_000 + i * 50_000_000
+        ref.publish(image_msg(procedural_set.images[0, 0], t))
+        cur.publish(image_msg(procedural_set.images[0, 3], t))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+    assert all(np.isfinite(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"])
+
+
 def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, procedural_set, tmp_path):
     from ros2_circlat.bag.play import play
     from ros2_circlat.bag.read import iter_triples

@@ -35,6 +35,36 @@ def test_package_xml_and_layout():
     assert "script_dir=$base/lib/ros2_circlat" in cfg and "install_scripts=$base/lib/ros2_circlat" in cfg
 
 
+def test_every_camera_elevation_has_a_shipped_model_within_the_size_budget():
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.data.synth import ELEVATIONS_DEG
+    from ros2_circlat.resources import CAMERA_MODELS, DEFAULT_MODEL, model_for_elevation
+
+    assert sorted(CAMERA_MODELS) == list(ELEVATIONS_DEG) and CAMERA_MODELS[89.0] == DEFAULT_MODEL
+    models = ROOT / "models"
+    for elevation, name in CAMERA_MODELS.items():
+        assert (models / name).stat().st_size <= 20 * 2**20, name
+        ck = read_checkpoint(models / name)
+        assert f"`{name}`" in (models / "README.md").read_text()  # each has its card
+        if elevation <= 50.0:  # side views: trained on that camera's renders, named in the file
+            assert ck["meta"]["label"] == f"N{ELEVATIONS_DEG.index(elevation) + 1}-side", name
+    assert sum(f.stat().st_size for f in models.glob("*.pt")) <= 25 * 2**20
+    # the nearest elevation; a tie goes to the steeper camera
+    assert [model_for_elevation(e)[0] for e in (0.0, 19.9, 20.0, 45.0, 60.0, 79.0, 80.0, 90.0)] == [
+        10.0,
+        10.0,
+        30.0,
+        50.0,
+        70.0,
+        70.0,
+        89.0,
+        89.0,
+    ]
+    assert model_for_elevation(50.0)[1].endswith("models/circlat_n3.pt")
+    with pytest.raises(ValueError):
+        model_for_elevation(-1.0)
+
+
 def test_shipped_node_params_and_readme_follow_the_parameter_table():
     import yaml
 

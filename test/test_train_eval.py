@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import torch
 
-from ros2_circlat.checkpoint import load_checkpoint, save_checkpoint
+from ros2_circlat.checkpoint import load_checkpoint, read_checkpoint, save_checkpoint
 from ros2_circlat.cli import main
 from ros2_circlat.data.procedural import make_procedural
 from ros2_circlat.errors import CirclatError
@@ -46,6 +46,35 @@ def test_checkpoint_round_trip_is_identical(tiny_checkpoint, tmp_path):
         for a, b in zip(model(x, 2), again(x, 2)):
             assert torch.equal(a, b)
     assert not list(tmp_path.glob(".*tmp"))  # atomic write leaves no temporary behind
+
+
+def test_encoder_only_export_gives_the_same_latents_and_refuses_the_forward_network(tiny_checkpoint, tmp_path, capsys):
+    from ros2_circlat.model import ForwardNetwork
+    from ros2_circlat.train import load_initial
+
+    out = tmp_path / "enc.pt"
+    assert main(["export", "--checkpoint", str(tiny_checkpoint), "--out", str(out), "--encoder-only"]) == 0
+    full, _ = load_checkpoint(tiny_checkpoint)
+    enc, ck = load_checkpoint(out)
+    assert ck["encoder_only"] and not any(k.startswith("decoder.") for k in ck["state_dict"])
+    n_dec = sum(p.numel() for p in full.decoder.parameters())
+    assert n_dec > 0 and out.stat().st_size < tiny_checkpoint.stat().st_size - 4 * n_dec + 4096
+    x = torch.rand(3, 3, 32, 32)
+    with torch.inference_mode():
+        assert torch.equal(full.encode(x), enc.encode(x))
+        with pytest.raises(CirclatError, match="encoder-only"):
+            enc(x, 2)
+    assert not enc.has_decoder and full.has_decoder
+    with pytest.raises(CirclatError, match="encoder-only export has no decoder"):
+        load_initial(ForwardNetwork(full.cfg), str(out))
+    again = tmp_path / "again.pt"  # exporting an encoder-only file again keeps it encoder-only
+    assert main(["export", "--checkpoint", str(out), "--out", str(again), "--half"]) == 0
+    assert read_checkpoint(again)["encoder_only"]
+    ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
+    dst = tmp_path / "ps"
+    ps.save(dst)
+    assert main(["evaluate", "--checkpoint", str(out), "--data", str(dst), "--objects", "all"]) == 0
+    assert "E_pi" in capsys.readouterr().out
 
 
 def test_estimator_accepts_any_image_size(tiny_checkpoint):
@@ -236,6 +265,30 @@ def test_evaluate_rows_carry_subbin_and_the_untrained_control(tmp_path):
     # the saved model is itself the untrained control (same seed 0): the two columns agree exactly
     assert row["untrained_E_pi"] == row["E_pi"] and row["untrained_E_2pi"] == row["E_2pi"]
     assert dict(COLUMNS)["E_pi"] == "E_pi (eq. 7)"
+
+
+def test_evaluate_names_objects_that_render_no_shape_and_scores_without_them(tmp_path):
+    """One object of four is blanked out (an empty render, as pybullet gives for a broken mesh): the
+    row names it, and the "without" columns are eq. 7's errors over the other three objects' pairs,
+    recomputed here from the per-object rows (equal pair counts per object, so a plain mean)."""
+    from ros2_circlat.checkpoint import save_checkpoint
+    from ros2_circlat.data.poseset import PoseSet
+    from ros2_circlat.evaluate import evaluate_checkpoint
+    from ros2_circlat.model import ForwardNetwork, ModelConfig
+
+    ps = make_procedural(n_objects=4, poses=36, size=32, seed=0, k_folds=2)
+    images = ps.images.copy()
+    images[2] = 0
+    ps = PoseSet(images, list(ps.objects), ps.name, ps.folds)
+    torch.manual_seed(0)
+    m = ForwardNetwork(ModelConfig(R=36, image_size=32, preset="polar", width=8, hidden=64)).eval()
+    save_checkpoint(tmp_path / "p.pt", m, {"every_rot": 6}, meta={"test_objects": list(ps.objects)})
+    row = evaluate_checkpoint(tmp_path / "p.pt", ps, "all", n_forward=0)
+    blank = ps.objects[2]
+    assert list(row["degenerate_objects"]) == [blank] and "foreground 0 px" in row["degenerate_objects"][blank]
+    rest = [e for n, e in row["per_object"].items() if n != blank]
+    assert row["usable_E_pi"] == pytest.approx(np.mean([e["E_pi"] for e in rest]))
+    assert row["usable_E_2pi"] == pytest.approx(np.mean([e["E_2pi"] for e in rest]))
 
 
 def test_eq6_alone_the_papers_loss_learns():

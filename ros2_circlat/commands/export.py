@@ -31,7 +31,7 @@ def _export(a):
         if not sep:
             raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. zoom=4.")
         settings[k] = v
-    size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half)
+    size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only)
     print(f"wrote {a.out} ({size / 1e6:.2f} MB, step {step}, no optimizer state)")
 
 
@@ -41,4 +41,9 @@ def register(sub) -> None:
     e.add_argument("--out", required=True)
     e.add_argument("--set", action="append", metavar="KEY=VALUE", help="inference setting, e.g. zoom=4")
     e.add_argument("--half", action="store_true", help="store float16 weights")
+    e.add_argument(
+        "--encoder-only",
+        action="store_true",
+        help="leave the decoder out: what the node and eq. 7 need (circlat evaluate then skips the forward metrics)",
+    )
     e.set_defaults(func=_export)

@@ -193,3 +193,37 @@ def test_degenerate_objects_are_the_empty_and_the_scattered_renders():
     assert sorted(bad) == ["dots", "vanishes"]
     assert bad["vanishes"].startswith("pose 1: foreground 0 px")
     assert "largest connected part 1%" in bad["dots"]
+
+
+def test_merge_posesets_adds_training_objects_and_never_a_test_objects_mesh(tmp_path):
+    """scripts/merge_posesets.py: the base's folds stay; an extra object made from the mesh of a base
+    test object is left out (its shape would be trained on); the others join as training objects."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    rng = np.random.default_rng(0)
+
+    def scan(d, meshes):
+        d.mkdir()
+        objs = [{"name": n, "urdf": u} for n, u in meshes.items()]
+        (d / "synth.yaml").write_text(yaml.safe_dump({"objects": objs}))
+
+    base_imgs = rng.integers(0, 255, (3, 4, 8, 8, 1), dtype=np.uint8)
+    PoseSet(base_imgs, ["a", "b", "c"], "base", [["b"]]).save(tmp_path / "base")
+    scan(tmp_path / "base_scans", {"a": "m/1.urdf", "b": "m/2.urdf", "c": "m/3.urdf"})
+    extra_imgs = rng.integers(0, 255, (3, 4, 8, 8, 1), dtype=np.uint8)
+    PoseSet(extra_imgs, ["a", "b", "c"], "extra", [["a"]]).save(tmp_path / "extra")
+    scan(tmp_path / "extra_scans", {"a": "m/2.urdf", "b": "m/1.urdf", "c": "m/9.urdf"})  # a: b's mesh
+    args = [str(tmp_path / n) for n in ("base", "base_scans", "extra", "extra_scans", "merged")]
+    proc = subprocess.run(
+        [sys.executable, str(root / "scripts" / "merge_posesets.py"), *args], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    merged = load_poseset(tmp_path / "merged")
+    assert merged.objects == ["a", "b", "c", "x_b", "x_c"] and merged.folds == [["b"]]
+    assert np.array_equal(merged.images[:3], base_imgs) and np.array_equal(merged.images[3:], extra_imgs[1:])
+    assert merged.meta["extra_objects_left_out"] == 1 and "1 of" in proc.stdout

@@ -55,7 +55,7 @@ PARAMS: tuple[Param, ...] = (
         "camera_elevation_deg",
         -1.0,
         "the camera's elevation above the table in degrees (0 = level, 90 = straight down): with model_path '', "
-        "the shipped model for the nearest of 10, 30, 50 (side views), 70 (the overhead polar model) and 89 "
+        "the shipped model for the nearest of 10, 30, 50, 70 (side and oblique views) and 89 "
         "degrees (the default); -1 = the default model",
         range=(-1.0, 90.0),
     ),

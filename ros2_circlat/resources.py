@@ -43,15 +43,14 @@ def shipped_file(*parts: str) -> Path:
 
 
 # The shipped model for each camera elevation (degrees above the table; the APC layout's N1..N5,
-# ``data.synth.ELEVATIONS_DEG``): the node's ``camera_elevation_deg`` picks the nearest. From 10 to 50
-# degrees the turn is out of the image plane: a learned latent per camera (N1-N3). At 70 degrees the
-# overhead polar model beats one trained on that camera's views (models/README.md, "Side views"),
-# so it serves there; straight down, the default model.
+# ``data.synth.ELEVATIONS_DEG``): the node's ``camera_elevation_deg`` picks the nearest. From 10 to 70
+# degrees the turn is out of the image plane: a learned latent per camera (N1-N4, models/README.md
+# "Side-view models"); straight down, the default model.
 CAMERA_MODELS: dict[float, str] = {
     10.0: "circlat_n1.pt",
     30.0: "circlat_n2.pt",
     50.0: "circlat_n3.pt",
-    70.0: "circlat_n5.pt",
+    70.0: "circlat_n4.pt",
     89.0: DEFAULT_MODEL,
 }
 

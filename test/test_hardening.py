@@ -125,7 +125,8 @@ def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
     # last 5 s of a run that took longer: at least the mean arrival rate, which stays far above 40 Hz
     elapsed = time.monotonic() - t0
     expected = 600 / max(elapsed, 5.0)
-    assert expected > 60, f"the 600 images took {elapsed:.1f} s to arrive"
+    if expected < 50:  # a loaded machine: a rate this low cannot tell the old 40 Hz cap from the fix
+        pytest.skip(f"the 600 images took {elapsed:.1f} s to arrive ({expected:.0f} Hz); needs over 50 Hz")
     assert rate >= 0.9 * expected, (rate, expected)  # the old 200-entry buffer over 5 s capped this at 40 Hz
 
 

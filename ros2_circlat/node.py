@@ -138,15 +138,19 @@ class CirclatNode(LifecycleNode):
     def _configure(self) -> None:
         p = {n: self.get_parameter(n).value for n in self._names}
         elevation = p["camera_elevation_deg"]
-        if elevation != -1.0 and not 0.0 <= elevation <= 90.0:
-            raise CirclatError(f"parameter camera_elevation_deg={elevation!r}: use -1 (not set) or [0, 90] degrees.")
-        if elevation != -1.0 and p["model_path"]:
-            raise CirclatError(
-                "parameters model_path and camera_elevation_deg both set: give one (camera_elevation_deg picks "
-                "a shipped model; model_path names any checkpoint)."
-            )
-        if elevation != -1.0:
-            trained_for, p["model_path"] = model_for_elevation(elevation)
+        if elevation != -1.0:  # -1: not set
+            try:
+                trained_for, shipped = model_for_elevation(elevation)
+            except ValueError:
+                raise CirclatError(
+                    f"parameter camera_elevation_deg={elevation!r}: use -1 (not set) or [0, 90] degrees."
+                ) from None
+            if p["model_path"]:
+                raise CirclatError(
+                    "parameters model_path and camera_elevation_deg both set: give one (camera_elevation_deg picks "
+                    "a shipped model; model_path names any checkpoint)."
+                )
+            p["model_path"] = shipped
             self.get_logger().info(f"camera_elevation_deg {elevation:g}: the model trained at {trained_for:g} degrees")
         if not p["model_path"]:
             p["model_path"] = default_model_path()

@@ -74,7 +74,9 @@ class TrainConfig:
     textures: dict = field(default_factory=lambda: {"procedural": 32, "structured": 0})
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
-    # from init_from (whose model config may differ in mask_width only: the head then starts afresh)
+    # from init_from (whose model config may differ in mask_width only: the head then starts afresh);
+    # "polar": the reverse, everything but the mask head (frozen from init_from, BatchNorm statistics
+    # included): the polar stack learns on the masks the head it will serve with actually predicts
     train_only: str = ""
     device: str = "cpu"  # "cuda" under torchrun: one GPU per local rank
     precision: str = "fp32"  # "bf16": mixed precision (autocast) on CUDA; CPUs train in fp32
@@ -464,17 +466,30 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
             f"(polar_sign={mc.polar_sign}, detected on training objects)"
         )
-    if cfg.train_only not in ("", "mask"):
-        raise CirclatError(f"train_only {cfg.train_only!r}: use '' (train everything) or 'mask' (the mask head).")
+    if cfg.train_only not in ("", "mask", "polar"):
+        raise CirclatError(
+            f"train_only {cfg.train_only!r}: use '' (train everything), 'mask' (the mask head) or 'polar' "
+            "(everything but the mask head)."
+        )
     if cfg.train_only == "mask" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
         raise CirclatError(
             "train_only: mask needs model.preset centred, perturb (masks come from the randomised "
             "pairs) and init_from (the frozen rest of the model)."
         )
+    if cfg.train_only == "polar" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
+        raise CirclatError(
+            "train_only: polar needs model.preset centred, perturb (the randomised pairs) and init_from "
+            "(the frozen mask head)."
+        )
     model = ForwardNetwork(mc).to(device)
     if cfg.init_from and not resume:
         load_initial(model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log)
-    params = model.encoder.get_submodule("mask").parameters() if cfg.train_only == "mask" else model.parameters()
+    if cfg.train_only == "mask":
+        params = list(model.encoder.get_submodule("mask").parameters())
+    elif cfg.train_only == "polar":
+        params = [p for n, p in model.named_parameters() if not n.startswith("encoder.mask.")]
+    else:
+        params = list(model.parameters())
     opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     out = Path(cfg.out)
     step, history, elapsed0 = 0, [], 0.0
@@ -548,6 +563,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         if cfg.train_only == "mask":  # the frozen parts keep their BatchNorm statistics
             model.requires_grad_(False).eval()
             model.encoder.mask.requires_grad_(True).train()
+        elif cfg.train_only == "polar":
+            model.encoder.mask.requires_grad_(False).eval()
 
     set_train()
     while step < cfg.steps:

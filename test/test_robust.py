@@ -527,6 +527,48 @@ def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
     assert not (tmp_path / "x.pt").exists()
 
 
+def test_polar_stage_trains_everything_but_the_mask_head(tiny_centred, tmp_path):
+    """``train_only: polar``: the mask head (weights and BatchNorm statistics) stays bit-identical,
+    the polar stack learns on the masks that head predicts, and the estimates under offset and scale
+    stay as good as the first stage's."""
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.train import TrainConfig, train
+
+    out = tmp_path / "polar_stage.pt"
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
+        loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
+        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
+        sources={"pad": 1.6},
+        init_from=str(tiny_centred),
+        train_only="polar",
+        batch_size=32,
+        lr=1e-3,
+        steps=POLAR_STAGE_STEPS,
+        eval_every=10**6,
+        ckpt_every=10**6,
+        out=str(out),
+        seed=1,
+        threads=2,
+    )
+    train(cfg, progress=False, log=lambda *a: None)
+    before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
+    head = [k for k in after if k.startswith("encoder.mask.")]
+    assert head and all(torch.equal(before[k], after[k]) for k in head)
+    assert any(k.endswith("running_mean") for k in head)
+    moved = [k for k in after if k.startswith("encoder.conv.") and not torch.equal(before[k], after[k])]
+    assert "encoder.conv.0.conv.weight" in moved and len(moved) > 3, moved
+    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
+    assert trained["E_pi"] < MEASURED_POLAR_STAGE_E_PI * 3, trained
+
+
+POLAR_STAGE_STEPS = 60
+# measured on this repo's CPU: E_pi 1.6e-4 (median 0.42 deg, every pair within 5 deg; the first stage: 2.0e-4)
+MEASURED_POLAR_STAGE_E_PI = 0.00016
+
+
 MASK_STAGE_STEPS = 250
 # measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
 MEASURED_MASK_STAGE_E_PI = 0.00023

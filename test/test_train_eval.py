@@ -174,6 +174,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
         ("precision=fp16", "precision 'fp16': use fp32 or bf16"),
         ("train_only=decoder", "train_only 'decoder'"),
         ("train_only=mask", "train_only: mask needs model.preset centred"),
+        ("train_only=polar", "train_only: polar needs model.preset centred"),
         ("textures.photos=3", "unknown key 'photos' in textures"),
     ],
 )

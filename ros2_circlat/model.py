@@ -384,10 +384,20 @@ class CentredPolarEncoder(nn.Module):
         self.conv, self.head = _polar_stack(cfg.channels + 1, cfg.width, cfg.hidden)
 
     def forward(
-        self, x: torch.Tensor, aux: bool = False, teacher: torch.Tensor | None = None, teacher_weight: float = 0.0
+        self,
+        x: torch.Tensor,
+        aux: bool = False,
+        teacher: torch.Tensor | None = None,
+        teacher_weight: float = 0.0,
+        jitter: tuple[float, float] = (0.0, 0.0),
     ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """``teacher`` (b, 1, h, w) true masks, mixed in with ``teacher_weight`` (training warm-up:
         the polar stack learns on true masks while the mask head learns to find them).
+
+        ``jitter`` (training only): (centre px, log radius) standard deviations of a random error
+        added to each image's grid placement, so that the polar stack learns to tolerate the
+        geometry errors of a mask head on objects it never saw (the returned centre and radius, and
+        the mask head's losses, stay the unjittered ones).
 
         The mask head is trained by its own losses only (mask cross-entropy, centre and radius): the
         polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
@@ -405,6 +415,9 @@ class CentredPolarEncoder(nn.Module):
             centre, radius = mask_moments(p)
         else:
             centre, radius = centre_pred.detach(), radius_pred.detach()
+        if jitter[0] > 0 or jitter[1] > 0:
+            centre = centre + torch.randn_like(centre) * (jitter[0] * 2 / x.shape[-1])
+            radius = radius * torch.exp(torch.randn_like(radius) * jitter[1])
         pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
         z = self._polar_latent(x, pf, centre, radius)
         return (z, logits, centre_pred, radius_pred) if aux else z
@@ -491,6 +504,10 @@ class LossWeights:
     temperature: float = 0.1  # softmax temperature over the R cosine similarities
     lambda_mask: float = 1.0  # centred preset: weight of the mask head's losses (when masks are given)
     lambda_geom: float = 0.1  # centred preset: mask centre error (px) + 10 |log radius ratio|, inside lambda_mask
+    # centred preset, training only: random errors (standard deviations: centre in px of the input, log
+    # radius) added to the polar grid's placement (CentredPolarEncoder.forward's jitter); 0 = none
+    grid_jitter_px: float = 0.0
+    grid_jitter_log_radius: float = 0.0
 
 
 def _mask_head_terms(logits, c_pred, r_pred, masks, size: int) -> tuple[torch.Tensor, ...]:
@@ -551,7 +568,11 @@ def forward_loss(
     if masks is not None and isinstance(model.encoder, CentredPolarEncoder):
         mm = torch.cat(masks, 0)
         zz, logits, c_pred, r_pred = model.encoder(
-            model.normalise(torch.cat([x01, x_rot01], 0)), aux=True, teacher=mm, teacher_weight=teacher_weight
+            model.normalise(torch.cat([x01, x_rot01], 0)),
+            aux=True,
+            teacher=mm,
+            teacher_weight=teacher_weight,
+            jitter=(w.grid_jitter_px, w.grid_jitter_log_radius),
         )
         z, z_rot = zz.split(x01.shape[0], 0)
         both = model.decoder(torch.cat([z, shift(z, r)], 0))

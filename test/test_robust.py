@@ -176,6 +176,35 @@ def test_centred_encoder_gain_invariant(centred):
     assert float((z - z0).abs().max()) < 1e-4  # measured 2.9e-5: uint8 rounding of the darker copy
 
 
+def test_grid_jitter_moves_only_the_polar_grid_by_the_asked_amounts(centred, monkeypatch):
+    """Training's ``grid_jitter_px`` / ``grid_jitter_log_radius``: each image's polar grid is placed
+    with a random centre error (std in px of the input) and radius factor (std of its log); the
+    centre and radius the encoder returns (the mask head's, which its losses read) stay unjittered,
+    and no jitter gives the plain latent bit for bit."""
+    img = np.repeat(blob_image(3, -2)[None], 400, 0)
+    x = centred.normalise(torch.from_numpy(img).permute(0, 3, 1, 2).float() / 255)
+    placed = []
+    real = centred.encoder._polar_latent
+
+    def spy(x, pf, centre, radius):
+        placed.append((centre.clone(), radius.clone()))
+        return real(x, pf, centre, radius)
+
+    monkeypatch.setattr(centred.encoder, "_polar_latent", spy)
+    with torch.no_grad():
+        z0, _, c0, r0 = centred.encoder(x, aux=True)
+        torch.manual_seed(3)
+        z1, _, c1, r1 = centred.encoder(x, aux=True, jitter=(2.0, 0.1))
+        z2 = centred.encoder(x, jitter=(0.0, 0.0))
+    assert torch.equal(c0, c1) and torch.equal(r0, r1) and torch.equal(z0, z2)
+    (pc0, pr0), (pc1, pr1) = placed[0], placed[1]
+    assert torch.equal(pc0, c0) and torch.equal(pr0, r0)
+    err_px = (pc1 - pc0) * 64 / 2
+    assert err_px.std(0).tolist() == pytest.approx([2.0, 2.0], rel=0.15)
+    assert float(torch.log(pr1 / pr0).std()) == pytest.approx(0.1, rel=0.15)
+    assert float((z1 - z0).abs().max()) > 1e-3
+
+
 # --------------------------------------------------------------------------- Fourier-Mellin
 def test_fourier_mellin_known_rotations_with_scale_and_shift():
     import skimage.data
@@ -410,14 +439,14 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-MEASURED_SHIPPED_E_PI = 0.00038  # measured: E_pi 3.8e-4, median 0.75 deg, no flip (60 pairs, seed 11)
+MEASURED_SHIPPED_E_PI = 0.00034  # measured: E_pi 3.4e-4, median 0.66 deg, no flip (60 pairs, seed 11; stage 3: 3.8e-4)
 
 
 @needs_coil20
 def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     """The mask head of stage 3 (configs/robust_n5_mask.yaml) on real texture photographs it never saw
-    as backgrounds (the bench's test textures), COIL-20 objects 11-20: the previous default (the
-    stage-2 head) scored E_pi 0.090 on these very pairs, the shipped one 0.016."""
+    as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
+    0.090 on these very pairs, stage 3 0.016, the shipped stage 4 0.0145."""
     from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
@@ -431,15 +460,15 @@ def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_TEXTURE_E_PI, s
 
 
-MEASURED_SHIPPED_TEXTURE_E_PI = 0.016  # measured: E_pi 0.0160, median 1.98 deg, 90 % within 10 deg
+MEASURED_SHIPPED_TEXTURE_E_PI = 0.0145  # measured: E_pi 0.0145, median 1.85 deg, 93 % within 10 deg
 
 
 @needs_coil20
 def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
     """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
     unseen texture photographs), unseen COIL-20 objects 11-20: measured on these 100 pairs E_pi
-    0.0704 with one pass and 0.0429 with four (the same model, the same pairs; seeds 1-3: 0.041 ->
-    0.030, 0.075 -> 0.052, 0.108 -> 0.090)."""
+    0.0724 with one pass and 0.0430 with four (the same model, the same pairs; stage 3: 0.0704 and
+    0.0429)."""
     import copy
 
     from ros2_circlat.angles import angle_error_summary
@@ -460,7 +489,7 @@ def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level
     assert four["E_pi"] < one["E_pi"], (one, four)
 
 
-MEASURED_ROTATIONS_E_PI = 0.043  # E_pi 0.0429 (one pass: 0.0704), 100 pairs, seed 0
+MEASURED_ROTATIONS_E_PI = 0.043  # E_pi 0.0430 (one pass: 0.0724), 100 pairs, seed 0
 
 
 def test_fourier_mellin_survives_flat_and_empty_images():

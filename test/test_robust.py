@@ -498,32 +498,39 @@ def test_fourier_mellin_survives_flat_and_empty_images():
     assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))
 
 
-def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_centred, tmp_path):
-    """``train_only: mask`` from a checkpoint, with a wider mask head: every weight outside the head
-    (BatchNorm statistics included) stays bit-identical, the head is new and learns to find the
-    object, and the estimates under offset and scale stay as good as the first stage's."""
-    from ros2_circlat.checkpoint import read_checkpoint
+def train_stage(init_from, out, train_only: str, mask_width: int, lr: float, steps: int, **extra) -> None:
+    """A later training stage of the tiny centred model (``train_only`` mask or polar), on its data."""
     from ros2_circlat.train import TrainConfig, train
 
-    out = tmp_path / "mask_stage.pt"
     cfg = TrainConfig(
         data="procedural",
         procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 16},
+        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width},
         perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
         sources={"pad": 1.6},
-        init_from=str(tiny_centred),
-        train_only="mask",
+        init_from=str(init_from),
+        train_only=train_only,
         batch_size=32,
-        lr=3e-3,
-        steps=MASK_STAGE_STEPS,
+        lr=lr,
+        steps=steps,
         eval_every=10**6,
         ckpt_every=10**6,
         out=str(out),
         seed=1,
         threads=2,
+        **extra,
     )
     train(cfg, progress=False, log=lambda *a: None)
+
+
+def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_centred, tmp_path):
+    """``train_only: mask`` from a checkpoint, with a wider mask head: every weight outside the head
+    (BatchNorm statistics included) stays bit-identical, the head is new and learns to find the
+    object, and the estimates under offset and scale stay as good as the first stage's."""
+    from ros2_circlat.checkpoint import read_checkpoint
+
+    out = tmp_path / "mask_stage.pt"
+    train_stage(tiny_centred, out, "mask", mask_width=16, lr=3e-3, steps=MASK_STAGE_STEPS)
     before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
     outside = [k for k in after if not k.startswith("encoder.mask.")]
     assert outside and all(torch.equal(before[k], after[k]) for k in outside)
@@ -561,28 +568,10 @@ def test_polar_stage_trains_everything_but_the_mask_head(tiny_centred, tmp_path)
     the polar stack learns on the masks that head predicts, and the estimates under offset and scale
     stay as good as the first stage's."""
     from ros2_circlat.checkpoint import read_checkpoint
-    from ros2_circlat.train import TrainConfig, train
 
     out = tmp_path / "polar_stage.pt"
-    cfg = TrainConfig(
-        data="procedural",
-        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
-        loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
-        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
-        sources={"pad": 1.6},
-        init_from=str(tiny_centred),
-        train_only="polar",
-        batch_size=32,
-        lr=1e-3,
-        steps=POLAR_STAGE_STEPS,
-        eval_every=10**6,
-        ckpt_every=10**6,
-        out=str(out),
-        seed=1,
-        threads=2,
-    )
-    train(cfg, progress=False, log=lambda *a: None)
+    loss = {"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1}
+    train_stage(tiny_centred, out, "polar", mask_width=12, lr=1e-3, steps=POLAR_STAGE_STEPS, loss=loss)
     before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
     head = [k for k in after if k.startswith("encoder.mask.")]
     assert head and all(torch.equal(before[k], after[k]) for k in head)

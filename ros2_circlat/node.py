@@ -694,20 +694,24 @@ def main(args=None) -> int:
     node = None
     initialised = False
     try:
-        _init_quietly(argv)
-        initialised = True
-        node = CirclatNode()
+        try:
+            _init_quietly(argv)
+            initialised = True
+            node = CirclatNode()
+        except Exception as e:  # a start-up mistake is one line naming it, never a traceback
+            if initialised and not rclpy.ok():
+                _stopped()
+                return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
+            print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
+            _leave_graph()
+            return 2
     except (KeyboardInterrupt, ExternalShutdownException):
+        # also when the KeyboardInterrupt of a SIGINT whose context shutdown made the constructor
+        # fail (RCLError "context is invalid") is raised inside the handler above, as it can be at
+        # its first line (seen in a clean-clone run: a traceback and rc -2)
         _stopped()
         _leave_graph()  # leave the DDS graph now, not when the participant's lease expires
         return 0
-    except Exception as e:  # a start-up mistake is one line naming it, never a traceback
-        if initialised and not rclpy.ok():
-            _stopped()
-            return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
-        print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
-        _leave_graph()
-        return 2
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -586,6 +586,38 @@ def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, p
         h.close()
 
 
+def test_a_sigint_surfacing_inside_the_start_up_error_handler_still_exits_0(monkeypatch):
+    """The race behind a rare clean-clone failure of the test below: SIGINT shuts the context down
+    under the constructor (which then raises RCLError "context is invalid"), and the signal's
+    KeyboardInterrupt surfaces at the first line of the start-up error handler. That is a stop by
+    signal (rc 0), not a traceback."""
+    import rclpy
+
+    from ros2_circlat import node as node_mod
+
+    def constructor_under_a_dead_context():
+        raise RuntimeError("Failed to create lifecycle state machine: rcl node's context is invalid")
+
+    real_ok, calls = rclpy.ok, []
+
+    def ok_interrupted_once(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+        return real_ok(*args, **kwargs)
+
+    monkeypatch.setattr(node_mod, "CirclatNode", constructor_under_a_dead_context)
+    monkeypatch.setattr(node_mod.rclpy, "ok", ok_interrupted_once)
+    monkeypatch.setattr(node_mod, "_stopped_by_signal", False)
+    try:
+        rc = node_mod.main(["circlat_node", "--ros-args"])
+    except KeyboardInterrupt:
+        pytest.fail("the KeyboardInterrupt escaped main() (a traceback and rc -2 for the user)")
+    assert rc == 0
+    assert node_mod._stopped_by_signal and len(calls) >= 2  # the handler's check, then leaving the graph
+    assert not real_ok()  # the context is shut down: the graph was left
+
+
 def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
     import os
     import signal

@@ -471,15 +471,11 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             f"train_only {cfg.train_only!r}: use '' (train everything), 'mask' (the mask head) or 'polar' "
             "(everything but the mask head)."
         )
-    if cfg.train_only == "mask" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
+    if cfg.train_only and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
+        frozen = "the frozen rest of the model" if cfg.train_only == "mask" else "the frozen mask head"
         raise CirclatError(
-            "train_only: mask needs model.preset centred, perturb (masks come from the randomised "
-            "pairs) and init_from (the frozen rest of the model)."
-        )
-    if cfg.train_only == "polar" and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
-        raise CirclatError(
-            "train_only: polar needs model.preset centred, perturb (the randomised pairs) and init_from "
-            "(the frozen mask head)."
+            f"train_only: {cfg.train_only} needs model.preset centred, perturb (masks come from the "
+            f"randomised pairs) and init_from ({frozen})."
         )
     model = ForwardNetwork(mc).to(device)
     if cfg.init_from and not resume:

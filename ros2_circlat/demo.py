@@ -155,7 +155,8 @@ def run_demo(
         bar.close()
         time.sleep(0.6)  # one more diagnostics message
         ex.shutdown(timeout_sec=5.0)
-        th.join(timeout=5.0)  # the spin thread has left before the nodes go
+        spin.join(timeout=5.0)  # the spin thread has left before the nodes go (no wait set on a destroyed node)
+        th.join(timeout=5.0)  # and the player, before its node goes
         player.destroy_node()
         peer.destroy_node()
     finally:

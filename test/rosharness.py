@@ -79,10 +79,10 @@ class Harness:
 
     def close(self):
         self.ex.shutdown(timeout_sec=2.0)
+        self.thread.join(timeout=5.0)  # the spin thread has left before the nodes go
         self.node.destroy_node()
         self.peer.destroy_node()
         rclpy.shutdown(context=self.ctx)
-        self.thread.join(timeout=5.0)
 
 
 def image_msg(img, stamp_ns, encoding="rgb8", frame_id="cam"):

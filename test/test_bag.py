@@ -262,6 +262,7 @@ def test_play_delivers_in_order_over_dds(bag):
             assert got[topic] == expect  # every message, in recorded order
         assert played >= 1.1 / 2.0 * 0.9  # recorded spacing at rate 2
         ex.shutdown(timeout_sec=2)
+        th.join(timeout=5.0)  # the spin thread has left before the nodes go
         player.destroy_node()
         node.destroy_node()
     finally:

@@ -17,6 +17,7 @@ import shutil
 import cv2
 import numpy as np
 import pytest
+import yaml
 from conftest import COIL20, needs_coil20
 
 from ros2_circlat.cli import main
@@ -103,6 +104,40 @@ def test_synth_is_deterministic(tiny_scan, tmp_path):
     a = cv2.imread(str(tiny_scan / "synth_001" / "N5_60.jpg"))
     b = cv2.imread(str(again / "synth_001" / "N5_60.jpg"))
     assert np.array_equal(a, b)
+
+
+def test_bodies_of_revolution_look_the_same_at_every_pose_and_other_objects_do_not(tmp_path):
+    """``--revolution``: upright, centred lathe meshes (cylinder, frustum, vase, bottle, bowl, ball);
+    the turntable's turn is invisible in their renders (the same pixels at every pose), while a
+    catalogue object's views differ; both are drawn (a mask of a plausible size)."""
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.synth import PROFILES, render_scans
+
+    d = render_scans(
+        tmp_path / "rev", n_objects=1, revolution=6, cameras="3", poses=4, width=160, height=128, seed=4,
+        workers=1, progress=False,
+    )  # fmt: skip
+    spec = yaml.safe_load((d / "synth.yaml").read_text())
+    assert [o["name"] for o in spec["objects"]] == ["synth_000"] + [f"rev_{i:03d}" for i in range(6)]
+    assert [o["urdf"].split(":")[1] for o in spec["objects"][1:]] == list(PROFILES)
+    for o in ["synth_000"] + [f"rev_{i:03d}" for i in range(6)]:
+        views = [cv2.imread(str(d / o / f"N3_{a}.jpg")).astype(np.int16) for a in (0, 90, 180, 270)]
+        m = read_mask(mask_path(d, o, 3, 0))
+        assert 30 < m.sum() < m.size * 0.5, o
+        change = max(int(np.abs(v - views[0]).max()) for v in views[1:])
+        if o.startswith("rev_"):
+            assert change == 0, o  # measured: 0 grey levels for each of the six profiles
+        else:
+            assert change > 50, o
+
+
+def test_synth_scans_refuses_nothing_to_render(tmp_path):
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.synth import render_scans
+
+    with pytest.raises(CirclatError, match="--objects 0 --revolution 0"):
+        render_scans(tmp_path / "none", n_objects=0, revolution=0, cameras="3", poses=4, progress=False)
+    assert not (tmp_path / "none").exists()
 
 
 def test_apc_proc_crop_keeps_every_masked_pixel(tiny_scan, tmp_path):

@@ -58,6 +58,16 @@ def positive_int(text: str) -> int:
     return v
 
 
+def nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text} must be at least 0")
+    return v
+
+
 def fraction(text: str) -> float:
     """argparse type: a finite number in [0, 0.5)."""
     v = nonnegative_float(text)

@@ -20,7 +20,7 @@ runs (so ``circlat data ...`` never imports rclpy)."""
 from __future__ import annotations
 
 from ..errors import CirclatError
-from .argtypes import fraction, positive_int, rgb_triple
+from .argtypes import fraction, nonnegative_int, positive_int, rgb_triple
 
 
 def _data_procedural(a):
@@ -69,7 +69,9 @@ def _data_apc(a):
 def _data_synth(a):
     from ..data.synth import render_scans
 
-    render_scans(a.dst, a.objects, a.cameras, a.poses, a.width, a.height, a.seed, a.workers, a.overwrite)
+    render_scans(
+        a.dst, a.objects, a.cameras, a.poses, a.width, a.height, a.seed, a.workers, a.overwrite, revolution=a.revolution
+    )
     print(f"wrote {a.dst}")
 
 
@@ -130,7 +132,13 @@ def register(sub) -> None:
 
     s = ds.add_parser("synth-scans", help="render APC-layout turntable scans with pybullet")
     s.add_argument("dst")
-    s.add_argument("--objects", type=int, default=10)
+    s.add_argument("--objects", type=nonnegative_int, default=10, help="objects from pybullet_data's meshes")
+    s.add_argument(
+        "--revolution",
+        type=nonnegative_int,
+        default=0,
+        help="bodies of revolution (rev_NNN) after them: upright, centred, plain; every pose the same view",
+    )
     s.add_argument("--cameras", default="1-5")
     s.add_argument("--poses", type=int, default=120)
     s.add_argument("--width", type=int, default=320)

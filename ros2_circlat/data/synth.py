@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -75,6 +75,7 @@ class ObjectSpec:
     light_dir: tuple
     ambient: float
     diffuse: float
+    profile: tuple | None = None  # a body of revolution: ((radius, height), ...) of its lathe profile
 
 
 def mesh_catalogue() -> list[str]:
@@ -118,8 +119,104 @@ def make_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
     return specs
 
 
+PROFILES = ("cylinder", "frustum", "vase", "bottle", "bowl", "ball")
+
+
+def revolution_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
+    """``n_objects`` bodies of revolution about the vertical (cylinders, frusta, vases, bottles, bowls,
+    balls: random lathe profiles), plain-coloured, upright and centred on the turntable, so that every
+    turntable pose gives the same view: their yaw is unobservable. Trained on, they teach the
+    shift-consistency loss (whose targets are then random shifts of one latent) that such a view has a
+    flat latent, so that eq. 7's confidence is low on them (issue 15, item 4)."""
+    rng = np.random.default_rng(seed)
+    specs = []
+    for i in range(n_objects):
+        kind = PROFILES[i % len(PROFILES)]
+        t = np.linspace(0.0, 1.0, 17)
+        r0, r1 = rng.uniform(0.25, 0.6), rng.uniform(0.15, 0.6)
+        if kind == "cylinder":
+            r = np.full_like(t, r0)
+        elif kind == "frustum":
+            r = r0 + (r1 - r0) * t
+        elif kind == "vase":
+            r = r0 * (1 + rng.uniform(0.2, 0.5) * np.sin(np.pi * (rng.uniform(1, 2.5) * t + rng.uniform(0, 1))))
+        elif kind == "bottle":
+            neck = rng.uniform(0.55, 0.8)
+            r = np.where(t < neck, r0, r0 * 0.35 + (r0 * 0.65) * np.clip(1 - (t - neck) / 0.15, 0, 1))
+        elif kind == "bowl":
+            r = r0 * 0.4 + (r0 * 0.9) * np.sqrt(t)
+        else:  # ball
+            r = r0 * np.sqrt(np.clip(1 - (2 * t - 1) ** 2, 0.0, 1.0)) + 1e-3
+        height = rng.uniform(0.5, 2.0) if kind not in ("ball", "bowl") else (2 * r0 if kind == "ball" else r0)
+        ld = rng.normal(size=3)
+        ld[2] = abs(ld[2]) + 1.0
+        specs.append(
+            ObjectSpec(
+                name=f"rev_{i:03d}",
+                urdf=f"lathe:{kind}:{seed}:{i}",
+                size_m=float(rng.uniform(0.09, 0.15)),
+                offset=(0.0, 0.0),
+                yaw0=0.0,
+                lying=False,
+                rgba=tuple(float(v) for v in (*rng.uniform(0.15, 1.0, 3), 1.0)),
+                texture=None,
+                light_dir=tuple(float(v) for v in ld),
+                ambient=float(rng.uniform(0.3, 0.7)),
+                diffuse=float(rng.uniform(0.4, 0.9)),
+                profile=tuple((float(a), float(b * height)) for a, b in zip(r, t)),
+            )
+        )
+    return specs
+
+
+def write_lathe_urdf(profile, dst_dir, segments: int = 48) -> str:
+    """A closed triangle mesh (OBJ, smooth normals) of the surface of revolution of ``profile``
+    ((radius, height), ...) about +z, capped at both ends, and a URDF that shows it -> the URDF's path."""
+    rh = np.asarray(profile, np.float64)
+    n, m = len(rh), segments
+    th = 2 * math.pi * np.arange(m) / m
+    ring = np.stack([rh[:, :1] * np.cos(th)[None], rh[:, :1] * np.sin(th)[None], np.repeat(rh[:, 1:], m, 1)], -1)
+    verts = np.concatenate([ring.reshape(-1, 3), [[0, 0, rh[0, 1]], [0, 0, rh[-1, 1]]]])
+    bottom, top = n * m, n * m + 1
+    faces = []
+    for i in range(n - 1):
+        for j in range(m):
+            a, b, c, d = i * m + j, i * m + (j + 1) % m, (i + 1) * m + (j + 1) % m, (i + 1) * m + j
+            faces += [(a, b, c), (a, c, d)]
+    for j in range(m):
+        faces += [(bottom, (j + 1) % m, j), (top, (n - 1) * m + j, (n - 1) * m + (j + 1) % m)]
+    f = np.asarray(faces)
+    fn = np.cross(verts[f[:, 1]] - verts[f[:, 0]], verts[f[:, 2]] - verts[f[:, 0]])
+    vn = np.zeros_like(verts)
+    for k in range(3):
+        np.add.at(vn, f[:, k], fn)
+    vn /= np.linalg.norm(vn, axis=1, keepdims=True) + 1e-12
+    d = Path(dst_dir)
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts] + [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vn]
+    lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in f]
+    (d / "lathe.obj").write_text("\n".join(lines) + "\n")
+    geom = f'<geometry><mesh filename="{d / "lathe.obj"}" scale="1 1 1"/></geometry>'
+    inertia = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+    (d / "lathe.urdf").write_text(
+        # the collision shape (its convex hull) gives the renderer the object's extent (getAABB)
+        f'<?xml version="1.0"?><robot name="lathe"><link name="base">'
+        f"<visual>{geom}</visual><collision>{geom}</collision>"
+        f'<inertial><mass value="1"/>{inertia}</inertial></link></robot>\n'
+    )
+    return str(d / "lathe.urdf")
+
+
 def _render_object(args) -> str:
-    spec, out_dir, cameras, poses, width, height = args
+    spec = args[0]
+    if spec.profile is None:
+        return _render_one(*args)
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="circlat_lathe_") as tmp:
+        return _render_one(replace(spec, urdf=write_lathe_urdf(spec.profile, tmp)), *args[1:])
+
+
+def _render_one(spec, out_dir, cameras, poses, width, height) -> str:
     p, pd = _pybullet()
     cid = p.connect(p.DIRECT)
     try:
@@ -194,14 +291,18 @@ def render_scans(
     workers: int | None = None,
     overwrite: bool = False,
     progress: bool = True,
+    revolution: int = 0,
 ) -> Path:
-    """Render ``n_objects`` turntable scans into dst/ (atomic: dst appears only when complete)."""
+    """Render ``n_objects`` turntable scans, then ``revolution`` bodies of revolution
+    (:func:`revolution_specs`, named ``rev_NNN``), into dst/ (atomic: dst appears only when complete)."""
     from .apc import parse_cameras
 
     cams = parse_cameras(cameras)
     if poses < 2:
         raise CirclatError(f"--poses {poses}: a turntable scan needs at least 2 poses.")
-    specs = make_specs(n_objects, seed)
+    if n_objects < 0 or revolution < 0 or n_objects + revolution < 1:
+        raise CirclatError(f"--objects {n_objects} --revolution {revolution}: both at least 0, together at least 1.")
+    specs = make_specs(n_objects, seed) + revolution_specs(revolution, seed)
     workers = workers or min(len(specs), os.cpu_count() or 1)
     with atomic_dir(dst, overwrite=overwrite) as tmp:
         jobs = [(s, str(tmp), cams, poses, width, height) for s in specs]

@@ -181,8 +181,8 @@ def write_lathe_urdf(profile, dst_dir, segments: int = 48) -> str:
     faces = []
     for i in range(n - 1):
         for j in range(m):
-            a, b, c, d = i * m + j, i * m + (j + 1) % m, (i + 1) * m + (j + 1) % m, (i + 1) * m + j
-            faces += [(a, b, c), (a, c, d)]
+            a, b, c, e = i * m + j, i * m + (j + 1) % m, (i + 1) * m + (j + 1) % m, (i + 1) * m + j
+            faces += [(a, b, c), (a, c, e)]
     for j in range(m):
         faces += [(bottom, (j + 1) % m, j), (top, (n - 1) * m + j, (n - 1) * m + (j + 1) % m)]
     f = np.asarray(faces)

@@ -112,7 +112,13 @@ class Estimator:
     def estimate(self, reference_images, current_images) -> InverseResult:
         z = self.encode(list(reference_images) + list(current_images))
         n = len(z) // 2
-        return inverse_estimate(z[:n], z[n:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
+        return inverse_estimate(
+            z[:n],
+            z[n:],
+            ambiguity_margin=self.ambiguity_margin,
+            temperature=self.temperature,
+            observable_min=self.cfg.observable_min,
+        )
 
 
 class _Encode(torch.nn.Module):

@@ -45,6 +45,8 @@ class InverseResult:
     ambiguous: np.ndarray  # bool: peak and the shift R/2 away nearly tie
     similarity: np.ndarray  # (b, R) all cosine similarities
     confidence: np.ndarray  # posterior mass within `within_deg` of the estimate, in [0, 1]
+    # bool: a view's latent fails the model's observability check (its confidence is then 0)
+    unobservable: np.ndarray | None = None
 
     def __len__(self):
         return len(self.shift)
@@ -57,16 +59,46 @@ def inverse_estimate(
     ambiguity_margin: float = 0.05,
     temperature: float = 0.1,
     within_deg: float = 10.0,
+    observable_min: float = 0.0,
 ) -> InverseResult:
-    """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs)."""
+    """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs).
+
+    ``observable_min`` > 0: pairs in which either view's :func:`observability` is below it are marked
+    ``unobservable`` and get confidence 0 (the estimate itself is eq. 7's, unchanged)."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
         z_ref, z_cur = z_ref[None], z_cur[None]
     sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
-    return estimate_from_similarity(
+    res = estimate_from_similarity(
         sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature, within_deg=within_deg
     )
+    if observable_min > 0:
+        worst = np.minimum(observability(z_ref, within_deg), observability(z_cur, within_deg))
+        res.unobservable = ~(worst >= observable_min)  # a NaN fails too
+        res.confidence = np.where(res.unobservable, 0.0, res.confidence)
+    return res
+
+
+def observability(z, within_deg: float = 10.0) -> np.ndarray:
+    """How much a view's latent says about its own turn: the mean cosine similarity of the
+    mean-centred latent with its own shifts by 1 .. w bins either way (w bins = ``within_deg``), (b, R)
+    -> (b,).
+
+    Why: the two views of a body of revolution are the same image, so eq. 7 finds them identical
+    (peak 1 at shift 0, confidence near 1) whatever the turn, as it does for a real "no turn": the
+    pair cannot tell. A model trained with such objects (``synth-scans --revolution``, shift targets
+    that no latent can meet) gives them a latent with no smooth structure, whose similarity to its
+    own small shifts is low, while a view that turns with the object keeps a smooth latent (high).
+    A model not trained so does not separate them; its ``observable_min`` stays 0."""
+    z = torch.as_tensor(z, dtype=torch.float32)
+    if z.ndim == 1:
+        z = z[None]
+    R = z.shape[1]
+    w = max(1, int(within_deg * R / 360.0))
+    s = circular_similarity(z, z).numpy().astype(np.float64)
+    lags = [r % R for k in range(1, w + 1) for r in (k, -k)]
+    return s[:, lags].mean(1)
 
 
 def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, within_deg: float = 10.0) -> np.ndarray:
@@ -118,4 +150,5 @@ def estimate_from_similarity(
         ambiguous=(s0 - opp) < ambiguity_margin,
         similarity=sim,
         confidence=posterior_mass(sim, k, temperature, within_deg),
+        unobservable=np.zeros(b, bool),
     )

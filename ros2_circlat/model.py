@@ -59,6 +59,9 @@ class ModelConfig:
     # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
     mask_rotations: int = 1  # centred preset, inference: average the mask over 1, 2 or 4 exact quarter
     # turns of the input (test-time augmentation; see CentredPolarEncoder.mask_probability)
+    observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
+    # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
+    # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)
@@ -79,6 +82,8 @@ class ModelConfig:
                 f"mask_rotations={self.mask_rotations} needs an object-centred model (preset centred); "
                 f"this one is {self.preset!r}: use 1."
             )
+        if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
+            raise CirclatError(f"observable_min={self.observable_min}; use a number in [0, 1) (0 = no check).")
         if self.input_fit not in ("center_crop", "resize"):
             raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
         div = 16 if self.preset == "paper" else 8

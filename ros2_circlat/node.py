@@ -478,8 +478,14 @@ class CirclatNode(LifecycleNode):
             return
         t_inv = time.monotonic()
         res = inverse_estimate(
-            z_ref, z_cur, ambiguity_margin=self.estimator.ambiguity_margin, temperature=self.estimator.temperature
+            z_ref,
+            z_cur,
+            ambiguity_margin=self.estimator.ambiguity_margin,
+            temperature=self.estimator.temperature,
+            observable_min=self.estimator.cfg.observable_min,
         )
+        if res.unobservable is not None and res.unobservable[0]:
+            self.stats.count("unobservable")  # confidence 0: the view shows no turn (a body of revolution)
         t_pub = time.monotonic()
         peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
         if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):

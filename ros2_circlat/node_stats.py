@@ -45,6 +45,7 @@ COUNTERS = (
     "pairs_dropped",
     "decode_errors",
     "low_confidence",
+    "unobservable",  # pairs with a view that shows no turn (the model's observable_min check): confidence 0
     "errors_encoding",
     "errors_size",
     "errors_truncated",

@@ -33,17 +33,19 @@ from ros2_circlat.inverse import inverse_estimate
 
 
 def pair_confidences(est: Estimator, images: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
-    """images (objects, poses, h, w, c) -> confidences and true shifts (poses) of every pair of the
-    poses 0, step, 2 step, ... of each object."""
-    conf, shifts = [], []
+    """images (objects, poses, h, w, c) -> the published confidences and the unobservable flags of
+    every pair of the poses 0, step, 2 step, ... of each object."""
+    conf, flags = [], []
     for obj in images:
         idx = np.arange(0, obj.shape[0], step)
         z = est.encode(list(obj[idx]))
         a, b = np.meshgrid(np.arange(len(idx)), np.arange(len(idx)), indexing="ij")
-        res = inverse_estimate(z[a.ravel()], z[b.ravel()], temperature=est.temperature)
+        res = inverse_estimate(
+            z[a.ravel()], z[b.ravel()], temperature=est.temperature, observable_min=est.cfg.observable_min
+        )  # as the node calls it: the checkpoint's observability check included
         conf.append(res.confidence)
-        shifts.append((idx[b.ravel()] - idx[a.ravel()]) % obj.shape[0])
-    return np.concatenate(conf), np.concatenate(shifts)
+        flags.append(res.unobservable)
+    return np.concatenate(conf), np.concatenate(flags)
 
 
 def auroc(pos: np.ndarray, neg: np.ndarray) -> float:
@@ -75,16 +77,17 @@ def main() -> None:
     print(
         "| model | confidence, test objects: p10 / median | bodies of revolution: median / p90 |"
         " test pairs < 0.5 | revolution pairs < 0.5 | AUROC (low confidence = revolution) |"
+        " observable_min | flagged unobservable: test pairs / revolution pairs |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for path in args.models:
         est = Estimator(path)
-        ct, _ = pair_confidences(est, test, args.step)
-        cr, _ = pair_confidences(est, rev.images, 1)
+        ct, ft = pair_confidences(est, test, args.step)
+        cr, fr = pair_confidences(est, rev.images, 1)
         print(
             f"| {path} | {np.percentile(ct, 10):.3f} / {np.median(ct):.3f} | {np.median(cr):.3f} / "
             f"{np.percentile(cr, 90):.3f} | {np.mean(ct < 0.5):.3f} | {np.mean(cr < 0.5):.3f} | "
-            f"{auroc(-cr, -ct):.3f} |"
+            f"{auroc(-cr, -ct):.3f} | {est.cfg.observable_min:g} | {np.mean(ft):.4f} / {np.mean(fr):.3f} |"
         )
 
 

@@ -94,6 +94,29 @@ def test_inverse_recovers_exact_shift_and_subbin():
     assert res.shift[0] == 7 and abs(res.shift_subbin[0] - 7.4) < 0.15
 
 
+def test_observability_is_the_self_similarity_at_small_shifts_and_zeroes_the_confidence():
+    """Known values: a pure harmonic cos(2 pi f i / R) has self-similarity cos(2 pi f k / R) at shift k,
+    so at R = 72 (w = 2 bins for 10 degrees) observability is the mean of cos(2 pi f k / 72), k = 1, 2."""
+    from ros2_circlat.inverse import observability
+
+    R, i = 72, np.arange(72)
+    for f in (1, 3, 18):
+        z = 5.0 + np.cos(2 * np.pi * f * i / R)  # the constant is centred away
+        want = np.mean([np.cos(2 * np.pi * f * k / R) for k in (1, 2)])
+        assert observability(z[None])[0] == pytest.approx(want, abs=1e-6)
+    assert observability(np.cos(2 * np.pi * 2 * np.arange(120) / 120)[None], within_deg=10.0)[0] == pytest.approx(
+        np.mean([np.cos(2 * np.pi * 2 * k / 120) for k in (1, 2, 3)]), abs=1e-6
+    )  # R = 120: 3 bins in 10 degrees
+    smooth = np.cos(2 * np.pi * i / R)  # observability 0.989
+    rough = np.cos(2 * np.pi * 18 * i / R)  # a quarter-period harmonic: 0.5 * (0 - 1) = -0.5
+    res = inverse_estimate(np.stack([smooth, rough]), np.stack([smooth, smooth]), observable_min=0.7)
+    assert res.unobservable.tolist() == [False, True]
+    assert res.confidence[1] == 0.0 and res.confidence[0] > 0.5
+    plain = inverse_estimate(np.stack([smooth, rough]), np.stack([smooth, smooth]))  # no check: as before
+    assert not plain.unobservable.any() and plain.confidence[1] > 0
+    assert plain.confidence[0] == res.confidence[0] and np.array_equal(plain.yaw, res.yaw)  # the estimate stays
+
+
 def test_ambiguity_flag_and_margin():
     R = 40
     i = np.arange(R)

@@ -91,6 +91,36 @@ def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_
     assert all(np.isfinite(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"])
 
 
+def test_a_body_of_revolution_gets_confidence_0_and_no_estimate_from_the_70_degree_model(harness_factory, tmp_path):
+    """Over DDS: a pair of a rendered body of revolution (two turntable poses, the same view) is
+    answered with confidence 0, counted as unobservable and, under confidence_threshold:=0.3, not
+    published as a rotation; a catalogue object's pair is published as before."""
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.apc import build_apc_proc
+    from ros2_circlat.data.synth import render_scans
+
+    scan = render_scans(tmp_path / "scan", 1, "4", 4, seed=21, workers=1, progress=False, revolution=1)
+    ps = build_apc_proc(scan, "N4", poses=4, n_test=1, progress=False)[4]
+    rev, other = ps.images[ps.objects.index("rev_000")], ps.images[ps.objects.index("synth_000")]
+    h = harness_factory(model_path="", camera_elevation_deg=70.0, confidence_threshold=0.3)
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    for i, views in enumerate((rev, other)):
+        t = 3_000_000_000 + i * 50_000_000
+        ref.publish(image_msg(views[0], t))
+        cur.publish(image_msg(views[1], t))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/confidence"]) >= i + 1)
+    conf = {m.header.stamp.nanosec: m.vector.x for m in h.received["/circlat/confidence"]}
+    assert conf[0] == 0.0 and conf[50_000_000] > 0.3
+    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) >= 1)
+    time.sleep(0.3)
+    assert [m.header.stamp.nanosec for m in h.received["/circlat/rotation"]] == [50_000_000]
+    d = h.node.diagnostics()
+    assert d["unobservable"] == 1 and d["low_confidence"] == 1 and d["pairs_processed"] == 2
+
+
 def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, procedural_set, tmp_path):
     from ros2_circlat.bag.play import play
     from ros2_circlat.bag.read import iter_triples

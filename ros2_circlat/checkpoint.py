@@ -112,7 +112,8 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
     return model.to(device).eval(), ckpt
 
 
-INFERENCE_FIELDS = ("zoom", "mask_rotations", "observable_min")  # model settings an export may change: the weights stay as trained
+# model settings an export may change: the weights stay as trained
+INFERENCE_FIELDS = ("zoom", "mask_rotations", "observable_min")
 
 
 def export_checkpoint(

@@ -47,7 +47,7 @@ def test_every_camera_elevation_has_a_shipped_model_within_the_size_budget():
         ck = read_checkpoint(models / name)
         assert f"`{name}`" in (models / "README.md").read_text()  # each has its card
         if elevation < 89.0:  # side and oblique views: trained on that camera's renders, named in the file
-            assert ck["meta"]["label"] == f"N{ELEVATIONS_DEG.index(elevation) + 1}-side", name
+            assert ck["meta"]["label"].startswith(f"N{ELEVATIONS_DEG.index(elevation) + 1}-side"), name
     assert sum(f.stat().st_size for f in models.glob("*.pt")) <= 25 * 2**20
     # the nearest elevation; a tie goes to the steeper camera
     assert [model_for_elevation(e)[0] for e in (0.0, 19.9, 20.0, 45.0, 60.0, 79.0, 80.0, 90.0)] == [

@@ -641,18 +641,37 @@ def _init_quietly(argv) -> None:
 _stopped_by_signal = False  # main() returned because of SIGINT/SIGTERM (see the __main__ block)
 
 
-def _leave_graph() -> None:
+def _leave_graph(timeout: float | None = None) -> None:
     """Shut the rclpy context down now (leave the DDS graph), unless a signal already did.
 
     rclpy's signal handler shuts the context down from its own thread, so ``ok()`` can still read True
     an instant before ``shutdown()`` finds it done (RCLError "rcl_shutdown already called").
+    ``timeout``: wait at most that long for it (a start-up error: a clean-clone run once saw the
+    process print its one-line error and then not end within 60 s).
     """
-    try:
-        if rclpy.ok():
-            rclpy.shutdown()
-    except Exception:
-        if rclpy.ok():
-            raise
+
+    def shut() -> None:
+        try:
+            if rclpy.ok():
+                rclpy.shutdown()
+        except Exception:
+            if rclpy.ok():
+                raise
+
+    if timeout is None:
+        shut()
+        return
+    import threading
+
+    def quiet() -> None:
+        try:
+            shut()
+        except Exception:  # noqa: BLE001 - the error line is printed already; nothing is left to save
+            pass
+
+    t = threading.Thread(target=quiet, daemon=True)
+    t.start()
+    t.join(timeout)
 
 
 def _stopped() -> None:
@@ -660,12 +679,22 @@ def _stopped() -> None:
     _stopped_by_signal = True
 
 
+_failed_at_start_up = False  # main() returned 2 for a start-up mistake (see finish)
+
+
+def _end_without_finalisation() -> None:
+    global _failed_at_start_up
+    _failed_at_start_up = True
+
+
 def finish(rc: int) -> int:
     """After :func:`main`: when a signal stopped the node, end the process here (everything is shut
     down; stdout/stderr are flushed), skipping the interpreter's and the extensions' finalisation,
     where a SIGINT that rclpy's handler still holds could end the process as killed by SIGINT (rc -2)
-    although main returned 0 (seen in about 1 start-up in 10). Otherwise return ``rc``."""
-    if _stopped_by_signal:
+    although main returned 0 (seen in about 1 start-up in 10); likewise after a start-up mistake (its
+    error line printed, the context shut down), where nothing is left to finalise but a half-built
+    node's DDS entities. Otherwise return ``rc``."""
+    if _stopped_by_signal or _failed_at_start_up:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(rc)
@@ -709,7 +738,8 @@ def main(args=None) -> int:
                 _stopped()
                 return 0  # SIGINT/SIGTERM during start-up: rclpy shut the context down under the constructor
             print(f"circlat_node: error: {startup_error(e)}", file=sys.stderr)
-            _leave_graph()
+            _leave_graph(timeout=5.0)
+            _end_without_finalisation()
             return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         # also when the KeyboardInterrupt of a SIGINT whose context shutdown made the constructor

@@ -646,32 +646,26 @@ def _leave_graph(timeout: float | None = None) -> None:
 
     rclpy's signal handler shuts the context down from its own thread, so ``ok()`` can still read True
     an instant before ``shutdown()`` finds it done (RCLError "rcl_shutdown already called").
-    ``timeout``: wait at most that long for it (a start-up error: a clean-clone run once saw the
-    process print its one-line error and then not end within 60 s).
+    ``timeout``: wait at most that long for it, errors ignored (after a start-up error, whose line is
+    printed already: a clean-clone run once saw the process print it and then not end within 60 s).
     """
-
-    def shut() -> None:
-        try:
-            if rclpy.ok():
-                rclpy.shutdown()
-        except Exception:
-            if rclpy.ok():
-                raise
-
     if timeout is None:
-        shut()
+        _shutdown_context(quiet=False)
         return
     import threading
 
-    def quiet() -> None:
-        try:
-            shut()
-        except Exception:  # noqa: BLE001 - the error line is printed already; nothing is left to save
-            pass
-
-    t = threading.Thread(target=quiet, daemon=True)
+    t = threading.Thread(target=_shutdown_context, args=(True,), daemon=True)
     t.start()
     t.join(timeout)
+
+
+def _shutdown_context(quiet: bool) -> None:
+    try:
+        if rclpy.ok():
+            rclpy.shutdown()
+    except Exception:
+        if rclpy.ok() and not quiet:
+            raise
 
 
 def _stopped() -> None:

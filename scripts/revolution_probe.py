@@ -27,6 +27,7 @@ import argparse
 import numpy as np
 import torch
 
+from ros2_circlat.bench.robustness import auroc
 from ros2_circlat.data.poseset import load_poseset
 from ros2_circlat.estimator import Estimator
 from ros2_circlat.inverse import inverse_estimate
@@ -46,18 +47,6 @@ def pair_confidences(est: Estimator, images: np.ndarray, step: int) -> tuple[np.
         conf.append(res.confidence)
         flags.append(res.unobservable)
     return np.concatenate(conf), np.concatenate(flags)
-
-
-def auroc(pos: np.ndarray, neg: np.ndarray) -> float:
-    """P(score of a positive > score of a negative), ties half (Mann-Whitney)."""
-    s = np.concatenate([pos, neg])
-    ranks = np.empty(len(s))
-    order = np.argsort(s, kind="mergesort")
-    ranks[order] = np.arange(1, len(s) + 1)
-    for v in np.unique(s):  # average ranks of ties
-        tie = s == v
-        ranks[tie] = ranks[tie].mean()
-    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
 
 
 def main() -> None:
@@ -84,10 +73,11 @@ def main() -> None:
         est = Estimator(path)
         ct, ft = pair_confidences(est, test, args.step)
         cr, fr = pair_confidences(est, rev.images, 1)
+        area = auroc(-np.concatenate([cr, ct]), np.arange(len(cr) + len(ct)) < len(cr))  # low = revolution
         print(
             f"| {path} | {np.percentile(ct, 10):.3f} / {np.median(ct):.3f} | {np.median(cr):.3f} / "
             f"{np.percentile(cr, 90):.3f} | {np.mean(ct < 0.5):.3f} | {np.mean(cr < 0.5):.3f} | "
-            f"{auroc(-cr, -ct):.3f} | {est.cfg.observable_min:g} | {np.mean(ft):.4f} / {np.mean(fr):.3f} |"
+            f"{area:.3f} | {est.cfg.observable_min:g} | {np.mean(ft):.4f} / {np.mean(fr):.3f} |"
         )
 
 

@@ -333,6 +333,8 @@ class CirclatNode(LifecycleNode):
             try:
                 callback(*args)
             except Exception as e:
+                if not self.context.ok():
+                    return  # shutting down: a signal took the context while this message was published
                 self._count("callback_errors", f"{type(e).__name__}: {str(e)[:200]}")
                 self.get_logger().error(
                     f"a message could not be handled: {type(e).__name__}: {e}", throttle_duration_sec=5.0

@@ -269,6 +269,31 @@ def test_no_exception_escapes_a_subscription_callback(harness_factory, procedura
     assert send_pair(h, ref, cur, procedural_set.images[0, 0], procedural_set.images[0, 1], 2 * SEC)
 
 
+def test_a_publish_that_loses_the_context_to_a_signal_is_a_quiet_shutdown(tiny_checkpoint, capfd):
+    """rclpy's signal handler shuts the context down from its own thread; a callback publishing at
+    that instant gets RCLError "publisher's context is invalid": shutting down, not a bad message
+    (a clean-clone run once failed test_signal_during_inference_shuts_down_cleanly on this line)."""
+    from rclpy.parameter import Parameter
+
+    from ros2_circlat.node import CirclatNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = CirclatNode(
+        context=ctx, namespace="circlat", parameter_overrides=[Parameter("model_path", value=str(tiny_checkpoint))]
+    )
+    publish = node._guarded(node._publish_diagnostics)
+    publish()
+    rclpy.shutdown(context=ctx)
+    with pytest.raises(Exception, match="context is invalid"):
+        node._publish_diagnostics()  # what the callback meets
+    publish()
+    errors = node.diagnostics()["callback_errors"]
+    node.destroy_node()
+    assert errors == 0
+    assert "could not be handled" not in capfd.readouterr().err
+
+
 def test_checkpoint_with_non_finite_weights_is_refused_at_load(tiny_checkpoint, tmp_path):
     import torch
 

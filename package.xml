@@ -26,6 +26,7 @@
   <exec_depend>python3-skimage</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- also from pip, no rosdep key checked: mcap (the bag writer's MCAP files, see setup.py) -->
+  <!-- optional, from pip: onnx and onnxruntime for the node's runtime:=onnx (setup.py extra "onnx") -->
   <!-- torch is deliberately not a rosdep key here: python3-pytorch-pip installs an unpinned torch, a CUDA
        build of several GB. Install the CPU wheel yourself (README "Install"): pip install torch==2.13.0 -->
 

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 
 from .checkpoint import load_checkpoint
+from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
 from .model import ForwardNetwork, ModelConfig
 from .preprocess import fit_image, square_crop, to_tensor
@@ -42,12 +43,18 @@ class Estimator:
         model: ForwardNetwork | None = None,
         mask_rotations: int = 0,
         trace: bool = True,
+        runtime: str = "torch",
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
 
         ``trace``: run the encoder as a TorchScript trace (:func:`trace_encoder`; the same numbers,
-        :attr:`traced` says whether it took) instead of op by op from Python."""
+        :attr:`traced` says whether it took) instead of op by op from Python.
+
+        ``runtime``: ``torch`` (the trace, or eager) or ``onnx``: the same encoder exported to ONNX and
+        run by ONNX Runtime on the CPU (:func:`onnx_encoder`; an optional dependency)."""
+        if runtime not in RUNTIMES:
+            raise CirclatError(f"runtime={runtime!r}; use one of {', '.join(RUNTIMES)}.")
         if model is None:
             self.model, self.ckpt = load_checkpoint(checkpoint, device)
         else:  # an in-memory model (benchmarks, the untrained control)
@@ -60,9 +67,15 @@ class Estimator:
         self.ambiguity_margin = ambiguity_margin
         # the confidence reads the similarities at the temperature the shift-consistency loss used
         self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
-        traced = trace_encoder(self.model, device) if trace else None
-        self.traced = traced is not None
-        self._encode: Callable[[torch.Tensor], torch.Tensor] = traced if traced is not None else self.model.encode
+        self.runtime = runtime
+        self._encode: Callable[[torch.Tensor], torch.Tensor]
+        if runtime == "onnx":
+            self.traced = False
+            self._encode = onnx_encoder(self.model, device)
+        else:
+            traced = trace_encoder(self.model, device) if trace else None
+            self.traced = traced is not None
+            self._encode = traced if traced is not None else self.model.encode
 
     @property
     def R(self) -> int:
@@ -121,6 +134,9 @@ class Estimator:
         )
 
 
+RUNTIMES = ("torch", "onnx")
+
+
 class _Encode(torch.nn.Module):
     """``ForwardNetwork.encode`` as a module's forward, for tracing."""
 
@@ -161,3 +177,66 @@ def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.Scrip
         warnings.warn("the encoder's TorchScript trace differs from it; running it eagerly.", stacklevel=2)
         return None
     return traced
+
+
+def onnx_encoder(
+    model: ForwardNetwork, device: str = "cpu", threads: int = 0
+) -> Callable[[torch.Tensor], torch.Tensor]:
+    """The encoder (normalisation included) exported to ONNX in memory and run by ONNX Runtime on the
+    CPU: the same latents as torch (checked on a batch of 3 before it is used) in less time on a CPU
+    (`scripts/onnx_speed_probe.py`, docs/benchmarks.md "Speed"). ``threads`` (0 = torch's thread count)
+    intra-op threads, which do not spin between calls (a spinning pool takes the cores the executor
+    and the camera driver need). Any batch size.
+
+    The model is captured by a closure, not registered as a submodule of the exported module: as a
+    submodule its non-persistent buffers (the polar grid) did not reach the ONNX graph."""
+    import io
+
+    try:
+        import onnx  # noqa: F401 - torch's exporter needs it
+        import onnxruntime as ort
+    except ImportError as e:
+        raise CirclatError(
+            "runtime=onnx needs ONNX Runtime: pip install onnxruntime onnx; or use runtime=torch."
+        ) from e
+    if device != "cpu":
+        raise CirclatError(f"runtime=onnx runs on the CPU, device={device}: use device=cpu or runtime=torch.")
+    import copy
+
+    model = copy.deepcopy(model).eval()  # constants in the graph: no gradients (the caller's model stays as it is)
+    for prm in model.parameters():
+        prm.requires_grad_(False)
+
+    class Encode(torch.nn.Module):
+        def forward(self, x01: torch.Tensor) -> torch.Tensor:
+            return model.encode(x01)
+
+    cfg = model.cfg
+    gen = torch.Generator().manual_seed(0)
+    x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=gen)
+    buf = io.BytesIO()
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(
+                Encode(), (x[:2],), buf, input_names=["x"], output_names=["z"],  # type: ignore[arg-type]
+                dynamic_axes={"x": {0: "b"}, "z": {0: "b"}}, opset_version=20, dynamo=False,
+            )  # fmt: skip
+    except Exception as e:  # noqa: BLE001 - any exporter failure is the same start-up error
+        why = f"{type(e).__name__}: {str(e).splitlines()[0][:200]}"
+        raise CirclatError(f"runtime=onnx: the encoder could not be exported ({why}); use runtime=torch.") from e
+    so = ort.SessionOptions()
+    so.intra_op_num_threads, so.inter_op_num_threads = threads or torch.get_num_threads(), 1
+    so.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    sess = ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+
+    def run(x01: torch.Tensor) -> torch.Tensor:
+        return torch.from_numpy(sess.run(None, {"x": x01.contiguous().numpy()})[0])
+
+    with torch.no_grad():
+        ref = model.encode(x)
+    if not torch.allclose(run(x), ref, rtol=1e-4, atol=1e-4):
+        raise CirclatError(
+            "runtime=onnx: ONNX Runtime's latents differ from torch's for this model; use runtime=torch."
+        )
+    return run

@@ -345,6 +345,17 @@ class MaskHead(nn.Module):
         return self.net(x)
 
 
+def quarter_turn(x: torch.Tensor, k: int) -> torch.Tensor:
+    """``torch.rot90(x, k, (2, 3))`` written as flips and a transpose (the same pixels, exactly), which
+    ONNX export supports (it has no rot90)."""
+    k %= 4
+    if k == 0:
+        return x
+    if k == 2:
+        return x.flip(2).flip(3)
+    return x.flip(3).transpose(2, 3) if k == 1 else x.transpose(2, 3).flip(3)
+
+
 def mask_moments(p: torch.Tensor, eps: float = 1e-3) -> tuple[torch.Tensor, torch.Tensor]:
     """Soft mask p (b, 1, h, w) in [0, 1] -> centroid (b, 2) in grid_sample units (x right, y down,
     [-1, 1] at the frame's outer edges) and RMS radius (b,). Both turn and move with the object."""
@@ -437,10 +448,10 @@ class CentredPolarEncoder(nn.Module):
         head that are not equivariant partly average out. (b, c, h, w) -> (b, 1, h, w) in [0, 1]."""
         step = 4 // rotations
         ks = [step * i for i in range(rotations)]
-        logits = self.mask(torch.cat([torch.rot90(x, k, (2, 3)) for k in ks], 0))
+        logits = self.mask(torch.cat([quarter_turn(x, k) for k in ks], 0))
         p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
         p = p.view(len(ks), -1, *p.shape[1:])  # (rotations, b, 1, h, w); no batch size read (traceable)
-        back = [torch.rot90(p[i], -k, (2, 3)) for i, k in enumerate(ks)]
+        back = [quarter_turn(p[i], -k) for i, k in enumerate(ks)]
         return torch.stack(back).mean(0)
 
     def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:

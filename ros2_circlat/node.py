@@ -117,10 +117,15 @@ class CirclatNode(LifecycleNode):
             return self._failed("activate", e)
         self.get_logger().info(
             f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
-            f"px, {self.estimator.cfg.preset}, {'traced' if self.estimator.traced else 'eager'} encoder) on "
+            f"px, {self.estimator.cfg.preset}, {self._runtime_name()} encoder) on "
             f"{self.device}; mode {self.p['mode']}"
         )
         return super().on_activate(state)
+
+    def _runtime_name(self) -> str:
+        if self.estimator.runtime == "onnx":
+            return "ONNX Runtime"
+        return "traced" if self.estimator.traced else "eager"
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self._deactivate()
@@ -176,7 +181,9 @@ class CirclatNode(LifecycleNode):
             self.get_logger().warning("CUDA is not available; running the model on the CPU.")
             device = "cpu"
         self.device = device
-        self.estimator = Estimator(p["model_path"], device, p["ambiguity_margin"], mask_rotations=p["mask_rotations"])
+        self.estimator = Estimator(
+            p["model_path"], device, p["ambiguity_margin"], mask_rotations=p["mask_rotations"], runtime=p["runtime"]
+        )
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None
         if p["mode"] == "library":

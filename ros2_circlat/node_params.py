@@ -62,6 +62,13 @@ PARAMS: tuple[Param, ...] = (
     Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
     Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256)),
     Param(
+        "runtime",
+        "torch",
+        "what runs the encoder: torch (a TorchScript trace) or onnx (ONNX Runtime on the CPU, the same latents, "
+        "about 1.6x faster there; needs pip install onnxruntime onnx)",
+        choices=("torch", "onnx"),
+    ),
+    Param(
         "mode",
         "pair",
         "pair: both topics; reference: every current image against the last reference; "

@@ -12,10 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Would ONNX Runtime run the encoder faster than torch on this CPU? (issue 12's 60 Hz target; not
-used by the node.) Exports a checkpoint's encoder (normalisation included) to ONNX, checks its
+"""Would ONNX Runtime run the encoder faster than torch on this CPU? (issue 12's 60 Hz target; the
+node's ``runtime:=onnx`` grew from it: ``estimator.onnx_encoder``.) Exports a checkpoint's encoder
+(normalisation included) to ONNX, checks its
 latents against torch's on real COIL-20 views at the robot level, and times one pair (batch 2) and
-one image (batch 1) with torch's TorchScript trace (what the node runs) and with ONNX Runtime, at 1
+one image (batch 1) with torch's TorchScript trace (the node's default) and with ONNX Runtime, at 1
 and 2 threads, alternating, median of ``--rounds`` rounds of ``--repeats`` calls each.
 
     pip install onnx onnxruntime

@@ -334,6 +334,7 @@ STARTUP_MISTAKES = [
     (["-p", "max_pixels:=0"], "max_pixels"),
     (["-p", "crop:=box"], "crop"),
     (["-p", "mask_rotations:=3"], "mask_rotations"),
+    (["-p", "runtime:=tensorrt"], "runtime"),
     (["-p", "mask_rotations:=4"], "object-centred"),
     (["-p", "model_path:=DIR"], "is a directory"),
     (["-p", "model_path:=/nonexistent.pt"], "does not exist"),

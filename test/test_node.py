@@ -76,6 +76,27 @@ def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set)
     assert d["pairs_processed"] == 24 and d["pairs_dropped"] == 0 and d["decode_errors"] == 0
 
 
+def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_checkpoint, procedural_set):
+    """runtime:=onnx: the encoder under ONNX Runtime, over DDS; each published yaw is the one the
+    torch Estimator computes for the same pair."""
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnx")
+    h = harness_factory(runtime="onnx")
+    assert h.node.estimator.runtime == "onnx"
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    shifts = (3, 9, 20)
+    for i, s in enumerate(shifts):
+        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
+        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[s] for s in shifts]).yaw
+    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
+
+
 def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):
     h = harness_factory(model_path="", camera_elevation_deg=45.0)
     assert h.node.p["model_path"].endswith("models/circlat_n3.pt")  # the 50-degree camera's model

@@ -29,6 +29,7 @@ from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import auroc, coverage_errors
 from ros2_circlat.data.perturb import Perturbation, gaussian_blur, render, rotation_affine, sweep_families, to_uint8
 from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
+from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_moments, shift
 
 
@@ -591,6 +592,55 @@ MASK_STAGE_STEPS = 250
 # measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
 MEASURED_MASK_STAGE_E_PI = 0.00023
 MEASURED_MASK_STAGE_CENTRE_PX = 0.25
+
+
+@pytest.mark.parametrize(
+    "preset,extra",
+    [("fast", {}), ("paper", {"batchnorm": True}), ("polar", {}), ("centred", {}), ("centred", {"mask_rotations": 4})],
+)
+def test_onnx_runtime_gives_the_eager_latents_at_any_batch_size(preset, extra):
+    """runtime=onnx: the encoder exported to ONNX and run by ONNX Runtime gives torch's eager latents
+    (every preset, the quarter-turn mask average included), at batch sizes other than the export's."""
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnx")
+    from ros2_circlat.estimator import Estimator
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
+    net = ForwardNetwork(cfg).eval()
+    onnx, eager = Estimator(None, model=net, runtime="onnx"), Estimator(None, model=net, trace=False)
+    assert onnx.runtime == "onnx" and not onnx.traced
+    assert all(p.requires_grad for p in net.parameters())  # the caller's model is left as it was
+    rng = np.random.default_rng(1)
+    for b in (1, 2, 5):
+        imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
+        zo, ze = onnx.encode(imgs), eager.encode(imgs)
+        assert zo.shape == (b, 24)
+        np.testing.assert_allclose(zo, ze, rtol=1e-4, atol=1e-5)
+
+
+def test_onnx_runtime_without_onnxruntime_is_one_clear_error(monkeypatch):
+    import sys
+
+    from ros2_circlat.estimator import Estimator
+
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # import onnxruntime -> ImportError
+    net = ForwardNetwork(ModelConfig(preset="fast", R=24, image_size=32, channels=3, width=8, hidden=32)).eval()
+    with pytest.raises(CirclatError, match="runtime=onnx needs ONNX Runtime: pip install onnxruntime onnx"):
+        Estimator(None, model=net, runtime="onnx")
+    with pytest.raises(CirclatError, match="runtime='tensorrt'; use one of torch, onnx"):
+        Estimator(None, model=net, runtime="tensorrt")
+
+
+def test_quarter_turn_is_rot90():
+    from ros2_circlat.model import quarter_turn
+
+    x = torch.arange(2 * 3 * 4 * 4, dtype=torch.float32).view(2, 3, 4, 4)
+    for k in range(-4, 5):
+        assert torch.equal(quarter_turn(x, k), torch.rot90(x, k, (2, 3)))
+    corner = torch.zeros(1, 1, 3, 3)
+    corner[0, 0, 0, 2] = 1  # top right
+    assert quarter_turn(corner, 1)[0, 0, 0, 0] == 1  # a counter-clockwise quarter turn: to the top left
 
 
 @pytest.mark.parametrize(

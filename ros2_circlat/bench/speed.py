@@ -51,10 +51,10 @@ def timeit(fn, repeats: int, warmup: int = 3) -> tuple[float, float]:
     return float(np.median(ts)), float(np.percentile(ts, 95))
 
 
-def encoder_rows(checkpoint: str, repeats: int) -> list[dict]:
+def encoder_rows(checkpoint: str, repeats: int, runtime: str = "torch") -> list[dict]:
     from ..estimator import Estimator
 
-    est = Estimator(checkpoint)
+    est = Estimator(checkpoint, runtime=runtime)
     s, c = est.cfg.image_size, est.cfg.channels
     rng = np.random.default_rng(0)
     rows = []
@@ -332,7 +332,10 @@ def main_speed(
     no_node: bool = False,
     json_path: str | None = None,
     node_params: list[str] | None = None,
+    runtime: str = "torch",
 ) -> None:
+    """``runtime`` (torch | onnx): what runs the encoder, offline and in the node (its ``runtime``
+    parameter, unless ``node_params`` set it)."""
     from ..resources import default_model_path
 
     ck = checkpoint or default_model_path()
@@ -340,11 +343,14 @@ def main_speed(
         torch.set_num_threads(threads)
     print(
         f"CPU: {cpu_name()} ({__import__('os').cpu_count()} logical cores), torch {torch.__version__}, "
-        f"threads {torch.get_num_threads()}\ncheckpoint: {ck}\n"
+        f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
     )
-    rows = encoder_rows(ck, repeats) + inverse_rows(repeats)
+    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats)
     if not no_node:
-        rows += node_rows(ck, rates, duration, node_params)
+        params = list(node_params or [])
+        if not any(p.startswith("runtime:=") for p in params):
+            params.append(f"runtime:={runtime}")
+        rows += node_rows(ck, rates, duration, params)
     print("| measurement | median ms | p95 ms | extra |")
     print("|---|---|---|---|")
     for r in rows:
@@ -358,4 +364,6 @@ def main_speed(
         from ..atomic import atomic_file
 
         with atomic_file(json_path, "w") as f:
-            json.dump({"cpu": cpu_name(), "threads": torch.get_num_threads(), "rows": rows}, f, indent=2)
+            json.dump(
+                {"cpu": cpu_name(), "threads": torch.get_num_threads(), "runtime": runtime, "rows": rows}, f, indent=2
+            )

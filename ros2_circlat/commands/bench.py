@@ -67,6 +67,7 @@ def _bench_speed(a):
         a.no_node,
         a.json,
         a.node_param,
+        a.runtime,
     )
 
 
@@ -156,6 +157,9 @@ def register(sub) -> None:
     s.add_argument("--no-node", action="store_true", help="skip the DDS end-to-end part")
     s.add_argument("--node-param", action="append", metavar="NAME:=VALUE", help="a parameter for the node under test")
     s.add_argument("--json", metavar="FILE")
+    s.add_argument(
+        "--runtime", choices=("torch", "onnx"), default="torch", help="what runs the encoder, offline and in the node"
+    )
     s.set_defaults(func=_bench_speed)
     k = bs.add_parser("soak", help="the node under a steady load for minutes: RSS, answered/sent, latency")
     k.add_argument("--checkpoint", help="default: the shipped model")

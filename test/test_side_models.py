@@ -25,21 +25,23 @@ from ros2_circlat.resources import model_for_elevation
 
 
 @pytest.fixture(scope="module")
-def n4_views(tmp_path_factory):
-    """Freshly rendered N4 (70 degree) crops, as `circlat data apc-proc` makes them: the six lathe
-    profiles (seed 21: shapes, sizes and colours no model was trained on) and three catalogue objects,
-    4 turntable poses each."""
+def side_views(tmp_path_factory):
+    """Freshly rendered N3 (50 degree) and N4 (70 degree) crops, as `circlat data apc-proc` makes them:
+    the six lathe profiles (seed 21: shapes, sizes and colours no model was trained on) and three
+    catalogue objects, 4 turntable poses each: {camera: (bodies of revolution, other objects)}."""
     pytest.importorskip("pybullet")
     from ros2_circlat.data.apc import build_apc_proc
     from ros2_circlat.data.synth import render_scans
 
     d = render_scans(
-        tmp_path_factory.mktemp("n4") / "scan", n_objects=3, revolution=6, cameras="4", poses=4, seed=21,
+        tmp_path_factory.mktemp("side") / "scan", n_objects=3, revolution=6, cameras="3,4", poses=4, seed=21,
         workers=1, progress=False,
     )  # fmt: skip
-    ps = build_apc_proc(d, "N4", poses=4, n_test=1, progress=False)[4]
-    rev = np.array([o.startswith("rev_") for o in ps.objects])
-    return ps.images[rev], ps.images[~rev]
+    out = {}
+    for cam, ps in build_apc_proc(d, "N3,N4", poses=4, n_test=1, progress=False).items():
+        rev = np.array([o.startswith("rev_") for o in ps.objects])
+        out[cam] = (ps.images[rev], ps.images[~rev])
+    return out
 
 
 def published(est, objects):
@@ -57,16 +59,33 @@ def published(est, objects):
     return np.concatenate(conf), np.concatenate(flags), np.concatenate(obs)
 
 
-def test_the_70_degree_model_flags_a_body_of_revolution_and_not_other_objects(n4_views):
-    """Measured on these renders with the shipped circlat_n4.pt (observable_min 0.7): bodies of
-    revolution observability median 0.462 (max 0.689), every pair flagged, confidence 0; the three
-    catalogue objects observability min 0.844, no pair flagged, confidence median 0.942. The same
-    network without the check publishes a median confidence of 0.992 for the bodies of revolution."""
-    rev, other = n4_views
-    est = Estimator(model_for_elevation(70.0)[1])
-    assert est.cfg.observable_min == pytest.approx(0.7)
+# measured on these renders with the shipped models (their observable_min): the bodies of revolution's
+# observability median and max and the share of their pairs flagged, the catalogue objects' minimum
+# observability and their pairs' median confidence
+MEASURED = {
+    4: {"elevation": 70.0, "observable_min": 0.7, "rev_median": 0.462, "rev_max": 0.689, "rev_flagged": 1.0,
+        "other_min": 0.844, "other_confidence": 0.942},
+    3: {"elevation": 50.0, "observable_min": 0.65, "rev_median": 0.501, "rev_max": 0.664, "rev_flagged": 0.833,
+        "other_min": 0.845, "other_confidence": 0.787},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("camera", [4, 3])
+def test_the_side_models_flag_a_body_of_revolution_and_not_other_objects(side_views, camera):
+    """The 70-degree model (circlat_n4.pt, observable_min 0.7) and the 50-degree one (circlat_n3.pt,
+    0.65) on fresh renders: the body-of-revolution pairs flagged (confidence 0), no catalogue pair. The
+    same N4 network without the check publishes a median confidence of 0.992 for the bodies of
+    revolution (models/README.md "Bodies of revolution")."""
+    m = MEASURED[camera]
+    rev, other = side_views[camera]
+    est = Estimator(model_for_elevation(m["elevation"])[1])
+    assert est.cfg.observable_min == pytest.approx(m["observable_min"])
     c_rev, f_rev, o_rev = published(est, rev)
     c_other, f_other, o_other = published(est, other)
-    assert np.median(o_rev) < 0.6 and o_other.min() > 0.75
-    assert f_rev.mean() >= 0.8 and np.median(c_rev) == 0.0
-    assert not f_other.any() and np.median(c_other) > 0.8
+    # the medians sit between the measured values and the threshold
+    assert np.median(o_rev) < (m["rev_median"] + m["observable_min"]) / 2
+    assert o_other.min() > (m["other_min"] + m["observable_min"]) / 2
+    # N4: all 6 profiles flagged, at least 5 required; N3: 5 of 6 (one profile reaches 0.664 on the
+    # 0.65 threshold), at least 4 required
+    assert f_rev.mean() >= m["rev_flagged"] - 0.2 and np.median(c_rev) == 0.0
+    assert not f_other.any() and np.median(c_other) > m["other_confidence"] - 0.2

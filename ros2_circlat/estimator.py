@@ -179,19 +179,43 @@ def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.Scrip
     return traced
 
 
+def export_onnx(model: ForwardNetwork) -> bytes:
+    """The encoder (normalisation included) as an ONNX graph in memory, any batch size (opset 20).
+    Needs the ``onnx`` package (torch's exporter).
+
+    The model is captured by a closure, not registered as a submodule of the exported module: as a
+    submodule its non-persistent buffers (the polar grid) did not reach the ONNX graph. A copy is
+    exported, without gradients (the caller's model stays as it is)."""
+    import copy
+    import io
+
+    model = copy.deepcopy(model).eval()
+    for prm in model.parameters():
+        prm.requires_grad_(False)
+
+    class Encode(torch.nn.Module):
+        def forward(self, x01: torch.Tensor) -> torch.Tensor:
+            return model.encode(x01)
+
+    cfg = model.cfg
+    x = torch.rand(2, cfg.channels, cfg.image_size, cfg.image_size, generator=torch.Generator().manual_seed(0))
+    buf = io.BytesIO()
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            Encode(), (x,), buf, input_names=["x"], output_names=["z"],  # type: ignore[arg-type]
+            dynamic_axes={"x": {0: "b"}, "z": {0: "b"}}, opset_version=20, dynamo=False,
+        )  # fmt: skip
+    return buf.getvalue()
+
+
 def onnx_encoder(
     model: ForwardNetwork, device: str = "cpu", threads: int = 0
 ) -> Callable[[torch.Tensor], torch.Tensor]:
-    """The encoder (normalisation included) exported to ONNX in memory and run by ONNX Runtime on the
-    CPU: the same latents as torch (checked on a batch of 3 before it is used) in less time on a CPU
-    (`scripts/onnx_speed_probe.py`, docs/benchmarks.md "Speed"). ``threads`` (0 = torch's thread count)
-    intra-op threads, which do not spin between calls (a spinning pool takes the cores the executor
-    and the camera driver need). Any batch size.
-
-    The model is captured by a closure, not registered as a submodule of the exported module: as a
-    submodule its non-persistent buffers (the polar grid) did not reach the ONNX graph."""
-    import io
-
+    """The encoder run by ONNX Runtime on the CPU (:func:`export_onnx`): the same latents as torch
+    (checked on a batch of 3 before it is used) in less time on a CPU (`scripts/onnx_speed_probe.py`,
+    docs/benchmarks.md "Speed"). ``threads`` (0 = torch's thread count) intra-op threads, which do not
+    spin between calls (a spinning pool takes the cores the executor and the camera driver need)."""
     try:
         import onnx  # noqa: F401 - torch's exporter needs it
         import onnxruntime as ort
@@ -201,40 +225,23 @@ def onnx_encoder(
         ) from e
     if device != "cpu":
         raise CirclatError(f"runtime=onnx runs on the CPU, device={device}: use device=cpu or runtime=torch.")
-    import copy
-
-    model = copy.deepcopy(model).eval()  # constants in the graph: no gradients (the caller's model stays as it is)
-    for prm in model.parameters():
-        prm.requires_grad_(False)
-
-    class Encode(torch.nn.Module):
-        def forward(self, x01: torch.Tensor) -> torch.Tensor:
-            return model.encode(x01)
-
-    cfg = model.cfg
-    gen = torch.Generator().manual_seed(0)
-    x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=gen)
-    buf = io.BytesIO()
     try:
-        with torch.no_grad(), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            torch.onnx.export(
-                Encode(), (x[:2],), buf, input_names=["x"], output_names=["z"],  # type: ignore[arg-type]
-                dynamic_axes={"x": {0: "b"}, "z": {0: "b"}}, opset_version=20, dynamo=False,
-            )  # fmt: skip
+        graph = export_onnx(model)
     except Exception as e:  # noqa: BLE001 - any exporter failure is the same start-up error
         why = f"{type(e).__name__}: {str(e).splitlines()[0][:200]}"
         raise CirclatError(f"runtime=onnx: the encoder could not be exported ({why}); use runtime=torch.") from e
     so = ort.SessionOptions()
     so.intra_op_num_threads, so.inter_op_num_threads = threads or torch.get_num_threads(), 1
     so.add_session_config_entry("session.intra_op.allow_spinning", "0")
-    sess = ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+    sess = ort.InferenceSession(graph, so, providers=["CPUExecutionProvider"])
 
     def run(x01: torch.Tensor) -> torch.Tensor:
         return torch.from_numpy(sess.run(None, {"x": x01.contiguous().numpy()})[0])
 
+    cfg = model.cfg
+    x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=torch.Generator().manual_seed(0))
     with torch.no_grad():
-        ref = model.encode(x)
+        ref = model.eval().encode(x)
     if not torch.allclose(run(x), ref, rtol=1e-4, atol=1e-4):
         raise CirclatError(
             "runtime=onnx: ONNX Runtime's latents differ from torch's for this model; use runtime=torch."

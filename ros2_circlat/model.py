@@ -419,9 +419,7 @@ class CentredPolarEncoder(nn.Module):
         polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
         mask (a faint uniform mask is the old image-centred polar grid again)."""
         if not aux and teacher is None and self.cfg.mask_rotations > 1:
-            pf = self.mask_probability(x, self.cfg.mask_rotations)
-            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
-            return self._polar_latent(x, pf, centre, radius)
+            return self.latent_from_mask(x, self.mask_probability(x, self.cfg.mask_rotations))
         logits = self.mask(x)
         p = torch.sigmoid(logits)
         centre_pred, radius_pred = mask_moments(p)
@@ -446,13 +444,23 @@ class CentredPolarEncoder(nn.Module):
         averaged. With 4 the mask, and so the centroid, radius and latent, are exactly equivariant
         to quarter turns of the input (the 4 inputs are the same set, permuted), and errors of the
         head that are not equivariant partly average out. (b, c, h, w) -> (b, 1, h, w) in [0, 1]."""
+        return self.rotated_mask_probabilities(x, rotations).mean(0)
+
+    def rotated_mask_probabilities(self, x: torch.Tensor, rotations: int) -> torch.Tensor:
+        """The maps that :meth:`mask_probability` averages, one per quarter turn k x (4 / ``rotations``),
+        each turned back: (b, c, h, w) -> (rotations, b, 1, h, w) in [0, 1]."""
         step = 4 // rotations
         ks = [step * i for i in range(rotations)]
         logits = self.mask(torch.cat([quarter_turn(x, k) for k in ks], 0))
         p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
         p = p.view(len(ks), -1, *p.shape[1:])  # (rotations, b, 1, h, w); no batch size read (traceable)
-        back = [quarter_turn(p[i], -k) for i, k in enumerate(ks)]
-        return torch.stack(back).mean(0)
+        return torch.stack([quarter_turn(p[i], -k) for i, k in enumerate(ks)])
+
+    def latent_from_mask(self, x: torch.Tensor, pf: torch.Tensor) -> torch.Tensor:
+        """The latent (b, R) of normalised images x given a mask probability pf (b, 1, h, w) at the
+        input's resolution: the grid placed by the mask's moments (at half resolution, as the head's)."""
+        centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+        return self._polar_latent(x, pf, centre, radius)
 
     def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:
         """The polar stack: the masked, normalised image and the mask on the grid about ``centre``

@@ -28,7 +28,6 @@ import argparse
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from ros2_circlat.angles import wrap_pi
 from ros2_circlat.bench.robustness import auroc, coil_pairs
@@ -36,7 +35,7 @@ from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT
 from ros2_circlat.data.textures import coil_sources, parse_objects, texture_bank
 from ros2_circlat.inverse import estimate_from_similarity
-from ros2_circlat.model import circular_similarity, mask_moments, quarter_turn
+from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
 
 
@@ -46,15 +45,9 @@ def view_features(model, ims) -> tuple[list[torch.Tensor], np.ndarray, np.ndarra
     the averaged mask's fuzziness and the rotated masks' spread (per unit of mask area), the area."""
     enc = model.encoder
     x = model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
-    logits = enc.mask(torch.cat([quarter_turn(x, k) for k in range(4)], 0))
-    p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
-    p = p.view(4, -1, *p.shape[1:])
-    pk = torch.stack([quarter_turn(p[k], -k) for k in range(4)])
+    pk = enc.rotated_mask_probabilities(x, 4)
     pm = pk.mean(0)
-    zs = []
-    for m in [*pk, pm]:
-        c, r = mask_moments(F.avg_pool2d(m, 2))
-        zs.append(enc._polar_latent(x, m, c, r))
+    zs = [enc.latent_from_mask(x, m) for m in [*pk, pm]]
     area = pm.sum((1, 2, 3))
     fuzz = (pm * (1 - pm)).sum((1, 2, 3)) / area.clamp_min(1)
     spread = pk.std(0).sum((1, 2, 3)) / area.clamp_min(1)

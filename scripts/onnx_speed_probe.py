@@ -22,16 +22,13 @@ and 2 threads, alternating, median of ``--rounds`` rounds of ``--repeats`` calls
     pip install onnx onnxruntime
     python3 scripts/onnx_speed_probe.py models/circlat_robust.pt --coil ../shared/data/coil-20
 
-Export note: the model is captured by a closure, not registered as a submodule of the exported
-wrapper: as a submodule its non-persistent buffers (the polar grid) did not reach the ONNX file
-and the latents were wrong (max difference about the latents' own size).
+The export is the node's (``estimator.export_onnx``, which notes the trap of the polar grid buffer);
+the sessions here spin between calls (ONNX Runtime's default), the node's do not.
 """
 
 import argparse
 import glob
-import io
 import time
-import warnings
 
 import cv2
 import numpy as np
@@ -41,6 +38,7 @@ import torch.nn.functional as F
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT, render
 from ros2_circlat.data.textures import make_sources, texture_bank
+from ros2_circlat.estimator import export_onnx, trace_encoder
 
 
 def robot_views(coil: str, n: int = 16, size: int = 64) -> torch.Tensor:
@@ -72,32 +70,18 @@ def main() -> None:
 
     model, _ = load_checkpoint(args.checkpoint, "cpu")
     model.eval()
-    for p in model.parameters():
-        p.requires_grad_(False)
-
-    class Encode(torch.nn.Module):  # the model by closure: its buffers are exported as constants
-        def forward(self, x01):
-            return model.encode(x01)
-
-    enc = Encode()
     cfg = model.cfg
-    x2 = torch.rand(2, cfg.channels, cfg.image_size, cfg.image_size)
-    buf = io.BytesIO()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        torch.onnx.export(
-            enc, (x2,), buf, input_names=["x"], output_names=["z"], dynamic_axes={"x": {0: "b"}, "z": {0: "b"}},
-            opset_version=20, dynamo=False,
-        )  # fmt: skip
-        traced = torch.jit.trace(enc, x2, check_trace=False)
+    graph = export_onnx(model)  # what the node's runtime:=onnx runs
+    traced = trace_encoder(model)  # the node's default
+    assert traced is not None, "the TorchScript trace failed"
     views = robot_views(args.coil, size=cfg.image_size)
     sessions = {}
     for th in (1, 2):
         so = ort.SessionOptions()
         so.intra_op_num_threads, so.inter_op_num_threads = th, 1
-        sessions[th] = ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+        sessions[th] = ort.InferenceSession(graph, so, providers=["CPUExecutionProvider"])
     with torch.inference_mode():
-        z_t = enc(views).numpy()
+        z_t = model.encode(views).numpy()
     z_o = sessions[2].run(None, {"x": views.numpy()})[0]
     print(
         f"{len(views)} robot-level COIL-20 views: latents max |torch - onnxruntime| "

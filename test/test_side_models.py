@@ -60,12 +60,12 @@ def published(est, objects):
 
 
 # measured on these renders with the shipped models (their observable_min): the bodies of revolution's
-# observability median and max and the share of their pairs flagged, the catalogue objects' minimum
+# observability median (max: N4 0.689, N3 0.664) and the share of their pairs flagged, the catalogue objects' minimum
 # observability and their pairs' median confidence
 MEASURED = {
-    4: {"elevation": 70.0, "observable_min": 0.7, "rev_median": 0.462, "rev_max": 0.689, "rev_flagged": 1.0,
+    4: {"elevation": 70.0, "observable_min": 0.7, "rev_median": 0.462, "rev_flagged": 1.0,
         "other_min": 0.844, "other_confidence": 0.942},
-    3: {"elevation": 50.0, "observable_min": 0.65, "rev_median": 0.501, "rev_max": 0.664, "rev_flagged": 0.833,
+    3: {"elevation": 50.0, "observable_min": 0.65, "rev_median": 0.501, "rev_flagged": 0.833,
         "other_min": 0.845, "other_confidence": 0.787},
 }  # fmt: skip
 

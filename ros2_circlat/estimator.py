@@ -43,10 +43,15 @@ class Estimator:
         model: ForwardNetwork | None = None,
         mask_rotations: int = 0,
         trace: bool = True,
+        placement_search: int = 0,
         runtime: str = "torch",
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
+
+        ``placement_search`` (1, 9, 27, 75; 0 = the checkpoint's setting): the centred preset's
+        candidate grid placements per view, searched by eq. 7 (:func:`~.inverse.inverse_estimate`);
+        :meth:`encode` then returns (b, K, R) latents.
 
         ``trace``: run the encoder as a TorchScript trace (:func:`trace_encoder`; the same numbers,
         :attr:`traced` says whether it took) instead of op by op from Python.
@@ -60,9 +65,10 @@ class Estimator:
         else:  # an in-memory model (benchmarks, the untrained control)
             self.model, self.ckpt = model.to(device).eval(), {}
         self.cfg = self.model.cfg
-        if mask_rotations:  # an inference setting over the checkpoint's, checked as the config checks it
-            ModelConfig.from_dict({**self.cfg.to_dict(), "mask_rotations": mask_rotations})
-            self.cfg.mask_rotations = mask_rotations
+        for name, value in (("mask_rotations", mask_rotations), ("placement_search", placement_search)):
+            if value:  # an inference setting over the checkpoint's, checked as the config checks it
+                ModelConfig.from_dict({**self.cfg.to_dict(), name: value})
+                setattr(self.cfg, name, value)
         self.device = device
         self.ambiguity_margin = ambiguity_margin
         # the confidence reads the similarities at the temperature the shift-consistency loss used
@@ -75,7 +81,7 @@ class Estimator:
         else:
             traced = trace_encoder(self.model, device) if trace else None
             self.traced = traced is not None
-            self._encode = traced if traced is not None else self.model.encode
+            self._encode = traced if traced is not None else self.model.encode_latents
 
     @property
     def R(self) -> int:
@@ -83,7 +89,8 @@ class Estimator:
 
     @torch.inference_mode()
     def encode(self, images, timings: dict | None = None) -> np.ndarray:
-        """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R).
+        """A list/array of uint8 images (any size, grey/RGB/RGBA) -> latents (b, R), or (b, K, R) with a
+        placement search (the own placement first; :meth:`~.model.ForwardNetwork.encode_latents`).
         ``timings`` (optional) receives preprocess_ms and encode_ms."""
         t0 = time.perf_counter()
         images = [np.asarray(im) for im in images]
@@ -145,7 +152,7 @@ class _Encode(torch.nn.Module):
         self.model = model
 
     def forward(self, x01: torch.Tensor) -> torch.Tensor:
-        return self.model.encode(x01)
+        return self.model.encode_latents(x01)
 
 
 def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.ScriptModule | None:
@@ -168,7 +175,7 @@ def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.Scrip
             warnings.simplefilter("ignore", torch.jit.TracerWarning)
             warnings.simplefilter("ignore", DeprecationWarning)  # recent torch points to torch.export
             traced = torch.jit.trace(_Encode(model.eval()), x[:2], check_trace=False)
-            ok = torch.allclose(traced(x), model.encode(x), rtol=1e-4, atol=1e-5)
+            ok = torch.allclose(traced(x), model.encode_latents(x), rtol=1e-4, atol=1e-5)
     except Exception as e:  # noqa: BLE001 - any tracing failure falls back to the eager encoder
         msg = f"TorchScript trace of the encoder failed ({type(e).__name__}: {e}); running it eagerly."
         warnings.warn(msg, stacklevel=2)
@@ -195,7 +202,7 @@ def export_onnx(model: ForwardNetwork) -> bytes:
 
     class Encode(torch.nn.Module):
         def forward(self, x01: torch.Tensor) -> torch.Tensor:
-            return model.encode(x01)
+            return model.encode_latents(x01)
 
     cfg = model.cfg
     x = torch.rand(2, cfg.channels, cfg.image_size, cfg.image_size, generator=torch.Generator().manual_seed(0))
@@ -241,7 +248,7 @@ def onnx_encoder(
     cfg = model.cfg
     x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=torch.Generator().manual_seed(0))
     with torch.no_grad():
-        ref = model.eval().encode(x)
+        ref = model.eval().encode_latents(x)
     if not torch.allclose(run(x), ref, rtol=1e-4, atol=1e-4):
         raise CirclatError(
             "runtime=onnx: ONNX Runtime's latents differ from torch's for this model; use runtime=torch."

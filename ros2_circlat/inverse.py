@@ -47,6 +47,8 @@ class InverseResult:
     confidence: np.ndarray  # posterior mass within `within_deg` of the estimate, in [0, 1]
     # bool: a view's latent fails the model's observability check (its confidence is then 0)
     unobservable: np.ndarray | None = None
+    # (b, 2) with a placement search (3-D latents): the candidate placement of each view that won
+    placement: np.ndarray | None = None
 
     def __len__(self):
         return len(self.shift)
@@ -63,16 +65,43 @@ def inverse_estimate(
 ) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs).
 
+    Either side may instead hold each view's latents at K candidate placements of its polar grid,
+    (b, K, R) with the model's own placement first (``placement_search``,
+    :meth:`~.model.CentredPolarEncoder.placement_latents`): then eq. 7 is maximised over the shift
+    *and* the two views' placements, r*, a*, b* = argmax cos(z_cur^b, S_r z_ref^a), and the estimate is
+    read from that pair of placements' similarities (``placement`` says which won). Its confidence is
+    still read from the own placements' similarities, at the chosen shift: the maximum over K x K
+    curves is high for right and wrong answers alike, the unsearched curve is not.
+
     ``observable_min`` > 0: pairs in which either view's :func:`observability` is below it are marked
     ``unobservable`` and get confidence 0 (the estimate itself is eq. 7's, unchanged)."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
-        z_ref, z_cur = z_ref[None], z_cur[None]
-    sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
+        z_ref = z_ref[None]
+    if z_cur.ndim == 1:
+        z_cur = z_cur[None]
+    placement = None
+    if z_ref.ndim == 3 or z_cur.ndim == 3:
+        za = z_ref if z_ref.ndim == 3 else z_ref[:, None]
+        zb = z_cur if z_cur.ndim == 3 else z_cur[:, None]
+        (b, ka, R), kb = za.shape, zb.shape[1]
+        sims = circular_similarity(
+            za[:, :, None].expand(b, ka, kb, R).reshape(-1, R), zb[:, None].expand(b, ka, kb, R).reshape(-1, R)
+        ).view(b, ka * kb, R)
+        best = sims.amax(2).argmax(1)
+        placement = np.stack([(best // kb).numpy(), (best % kb).numpy()], 1)
+        sim = sims[torch.arange(b), best].numpy().astype(np.float64)
+        own = sims[:, 0].numpy().astype(np.float64)
+        z_ref, z_cur = za[:, 0], zb[:, 0]  # the own placements: observability
+    else:
+        sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
     res = estimate_from_similarity(
         sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature, within_deg=within_deg
     )
+    if placement is not None:
+        res.placement = placement
+        res.confidence = posterior_mass(own, res.shift, temperature, within_deg)
     if observable_min > 0:
         worst = np.minimum(observability(z_ref, within_deg), observability(z_cur, within_deg))
         res.unobservable = ~(worst >= observable_min)  # a NaN fails too

@@ -34,6 +34,8 @@ from .errors import CirclatError
 def build_library(estimator, images: dict[str, np.ndarray]) -> dict:
     names = sorted(images)
     z = estimator.encode([images[n] for n in names])
+    if z.ndim == 3:  # a placement search: the library keeps each object's own placement
+        z = z[:, 0]
     return {"names": names, "latents": z, "R": estimator.R}
 
 

@@ -37,6 +37,22 @@ from .errors import CirclatError
 PRESETS = ("fast", "paper", "polar", "centred")
 
 
+def _placements(offsets_px: tuple, scales: tuple) -> tuple:
+    """Candidate grid placements (dx px, dy px, radius factor), the mask's own (0, 0, 1) first."""
+    rest = [(dx, dy, k) for dx in offsets_px for dy in offsets_px for k in scales if (dx, dy, k) != (0, 0, 1.0)]
+    return ((0.0, 0.0, 1.0), *((float(dx), float(dy), float(k)) for dx, dy, k in rest))
+
+
+# placement_search -> the candidate placements of each view's polar grid about its mask's centroid
+# and RMS radius: centre offsets in px of the model's input (64 px), radius factors
+PLACEMENT_GRIDS: dict[int, tuple] = {
+    1: ((0.0, 0.0, 1.0),),
+    9: _placements((-2, 0, 2), (1.0,)),
+    27: _placements((-2, 0, 2), (0.9, 1.0, 1.1)),
+    75: _placements((-3, -1.5, 0, 1.5, 3), (0.85, 1.0, 1.15)),
+}
+
+
 @dataclass
 class ModelConfig:
     R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
@@ -59,6 +75,9 @@ class ModelConfig:
     # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
     mask_rotations: int = 1  # centred preset, inference: average the mask over 1, 2 or 4 exact quarter
     # turns of the input (test-time augmentation; see CentredPolarEncoder.mask_probability)
+    placement_search: int = 1  # centred preset, inference: candidate polar-grid placements per view
+    # (PLACEMENT_GRIDS: 1 = the mask's own; 9, 27, 75 = also nearby centres and radii); the pair's
+    # estimate takes the two placements whose eq. 7 peak is highest (inverse.inverse_estimate)
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -80,6 +99,15 @@ class ModelConfig:
         if self.mask_rotations > 1 and self.preset != "centred":
             raise CirclatError(
                 f"mask_rotations={self.mask_rotations} needs an object-centred model (preset centred); "
+                f"this one is {self.preset!r}: use 1."
+            )
+        if self.placement_search not in PLACEMENT_GRIDS:
+            raise CirclatError(
+                f"placement_search={self.placement_search}; use one of {', '.join(map(str, PLACEMENT_GRIDS))}."
+            )
+        if self.placement_search > 1 and self.preset != "centred":
+            raise CirclatError(
+                f"placement_search={self.placement_search} needs an object-centred model (preset centred); "
                 f"this one is {self.preset!r}: use 1."
             )
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
@@ -462,13 +490,45 @@ class CentredPolarEncoder(nn.Module):
         centre, radius = mask_moments(F.avg_pool2d(pf, 2))
         return self._polar_latent(x, pf, centre, radius)
 
-    def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:
-        """The polar stack: the masked, normalised image and the mask on the grid about ``centre``
-        reaching ``polar_extent * radius``, then circular convolutions -> (b, R)."""
+    def placement_latents(self, x: torch.Tensor) -> torch.Tensor:
+        """The latents of each image at every candidate placement of its polar grid
+        (``PLACEMENT_GRIDS[cfg.placement_search]``: the mask's centroid moved by a few px, its radius
+        scaled), the mask's own placement first: (b, c, h, w) -> (b, K, R). Index 0 is ``forward(x)``.
+
+        Why: given each view's true mask the polar stack is nearly exact, and its remaining error on
+        clutter is where the mask head puts the grid (models/README.md); the pair itself says which
+        nearby placements agree best (:func:`~.inverse.inverse_estimate` on (b, K, R) latents)."""
+        grid = PLACEMENT_GRIDS[self.cfg.placement_search]
+        if self.cfg.mask_rotations > 1:
+            pf = self.mask_probability(x, self.cfg.mask_rotations)
+            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+        else:  # as forward() places it
+            p = torch.sigmoid(self.mask(x))
+            centre, radius = mask_moments(p)
+            pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
+        K = len(grid)
+        d = torch.tensor([g[:2] for g in grid], dtype=x.dtype, device=x.device) * (2.0 / x.shape[-1])
+        k = torch.tensor([g[2] for g in grid], dtype=x.dtype, device=x.device)
+        feat = self._features(x, pf).repeat_interleave(K, 0)  # no batch size read (traceable)
+        cs = (centre[:, None, :] + d[None]).reshape(-1, 2)
+        rs = (radius[:, None] * k[None]).reshape(-1)
+        return self._polar_stack(feat, cs, rs).reshape(-1, K, self.cfg.R)
+
+    @staticmethod
+    def _features(x, pf) -> torch.Tensor:
+        """The image normalised by its masked mean and standard deviation, times the mask, and the
+        mask: (b, c + 1, h, w)."""
         tot = pf.sum((2, 3), keepdim=True) + 1e-3
         mu = (pf * x).sum((2, 3), keepdim=True) / tot
         sd = ((pf * (x - mu) ** 2).sum((2, 3), keepdim=True) / tot).clamp_min(1e-4).sqrt()
-        feat = torch.cat([(x - mu) / sd * pf, pf], 1)
+        return torch.cat([(x - mu) / sd * pf, pf], 1)
+
+    def _polar_latent(self, x, pf, centre, radius) -> torch.Tensor:
+        """The polar stack: the masked, normalised image and the mask on the grid about ``centre``
+        reaching ``polar_extent * radius``, then circular convolutions -> (b, R)."""
+        return self._polar_stack(self._features(x, pf), centre, radius)
+
+    def _polar_stack(self, feat, centre, radius) -> torch.Tensor:
         grid = centre[:, None, None, :] + self.unit * (self.cfg.polar_extent * radius)[:, None, None, None]
         polar = F.grid_sample(feat, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
         f = self.conv(polar)  # (b, c, R, r')
@@ -502,6 +562,14 @@ class ForwardNetwork(nn.Module):
     def encode(self, x01: torch.Tensor) -> torch.Tensor:
         """e_phi: images in [0, 1], (b, c, h, w) -> circular latents (b, R)."""
         return self.encoder(self.normalise(x01))
+
+    def encode_latents(self, x01: torch.Tensor) -> torch.Tensor:
+        """What the inverse network compares: :meth:`encode`'s (b, R), or with ``placement_search`` > 1
+        the (b, K, R) latents of every candidate grid placement
+        (:meth:`CentredPolarEncoder.placement_latents`)."""
+        if self.cfg.placement_search > 1 and isinstance(self.encoder, CentredPolarEncoder):
+            return self.encoder.placement_latents(self.normalise(x01))
+        return self.encode(x01)
 
     def forward(self, x01: torch.Tensor, r) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Eqs. 3-5. Returns (x~, x~^(alpha), z) with x~ images in [0, 1]."""

@@ -182,7 +182,12 @@ class CirclatNode(LifecycleNode):
             device = "cpu"
         self.device = device
         self.estimator = Estimator(
-            p["model_path"], device, p["ambiguity_margin"], mask_rotations=p["mask_rotations"], runtime=p["runtime"]
+            p["model_path"],
+            device,
+            p["ambiguity_margin"],
+            mask_rotations=p["mask_rotations"],
+            runtime=p["runtime"],
+            placement_search=p["placement_search"],
         )
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None

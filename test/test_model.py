@@ -221,3 +221,48 @@ def test_polar_encoder_is_rotation_equivariant_by_construction():
         assert rel < 0.1  # a rotation by 2 pi k / R is S_k of the latent (up to resampling)
     res = inverse_estimate(z[:1].repeat(23, 1), z[1:])
     assert np.array_equal(res.shift, np.arange(1, 24))
+
+
+def test_placement_search_latents_start_with_the_own_placement_and_differ_elsewhere():
+    """placement_search=K: each view's latent at K grid placements about its mask's centroid and
+    radius, the mask's own first (= the encoder's own latent, one pass and with mask rotations)."""
+    from ros2_circlat.model import PLACEMENT_GRIDS
+
+    assert {k: len(v) for k, v in PLACEMENT_GRIDS.items()} == {1: 1, 9: 9, 27: 27, 75: 75}
+    assert all(v[0] == (0.0, 0.0, 1.0) and len(set(v)) == len(v) for v in PLACEMENT_GRIDS.values())
+    torch.manual_seed(0)
+    m = ForwardNetwork(ModelConfig(R=24, image_size=32, preset="centred", width=8, hidden=32, mask_width=8)).eval()
+    x = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(1))
+    with torch.inference_mode():
+        for rotations in (1, 4):
+            m.cfg.mask_rotations, m.cfg.placement_search = rotations, 1
+            own = m.encode(x)
+            m.cfg.placement_search = 27
+            z = m.encode_latents(x)
+            assert z.shape == (2, 27, 24)
+            torch.testing.assert_close(z[:, 0], own, rtol=1e-5, atol=1e-6)
+            assert float((z[:, 1:] - own[:, None]).norm(dim=2).min()) > 1e-3  # the other placements move
+    with pytest.raises(CirclatError, match="placement_search=5; use one of 1, 9, 27, 75"):
+        ModelConfig(preset="centred", placement_search=5)
+    with pytest.raises(CirclatError, match="object-centred"):
+        ModelConfig(preset="fast", placement_search=9)
+
+
+def test_placement_search_finds_the_placements_that_agree_and_keeps_the_own_confidence():
+    """Hand-built latents: of 3 reference and 4 current placements, reference placement 2 is the
+    current placement 3 turned by 5 bins; every other pair is noise. The search must return shift 5
+    and placements (2, 3); the confidence is the own placements' (0, 0) softmax mass within 10
+    degrees of that shift, written out here."""
+    R, T = 36, 0.1
+    rng = np.random.default_rng(4)
+    zr, zc = rng.normal(size=(1, 3, R)), rng.normal(size=(1, 4, R))
+    zr[0, 2] = np.roll(zc[0, 3], -5) + 0.01 * rng.normal(size=R)  # cos(zc^3, S_5 zr^2) ~ 1
+    res = inverse_estimate(zr, zc, temperature=T)
+    assert res.shift[0] == 5 and res.placement.tolist() == [[2, 3]]
+    assert abs(res.yaw[0] - 2 * math.pi * 5 / R) < 2 * math.pi / R / 2  # sub-bin within half a bin
+    a, b = zr[0, 0] - zr[0, 0].mean(), zc[0, 0] - zc[0, 0].mean()
+    cos = np.array([np.dot(b, np.roll(a, r)) for r in range(R)]) / (np.linalg.norm(a) * np.linalg.norm(b))
+    p = np.exp(cos / T) / np.exp(cos / T).sum()
+    assert res.confidence[0] == pytest.approx(sum(p[(5 + d) % R] for d in range(-1, 2)), abs=1e-9)  # 10 deg = 1 bin
+    one = inverse_estimate(zr[:, 0], zc[:, 0], temperature=T)  # 2-D latents: eq. 7 unchanged
+    assert one.placement is None and one.shift[0] == int(np.argmax(cos))

@@ -596,7 +596,14 @@ MEASURED_MASK_STAGE_CENTRE_PX = 0.25
 
 @pytest.mark.parametrize(
     "preset,extra",
-    [("fast", {}), ("paper", {"batchnorm": True}), ("polar", {}), ("centred", {}), ("centred", {"mask_rotations": 4})],
+    [
+        ("fast", {}),
+        ("paper", {"batchnorm": True}),
+        ("polar", {}),
+        ("centred", {}),
+        ("centred", {"mask_rotations": 4}),
+        ("centred", {"placement_search": 9}),
+    ],
 )
 def test_onnx_runtime_gives_the_eager_latents_at_any_batch_size(preset, extra):
     """runtime=onnx: the encoder exported to ONNX and run by ONNX Runtime gives torch's eager latents
@@ -615,7 +622,7 @@ def test_onnx_runtime_gives_the_eager_latents_at_any_batch_size(preset, extra):
     for b in (1, 2, 5):
         imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
         zo, ze = onnx.encode(imgs), eager.encode(imgs)
-        assert zo.shape == (b, 24)
+        assert zo.shape == ((b, 9, 24) if extra.get("placement_search") else (b, 24))
         np.testing.assert_allclose(zo, ze, rtol=1e-4, atol=1e-5)
 
 
@@ -645,7 +652,14 @@ def test_quarter_turn_is_rot90():
 
 @pytest.mark.parametrize(
     "preset,extra",
-    [("fast", {}), ("paper", {"batchnorm": True}), ("polar", {}), ("centred", {}), ("centred", {"mask_rotations": 4})],
+    [
+        ("fast", {}),
+        ("paper", {"batchnorm": True}),
+        ("polar", {}),
+        ("centred", {}),
+        ("centred", {"mask_rotations": 4}),
+        ("centred", {"placement_search": 9}),
+    ],
 )
 def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra):
     from ros2_circlat.estimator import Estimator
@@ -660,5 +674,38 @@ def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra)
     for b in (1, 2, 5):  # traced with a pair; the graph serves any batch
         imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
         zt, ze = traced.encode(imgs), eager.encode(imgs)
-        assert zt.shape == (b, 24)
+        assert zt.shape == ((b, 9, 24) if extra.get("placement_search") else (b, 24))
         np.testing.assert_allclose(zt, ze, rtol=1e-5, atol=1e-6)
+
+
+@needs_coil20
+def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_level():
+    """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
+    test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
+    shift and 27 grid placements of each view. Measured E_pi 0.0724 with one pass, 0.0269 searched;
+    the published confidence still ranks the answers (AUROC 0.855 for "within 10 degrees")."""
+    import copy
+
+    from ros2_circlat.angles import angle_error_summary, wrap_pi
+    from ros2_circlat.bench.robustness import LatentMethod, auroc, coil_pairs
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.perturb import ROBOT
+    from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    srch = copy.deepcopy(model)
+    srch.cfg.placement_search = 27
+    srcs = coil_sources(str(COIL20), objects=list(range(11, 21)))
+    pairs = coil_pairs(srcs, ROBOT, 100, 0, texture_bank("test"))
+    one = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
+    out = LatentMethod(srch)(pairs)
+    searched = angle_error_summary(pairs.alpha, out["subbin"])
+    right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
+    rated = auroc(out["confidence"], right)
+    assert searched["E_pi"] < 3 * MEASURED_SEARCH_E_PI, (one, searched)
+    assert searched["E_pi"] < 0.7 * one["E_pi"], (one, searched)
+    assert rated > 0.75, rated
+
+
+MEASURED_SEARCH_E_PI = 0.0269  # E_pi 0.0269 (one pass: 0.0724), 100 pairs, seed 0; AUROC 0.855

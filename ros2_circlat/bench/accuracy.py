@@ -90,6 +90,8 @@ def latent_eq7(est, ps, o, p, s, batch: int = 256) -> np.ndarray:
         sl = slice(i, i + batch)
         zr = torch.from_numpy(est.encode(list(ps.images[o[sl], p[sl]])))
         zc = torch.from_numpy(est.encode(list(ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses])))
+        if zr.ndim == 3:  # a placement search: eq. 7 as written on the own placements
+            zr, zc = zr[:, 0], zc[:, 0]
         out.append(wrap_pi(shift_to_angle(circular_similarity(zr, zc, centre=False).numpy().argmax(1), est.R)))
     return np.concatenate(out)
 

@@ -49,7 +49,7 @@ from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
 from ..estimator import Estimator
-from ..inverse import estimate_from_similarity
+from ..inverse import estimate_from_similarity, inverse_estimate
 from ..model import ForwardNetwork, circular_similarity
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
 
@@ -170,11 +170,27 @@ class LatentMethod:
         else:
             zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
+        if zr.ndim == 3:  # a placement search: eq. 7 (plain cosine) maximised over shift and placements
+            return self._searched(zr, zc)
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
         res = estimate_from_similarity(
             circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature
         )
+        return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
+
+    def _searched(self, zr: torch.Tensor, zc: torch.Tensor) -> dict:
+        """(n, K, R) latents: the "eq7" column is argmax over shift and both views' placements of the
+        plain cosine, the node's readout (:func:`inverse_estimate` on the same latents) the rest."""
+        (n, K, R) = zr.shape
+        plain = circular_similarity(
+            zr[:, :, None].expand(n, K, K, R).reshape(-1, R),
+            zc[:, None].expand(n, K, K, R).reshape(-1, R),
+            centre=False,
+        ).view(n, K * K, R)
+        best = plain.amax(2).argmax(1)
+        eq7 = wrap_pi(shift_to_angle(plain[torch.arange(n), best].argmax(1).numpy(), R))
+        res = inverse_estimate(zr, zc, temperature=self.temperature)
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
 
@@ -241,11 +257,13 @@ def run_robustness(
     coil_objects: list[int] | None = None,
     crops: tuple = ("roi", "mask", "mask-noisy"),
     mask_rotations: int = 4,
+    placement_search: int = 0,
 ) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control, confidence, and the node's crop modes
     fed with each view's true box or mask are reported; an object-centred one also with the node's
-    ``mask_rotations:=N``, N = ``mask_rotations``, 0 = not)."""
+    ``mask_rotations:=N``, N = ``mask_rotations``, 0 = not, and with ``placement_search:=K``, K =
+    ``placement_search``, 0 = not)."""
     fams = sweep_families()
     if families:
         unknown = sorted(set(families) - set(fams))
@@ -265,6 +283,11 @@ def run_robustness(
             tta.cfg.mask_rotations = mask_rotations
             methods[f"{label} + mask_rotations:={mask_rotations}"] = LatentMethod(tta, temp)
             rated.add(f"{label} + mask_rotations:={mask_rotations}")
+        if i == 0 and placement_search > 1 and model.cfg.preset == "centred" and model.cfg.placement_search == 1:
+            srch = copy.deepcopy(model)
+            srch.cfg.placement_search = placement_search
+            methods[f"{label} + placement_search:={placement_search}"] = LatentMethod(srch, temp)
+            rated.add(f"{label} + placement_search:={placement_search}")
         if i == 0 and crops:
             names = {
                 "roi": "crop:=roi (true box)",
@@ -493,6 +516,7 @@ def main_robustness(
     progress: bool = True,
     coil_objects: str | None = None,
     mask_rotations: int = 4,
+    placement_search: int = 0,
 ) -> dict:
     datasets = {}
     if coil:
@@ -511,6 +535,7 @@ def main_robustness(
         progress=progress,
         coil_objects=parse_objects(coil_objects),
         mask_rotations=mask_rotations,
+        placement_search=placement_search,
     )
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")

@@ -77,7 +77,7 @@ def _bench_robustness(a):
 
     models = {}
     for spec in a.model or []:
-        label, sep, path = spec.partition("=")
+        label, sep, path = spec.rpartition("=")  # the last "=": a label may hold one (":=")
         if not sep or not label or not path:
             raise CirclatError(
                 f"--model {spec!r}: use LABEL=CHECKPOINT, e.g. --model default=models/circlat_robust.pt."
@@ -99,6 +99,7 @@ def _bench_robustness(a):
         progress=not a.quiet,
         coil_objects=a.coil_objects,
         mask_rotations=a.mask_rotations,
+        placement_search=a.placement_search,
     )
 
 
@@ -144,6 +145,13 @@ def register(sub) -> None:
         choices=(0, 2, 4),
         default=4,
         help="also score an object-centred default model with the node's mask_rotations:=N (0 = not)",
+    )
+    r.add_argument(
+        "--placement-search",
+        type=int,
+        choices=(0, 9, 27, 75),
+        default=0,
+        help="also score an object-centred default model with the node's placement_search:=K (0 = not)",
     )
     r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
     r.add_argument("--quiet", action="store_true")

@@ -97,6 +97,32 @@ def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_chec
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
 
 
+def test_placement_search_answers_with_the_estimators_searched_estimate(harness_factory, procedural_set):
+    """placement_search:=9 on the shipped object-centred default, over DDS: each published yaw and
+    confidence is what the Estimator's search gives for the same pair (and not the one-pass answer
+    where the two differ)."""
+    from ros2_circlat.resources import default_model_path
+
+    h = harness_factory(model_path=str(default_model_path()), placement_search=9)
+    assert h.node.estimator.cfg.placement_search == 9
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    ims = procedural_set.images[0]
+    shifts = (3, 9, 20)
+    for i, s in enumerate(shifts):
+        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
+        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
+    res = Estimator(default_model_path(), placement_search=9).estimate([ims[0]] * 3, [ims[s] for s in shifts])
+    assert res.placement is not None and res.placement.shape == (3, 2)
+    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - res.yaw), float), 0.0, atol=1e-4)
+    conf = [m.vector.x for m in h.received["/circlat/confidence"]]
+    np.testing.assert_allclose(conf, res.confidence, atol=1e-5)
+
+
 def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):
     h = harness_factory(model_path="", camera_elevation_deg=45.0)
     assert h.node.p["model_path"].endswith("models/circlat_n3.pt")  # the 50-degree camera's model

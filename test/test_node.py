@@ -76,6 +76,14 @@ def test_pairs_in_rotation_out(harness_factory, tiny_checkpoint, procedural_set)
     assert d["pairs_processed"] == 24 and d["pairs_dropped"] == 0 and d["decode_errors"] == 0
 
 
+def publish_pairs(h, ref, cur, ims, shifts) -> None:
+    """Pairs (ims[0], ims[s]) stamped 1 s, 2 s, ..., each answered on /circlat/rotation before the next."""
+    for i, s in enumerate(shifts):
+        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
+        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+
+
 def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_checkpoint, procedural_set):
     """runtime:=onnx: the encoder under ONNX Runtime, over DDS; each published yaw is the one the
     torch Estimator computes for the same pair."""
@@ -88,10 +96,7 @@ def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_chec
     h.wait_matched([ref, cur])
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
     shifts = (3, 9, 20)
-    for i, s in enumerate(shifts):
-        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
-        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
-        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+    publish_pairs(h, ref, cur, ims, shifts)
     got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
     expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[s] for s in shifts]).yaw
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
@@ -111,10 +116,7 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     h.wait_matched([ref, cur])
     ims = procedural_set.images[0]
     shifts = (3, 9, 20)
-    for i, s in enumerate(shifts):
-        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
-        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
-        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+    publish_pairs(h, ref, cur, ims, shifts)
     got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
     res = Estimator(default_model_path(), placement_search=9).estimate([ims[0]] * 3, [ims[s] for s in shifts])
     assert res.placement is not None and res.placement.shape == (3, 2)

@@ -594,16 +594,20 @@ MEASURED_MASK_STAGE_E_PI = 0.00023
 MEASURED_MASK_STAGE_CENTRE_PX = 0.25
 
 
+# every preset, and the centred one with each test-time setting that changes its graph
+ENCODER_PRESETS = [
+    ("fast", {}),
+    ("paper", {"batchnorm": True}),
+    ("polar", {}),
+    ("centred", {}),
+    ("centred", {"mask_rotations": 4}),
+    ("centred", {"placement_search": 9}),
+]
+
+
 @pytest.mark.parametrize(
     "preset,extra",
-    [
-        ("fast", {}),
-        ("paper", {"batchnorm": True}),
-        ("polar", {}),
-        ("centred", {}),
-        ("centred", {"mask_rotations": 4}),
-        ("centred", {"placement_search": 9}),
-    ],
+    ENCODER_PRESETS,
 )
 def test_onnx_runtime_gives_the_eager_latents_at_any_batch_size(preset, extra):
     """runtime=onnx: the encoder exported to ONNX and run by ONNX Runtime gives torch's eager latents
@@ -652,14 +656,7 @@ def test_quarter_turn_is_rot90():
 
 @pytest.mark.parametrize(
     "preset,extra",
-    [
-        ("fast", {}),
-        ("paper", {"batchnorm": True}),
-        ("polar", {}),
-        ("centred", {}),
-        ("centred", {"mask_rotations": 4}),
-        ("centred", {"placement_search": 9}),
-    ],
+    ENCODER_PRESETS,
 )
 def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra):
     from ros2_circlat.estimator import Estimator

@@ -271,7 +271,7 @@ def run_robustness(
             raise CirclatError(f"unknown perturbation families {unknown}; known: {sorted(fams)}.")
         fams = {k: v for k, v in fams.items() if k in families or k == "clean"}
     methods: dict = {}
-    rated = set(list(models)[:1])  # the methods whose confidence is rated: the first model (and its rotations)
+    rated = set(models)  # the methods whose confidence is rated: every model (and the first's test-time columns)
     for i, (label, path) in enumerate(models.items()):
         model, ck = load_checkpoint(path)
         temp = float((ck.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
@@ -406,7 +406,8 @@ def markdown(results: dict) -> str:
         if conf:
             lines += [
                 "",
-                "Confidence of the first model (the published one, and its mask_rotations column: posterior "
+                "Confidence of each model (the published one, and the first's mask_rotations and "
+                "placement_search columns: posterior "
                 "mass within 10 deg; and the peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: "
                 "every pair was within), E_pi of the most confident 90 % / 50 % of the pairs",
                 "",

@@ -51,12 +51,16 @@ def main() -> None:
         return np.concatenate([observability(est.encode(list(ps.images[i, ::step]))) for i in objs])
 
     r, c = obs(rev, a.rev_pose_step), obs(cat, a.pose_step)
+    per = c.reshape(len(cat), -1)
     print(f"{a.model} on the training split of {a.data}:")
     p99 = np.percentile(r, 99)
     print(f"  bodies of revolution: {len(rev)} objects, {len(r)} views: max {r.max():.3f}, p99 {p99:.3f}")
     print(f"  catalogue objects: {len(cat)} objects, {len(c)} views: min {c.min():.3f}, p1 {np.percentile(c, 1):.3f}")
     gap = "separated" if r.max() < c.min() else "OVERLAP"
     print(f"  {gap}; the midpoint of max and min: {(r.max() + c.min()) / 2:.3f}")
+    low = [f"{ps.objects[i]} {per[j].min():.3f}" for j, i in enumerate(cat) if per[j].min() <= r.max()]
+    print(f"  catalogue objects with a view at or under the revolution max: {', '.join(low) or 'none'}")
+    print(f"  catalogue views flagged at the revolution max: {(c <= r.max()).mean():.1%}")
 
 
 if __name__ == "__main__":

@@ -141,7 +141,7 @@ PARAMS: tuple[Param, ...] = (
         0,
         "object-centred models: try each view's polar grid at 9, 27 or 75 placements about its mask's centre and "
         "radius and keep the pair that agrees best (eq. 7 maximised over shift and placements; 27: about half the "
-        "error on cluttered input, at several times the time a pair), 1 = the mask's own; 0 = the checkpoint's setting",
+        "error on cluttered input, at about 13x the time a pair), 1 = the mask's own; 0 = the checkpoint's setting",
         choices=(0, 1, 9, 27, 75),
     ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from .angles import fold_half_pi, shift_to_angle, wrap_pi
-from .model import circular_similarity
+from .model import circular_similarity, placement_similarity
 
 
 @dataclass
@@ -85,10 +85,8 @@ def inverse_estimate(
     if z_ref.ndim == 3 or z_cur.ndim == 3:
         za = z_ref if z_ref.ndim == 3 else z_ref[:, None]
         zb = z_cur if z_cur.ndim == 3 else z_cur[:, None]
-        (b, ka, R), kb = za.shape, zb.shape[1]
-        sims = circular_similarity(
-            za[:, :, None].expand(b, ka, kb, R).reshape(-1, R), zb[:, None].expand(b, ka, kb, R).reshape(-1, R)
-        ).view(b, ka * kb, R)
+        b, kb = za.shape[0], zb.shape[1]
+        sims = placement_similarity(za, zb)
         best = sims.amax(2).argmax(1)
         placement = np.stack([(best // kb).numpy(), (best % kb).numpy()], 1)
         sim = sims[torch.arange(b), best].numpy().astype(np.float64)

@@ -175,6 +175,17 @@ def circular_similarity(z_ref: torch.Tensor, z_cur: torch.Tensor, centre: bool =
     return corr / norm.clamp_min(1e-8)
 
 
+def placement_similarity(z_ref: torch.Tensor, z_cur: torch.Tensor, centre: bool = True) -> torch.Tensor:
+    """:func:`circular_similarity` of every pair of placements: (b, Ka, R) and (b, Kb, R) latents ->
+    (b, Ka * Kb, R), entry a * Kb + b the similarities of z_cur's placement b with z_ref's a."""
+    (b, ka, R), kb = z_ref.shape, z_cur.shape[1]
+    return circular_similarity(
+        z_ref[:, :, None].expand(b, ka, kb, R).reshape(-1, R),
+        z_cur[:, None].expand(b, ka, kb, R).reshape(-1, R),
+        centre=centre,
+    ).view(b, ka * kb, R)
+
+
 # --------------------------------------------------------------------------- networks
 def _conv_bn(cin, cout, stride):
     return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
@@ -447,7 +458,7 @@ class CentredPolarEncoder(nn.Module):
         polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
         mask (a faint uniform mask is the old image-centred polar grid again)."""
         if not aux and teacher is None and self.cfg.mask_rotations > 1:
-            return self.latent_from_mask(x, self.mask_probability(x, self.cfg.mask_rotations))
+            return self._polar_latent(x, *self.inference_placement(x))
         logits = self.mask(x)
         p = torch.sigmoid(logits)
         centre_pred, radius_pred = mask_moments(p)
@@ -499,13 +510,7 @@ class CentredPolarEncoder(nn.Module):
         clutter is where the mask head puts the grid (models/README.md); the pair itself says which
         nearby placements agree best (:func:`~.inverse.inverse_estimate` on (b, K, R) latents)."""
         grid = PLACEMENT_GRIDS[self.cfg.placement_search]
-        if self.cfg.mask_rotations > 1:
-            pf = self.mask_probability(x, self.cfg.mask_rotations)
-            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
-        else:  # as forward() places it
-            p = torch.sigmoid(self.mask(x))
-            centre, radius = mask_moments(p)
-            pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
+        pf, centre, radius = self.inference_placement(x)
         K = len(grid)
         d = torch.tensor([g[:2] for g in grid], dtype=x.dtype, device=x.device) * (2.0 / x.shape[-1])
         k = torch.tensor([g[2] for g in grid], dtype=x.dtype, device=x.device)
@@ -513,6 +518,18 @@ class CentredPolarEncoder(nn.Module):
         cs = (centre[:, None, :] + d[None]).reshape(-1, 2)
         rs = (radius[:, None] * k[None]).reshape(-1)
         return self._polar_stack(feat, cs, rs).reshape(-1, K, self.cfg.R)
+
+    def inference_placement(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The mask at the input's resolution (b, 1, h, w) and the grid's centre (b, 2) and radius (b,)
+        as inference places them: the ``mask_rotations`` average and its moments (as
+        :meth:`latent_from_mask`), or one pass of the head and the moments of its own output."""
+        if self.cfg.mask_rotations > 1:
+            pf = self.mask_probability(x, self.cfg.mask_rotations)
+            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+            return pf, centre, radius
+        p = torch.sigmoid(self.mask(x))
+        centre, radius = mask_moments(p)
+        return F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False), centre, radius
 
     @staticmethod
     def _features(x, pf) -> torch.Tensor:

@@ -50,7 +50,7 @@ from ..data.textures import coil_sources, make_sources, parse_objects, texture_b
 from ..errors import CirclatError
 from ..estimator import Estimator
 from ..inverse import estimate_from_similarity, inverse_estimate
-from ..model import ForwardNetwork, circular_similarity
+from ..model import ForwardNetwork, circular_similarity, placement_similarity
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
 
 FRAME = 128  # rendered frame side in pixels (what a camera crop would hand the node)
@@ -182,14 +182,9 @@ class LatentMethod:
     def _searched(self, zr: torch.Tensor, zc: torch.Tensor) -> dict:
         """(n, K, R) latents: the "eq7" column is argmax over shift and both views' placements of the
         plain cosine, the node's readout (:func:`inverse_estimate` on the same latents) the rest."""
-        (n, K, R) = zr.shape
-        plain = circular_similarity(
-            zr[:, :, None].expand(n, K, K, R).reshape(-1, R),
-            zc[:, None].expand(n, K, K, R).reshape(-1, R),
-            centre=False,
-        ).view(n, K * K, R)
+        plain = placement_similarity(zr, zc, centre=False)
         best = plain.amax(2).argmax(1)
-        eq7 = wrap_pi(shift_to_angle(plain[torch.arange(n), best].argmax(1).numpy(), R))
+        eq7 = wrap_pi(shift_to_angle(plain[torch.arange(len(zr)), best].argmax(1).numpy(), self.cfg.R))
         res = inverse_estimate(zr, zc, temperature=self.temperature)
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 

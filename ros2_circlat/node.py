@@ -761,11 +761,16 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         _stopped()
     except Exception:
+        # SIGINT/SIGTERM: rclpy's handler shut the context down while the executor was building its
+        # wait set (RCLError "context is not valid") or taking a message (RuntimeError "Unable to
+        # convert call argument", seen in a clean-clone run with the context still marked ok an instant
+        # before the shutdown lands): an ordinary shutdown, not an error. Wait a moment for it.
+        deadline = time.monotonic() + 1.0
+        while rclpy.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
         if rclpy.ok():
             raise
         _stopped()
-        # SIGINT/SIGTERM: rclpy's handler shut the context down while the executor was building its
-        # wait set (RCLError "context is not valid"): an ordinary shutdown, not an error
     finally:
         node.destroy_node()  # stops the inference worker before the context goes
         _leave_graph()

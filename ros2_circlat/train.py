@@ -70,8 +70,9 @@ class TrainConfig:
     # randomised pairs: extra in-plane sources from real COIL images, e.g. {src: DIR, objects: "1-10",
     # share: 0.5} (share of each batch); the other COIL objects stay unseen for the benchmark
     coil: dict = field(default_factory=dict)
-    # the training texture bank: how many procedural and structured textures join the photographs
-    textures: dict = field(default_factory=lambda: {"procedural": 32, "structured": 0})
+    # the training texture bank: how many procedural and structured textures join the photographs,
+    # and how many cluttered scenes of training objects laid on bank textures (data.perturb.scene_backgrounds)
+    textures: dict = field(default_factory=lambda: {"procedural": 32, "structured": 0, "scenes": 0})
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
     # from init_from (whose model config may differ in mask_width only: the head then starts afresh);
@@ -209,7 +210,7 @@ SECTIONS = {
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},
     "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
     "coil": lambda: {"src": "", "objects": "", "share": 0.5},
-    "textures": lambda: {"procedural": 32, "structured": 0},
+    "textures": lambda: {"procedural": 32, "structured": 0, "scenes": 0},
     "perturb": _perturb_defaults,
 }
 
@@ -333,13 +334,14 @@ def build_randomised(
         return si.view(len(objs), ps.n_poses, *si.shape[1:]), sm.view(len(objs), ps.n_poses, *sm.shape[1:])
 
     ti, tm = sources(train_idx)
-    tex = {"procedural": 32, "structured": 0, **cfg.textures}
+    tex = {"procedural": 32, "structured": 0, "scenes": 0, **cfg.textures}
+    unknown = sorted(set(tex) - {"procedural", "structured", "scenes"})
+    if unknown:
+        raise CirclatError(f"textures has unknown keys {unknown}; known keys: ['procedural', 'scenes', 'structured'].")
     bank = texture_bank(
         "train", size=256, seed=seed, n_procedural=int(tex["procedural"]), n_structured=int(tex["structured"])
     )
-    train_pairs = RandomisedPairs(
-        ti, tm, mc.R, mc.image_size, pert, bank, seed + stream, int(sign), bool(src["inplane"]), cfg.every_rot
-    )
+    coil = None
     if cfg.coil:
         from .data.textures import coil_sources, parse_objects
 
@@ -349,12 +351,28 @@ def build_randomised(
                 f"coil needs src (a COIL image folder), optional objects and share; got {sorted(cfg.coil)}."
             )
         ci, cm = coil_sources(cfg.coil["src"], objects=parse_objects(str(cfg.coil.get("objects", "")) or None))
-        ci, cm = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
-        coil_pairs = RandomisedPairs(ci, cm, mc.R, mc.image_size, pert, bank, seed + 1 + stream, 1, True, 1)
+        coil = (ci * 255).round().to(torch.uint8)[:, None], (cm * 255).round().to(torch.uint8)[:, None]
+    train_bank = bank
+    if int(tex["scenes"]) > 0:  # cluttered scenes of the training objects (and COIL ones), half each
+        from .data.perturb import scene_backgrounds
+
+        pools = [(ti.flatten(0, 1), tm.flatten(0, 1))] + ([(coil[0][:, 0], coil[1][:, 0])] if coil else [])
+        n = int(tex["scenes"])
+        shares = [n - n // len(pools) * (len(pools) - 1)] + [n // len(pools)] * (len(pools) - 1)
+        scenes = [
+            scene_backgrounds(bank, im, m, k, seed=seed + 7 + i) for i, ((im, m), k) in enumerate(zip(pools, shares))
+        ]
+        train_bank = torch.cat([bank, *scenes])
+        log(f"texture bank: {len(bank)} textures + {n} cluttered scenes of training objects")
+    train_pairs = RandomisedPairs(
+        ti, tm, mc.R, mc.image_size, pert, train_bank, seed + stream, int(sign), bool(src["inplane"]), cfg.every_rot
+    )
+    if coil is not None:
+        coil_pairs = RandomisedPairs(*coil, mc.R, mc.image_size, pert, train_bank, seed + 1 + stream, 1, True, 1)
         train_pairs = MixedPairs(  # type: ignore[assignment]  # the same sample() interface
             [(train_pairs, 1 - float(cfg.coil.get("share", 0.5))), (coil_pairs, float(cfg.coil.get("share", 0.5)))]
         )
-        log(f"randomised pairs: {len(ci)} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
+        log(f"randomised pairs: {len(coil[0])} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
     vi, vm = sources(val_idx)
     val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
     x, y, r, _, _ = val.sample(256)

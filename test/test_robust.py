@@ -27,7 +27,15 @@ from conftest import COIL20, needs_coil20
 from ros2_circlat.angles import wrap_pi
 from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import auroc, coverage_errors
-from ros2_circlat.data.perturb import Perturbation, gaussian_blur, render, rotation_affine, sweep_families, to_uint8
+from ros2_circlat.data.perturb import (
+    Perturbation,
+    gaussian_blur,
+    render,
+    rotation_affine,
+    scene_backgrounds,
+    sweep_families,
+    to_uint8,
+)
 from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_moments, shift
@@ -112,6 +120,25 @@ def test_texture_splits_are_disjoint_and_load():
     assert not set(TEST_TEXTURES) & set(TRAIN_TEXTURES)
     bank = texture_bank("test", size=64)
     assert bank.shape == (len(TEST_TEXTURES), 3, 64, 64) and 0.05 < float(bank.mean()) < 0.95
+
+
+def test_scene_backgrounds_lay_objects_on_bank_textures():
+    """No object: each scene is one of the bank's textures, exactly. One opaque flat object three
+    times the scene's side: it covers the whole scene at any turn and offset, so every pixel is its
+    value times that scene's gain (0.6-1.3). Seeded: the same seed, the same scenes."""
+    g = torch.Generator().manual_seed(0)
+    bank = torch.rand(5, 3, 32, 32, generator=g)
+    obj, mask = torch.full((2, 1, 16, 16), 0.5), torch.ones(2, 1, 16, 16)
+    plain = scene_backgrounds(bank, obj, mask, 6, seed=1, per_scene=(0, 0))
+    assert all(any(torch.equal(s, t) for t in bank) for s in plain)
+    covered = scene_backgrounds(bank, obj, mask, 6, seed=1, per_scene=(1, 1), scale=(3.0, 3.0))
+    assert covered.shape == (6, 3, 32, 32)
+    flat = covered.flatten(1)
+    assert torch.allclose(flat, flat[:, :1].expand_as(flat), atol=1e-5)  # one value per scene (grey -> 3 channels)
+    gains = flat[:, 0] / 0.5
+    assert ((gains >= 0.6 - 1e-5) & (gains <= 1.3 + 1e-5)).all() and gains.std() > 0.01, gains
+    assert torch.equal(covered, scene_backgrounds(bank, obj, mask, 6, seed=1, per_scene=(1, 1), scale=(3.0, 3.0)))
+    assert not torch.equal(plain, scene_backgrounds(bank, obj, mask, 6, seed=2, per_scene=(0, 0)))
 
 
 def test_object_mask_fills_holes_and_drops_specks():
@@ -561,6 +588,37 @@ def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
     cfg.train_only = "decoder"
     with pytest.raises(CirclatError, match="train_only 'decoder'"):
         train(cfg, progress=False, log=lambda *a: None)
+    assert not (tmp_path / "x.pt").exists()
+
+
+def test_mask_stage_trains_on_cluttered_scenes_and_refuses_unknown_texture_keys(tiny_centred, tmp_path):
+    """``textures: {scenes: N}`` adds N cluttered scenes of the training objects to the bank that the
+    training pairs' backgrounds come from; an unknown ``textures`` key is one clear error, before any
+    work."""
+    from ros2_circlat.train import TrainConfig, train
+
+    def config(textures, out):
+        return TrainConfig(
+            data="procedural",
+            procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+            model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 16},
+            perturb={"offset": 0.10, "background": "texture"},
+            textures=textures,
+            init_from=str(tiny_centred),
+            train_only="mask",
+            batch_size=8,
+            steps=2,
+            eval_every=10**6,
+            out=str(out),
+            threads=2,
+        )
+
+    lines: list[str] = []
+    train(config({"procedural": 2, "scenes": 6}, tmp_path / "m.pt"), progress=False, log=lines.append)
+    assert any("6 cluttered scenes" in line for line in lines), lines
+    assert (tmp_path / "m.pt").is_file()
+    with pytest.raises(CirclatError, match=r"textures has unknown keys \['scene'\]; known keys"):
+        train(config({"scene": 6}, tmp_path / "x.pt"), progress=False, log=lambda *a: None)
     assert not (tmp_path / "x.pt").exists()
 
 

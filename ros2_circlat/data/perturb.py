@@ -301,6 +301,44 @@ def sample_backgrounds(
     return out
 
 
+def scene_backgrounds(
+    bank: torch.Tensor,
+    images: torch.Tensor,
+    masks: torch.Tensor,
+    n: int,
+    seed: int = 0,
+    per_scene: tuple[int, int] = (4, 10),
+    scale: tuple[float, float] = (0.25, 0.7),
+) -> torch.Tensor:
+    """Cluttered backgrounds: ``n`` textures of ``bank`` (n_bank, c, T, T), each with ``per_scene``
+    (low, high) other objects laid on it anywhere, at any turn, each at a scale of ``scale`` times
+    the texture's side and its own gain: a bin or a table of things rather than a texture, as a real
+    photograph behind an object is (a cup's rim, a spoon, a gantry; the bench's coffee and rocket
+    photographs). Frames cut from them (:func:`sample_backgrounds`) then hold object-like parts that
+    are not the object, which the object, rendered on top, must be told from.
+
+    images, masks: (m, c', h, w) premultiplied object canvases in [0, 1] or uint8 and their masks
+    (the training objects, never test ones); grey and colour are matched to the bank's channels.
+    -> (n, c, T, T) float in [0, 1]."""
+    g = torch.Generator().manual_seed(seed)
+    c, T = bank.shape[1], bank.shape[-1]
+    out = as_float(bank[torch.randint(len(bank), (n,), generator=g)]).clone()
+    count = torch.randint(per_scene[0], per_scene[1] + 1, (n,), generator=g)
+    for i in range(per_scene[1]):
+        j = torch.randint(len(images), (n,), generator=g)
+        src, m = as_float(images[j]), as_float(masks[j])
+        if src.shape[1] != c:
+            src = src.mean(1, keepdim=True).expand(-1, c, -1, -1) if c in (1, 3) else src[:, :c]
+        off = (torch.rand(n, 2, generator=g) * 2 - 1) * 0.9
+        spin = torch.rand(n, generator=g) * 2 * math.pi
+        dv = warp(torch.cat([src, m], 1), spin, off, _uniform(g, n, *scale), T)
+        on = (count > i).to(out.dtype).view(n, 1, 1, 1)
+        gain = _uniform(g, n, 0.6, 1.3).view(n, 1, 1, 1)
+        a = dv[:, c:].clamp(0, 1) * on
+        out = (dv[:, :c] * gain * on + out * (1 - a)).clamp(0, 1)
+    return out
+
+
 def to_uint8(x: torch.Tensor, jpeg: int = 0) -> np.ndarray:
     """(b, c, S, S) [0, 1] -> (b, S, S, c) uint8, optionally through JPEG at quality ``jpeg``."""
     a = (x.clamp(0, 1) * 255 + 0.5).to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()

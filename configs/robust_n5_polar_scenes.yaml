@@ -1,6 +1,7 @@
-# After configs/robust_n5_mask_scenes.yaml: the polar stack (and the decoder) on the masks that the new
-# mask head predicts, the head frozen (train_only: polar), as stage 4 did for stage 3's head, on the same
-# bank with cluttered scenes. 800 steps of 48 pairs, lr 5e-4 cosine.
+# Stage 5b of the default model (stage 5 is the default since 2026-12-17), after stage 5a
+# (configs/robust_n5_mask_scenes.yaml): the polar stack (and the decoder) on the masks that the new mask
+# head predicts, the head frozen (train_only: polar), as stage 4 did for stage 3's head, on the same bank
+# with cluttered scenes. 800 steps of 48 pairs, lr 5e-4 cosine, 17 min alone on 2 cores (AMD EPYC).
 # Train: circlat train --config configs/robust_n5_polar_scenes.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0

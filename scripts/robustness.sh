@@ -9,7 +9,9 @@ circlat train --config configs/robust_n5.yaml                                   
 circlat train --config configs/robust_n5_stage2.yaml --set coil.src="$COIL"                   # stage 2
 circlat train --config configs/robust_n5_mask.yaml --set coil.src="$COIL"                     # stage 3: mask head
 circlat train --config configs/robust_n5_polar.yaml --set coil.src="$COIL"                    # stage 4: polar stack
-circlat export --checkpoint runs/robust_n5_polar/model.pt --out models/circlat_robust.pt
+circlat train --config configs/robust_n5_mask_scenes.yaml --set coil.src="$COIL"              # stage 5a: head, cluttered scenes
+circlat train --config configs/robust_n5_polar_scenes.yaml --set coil.src="$COIL"             # stage 5b: polar stack
+circlat export --checkpoint runs/robust_n5_polar_scenes/model.pt --out models/circlat_robust.pt
 python3 scripts/teacher_probe.py models/circlat_robust.pt "$COIL" --poseset runs/apc80/N5        # where the error lies
 circlat train --config configs/synth_n5_paper.yaml                                            # paper preset
 circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \

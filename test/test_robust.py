@@ -467,14 +467,14 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-MEASURED_SHIPPED_E_PI = 0.00034  # measured: E_pi 3.4e-4, median 0.66 deg, no flip (60 pairs, seed 11; stage 3: 3.8e-4)
+MEASURED_SHIPPED_E_PI = 0.00031  # measured: E_pi 3.1e-4, median 0.65 deg, no flip (60 pairs, seed 11; stage 4: 3.4e-4)
 
 
 @needs_coil20
 def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
-    """The mask head of stage 3 (configs/robust_n5_mask.yaml) on real texture photographs it never saw
-    as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
-    0.090 on these very pairs, stage 3 0.016, the shipped stage 4 0.0145."""
+    """The mask head of stage 5 (configs/robust_n5_mask_scenes.yaml) on real texture photographs it never
+    saw as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
+    0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, the shipped stage 5 0.0134."""
     from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
@@ -488,15 +488,15 @@ def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_TEXTURE_E_PI, s
 
 
-MEASURED_SHIPPED_TEXTURE_E_PI = 0.0145  # measured: E_pi 0.0145, median 1.85 deg, 93 % within 10 deg
+MEASURED_SHIPPED_TEXTURE_E_PI = 0.0134  # measured: E_pi 0.0134, median 1.23 deg, 93 % within 10 deg
 
 
 @needs_coil20
 def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
     """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
     unseen texture photographs), unseen COIL-20 objects 11-20: measured on these 100 pairs E_pi
-    0.0724 with one pass and 0.0430 with four (the same model, the same pairs; stage 3: 0.0704 and
-    0.0429)."""
+    0.0258 with one pass and 0.0181 with four (the same model, the same pairs; stage 4: 0.0724 and
+    0.0430)."""
     import copy
 
     from ros2_circlat.angles import angle_error_summary
@@ -517,7 +517,7 @@ def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level
     assert four["E_pi"] < one["E_pi"], (one, four)
 
 
-MEASURED_ROTATIONS_E_PI = 0.043  # E_pi 0.0430 (one pass: 0.0724), 100 pairs, seed 0
+MEASURED_ROTATIONS_E_PI = 0.0181  # E_pi 0.0181 (one pass: 0.0258), 100 pairs, seed 0
 
 
 def test_fourier_mellin_survives_flat_and_empty_images():
@@ -737,7 +737,7 @@ def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra)
 def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_level():
     """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
-    shift and 27 grid placements of each view. Measured E_pi 0.0724 with one pass, 0.0269 searched;
+    shift and 27 grid placements of each view. Measured E_pi 0.0258 with one pass, 0.0137 searched;
     the published confidence still ranks the answers (AUROC 0.855 for "within 10 degrees")."""
     import copy
 
@@ -763,4 +763,4 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
     assert rated > 0.75, rated
 
 
-MEASURED_SEARCH_E_PI = 0.0269  # E_pi 0.0269 (one pass: 0.0724), 100 pairs, seed 0; AUROC 0.855
+MEASURED_SEARCH_E_PI = 0.0137  # E_pi 0.0137 (one pass: 0.0258), 100 pairs, seed 0; AUROC 0.855

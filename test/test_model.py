@@ -263,6 +263,7 @@ def test_placement_search_finds_the_placements_that_agree_and_keeps_the_own_conf
     a, b = zr[0, 0] - zr[0, 0].mean(), zc[0, 0] - zc[0, 0].mean()
     cos = np.array([np.dot(b, np.roll(a, r)) for r in range(R)]) / (np.linalg.norm(a) * np.linalg.norm(b))
     p = np.exp(cos / T) / np.exp(cos / T).sum()
-    assert res.confidence[0] == pytest.approx(sum(p[(5 + d) % R] for d in range(-1, 2)), abs=1e-9)  # 10 deg = 1 bin
+    # 10 deg = 1 bin; the similarities are float32 FFTs (about 4e-9 off this float64 sum on an AMD EPYC)
+    assert res.confidence[0] == pytest.approx(sum(p[(5 + d) % R] for d in range(-1, 2)), abs=1e-6)
     one = inverse_estimate(zr[:, 0], zc[:, 0], temperature=T)  # 2-D latents: eq. 7 unchanged
     assert one.placement is None and one.shift[0] == int(np.argmax(cos))

@@ -334,10 +334,11 @@ def build_randomised(
         return si.view(len(objs), ps.n_poses, *si.shape[1:]), sm.view(len(objs), ps.n_poses, *sm.shape[1:])
 
     ti, tm = sources(train_idx)
-    tex = {"procedural": 32, "structured": 0, "scenes": 0, **cfg.textures}
-    unknown = sorted(set(tex) - {"procedural", "structured", "scenes"})
+    known = SECTIONS["textures"]()
+    tex = {**known, **cfg.textures}
+    unknown = sorted(set(tex) - set(known))
     if unknown:
-        raise CirclatError(f"textures has unknown keys {unknown}; known keys: ['procedural', 'scenes', 'structured'].")
+        raise CirclatError(f"textures has unknown keys {unknown}; known keys: {sorted(known)}.")
     bank = texture_bank(
         "train", size=256, seed=seed, n_procedural=int(tex["procedural"]), n_structured=int(tex["structured"])
     )
@@ -358,7 +359,8 @@ def build_randomised(
 
         pools = [(ti.flatten(0, 1), tm.flatten(0, 1))] + ([(coil[0][:, 0], coil[1][:, 0])] if coil else [])
         n = int(tex["scenes"])
-        shares = [n - n // len(pools) * (len(pools) - 1)] + [n // len(pools)] * (len(pools) - 1)
+        shares = [n // len(pools)] * len(pools)
+        shares[0] += n % len(pools)
         scenes = [
             scene_backgrounds(bank, im, m, k, seed=seed + 7 + i) for i, ((im, m), k) in enumerate(zip(pools, shares))
         ]
@@ -373,7 +375,7 @@ def build_randomised(
             [(train_pairs, 1 - float(cfg.coil.get("share", 0.5))), (coil_pairs, float(cfg.coil.get("share", 0.5)))]
         )
         log(f"randomised pairs: {len(coil[0])} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
-    vi, vm = sources(val_idx)
+    vi, vm = sources(val_idx)  # validation keeps the bank without scenes: comparable across stages
     val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
     x, y, r, _, _ = val.sample(256)
     return train_pairs, (x, y, r)

@@ -327,8 +327,8 @@ def scene_backgrounds(
     for i in range(per_scene[1]):
         j = torch.randint(len(images), (n,), generator=g)
         src, m = as_float(images[j]), as_float(masks[j])
-        if src.shape[1] != c:
-            src = src.mean(1, keepdim=True).expand(-1, c, -1, -1) if c in (1, 3) else src[:, :c]
+        if src.shape[1] != c:  # grey objects on colour textures, or the reverse
+            src = src.mean(1, keepdim=True).expand(-1, c, -1, -1)
         off = (torch.rand(n, 2, generator=g) * 2 - 1) * 0.9
         spin = torch.rand(n, generator=g) * 2 * math.pi
         dv = warp(torch.cat([src, m], 1), spin, off, _uniform(g, n, *scale), T)

@@ -1,0 +1,82 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The numbers behind the shipped default's tests in test/test_robust.py, for any checkpoints.
+
+    python3 scripts/shipped_pairs_probe.py MODEL.pt [MODEL.pt ...] --coil COIL20_DIR
+
+The same pairs as the tests (unseen COIL-20 objects 11-20): offset +-10 % and scale +-15 % (60 pairs,
+seed 11), unseen texture photographs (100, seed 11), the robot level (100, seed 0) with one pass,
+``mask_rotations:=4`` and ``placement_search:=27`` (with its confidence's AUROC for "within 10 deg").
+The sub-bin readout the tests score. Use it to set the tests' MEASURED_* constants for a new default.
+"""
+
+import argparse
+import copy
+
+import numpy as np
+import torch
+
+from ros2_circlat.angles import angle_error_summary, wrap_pi
+from ros2_circlat.bench.robustness import LatentMethod, auroc, coil_pairs
+from ros2_circlat.checkpoint import load_checkpoint
+from ros2_circlat.data.perturb import ROBOT, Perturbation
+from ros2_circlat.data.textures import coil_sources, texture_bank
+
+
+def summary(s: dict) -> str:
+    return (
+        f"E_pi {s['E_pi']:.5f}, median {s['median_deg']:.2f} deg, within 10 {s['within_10']:.3f}, "
+        f"flips {s['flip_rate']:.3f}"
+    )
+
+
+def with_setting(model, **setting):
+    m = copy.deepcopy(model)
+    for k, v in setting.items():
+        setattr(m.cfg, k, v)
+    return m
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("models", nargs="+")
+    ap.add_argument("--coil", required=True)
+    a = ap.parse_args()
+    torch.set_num_threads(2)
+    srcs = coil_sources(a.coil, objects=list(range(11, 21)))
+    offset_scale = coil_pairs(srcs, Perturbation(offset=0.10, scale=0.15), 60, 11, None)
+    texture = coil_pairs(srcs, Perturbation(background="texture"), 100, 11, texture_bank("test"))
+    robot = coil_pairs(srcs, ROBOT, 100, 0, texture_bank("test"))
+    for path in a.models:
+        model, _ = load_checkpoint(path)
+        print(path)
+        for name, pairs, m in (
+            ("offset and scale", offset_scale, model),
+            ("texture photographs", texture, model),
+            ("robot, one pass", robot, model),
+            ("robot, mask_rotations:=4", robot, with_setting(model, mask_rotations=4)),
+        ):
+            print(f"  {name}: {summary(angle_error_summary(pairs.alpha, LatentMethod(m)(pairs)['subbin']))}")
+        out = LatentMethod(with_setting(model, placement_search=27))(robot)
+        right = np.abs(wrap_pi(out["subbin"] - robot.alpha)) < np.deg2rad(10)
+        print(
+            f"  robot, placement_search:=27: {summary(angle_error_summary(robot.alpha, out['subbin']))}, "
+            f"AUROC {auroc(out['confidence'], right):.3f} (peak {auroc(out['peak'], right):.3f})",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -35,6 +35,7 @@ import torch.nn.functional as F
 from .errors import CirclatError
 
 PRESETS = ("fast", "paper", "polar", "centred")
+GRID_RADII = ("rms", "area")  # ModelConfig.grid_radius
 
 
 def _placements(offsets_px: tuple, scales: tuple) -> tuple:
@@ -78,6 +79,9 @@ class ModelConfig:
     placement_search: int = 1  # centred preset, inference: candidate polar-grid placements per view
     # (PLACEMENT_GRIDS: 1 = the mask's own; 9, 27, 75 = also nearby centres and radii); the pair's
     # estimate takes the two placements whose eq. 7 peak is highest (inverse.inverse_estimate)
+    grid_radius: str = "rms"  # centred preset: the polar grid's radius from the mask: "rms" its RMS radius
+    # (mask_moments; as trained), "area" the RMS radius of a disc of the mask's area (mask_area_radius: a
+    # stray blob far from the object moves it less); an inference setting (circlat export --set)
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -110,6 +114,8 @@ class ModelConfig:
                 f"placement_search={self.placement_search} needs an object-centred model (preset centred); "
                 f"this one is {self.preset!r}: use 1."
             )
+        if self.grid_radius not in GRID_RADII:
+            raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
             raise CirclatError(f"observable_min={self.observable_min}; use a number in [0, 1) (0 = no check).")
         if self.input_fit not in ("center_crop", "resize"):
@@ -409,11 +415,24 @@ def mask_moments(p: torch.Tensor, eps: float = 1e-3) -> tuple[torch.Tensor, torc
     return torch.stack([cx, cy], 1), var.clamp_min(1e-4).sqrt()
 
 
+def mask_area_radius(p: torch.Tensor) -> torch.Tensor:
+    """Soft mask p (b, 1, h, w) in [0, 1] -> the RMS radius (b,) of a uniform disc of the mask's area,
+    sqrt(area / pi) / sqrt(2), in the units of :func:`mask_moments` (so a disc mask gives the same radius
+    both ways). Scale-covariant like the RMS radius, but mass far from the centre weighs no more than mass
+    near it: a stray blob of area a adds about a / (4 pi r) to it, against a (d^2 - r^2) / (2 r A) to the
+    RMS radius r of a mask of area A when the blob lies at a distance d (``ModelConfig.grid_radius``
+    "area"; on robot-level pairs of unseen objects the better placement, models/README.md)."""
+    _b, _, h, w = p.shape
+    area = p.sum((1, 2, 3)) * (4.0 / (h * w))
+    return (area / (2 * math.pi)).clamp_min(1e-8).sqrt()
+
+
 class CentredPolarEncoder(nn.Module):
     """Beyond the paper: the polar encoder about the object instead of about the image centre.
 
     A fully convolutional mask head finds the object (trained on masks and end to end); the mask's
-    centroid c and RMS radius rho (:func:`mask_moments`) place a polar grid of 2R angles x size/2
+    centroid c and RMS radius rho (:func:`mask_moments`; or, with ``grid_radius`` "area",
+    :func:`mask_area_radius`) place a polar grid of 2R angles x size/2
     radii reaching ``polar_extent * rho``. The image, normalised per channel by its masked mean and
     standard deviation (gain, contrast, white balance drop out) and multiplied by the mask (the
     background drops out), is sampled on that grid together with the mask, then the circular
@@ -465,15 +484,22 @@ class CentredPolarEncoder(nn.Module):
         p = p.detach()
         if teacher is not None and teacher_weight > 0:
             p = teacher_weight * F.adaptive_avg_pool2d(teacher, (p.shape[-2], p.shape[-1])) + (1 - teacher_weight) * p
-            centre, radius = mask_moments(p)
-        else:
-            centre, radius = centre_pred.detach(), radius_pred.detach()
+        centre, radius = self.placement(p)
         if jitter[0] > 0 or jitter[1] > 0:
             centre = centre + torch.randn_like(centre) * (jitter[0] * 2 / x.shape[-1])
             radius = radius * torch.exp(torch.randn_like(radius) * jitter[1])
         pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
         z = self._polar_latent(x, pf, centre, radius)
         return (z, logits, centre_pred, radius_pred) if aux else z
+
+    def placement(self, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The polar grid's centre (b, 2) and radius (b,) from a mask probability p (b, 1, h, w): the
+        centroid (:func:`mask_moments`) and, by ``cfg.grid_radius``, its RMS radius or
+        :func:`mask_area_radius`."""
+        centre, radius = mask_moments(p)
+        if self.cfg.grid_radius == "area":
+            radius = mask_area_radius(p)
+        return centre, radius
 
     def mask_probability(self, x: torch.Tensor, rotations: int) -> torch.Tensor:
         """Test-time augmentation of the mask head over the cyclic group of quarter turns: the head
@@ -498,7 +524,7 @@ class CentredPolarEncoder(nn.Module):
     def latent_from_mask(self, x: torch.Tensor, pf: torch.Tensor) -> torch.Tensor:
         """The latent (b, R) of normalised images x given a mask probability pf (b, 1, h, w) at the
         input's resolution: the grid placed by the mask's moments (at half resolution, as the head's)."""
-        centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+        centre, radius = self.placement(F.avg_pool2d(pf, 2))
         return self._polar_latent(x, pf, centre, radius)
 
     def placement_latents(self, x: torch.Tensor) -> torch.Tensor:
@@ -525,10 +551,10 @@ class CentredPolarEncoder(nn.Module):
         :meth:`latent_from_mask`), or one pass of the head and the moments of its own output."""
         if self.cfg.mask_rotations > 1:
             pf = self.mask_probability(x, self.cfg.mask_rotations)
-            centre, radius = mask_moments(F.avg_pool2d(pf, 2))
+            centre, radius = self.placement(F.avg_pool2d(pf, 2))
             return pf, centre, radius
         p = torch.sigmoid(self.mask(x))
-        centre, radius = mask_moments(p)
+        centre, radius = self.placement(p)
         return F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False), centre, radius
 
     @staticmethod

@@ -38,7 +38,7 @@ from ros2_circlat.data.perturb import (
 )
 from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
 from ros2_circlat.errors import CirclatError
-from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_moments, shift
+from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_area_radius, mask_moments, shift
 
 
 def dot_source(x: int, y: int, size: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
@@ -182,6 +182,51 @@ def test_mask_moments_known_values():
     p[0, 0, 3, 0] = 1.0  # and bottom left: centre 0, RMS radius sqrt(2) * 0.75
     c, r = mask_moments(p, eps=0.0)
     assert torch.allclose(c, torch.zeros(1, 2), atol=1e-6) and r.item() == pytest.approx(0.75 * math.sqrt(2))
+
+
+def test_mask_area_radius_known_values_and_a_stray_blob():
+    """A disc of radius 20 px on a 64 px grid (grid units: 20 / 32): the RMS radius of a uniform disc is
+    its radius / sqrt(2), and the area radius is defined to agree there; a 3 x 3 px blob about 42 px
+    from the disc's centre moves the RMS radius by 2.7 % and the area radius by 0.36 % (both references
+    written out in numpy below)."""
+    yy, xx = np.mgrid[0:64, 0:64] + 0.5
+    disc = ((xx - 32) ** 2 + (yy - 32) ** 2 <= 20**2).astype(np.float64)
+    p = torch.from_numpy(disc).float()[None, None]
+    want = 20 / 32 / math.sqrt(2)
+    assert mask_area_radius(p).item() == pytest.approx(want, rel=5e-3)
+    assert mask_moments(p, eps=0.0)[1].item() == pytest.approx(want, rel=5e-3)
+    blob = disc.copy()
+    blob[1:4, 1:4] = 1.0
+    q = torch.from_numpy(blob).float()[None, None]
+    u, v = (xx - 32) / 32, (yy - 32) / 32  # grid units, the pixel centres
+    cu, cv = (blob * u).sum() / blob.sum(), (blob * v).sum() / blob.sum()
+    rms_ref = math.sqrt((blob * ((u - cu) ** 2 + (v - cv) ** 2)).sum() / blob.sum())
+    area_ref = math.sqrt(blob.sum() * (2 / 64) ** 2 / (2 * math.pi))
+    assert mask_moments(q, eps=0.0)[1].item() == pytest.approx(rms_ref, rel=1e-5)
+    assert mask_area_radius(q).item() == pytest.approx(area_ref, rel=1e-5)
+    assert rms_ref / mask_moments(p, eps=0.0)[1].item() == pytest.approx(1.027, abs=0.002)
+    assert area_ref / mask_area_radius(p).item() == pytest.approx(math.sqrt(blob.sum() / disc.sum()), rel=1e-6)
+
+
+def test_grid_radius_area_places_the_grid_by_the_mask_area_and_keeps_the_design_properties(centred):
+    import copy
+
+    area = copy.deepcopy(centred)
+    area.encoder.cfg.grid_radius = "area"
+    x = centred.normalise(torch.from_numpy(blob_image(5, -3)).permute(2, 0, 1)[None].float() / 255)
+    with torch.no_grad():
+        p = torch.sigmoid(area.encoder.mask(x))
+        pf, c, r = area.encoder.inference_placement(x)
+        assert torch.allclose(r, mask_area_radius(p)) and torch.allclose(c, mask_moments(p)[0])
+        assert not torch.allclose(area.encoder(x), centred.encoder(x))
+    z0 = encode_with_mask(area, blob_image())
+    for dx, dy in ((8, -6), (-10, 4)):
+        assert torch.allclose(encode_with_mask(area, blob_image(dx, dy)), z0, atol=5e-4)
+    img = blob_image(5, -3)
+    z90 = encode_with_mask(area, np.ascontiguousarray(np.rot90(img)))
+    assert torch.allclose(z90, shift(encode_with_mask(area, img), 72 // 4), atol=1e-4)
+    with pytest.raises(CirclatError, match="grid_radius='median'; use one of rms, area"):
+        ModelConfig(preset="centred", grid_radius="median")
 
 
 def test_centred_encoder_translation_invariant(centred):
@@ -415,6 +460,10 @@ def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path
     assert load_checkpoint(out)[0].cfg.mask_rotations == 4
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "mask_rotations=3"]) == 2
     assert "mask_rotations=3; use 1, 2 or 4" in capsys.readouterr().err
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "grid_radius=area"]) == 0
+    assert load_checkpoint(out)[0].cfg.grid_radius == "area"
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "grid_radius=max"]) == 2
+    assert "grid_radius='max'; use one of rms, area" in capsys.readouterr().err
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "R=3"]) == 2
     assert "export can set zoom, mask_rotations" in capsys.readouterr().err
 
@@ -660,6 +709,7 @@ ENCODER_PRESETS = [
     ("centred", {}),
     ("centred", {"mask_rotations": 4}),
     ("centred", {"placement_search": 9}),
+    ("centred", {"grid_radius": "area"}),
 ]
 
 

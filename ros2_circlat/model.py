@@ -421,7 +421,7 @@ def mask_area_radius(p: torch.Tensor) -> torch.Tensor:
     both ways). Scale-covariant like the RMS radius, but mass far from the centre weighs no more than mass
     near it: a stray blob of area a adds about a / (4 pi r) to it, against a (d^2 - r^2) / (2 r A) to the
     RMS radius r of a mask of area A when the blob lies at a distance d (``ModelConfig.grid_radius``
-    "area"; on robot-level pairs of unseen objects the better placement, models/README.md)."""
+    "area"; what it does to the estimates: models/README.md, "Not the mask's shape")."""
     _b, _, h, w = p.shape
     area = p.sum((1, 2, 3)) * (4.0 / (h * w))
     return (area / (2 * math.pi)).clamp_min(1e-8).sqrt()
@@ -484,7 +484,9 @@ class CentredPolarEncoder(nn.Module):
         p = p.detach()
         if teacher is not None and teacher_weight > 0:
             p = teacher_weight * F.adaptive_avg_pool2d(teacher, (p.shape[-2], p.shape[-1])) + (1 - teacher_weight) * p
-        centre, radius = self.placement(p)
+            centre, radius = self.placement(p)
+        else:  # the head's own mask: its moments are the ones just computed
+            centre, radius = self.placement(p, (centre_pred.detach(), radius_pred.detach()))
         if jitter[0] > 0 or jitter[1] > 0:
             centre = centre + torch.randn_like(centre) * (jitter[0] * 2 / x.shape[-1])
             radius = radius * torch.exp(torch.randn_like(radius) * jitter[1])
@@ -492,11 +494,13 @@ class CentredPolarEncoder(nn.Module):
         z = self._polar_latent(x, pf, centre, radius)
         return (z, logits, centre_pred, radius_pred) if aux else z
 
-    def placement(self, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def placement(
+        self, p: torch.Tensor, moments: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """The polar grid's centre (b, 2) and radius (b,) from a mask probability p (b, 1, h, w): the
-        centroid (:func:`mask_moments`) and, by ``cfg.grid_radius``, its RMS radius or
-        :func:`mask_area_radius`."""
-        centre, radius = mask_moments(p)
+        centroid (:func:`mask_moments`, or ``moments`` when the caller has them for this p) and, by
+        ``cfg.grid_radius``, its RMS radius or :func:`mask_area_radius`."""
+        centre, radius = mask_moments(p) if moments is None else moments
         if self.cfg.grid_radius == "area":
             radius = mask_area_radius(p)
         return centre, radius

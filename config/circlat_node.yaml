@@ -24,6 +24,7 @@
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     mask_rotations: 0            # 0 = the checkpoint's; 4 = mask averaged over quarter turns (slower, better)
     placement_search: 0          # 0 = the checkpoint's; 27 = each view's polar grid at 27 placements (slower, better on clutter)
+    verify_candidates: -1        # -1 = the checkpoint's; 0 = off; 6 = eq. 7's 6 best peaks checked by registering the views
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
     confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin

@@ -113,7 +113,14 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
 
 
 # model settings an export may change: the weights stay as trained
-INFERENCE_FIELDS = ("zoom", "mask_rotations", "placement_search", "grid_radius", "observable_min")
+INFERENCE_FIELDS = (
+    "zoom",
+    "mask_rotations",
+    "placement_search",
+    "grid_radius",
+    "verify_candidates",
+    "observable_min",
+)
 
 
 def export_checkpoint(

@@ -28,7 +28,7 @@ import torch
 from .checkpoint import load_checkpoint
 from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
-from .model import ForwardNetwork, ModelConfig
+from .model import CentredPolarEncoder, ForwardNetwork, ModelConfig
 from .preprocess import fit_image, square_crop, to_tensor
 
 
@@ -45,6 +45,7 @@ class Estimator:
         trace: bool = True,
         placement_search: int = 0,
         runtime: str = "torch",
+        verify_candidates: int = -1,
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
@@ -52,6 +53,10 @@ class Estimator:
         ``placement_search`` (1, 9, 27, 75; 0 = the checkpoint's setting): the centred preset's
         candidate grid placements per view, searched by eq. 7 (:func:`~.inverse.inverse_estimate`);
         :meth:`encode` then returns (b, K, R) latents.
+
+        ``verify_candidates`` (0 = off, 1-16; -1 = the checkpoint's setting): the centred preset's check
+        of eq. 7's highest peaks by registering the two views (:mod:`.registration`); it acts on pairs
+        (:meth:`encode_pair`, :meth:`estimate`), not on single images.
 
         ``trace``: run the encoder as a TorchScript trace (:func:`trace_encoder`; the same numbers,
         :attr:`traced` says whether it took) instead of op by op from Python.
@@ -65,8 +70,13 @@ class Estimator:
         else:  # an in-memory model (benchmarks, the untrained control)
             self.model, self.ckpt = model.to(device).eval(), {}
         self.cfg = self.model.cfg
-        for name, value in (("mask_rotations", mask_rotations), ("placement_search", placement_search)):
-            if value:  # an inference setting over the checkpoint's, checked as the config checks it
+        settings = (
+            ("mask_rotations", mask_rotations, mask_rotations != 0),
+            ("placement_search", placement_search, placement_search != 0),
+            ("verify_candidates", verify_candidates, verify_candidates != -1),
+        )
+        for name, value, given in settings:
+            if given:  # an inference setting over the checkpoint's, checked as the config checks it
                 ModelConfig.from_dict({**self.cfg.to_dict(), name: value})
                 setattr(self.cfg, name, value)
         self.device = device
@@ -104,6 +114,32 @@ class Estimator:
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
         return z
 
+    @torch.inference_mode()
+    def encode_pair(
+        self, reference_images, current_images, timings: dict | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Paired views -> (z_ref, z_cur), what eq. 7 compares: :meth:`encode` of each, or with
+        ``verify_candidates`` the reference's one-pass latents and the current views' latents with
+        their grids placed by registration onto the reference (:func:`~.registration.verified_latents`,
+        run op by op). ``timings`` as :meth:`encode`'s (the registration counts as encoding)."""
+        ref, cur = list(reference_images), list(current_images)
+        if not self.cfg.verify_candidates:
+            z = self.encode(ref + cur, timings)
+            return z[: len(ref)], z[len(ref) :]
+        from .registration import verified_latents
+
+        t0 = time.perf_counter()
+        x = to_tensor(np.stack([fit_image(np.asarray(im), self.cfg) for im in ref + cur])).to(self.device)
+        x = self.model.normalise(x)
+        t1 = time.perf_counter()
+        enc = self.model.encoder
+        assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
+        z_ref, z_cur, _ = verified_latents(enc, x[: len(ref)], x[len(ref) :], self.cfg.verify_candidates)
+        if timings is not None:
+            timings["preprocess_ms"] = (t1 - t0) * 1e3
+            timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
+        return z_ref.cpu().numpy(), z_cur.cpu().numpy()
+
     def _zoomed(self, images, x):
         """The centred preset's second pass: find the object at the model's input size, then cut it out
         of the original image (full resolution) at a fixed size relative to its mask radius."""
@@ -127,14 +163,15 @@ class Estimator:
         for _ in range(3):
             z = self.encode([blank, blank])
             self.encode([blank])
+            if self.cfg.verify_candidates:
+                self.encode_pair([blank], [blank])
         inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
 
     def estimate(self, reference_images, current_images) -> InverseResult:
-        z = self.encode(list(reference_images) + list(current_images))
-        n = len(z) // 2
+        z_ref, z_cur = self.encode_pair(reference_images, current_images)
         return inverse_estimate(
-            z[:n],
-            z[n:],
+            z_ref,
+            z_cur,
             ambiguity_margin=self.ambiguity_margin,
             temperature=self.temperature,
             observable_min=self.cfg.observable_min,

@@ -36,6 +36,7 @@ from .errors import CirclatError
 
 PRESETS = ("fast", "paper", "polar", "centred")
 GRID_RADII = ("rms", "area")  # ModelConfig.grid_radius
+MAX_VERIFY_CANDIDATES = 16  # ModelConfig.verify_candidates
 
 
 def _placements(offsets_px: tuple, scales: tuple) -> tuple:
@@ -82,6 +83,9 @@ class ModelConfig:
     grid_radius: str = "rms"  # centred preset: the polar grid's radius from the mask: "rms" its RMS radius
     # (mask_moments; as trained), "area" the RMS radius of a disc of the mask's area (mask_area_radius: a
     # stray blob far from the object moves it less); an inference setting (circlat export --set)
+    verify_candidates: int = 0  # centred preset, inference: 0 = eq. 7 on the one-pass latents; k > 0 = eq. 7's
+    # k highest peaks checked by registering the two views, the current view's grid re-placed by the best
+    # (registration.verified_latents; a pair-level step, so not with placement_search)
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -113,6 +117,14 @@ class ModelConfig:
             raise CirclatError(
                 f"placement_search={self.placement_search} needs an object-centred model (preset centred); "
                 f"this one is {self.preset!r}: use 1."
+            )
+        if not 0 <= self.verify_candidates <= MAX_VERIFY_CANDIDATES:
+            raise CirclatError(f"verify_candidates={self.verify_candidates}; use 0 (off) to {MAX_VERIFY_CANDIDATES}.")
+        if self.verify_candidates and (self.preset != "centred" or self.placement_search != 1 or self.zoom > 0):
+            raise CirclatError(
+                f"verify_candidates={self.verify_candidates} needs an object-centred model (preset centred) "
+                f"with placement_search 1 and zoom 0; this one is {self.preset!r} with placement_search "
+                f"{self.placement_search} and zoom {self.zoom}: use verify_candidates 0."
             )
         if self.grid_radius not in GRID_RADII:
             raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")

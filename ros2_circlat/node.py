@@ -188,6 +188,7 @@ class CirclatNode(LifecycleNode):
             mask_rotations=p["mask_rotations"],
             runtime=p["runtime"],
             placement_search=p["placement_search"],
+            verify_candidates=p["verify_candidates"],
         )
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None
@@ -471,15 +472,17 @@ class CirclatNode(LifecycleNode):
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
         tm: dict = {}
         if mode == "pair":
-            z = self.estimator.encode([ref_img, cur_img], tm)
-            z_ref, z_cur = z[:1], z[1:]
+            z_ref, z_cur = self.estimator.encode_pair([ref_img], [cur_img], tm)
         elif mode == "reference":
             if pending_reference is not None:
                 self.reference = self.estimator.encode([pending_reference])
                 self._reference_image = pending_reference
             if self.reference is None:
                 return
-            z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
+            if self.estimator.cfg.verify_candidates and self._reference_image is not None:
+                z_ref, z_cur = self.estimator.encode_pair([self._reference_image], [cur_img], tm)
+            else:
+                z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
         else:
             oid = self.p["object_id"]
             if not oid:

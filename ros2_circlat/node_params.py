@@ -144,6 +144,15 @@ PARAMS: tuple[Param, ...] = (
         "error on cluttered input, at about 13x the time a pair), 1 = the mask's own; 0 = the checkpoint's setting",
         choices=(0, 1, 9, 27, 75),
     ),
+    Param(
+        "verify_candidates",
+        -1,
+        "object-centred models, pairs: check eq. 7's k highest peaks by registering the current view onto the "
+        "reference (turned by each candidate angle) and re-place the current view's polar grid by the best "
+        "(6: about a fifth of the one-pass error on cluttered input, at about 25 ms more a pair on 2 cores), "
+        "0 = off; -1 = the checkpoint's setting",
+        range=(-1, 16),
+    ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
     Param(
         "confidence_threshold",

@@ -89,3 +89,26 @@ def harness_factory(tiny_checkpoint):
     yield make
     for h in made:
         h.close()
+
+
+def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
+    """The shipped default on the robot level's n pairs of unseen COIL-20 objects 11-20 (unseen texture
+    photographs, each view perturbed on its own), one pass and with the inference ``settings``
+    (ModelConfig fields): (pairs, the one pass's angle_error_summary of the sub-bin readout, the
+    setting's LatentMethod output)."""
+    import copy
+
+    from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.perturb import ROBOT
+    from ros2_circlat.data.textures import coil_sources, texture_bank
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    tuned = copy.deepcopy(model)
+    for k, v in settings.items():
+        setattr(tuned.cfg, k, v)
+    pairs = coil_pairs(coil_sources(str(COIL20), objects=list(range(11, 21))), ROBOT, n, seed, texture_bank("test"))
+    one = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
+    return pairs, one, LatentMethod(tuned)(pairs)

@@ -102,6 +102,18 @@ def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_chec
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
 
 
+def published_yaws_and_confidences(h, ims, shifts) -> tuple[np.ndarray, np.ndarray]:
+    """Publish the pairs (ims[0], ims[s]) over DDS and read back each published yaw (image
+    convention) and confidence x."""
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    publish_pairs(h, ref, cur, ims, shifts)
+    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
+    return np.array(got, float), np.array([m.vector.x for m in h.received["/circlat/confidence"]])
+
+
 def test_placement_search_answers_with_the_estimators_searched_estimate(harness_factory, procedural_set):
     """placement_search:=9 on the shipped object-centred default, over DDS: each published yaw and
     confidence is what the Estimator's search gives for the same pair (and not the one-pass answer
@@ -110,19 +122,27 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
 
     h = harness_factory(model_path=str(default_model_path()), placement_search=9)
     assert h.node.estimator.cfg.placement_search == 9
-    h.collect(QuaternionStamped, "/circlat/rotation")
-    h.collect(Vector3Stamped, "/circlat/confidence")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    h.wait_matched([ref, cur])
-    ims = procedural_set.images[0]
-    shifts = (3, 9, 20)
-    publish_pairs(h, ref, cur, ims, shifts)
-    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
+    ims, shifts = procedural_set.images[0], (3, 9, 20)
+    got, conf = published_yaws_and_confidences(h, ims, shifts)
     res = Estimator(default_model_path(), placement_search=9).estimate([ims[0]] * 3, [ims[s] for s in shifts])
     assert res.placement is not None and res.placement.shape == (3, 2)
-    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - res.yaw), float), 0.0, atol=1e-4)
-    conf = [m.vector.x for m in h.received["/circlat/confidence"]]
+    np.testing.assert_allclose(np.asarray(wrap_pi(got - res.yaw), float), 0.0, atol=1e-4)
     np.testing.assert_allclose(conf, res.confidence, atol=1e-5)
+
+
+def test_verify_candidates_answers_with_the_estimators_verified_estimate(harness_factory, procedural_set):
+    """verify_candidates:=6 on the shipped object-centred default, over DDS: each published yaw and
+    confidence is what the Estimator's verified path (registration, then eq. 7) gives for the same pair."""
+    from ros2_circlat.resources import default_model_path
+
+    h = harness_factory(model_path=str(default_model_path()), verify_candidates=6)
+    assert h.node.estimator.cfg.verify_candidates == 6
+    ims, shifts = procedural_set.images[0], (3, 9, 20)
+    got, conf = published_yaws_and_confidences(h, ims, shifts)
+    est = Estimator(default_model_path(), verify_candidates=6)
+    res = [est.estimate([ims[0]], [ims[s]]) for s in shifts]  # one pair at a time, as the node does
+    np.testing.assert_allclose(np.asarray(wrap_pi(got - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
+    np.testing.assert_allclose(conf, [r.confidence[0] for r in res], atol=1e-5)
 
 
 def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):

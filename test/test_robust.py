@@ -789,22 +789,12 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
     shift and 27 grid placements of each view. Measured E_pi 0.0258 with one pass, 0.0137 searched;
     the published confidence still ranks the answers (AUROC 0.855 for "within 10 degrees")."""
-    import copy
+    from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
-    from ros2_circlat.bench.robustness import LatentMethod, auroc, coil_pairs
-    from ros2_circlat.checkpoint import load_checkpoint
-    from ros2_circlat.data.perturb import ROBOT
-    from ros2_circlat.data.textures import coil_sources
-    from ros2_circlat.resources import default_model_path
+    from ros2_circlat.bench.robustness import auroc
 
-    model, _ = load_checkpoint(default_model_path())
-    srch = copy.deepcopy(model)
-    srch.cfg.placement_search = 27
-    srcs = coil_sources(str(COIL20), objects=list(range(11, 21)))
-    pairs = coil_pairs(srcs, ROBOT, 100, 0, texture_bank("test"))
-    one = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
-    out = LatentMethod(srch)(pairs)
+    pairs, one, out = shipped_on_robot_pairs({"placement_search": 27})
     searched = angle_error_summary(pairs.alpha, out["subbin"])
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
     rated = auroc(out["confidence"], right)

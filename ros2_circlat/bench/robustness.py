@@ -163,10 +163,22 @@ class LatentMethod:
             np.concatenate([self.est.encode(list(imgs[i : i + batch])) for i in range(0, len(imgs), batch)])
         )
 
+    def encode_pairs(self, ref, cur, batch: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs)."""
+        parts = [
+            self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch])) for i in range(0, len(ref), batch)
+        ]
+        return torch.from_numpy(np.concatenate([p[0] for p in parts])), torch.from_numpy(
+            np.concatenate([p[1] for p in parts])
+        )
+
     def __call__(self, pairs: PairSet) -> dict:
         if self.crop != "none":
-            zr = self.encode(node_crop(pairs.ref, pairs.ref_mask, self.crop))
-            zc = self.encode(node_crop(pairs.cur, pairs.cur_mask, self.crop))
+            zr, zc = self.encode_pairs(
+                node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
+            )
+        elif self.cfg.verify_candidates:
+            zr, zc = self.encode_pairs(pairs.ref, pairs.cur)
         else:
             zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
@@ -253,12 +265,14 @@ def run_robustness(
     crops: tuple = ("roi", "mask", "mask-noisy"),
     mask_rotations: int = 4,
     placement_search: int = 0,
+    verify_candidates: int = 0,
 ) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control, confidence, and the node's crop modes
     fed with each view's true box or mask are reported; an object-centred one also with the node's
     ``mask_rotations:=N``, N = ``mask_rotations``, 0 = not, and with ``placement_search:=K``, K =
-    ``placement_search``, 0 = not)."""
+    ``placement_search``, 0 = not; ``verify_candidates:=V``, V = ``verify_candidates``, 0 = not, alone and
+    with the mask_rotations column's setting)."""
     fams = sweep_families()
     if families:
         unknown = sorted(set(families) - set(fams))
@@ -283,6 +297,15 @@ def run_robustness(
             srch.cfg.placement_search = placement_search
             methods[f"{label} + placement_search:={placement_search}"] = LatentMethod(srch, temp)
             rated.add(f"{label} + placement_search:={placement_search}")
+        if i == 0 and verify_candidates > 0 and model.cfg.preset == "centred" and not model.cfg.verify_candidates:
+            rots = [1] + ([mask_rotations] if mask_rotations > 1 and model.cfg.mask_rotations == 1 else [])
+            for rot in rots:
+                ver = copy.deepcopy(model)
+                ver.cfg.verify_candidates = verify_candidates
+                ver.cfg.mask_rotations = max(rot, model.cfg.mask_rotations)
+                name = f"{label} + " + (f"mask_rotations:={rot} + " if rot > 1 else "")
+                methods[name + f"verify_candidates:={verify_candidates}"] = LatentMethod(ver, temp)
+                rated.add(name + f"verify_candidates:={verify_candidates}")
         if i == 0 and crops:
             names = {
                 "roi": "crop:=roi (true box)",
@@ -513,6 +536,7 @@ def main_robustness(
     coil_objects: str | None = None,
     mask_rotations: int = 4,
     placement_search: int = 0,
+    verify_candidates: int = 0,
 ) -> dict:
     datasets = {}
     if coil:
@@ -532,6 +556,7 @@ def main_robustness(
         coil_objects=parse_objects(coil_objects),
         mask_rotations=mask_rotations,
         placement_search=placement_search,
+        verify_candidates=verify_candidates,
     )
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")

@@ -100,6 +100,7 @@ def _bench_robustness(a):
         coil_objects=a.coil_objects,
         mask_rotations=a.mask_rotations,
         placement_search=a.placement_search,
+        verify_candidates=a.verify_candidates,
     )
 
 
@@ -152,6 +153,15 @@ def register(sub) -> None:
         choices=(0, 9, 27, 75),
         default=0,
         help="also score an object-centred default model with the node's placement_search:=K (0 = not)",
+    )
+    r.add_argument(
+        "--verify-candidates",
+        type=int,
+        choices=range(0, 17),
+        metavar="{0..16}",
+        default=0,
+        help="also score an object-centred default model with the node's verify_candidates:=V, alone and with "
+        "--mask-rotations (0 = not)",
     )
     r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
     r.add_argument("--quiet", action="store_true")

@@ -1,0 +1,169 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Beyond the paper: eq. 7's candidate angles checked by registering the two views (centred preset).
+
+Why (models/README.md, "Not the mask's shape but the grid's placement"): given each view's own mask and
+the *true* grid placement the shipped model is nearly exact; its error on clutter is the two views'
+grid centres landing on different points of the object, because each view's mask errs on its own. The
+pair itself fixes that: rotated by the right angle, the current view's masked image lies on the
+reference's once its grid sits on the point that corresponds to the reference's grid centre.
+
+:func:`verified_latents`, for a pair (a = reference, b = current):
+
+1. eq. 7's similarity curve of the one-pass latents proposes the ``k`` highest peaks
+   (:func:`candidate_shifts`, at least 12 degrees apart) as candidate angles;
+2. for each candidate angle, :func:`register` moves view b's grid centre (by up to 8 px of the 64 px
+   input in 4 px steps, then by up to 2 px in 1 px steps about the best) and scales its radius
+   (0.9-1.1, then 0.95-1.05) to maximise the cosine between view
+   a's features (its masked, normalised image and its mask, at half the input's resolution) and view
+   b's, turned back by that angle about b's centre onto a's (:func:`warp_onto`);
+3. view b's latent is computed again with its grid where each candidate's registration put it, and
+   eq. 7's plain-cosine peak within 12 degrees of the candidate read from it; the candidate with the
+   highest registration cosine + that peak wins (the images' and the latents' votes: the cosine alone
+   leaves about twice the error, models/README.md), and eq. 7 (:func:`~.inverse.inverse_estimate`)
+   reads the angle from the reference's latent and the winner's, as always.
+
+No training is involved; the latents, the polar stack and eq. 7 are the model's own.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+from .angles import TWO_PI
+from .model import CentredPolarEncoder, circular_similarity
+
+# the two rounds of the search: centre offsets in px of the features registered (verified_latents
+# registers at half the model's input resolution: there one is two px of the input), radius factors
+COARSE = ((-4.0, -2.0, 0.0, 2.0, 4.0), (0.9, 1.0, 1.1))
+FINE = ((-1.0, -0.5, 0.0, 0.5, 1.0), (0.95, 1.0, 1.05))
+
+
+def candidate_shifts(sim: torch.Tensor, k: int, separation: int) -> torch.Tensor:
+    """The ``k`` highest peaks of each circular similarity curve (b, R), greedily, each at least
+    ``separation`` + 1 bins (circularly) from the ones before: (b, k) shift indices, highest first."""
+    s = sim.clone()
+    R = s.shape[1]
+    idx = torch.arange(R, device=s.device)
+    out = []
+    for _ in range(k):
+        j = s.argmax(1)
+        out.append(j)
+        d = (idx[None] - j[:, None]) % R
+        s[torch.minimum(d, R - d) <= separation] = -math.inf
+    return torch.stack(out, 1)
+
+
+def warp_onto(
+    feat_b: torch.Tensor, centre_a: torch.Tensor, centre_b: torch.Tensor, scale: torch.Tensor, angle: torch.Tensor
+) -> torch.Tensor:
+    """View b's features (n, c, h, w) seen in view a's frame, for m candidate placements each:
+    out[i, j](u) = feat_b[i](centre_b[i, j] + scale[i, j] * Rot(angle[i]) (u - centre_a[i])), u in
+    grid_sample units (x right, y down, [-1, 1] at the frame's edges) and Rot(t) = [[cos t, sin t],
+    [-sin t, cos t]] on (x, y), the counter-clockwise turn by t on the display (y points down): if b
+    shows a turned counter-clockwise by t about the point that a shows at ``centre_a`` and b at
+    ``centre_b``, and enlarged ``scale`` times, out is a. centre_b (n, m, 2), scale (n, m), angle (n,)
+    -> (n, m, c, h, w); zeros outside b's frame."""
+    n, c, h, w = feat_b.shape
+    m = centre_b.shape[1]
+    ys = (2 * torch.arange(h, dtype=feat_b.dtype, device=feat_b.device) + 1) / h - 1
+    xs = (2 * torch.arange(w, dtype=feat_b.dtype, device=feat_b.device) + 1) / w - 1
+    dx = xs[None, None, :] - centre_a[:, 0, None, None]  # (n, 1, w)
+    dy = ys[None, :, None] - centre_a[:, 1, None, None]  # (n, h, 1)
+    co, si = torch.cos(angle)[:, None, None], torch.sin(angle)[:, None, None]
+    rx = co * dx + si * dy  # (n, h, w)
+    ry = co * dy - si * dx
+    rot = torch.stack([rx, ry], -1)  # (n, h, w, 2)
+    grid = centre_b[:, :, None, None, :] + scale[:, :, None, None, None] * rot[:, None]  # (n, m, h, w, 2)
+    src = feat_b[:, None].expand(n, m, c, h, w).reshape(n * m, c, h, w)
+    out = F.grid_sample(src, grid.reshape(n * m, h, w, 2), mode="bilinear", padding_mode="zeros", align_corners=False)
+    return out.view(n, m, c, h, w)
+
+
+def _cosine(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Cosine of (n, 1, ...) and (n, m, ...) over everything after m -> (n, m)."""
+    dims = tuple(range(2, a.ndim))
+    return (a * b).sum(dims) / (a.pow(2).sum(dims).sqrt() * b.pow(2).sum(dims).sqrt() + 1e-6)
+
+
+def register(
+    feat_a: torch.Tensor,
+    feat_b: torch.Tensor,
+    centre_a: torch.Tensor,
+    centre_b: torch.Tensor,
+    scale: torch.Tensor,
+    angle: torch.Tensor,
+    rounds: tuple = (COARSE, FINE),
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The placement of view b's grid (centre (n, 2), radius factor relative to a's (n,)) that best lays
+    b's features, turned back by ``angle`` (n, counter-clockwise: :func:`warp_onto`), onto a's, and its
+    cosine (n,): an exhaustive search over the centre offsets (px of these features) x offsets x factors of each round
+    (:data:`COARSE`, then :data:`FINE` about the coarse winner), from ``centre_b`` and ``scale`` (n,)."""
+    n, _, h, _ = feat_a.shape
+    best = torch.full((n,), -math.inf, dtype=feat_a.dtype, device=feat_a.device)
+    for offsets, factors in rounds:
+        off = torch.tensor([(dx, dy) for dx in offsets for dy in offsets for _ in factors], dtype=feat_a.dtype)
+        fac = torch.tensor([f for _ in offsets for _ in offsets for f in factors], dtype=feat_a.dtype)
+        cands_c = centre_b[:, None, :] + off[None].to(feat_a.device) * (2.0 / h)  # (n, m, 2)
+        cands_s = scale[:, None] * fac[None].to(feat_a.device)  # (n, m)
+        score = _cosine(feat_a[:, None], warp_onto(feat_b, centre_a, cands_c, cands_s, angle))
+        best, j = score.max(1)
+        ar = torch.arange(n, device=feat_a.device)
+        centre_b, scale = cands_c[ar, j], cands_s[ar, j]
+    return centre_b, scale, best
+
+
+@torch.no_grad()
+def verified_latents(
+    encoder: CentredPolarEncoder, x_a: torch.Tensor, x_b: torch.Tensor, k: int
+) -> tuple[torch.Tensor, torch.Tensor, dict]:
+    """Normalised input images of the reference views x_a and the current views x_b (n, c, h, w) ->
+    (z_a, z_b', info): the reference's one-pass latent and the current view's latent with its grid
+    where the registration of the best-verified candidate put it (module docstring), both (n, R), for
+    :func:`~.inverse.inverse_estimate`. ``info``: ``candidates`` (n, k) shifts, ``scores`` (n, k)
+    registration cosines, ``peaks`` (n, k) eq. 7's peak within the candidate's window after the
+    re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak)."""
+    R = encoder.cfg.R
+    sep = max(1, round(R / 30))  # candidates at least 12 degrees apart; the peak read within +-sep
+    pf_a, c_a, r_a = encoder.inference_placement(x_a)
+    pf_b, c_b, r_b = encoder.inference_placement(x_b)
+    f_a, f_b = encoder._features(x_a, pf_a), encoder._features(x_b, pf_b)
+    z_a, z_b = encoder._polar_stack(f_a, c_a, r_a), encoder._polar_stack(f_b, c_b, r_b)
+    cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), min(k, R), sep)
+    n, m = x_a.shape[0], cand.shape[1]
+    # registered at half the input's resolution (the mask head's own): a quarter of the work
+    g_a, g_b = F.avg_pool2d(f_a, 2), F.avg_pool2d(f_b, 2)
+    cs, ss, scores = [], [], []
+    for i in range(m):
+        # eq. 2: shift r is a turn of 2 pi r / R, counter-clockwise on the display for polar_sign +1
+        angle = encoder.cfg.polar_sign * cand[:, i].to(x_a.dtype) * (TWO_PI / R)
+        c, s, score = register(g_a, g_b, c_a, c_b, r_b / r_a, angle)
+        cs.append(c)
+        ss.append(s)
+        scores.append(score)
+    centres, radii, score = torch.stack(cs, 1), torch.stack(ss, 1) * r_a[:, None], torch.stack(scores, 1)
+    # view b's latent at each candidate's registered placement (one batch), and eq. 7's plain-cosine
+    # peak within +-sep bins of that candidate: the latents' own vote beside the images'
+    z_bs = encoder._polar_stack(f_b.repeat_interleave(m, 0), centres.reshape(-1, 2), radii.reshape(-1))
+    z_bs = z_bs.view(n, m, R)
+    sim = circular_similarity(z_a.repeat_interleave(m, 0), z_bs.reshape(n * m, R), centre=False).view(n, m, R)
+    d = (torch.arange(R, device=x_a.device)[None, None] - cand[:, :, None] + R // 2) % R - R // 2
+    peak = torch.where(d.abs() <= sep, sim, torch.full_like(sim, -math.inf)).amax(2)
+    chosen = (score + peak).argmax(1)
+    z_b2 = z_bs[torch.arange(n, device=x_a.device), chosen]
+    return z_a, z_b2, {"candidates": cand, "scores": score, "peaks": peak, "chosen": chosen}

@@ -1,0 +1,117 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""How should eq. 7's candidates be verified? The choices behind ``verify_candidates`` (issue 10).
+
+    python3 scripts/verify_probe.py MODEL.pt --coil COIL20_DIR [--mask-rotations 4] [--grid-radius rms]
+        [--candidates 6] [--seeds 0 1 2 3] [--pairs 200]
+
+Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
+each pair's candidates the one-pass eq. 7 curve's highest peaks (:func:`~ros2_circlat.registration.candidate_shifts`),
+each registered (:func:`~ros2_circlat.registration.register`, the current view onto the reference) and
+the current view's latent recomputed at the registered placement. The candidate is chosen by:
+
+- the registration cosine alone ("verify"), or with the reverse registration added ("symmetric");
+- the cosine plus eq. 7's plain-cosine peak within 12 degrees of the candidate after the re-placement
+  ("+ peak", what ``verify_candidates`` does), or plus half of it;
+
+and the angle is eq. 7 as written on the reference's latent and the chosen one. Prints E_pi per seed,
+their median and mean, and the median E_2pi.
+"""
+
+import argparse
+import dataclasses
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
+from ros2_circlat.bench.robustness import coil_pairs
+from ros2_circlat.checkpoint import load_checkpoint
+from ros2_circlat.data.perturb import ROBOT
+from ros2_circlat.data.textures import coil_sources, texture_bank
+from ros2_circlat.model import circular_similarity
+from ros2_circlat.preprocess import fit_image, to_tensor
+from ros2_circlat.registration import candidate_shifts, register
+
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("model")
+ap.add_argument("--coil", required=True)
+ap.add_argument("--mask-rotations", type=int, default=4, choices=(1, 2, 4))
+ap.add_argument("--grid-radius", default="rms", choices=("rms", "area"))
+ap.add_argument("--candidates", type=int, default=6)
+ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
+ap.add_argument("--pairs", type=int, default=200)
+a = ap.parse_args()
+torch.set_num_threads(2)
+model, _ = load_checkpoint(a.model)
+model.eval()
+R, enc, K = model.cfg.R, model.encoder, a.candidates
+enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=a.mask_rotations, grid_radius=a.grid_radius)
+sep = max(1, round(R / 30))
+bank = texture_bank("test")
+srcs = coil_sources(a.coil, objects=list(range(11, 21)))
+
+
+def images(ims):
+    return model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
+
+
+res: dict[str, list] = {}
+for sd in a.seeds:
+    ps = coil_pairs(srcs, ROBOT, a.pairs, sd, bank)
+    with torch.no_grad():
+        xa, xb = images(ps.ref), images(ps.cur)
+        pf_a, c_a, r_a = enc.inference_placement(xa)
+        pf_b, c_b, r_b = enc.inference_placement(xb)
+        f_a, f_b = enc._features(xa, pf_a), enc._features(xb, pf_b)
+        z_a, z_b = enc._polar_stack(f_a, c_a, r_a), enc._polar_stack(f_b, c_b, r_b)
+        g_a, g_b = F.avg_pool2d(f_a, 2), F.avg_pool2d(f_b, 2)
+        cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
+        ar = torch.arange(len(xa))
+        fwd, rev, peak, argmaxes = [], [], [], []
+        for i in range(K):
+            ang = enc.cfg.polar_sign * cand[:, i].float() * (TWO_PI / R)
+            c, s, score = register(g_a, g_b, c_a, c_b, r_b / r_a, ang)
+            _, _, score_rev = register(g_b, g_a, c_b, c_a, r_a / r_b, -ang)
+            sim = circular_similarity(z_a, enc._polar_stack(f_b, c, s * r_a), centre=False)
+            d = ((torch.arange(R)[None] - cand[:, i : i + 1] + R // 2) % R - R // 2).abs()
+            peak.append(torch.where(d <= sep, sim, torch.tensor(-9.0)).amax(1))
+            fwd.append(score)
+            rev.append(score_rev)
+            argmaxes.append(sim.argmax(1))
+        fw, rv, pk, am = (torch.stack(v, 1) for v in (fwd, rev, peak, argmaxes))
+
+        def final(choice, am=am, ar=ar):
+            return wrap_pi(shift_to_angle(am[ar, choice].numpy(), R))
+
+        one = circular_similarity(z_a, z_b, centre=False).argmax(1).numpy()
+        out = {
+            "one pass": wrap_pi(shift_to_angle(one, R)),
+            "verify": final(fw.argmax(1)),
+            "verify symmetric": final((fw + rv).argmax(1)),
+            "verify + peak (verify_candidates)": final((fw + pk).argmax(1)),
+            "verify symmetric + peak": final((fw + rv + pk).argmax(1)),
+            "verify + 0.5 peak": final((fw + 0.5 * pk).argmax(1)),
+        }
+    for k, y in out.items():
+        res.setdefault(k, []).append((e_pi(ps.alpha, y).mean(), e_2pi(ps.alpha, y).mean()))
+print(f"\n{a.model}: mask_rotations {a.mask_rotations}, grid_radius {a.grid_radius}, {K} candidates, seeds {a.seeds}\n")
+print("| choice | E_pi median | E_pi mean | per seed | E_2pi median |")
+print("|---|---|---|---|---|")
+for k, v in res.items():
+    arr = np.array(v)
+    seeds = " ".join(f"{x:.4f}" for x in arr[:, 0])
+    print(f"| {k} | {np.median(arr[:, 0]):.4f} | {arr[:, 0].mean():.4f} | {seeds} | {np.median(arr[:, 1]):.4f} |")

@@ -1,0 +1,177 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""eq. 7's candidates verified by registering the two views (ros2_circlat.registration), against
+OpenCV's own rotation (an independent reference), hand-built curves and the shipped model on real
+COIL-20 objects."""
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from conftest import needs_coil20
+
+from ros2_circlat.errors import CirclatError
+from ros2_circlat.model import ModelConfig
+from ros2_circlat.registration import FINE, candidate_shifts, register, warp_onto
+
+W = 64
+
+
+def smooth_pattern(seed: int = 0, size: int = W) -> np.ndarray:
+    """A smooth, asymmetric grey pattern (blurred noise times an off-centre blob), float32."""
+    rng = np.random.default_rng(seed)
+    im = cv2.GaussianBlur(rng.random((size, size)).astype(np.float32), (0, 0), 3.0)
+    yy, xx = np.mgrid[:size, :size]
+    blob = np.exp(-(((xx - 0.45 * size) / (0.22 * size)) ** 2 + ((yy - 0.55 * size) / (0.16 * size)) ** 2))
+    return ((im - im.mean()) / im.std() * blob).astype(np.float32)
+
+
+def px_to_grid(p):
+    """Pixel coordinates (x, y; OpenCV's: pixel centres at integers) -> grid_sample units."""
+    return (2 * np.asarray(p, np.float64) + 1) / W - 1
+
+
+def opencv_view(a: np.ndarray, centre_px, deg: float, scale: float, move_px) -> np.ndarray:
+    """a turned counter-clockwise by deg about centre_px, enlarged scale times, moved by move_px:
+    OpenCV's getRotationMatrix2D ("positive values mean counter-clockwise rotation")."""
+    M = cv2.getRotationMatrix2D(tuple(float(v) for v in centre_px), deg, scale)
+    M[:, 2] += np.asarray(move_px, np.float64)
+    return cv2.warpAffine(a, M, (W, W), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def to_t(im: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(im)[None, None]
+
+
+@pytest.mark.parametrize(
+    "deg,scale,move", [(0.0, 1.0, (0.0, 0.0)), (37.0, 1.0, (3.0, -2.0)), (-120.0, 1.1, (-4.5, 1.5))]
+)
+def test_warp_onto_undoes_an_opencv_rotation_scale_and_move(deg, scale, move):
+    """b = a turned by deg (counter-clockwise) about a point, scaled and moved, by OpenCV; warp_onto
+    with that point in each view, the scale and the angle gives a back (interior, within bilinear
+    resampling error: measured max 0.064 of a pattern peaking at 1.1, here at most 3x that; the wrong
+    sense of rotation: 1.45 and 1.64)."""
+    a = smooth_pattern()
+    ca_px = np.array([29.0, 35.0])
+    b = opencv_view(a, ca_px, deg, scale, move)
+    cb_px = ca_px + np.asarray(move)  # OpenCV keeps the rotation centre fixed, then moves it
+    out = warp_onto(
+        to_t(b),
+        torch.tensor(px_to_grid(ca_px)[None], dtype=torch.float32),
+        torch.tensor(px_to_grid(cb_px)[None, None], dtype=torch.float32),
+        torch.tensor([[scale]], dtype=torch.float32),
+        torch.tensor([np.deg2rad(deg)], dtype=torch.float32),
+    )[0, 0, 0].numpy()
+    yy, xx = np.mgrid[:W, :W]
+    inside = (xx - ca_px[0]) ** 2 + (yy - ca_px[1]) ** 2 < 18**2  # well inside both frames
+    err = np.abs(out - a)[inside]
+    assert err.max() < 0.2, err.max()
+    # the wrong sense of rotation does not give a back
+    wrong = warp_onto(
+        to_t(b),
+        torch.tensor(px_to_grid(ca_px)[None], dtype=torch.float32),
+        torch.tensor(px_to_grid(cb_px)[None, None], dtype=torch.float32),
+        torch.tensor([[scale]], dtype=torch.float32),
+        torch.tensor([-np.deg2rad(deg)], dtype=torch.float32),
+    )[0, 0, 0].numpy()
+    if deg:
+        assert np.abs(wrong - a)[inside].max() > 0.5
+
+
+def test_register_finds_the_centre_and_scale_that_opencv_used():
+    """b = a turned by 50 degrees about a point, scaled 1.05 and moved by (2.6, -1.4) px (OpenCV);
+    registration with the right angle, started 2.6 / 1.4 px away from the true centre and at scale 1,
+    lands within 0.3 px and 0.015 of the truth (measured: 0.1 px each way, scale 1.045, cosine 0.999);
+    the fine round alone (+-1 px) cannot reach that centre."""
+    a = smooth_pattern(1)
+    ca_px = np.array([30.0, 33.0])
+    move = np.array([2.6, -1.4])
+    b = opencv_view(a, ca_px, 50.0, 1.05, move)
+    ca = torch.tensor(px_to_grid(ca_px)[None], dtype=torch.float32)
+    start = torch.tensor(px_to_grid(ca_px)[None], dtype=torch.float32)  # b's centre guessed at a's place
+    angle = torch.tensor([np.deg2rad(50.0)], dtype=torch.float32)
+    c, s, score = register(to_t(a), to_t(b), ca, start, torch.ones(1), angle)
+    got_px = ((c[0].numpy() + 1) * W - 1) / 2
+    assert np.abs(got_px - (ca_px + move)).max() < 0.3, got_px
+    assert abs(float(s[0]) - 1.05) < 0.015, float(s[0])
+    assert float(score[0]) > 0.95
+    c_fine, _, _ = register(to_t(a), to_t(b), ca, start, torch.ones(1), angle, rounds=(FINE,))
+    assert np.abs(((c_fine[0].numpy() + 1) * W - 1) / 2 - (ca_px + move)).max() > 1.0
+    # the wrong angle registers worse than the right one (measured cosine 0.61)
+    _, _, worse = register(to_t(a), to_t(b), ca, start, torch.ones(1), angle + 0.6)
+    assert float(worse[0]) < float(score[0]) - 0.2
+
+
+def test_candidate_shifts_are_the_highest_peaks_apart():
+    """Hand-built curves: peaks at 5 (0.9), 7 (0.8, within the separation of 5), 40 (0.7) and 118
+    (0.6, 7 bins from 5 circularly): the candidates are 5, 40, 118 with separation 4; 5, 7, 40 with 1."""
+    R = 120
+    sim = torch.zeros(1, R)
+    for i, v in ((5, 0.9), (7, 0.8), (40, 0.7), (118, 0.6)):
+        sim[0, i] = v
+    assert candidate_shifts(sim, 3, 4)[0].tolist() == [5, 40, 118]
+    assert candidate_shifts(sim, 3, 1)[0].tolist() == [5, 7, 40]
+    assert candidate_shifts(sim, 1, 4)[0].tolist() == [5]
+
+
+def test_verify_candidates_is_checked_like_the_other_inference_settings():
+    assert ModelConfig(preset="centred", verify_candidates=6).verify_candidates == 6
+    with pytest.raises(CirclatError, match="verify_candidates=17; use 0 .off. to 16"):
+        ModelConfig(preset="centred", verify_candidates=17)
+    with pytest.raises(CirclatError, match="needs an object-centred model"):
+        ModelConfig(preset="polar", verify_candidates=6)
+    with pytest.raises(CirclatError, match="placement_search 1 and zoom 0"):
+        ModelConfig(preset="centred", verify_candidates=6, placement_search=27)
+
+
+def test_export_sets_verify_candidates_and_the_estimator_reads_it(tmp_path):
+    from ros2_circlat.checkpoint import export_checkpoint, load_checkpoint
+    from ros2_circlat.estimator import Estimator
+    from ros2_circlat.resources import default_model_path
+
+    dst = tmp_path / "verify6.pt"
+    export_checkpoint(default_model_path(), dst, {"verify_candidates": "6"})
+    model, _ = load_checkpoint(dst)
+    assert model.cfg.verify_candidates == 6
+    assert Estimator(dst, trace=False).cfg.verify_candidates == 6
+    assert Estimator(dst, trace=False, verify_candidates=0).cfg.verify_candidates == 0
+    with pytest.raises(CirclatError, match="verify_candidates"):
+        Estimator(dst, trace=False, placement_search=27)
+
+
+@needs_coil20
+def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_level():
+    """verify_candidates:=6 on the shipped default, the robot level's 100 pairs of the placement-search
+    test (unseen COIL-20 objects 11-20, unseen texture photographs, each view perturbed on its own):
+    eq. 7's 6 best peaks checked by registration, the current view's grid re-placed, eq. 7 again.
+    Measured E_pi 0.0258 with one pass, 0.0020 verified (0.0024 for eq. 7 as written on the same
+    latents); the published confidence ranks the answers (AUROC 0.961 for "within 10 degrees").
+    (On 100 pairs one answer 45 degrees off adds 0.005: the bench's 800 pairs are the measurement.)"""
+    from conftest import shipped_on_robot_pairs
+
+    from ros2_circlat.angles import angle_error_summary, wrap_pi
+    from ros2_circlat.bench.robustness import auroc
+
+    pairs, one, out = shipped_on_robot_pairs({"verify_candidates": 6})
+    verified = angle_error_summary(pairs.alpha, out["subbin"])
+    as_written = angle_error_summary(pairs.alpha, out["eq7"])
+    right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
+    assert verified["E_pi"] < 3 * MEASURED_VERIFY_E_PI, (one, verified)
+    assert as_written["E_pi"] < 3 * 0.0024, as_written
+    assert verified["E_pi"] < 0.3 * one["E_pi"], (one, verified)
+    assert auroc(out["confidence"], right) > 0.85
+
+
+MEASURED_VERIFY_E_PI = 0.0020  # 100 pairs, seed 0 (one pass 0.0258); AUROC 0.961

@@ -90,9 +90,11 @@ def warp_onto(
     ry = co * dy - si * dx
     rot = torch.stack([rx, ry], -1)  # (n, h, w, 2)
     grid = centre_b[:, :, None, None, :] + scale[:, :, None, None, None] * rot[:, None]  # (n, m, h, w, 2)
-    src = feat_b[:, None].expand(n, m, c, h, w).reshape(n * m, c, h, w)
-    out = F.grid_sample(src, grid.reshape(n * m, h, w, 2), mode="bilinear", padding_mode="zeros", align_corners=False)
-    return out.view(n, m, c, h, w)
+    # the m placements stacked along the output's height: one sampling of each source, no copies of it
+    out = F.grid_sample(
+        feat_b, grid.reshape(n, m * h, w, 2), mode="bilinear", padding_mode="zeros", align_corners=False
+    )
+    return out.view(n, c, m, h, w).transpose(1, 2)
 
 
 def _cosine(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -140,23 +142,22 @@ def verified_latents(
     re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak)."""
     R = encoder.cfg.R
     sep = max(1, round(R / 30))  # candidates at least 12 degrees apart; the peak read within +-sep
-    pf_a, c_a, r_a = encoder.inference_placement(x_a)
-    pf_b, c_b, r_b = encoder.inference_placement(x_b)
-    f_a, f_b = encoder._features(x_a, pf_a), encoder._features(x_b, pf_b)
-    z_a, z_b = encoder._polar_stack(f_a, c_a, r_a), encoder._polar_stack(f_b, c_b, r_b)
+    n = x_a.shape[0]
+    x = torch.cat([x_a, x_b])  # both views in one batch (every step is per image)
+    pf, c, r = encoder.inference_placement(x)
+    f = encoder._features(x, pf)
+    z = encoder._polar_stack(f, c, r)
+    (f_a, f_b), (c_a, c_b), (r_a, r_b), (z_a, z_b) = (v.split(n) for v in (f, c, r, z))
     cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), min(k, R), sep)
-    n, m = x_a.shape[0], cand.shape[1]
-    # registered at half the input's resolution (the mask head's own): a quarter of the work
+    m = cand.shape[1]
+    # registered at half the input's resolution (the mask head's own): a quarter of the work; every
+    # candidate of every pair in one batch, row i * m + j = pair i's candidate j
     g_a, g_b = F.avg_pool2d(f_a, 2), F.avg_pool2d(f_b, 2)
-    cs, ss, scores = [], [], []
-    for i in range(m):
-        # eq. 2: shift r is a turn of 2 pi r / R, counter-clockwise on the display for polar_sign +1
-        angle = encoder.cfg.polar_sign * cand[:, i].to(x_a.dtype) * (TWO_PI / R)
-        c, s, score = register(g_a, g_b, c_a, c_b, r_b / r_a, angle)
-        cs.append(c)
-        ss.append(s)
-        scores.append(score)
-    centres, radii, score = torch.stack(cs, 1), torch.stack(ss, 1) * r_a[:, None], torch.stack(scores, 1)
+    # eq. 2: shift r is a turn of 2 pi r / R, counter-clockwise on the display for polar_sign +1
+    angle = encoder.cfg.polar_sign * cand.reshape(-1).to(x_a.dtype) * (TWO_PI / R)
+    g_a, g_b, c_a_m, c_b_m, s_m = (v.repeat_interleave(m, 0) for v in (g_a, g_b, c_a, c_b, r_b / r_a))
+    c_reg, s_reg, score = register(g_a, g_b, c_a_m, c_b_m, s_m, angle)
+    centres, radii, score = c_reg.view(n, m, 2), s_reg.view(n, m) * r_a[:, None], score.view(n, m)
     # view b's latent at each candidate's registered placement (one batch), and eq. 7's plain-cosine
     # peak within +-sep bins of that candidate: the latents' own vote beside the images'
     z_bs = encoder._polar_stack(f_b.repeat_interleave(m, 0), centres.reshape(-1, 2), radii.reshape(-1))

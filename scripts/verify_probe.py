@@ -15,7 +15,7 @@
 """How should eq. 7's candidates be verified? The choices behind ``verify_candidates`` (issue 10).
 
     python3 scripts/verify_probe.py MODEL.pt --coil COIL20_DIR [--mask-rotations 4] [--grid-radius rms]
-        [--candidates 6] [--seeds 0 1 2 3] [--pairs 200]
+        [--candidates 6] [--flip-pairs] [--seeds 0 1 2 3] [--pairs 200]
 
 Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
 each pair's candidates the one-pass eq. 7 curve's highest peaks (:func:`~ros2_circlat.registration.candidate_shifts`),
@@ -52,6 +52,9 @@ ap.add_argument("--coil", required=True)
 ap.add_argument("--mask-rotations", type=int, default=4, choices=(1, 2, 4))
 ap.add_argument("--grid-radius", default="rms", choices=("rms", "area"))
 ap.add_argument("--candidates", type=int, default=6)
+ap.add_argument(
+    "--flip-pairs", action="store_true", help="candidates: the best candidates/2 peaks and each one turned by 180 deg"
+)
 ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
 ap.add_argument("--pairs", type=int, default=200)
 a = ap.parse_args()
@@ -79,7 +82,11 @@ for sd in a.seeds:
         f_a, f_b = enc._features(xa, pf_a), enc._features(xb, pf_b)
         z_a, z_b = enc._polar_stack(f_a, c_a, r_a), enc._polar_stack(f_b, c_b, r_b)
         g_a, g_b = F.avg_pool2d(f_a, 2), F.avg_pool2d(f_b, 2)
-        cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
+        if a.flip_pairs:
+            best = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K // 2, sep)
+            cand = torch.cat([best, (best + R // 2) % R], 1)
+        else:
+            cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
         ar = torch.arange(len(xa))
         fwd, rev, peak, argmaxes = [], [], [], []
         for i in range(K):
@@ -108,7 +115,9 @@ for sd in a.seeds:
         }
     for k, y in out.items():
         res.setdefault(k, []).append((e_pi(ps.alpha, y).mean(), e_2pi(ps.alpha, y).mean()))
-print(f"\n{a.model}: mask_rotations {a.mask_rotations}, grid_radius {a.grid_radius}, {K} candidates, seeds {a.seeds}\n")
+flips = " (half of them the others turned by 180 deg)" if a.flip_pairs else ""
+print(f"\n{a.model}: mask_rotations {a.mask_rotations}, grid_radius {a.grid_radius}, {K} candidates{flips},")
+print(f"seeds {a.seeds}\n")
 print("| choice | E_pi median | E_pi mean | per seed | E_2pi median |")
 print("|---|---|---|---|---|")
 for k, v in res.items():

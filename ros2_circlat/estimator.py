@@ -104,7 +104,7 @@ class Estimator:
         ``timings`` (optional) receives preprocess_ms and encode_ms."""
         t0 = time.perf_counter()
         images = [np.asarray(im) for im in images]
-        x = to_tensor(np.stack([fit_image(im, self.cfg) for im in images])).to(self.device)
+        x = self._inputs(images)
         t1 = time.perf_counter()
         if self.cfg.preset == "centred" and self.cfg.zoom > 0:
             x = self._zoomed(images, x)
@@ -129,8 +129,7 @@ class Estimator:
         from .registration import verified_latents
 
         t0 = time.perf_counter()
-        x = to_tensor(np.stack([fit_image(np.asarray(im), self.cfg) for im in ref + cur])).to(self.device)
-        x = self.model.normalise(x)
+        x = self.model.normalise(self._inputs(ref + cur))
         t1 = time.perf_counter()
         enc = self.model.encoder
         assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
@@ -139,6 +138,10 @@ class Estimator:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
         return z_ref.cpu().numpy(), z_cur.cpu().numpy()
+
+    def _inputs(self, images) -> torch.Tensor:
+        """Images (any size, grey/RGB/RGBA uint8) -> the model's input (b, c, size, size) in [0, 1]."""
+        return to_tensor(np.stack([fit_image(np.asarray(im), self.cfg) for im in images])).to(self.device)
 
     def _zoomed(self, images, x):
         """The centred preset's second pass: find the object at the model's input size, then cut it out

@@ -114,10 +114,11 @@ def register(
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The placement of view b's grid (centre (n, 2), radius factor relative to a's (n,)) that best lays
     b's features, turned back by ``angle`` (n, counter-clockwise: :func:`warp_onto`), onto a's, and its
-    cosine (n,): an exhaustive search over the centre offsets (px of these features) x offsets x factors of each round
-    (:data:`COARSE`, then :data:`FINE` about the coarse winner), from ``centre_b`` and ``scale`` (n,)."""
+    cosine (n,): an exhaustive search over the centre offsets (px of these features) x offsets x
+    factors of each round (:data:`COARSE`, then :data:`FINE` about the coarse winner), from
+    ``centre_b`` and ``scale`` (n,)."""
     n, _, h, _ = feat_a.shape
-    best = torch.full((n,), -math.inf, dtype=feat_a.dtype, device=feat_a.device)
+    best = feat_a.new_empty(0)
     for offsets, factors in rounds:
         off = torch.tensor([(dx, dy) for dx in offsets for dy in offsets for _ in factors], dtype=feat_a.dtype)
         fac = torch.tensor([f for _ in offsets for _ in offsets for f in factors], dtype=feat_a.dtype)

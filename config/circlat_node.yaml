@@ -7,6 +7,7 @@
     camera_elevation_deg: -1.0   # with model_path "": the shipped model nearest this elevation (10/30/50/70/89); -1 = default
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
     threads: 0                   # torch CPU threads, 0 = half the logical CPUs (at least 1)
+    parallel_pair: true          # the pair's two images encoded on two threads at once (each with `threads`)
     runtime: torch               # torch | onnx (ONNX Runtime, CPU; pip install onnxruntime onnx)
     mode: pair                   # pair | reference | library
     reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw

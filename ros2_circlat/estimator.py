@@ -17,10 +17,12 @@ to the model's input (:mod:`.preprocess`), encodes and compares the latents."""
 
 from __future__ import annotations
 
+import copy
 import os
 import time
 import warnings
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -46,6 +48,7 @@ class Estimator:
         placement_search: int = 0,
         runtime: str = "torch",
         verify_candidates: int = -1,
+        parallel_pair: bool = False,
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
@@ -58,11 +61,18 @@ class Estimator:
         of eq. 7's highest peaks by registering the two views (:mod:`.registration`); it acts on pairs
         (:meth:`encode_pair`, :meth:`estimate`), not on single images.
 
-        ``trace``: run the encoder as a TorchScript trace (:func:`trace_encoder`; the same numbers,
-        :attr:`traced` says whether it took) instead of op by op from Python.
+        ``trace``: run the encoder as a TorchScript trace (:func:`traced_encoder`; the same numbers to
+        float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
+        by op from Python.
 
         ``runtime``: ``torch`` (the trace, or eager) or ``onnx``: the same encoder exported to ONNX and
-        run by ONNX Runtime on the CPU (:func:`onnx_encoder`; an optional dependency)."""
+        run by ONNX Runtime on the CPU (:func:`onnx_encoder`; an optional dependency).
+
+        ``parallel_pair``: a batch of two or more images is encoded as two halves on two threads at
+        once (this one and a helper), each with torch's intra-op threads: both runtimes run their
+        graph without the GIL, so on a 2-core machine with one intra-op thread a pair costs about
+        the time of one image instead of two (`circlat bench speed`). The latents are the
+        unsplit ones to float rounding (a batch of one takes other kernels than a batch of two)."""
         if runtime not in RUNTIMES:
             raise CirclatError(f"runtime={runtime!r}; use one of {', '.join(RUNTIMES)}.")
         if model is None:
@@ -84,12 +94,15 @@ class Estimator:
         # the confidence reads the similarities at the temperature the shift-consistency loss used
         self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
         self.runtime = runtime
+        self._pool: ThreadPoolExecutor | None = None
+        if parallel_pair:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="circlat-encode")
         self._encode: Callable[[torch.Tensor], torch.Tensor]
         if runtime == "onnx":
-            self.traced = False
+            self.traced, self.trace_variant = False, "onnx"
             self._encode = onnx_encoder(self.model, device)
         else:
-            traced = trace_encoder(self.model, device) if trace else None
+            traced, self.trace_variant = traced_encoder(self.model, device) if trace else (None, "eager")
             self.traced = traced is not None
             self._encode = traced if traced is not None else self.model.encode_latents
 
@@ -108,7 +121,7 @@ class Estimator:
         t1 = time.perf_counter()
         if self.cfg.preset == "centred" and self.cfg.zoom > 0:
             x = self._zoomed(images, x)
-        z = self._encode(x).cpu().numpy()
+        z = self._run_encoder(x).cpu().numpy()
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
@@ -138,6 +151,25 @@ class Estimator:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
         return z_ref.cpu().numpy(), z_cur.cpu().numpy()
+
+    def _run_encoder(self, x: torch.Tensor) -> torch.Tensor:
+        """The encoder on a batch: at once, or with ``parallel_pair`` its second half on the helper
+        thread while this one encodes the first."""
+        if self._pool is None or x.shape[0] < 2:
+            return self._encode(x)
+        h = x.shape[0] // 2
+        second = self._pool.submit(self._encode_inference, x[h:])
+        return torch.cat([self._encode(x[:h]), second.result()])
+
+    def _encode_inference(self, x: torch.Tensor) -> torch.Tensor:
+        with torch.inference_mode():  # inference mode is per thread: the helper's own
+            return self._encode(x)
+
+    def close(self) -> None:
+        """Stop the helper thread of ``parallel_pair`` (the estimator still encodes, on one thread)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def _inputs(self, images) -> torch.Tensor:
         """Images (any size, grey/RGB/RGBA uint8) -> the model's input (b, c, size, size) in [0, 1]."""
@@ -185,17 +217,26 @@ RUNTIMES = ("torch", "onnx")
 
 
 class _Encode(torch.nn.Module):
-    """``ForwardNetwork.encode`` as a module's forward, for tracing."""
+    """``ForwardNetwork.encode`` as a module's forward, for tracing (``channels_last``: the input made
+    NHWC first, for a model converted to channels-last)."""
 
-    def __init__(self, model: ForwardNetwork):
+    def __init__(self, model: ForwardNetwork, channels_last: bool = False):
         super().__init__()
         self.model = model
+        self.channels_last = channels_last
 
     def forward(self, x01: torch.Tensor) -> torch.Tensor:
+        if self.channels_last:
+            x01 = x01.contiguous(memory_format=torch.channels_last)
         return self.model.encode_latents(x01)
 
 
 def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.ScriptModule | None:
+    """:func:`traced_encoder`'s module alone."""
+    return traced_encoder(model, device)[0]
+
+
+def traced_encoder(model: ForwardNetwork, device: str = "cpu") -> tuple[torch.jit.ScriptModule | None, str]:
     """The encoder (normalisation included) as a TorchScript trace, or None where tracing fails (a
     warning names why; the caller then runs it eagerly).
 
@@ -203,27 +244,42 @@ def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.Scrip
     back; in the node the executor thread holds it while it takes in messages, so an encode that
     costs 3-4 ms alone took 9-12 ms there. The trace runs the whole graph in C++ without
     the GIL: `circlat bench speed`. The trace records operations, not shapes that the code reads as
-    Python numbers, so it serves any batch size; it is checked against the eager encoder on a batch
-    of 3 before it is used (not frozen: BatchNorm stays a separate op, so the numbers are the eager
-    ones). TorchScript is deprecated in recent torch; where a release drops it, this returns None
-    and the encoder runs eagerly, as before."""
+    Python numbers, so it serves any batch size.
+
+    Where the graph allows it the trace is of a channels-last copy of the model (oneDNN's
+    convolutions run faster on NHWC tensors), frozen (``torch.jit.freeze``: each BatchNorm folded into
+    the convolution before it): together 17 % less time an image on the development CPU at one
+    thread (docs/benchmarks.md "Speed"); the caller's model is left as it was. Each variant is
+    checked against the eager encoder on a batch of 3 before it is used, to float rounding (1e-4 of
+    the latents' largest magnitude); the first that passes serves: channels-last and frozen, frozen,
+    the plain trace (the second value names it). TorchScript is deprecated in recent torch; where a release
+    drops it, this returns (None, "eager") and the encoder runs eagerly, as before."""
     cfg = model.cfg
     gen = torch.Generator().manual_seed(0)
     x = torch.rand(3, cfg.channels, cfg.image_size, cfg.image_size, generator=gen).to(device)
-    try:
-        with torch.no_grad(), warnings.catch_warnings():
-            warnings.simplefilter("ignore", torch.jit.TracerWarning)
-            warnings.simplefilter("ignore", DeprecationWarning)  # recent torch points to torch.export
-            traced = torch.jit.trace(_Encode(model.eval()), x[:2], check_trace=False)
-            ok = torch.allclose(traced(x), model.encode_latents(x), rtol=1e-4, atol=1e-5)
-    except Exception as e:  # noqa: BLE001 - any tracing failure falls back to the eager encoder
-        msg = f"TorchScript trace of the encoder failed ({type(e).__name__}: {e}); running it eagerly."
-        warnings.warn(msg, stacklevel=2)
-        return None
-    if not ok:
-        warnings.warn("the encoder's TorchScript trace differs from it; running it eagerly.", stacklevel=2)
-        return None
-    return traced
+    model = model.eval()
+    with torch.no_grad():
+        want = model.encode_latents(x)
+    tol = 1e-4 * float(want.abs().max()) + 1e-6
+    failure = "no variant matched the eager encoder"
+    for channels_last, freeze in ((True, True), (False, True), (False, False)):
+        try:
+            with torch.no_grad(), warnings.catch_warnings():
+                warnings.simplefilter("ignore", torch.jit.TracerWarning)
+                warnings.simplefilter("ignore", DeprecationWarning)  # recent torch points to torch.export
+                net = model
+                if channels_last:
+                    net = copy.deepcopy(model).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+                traced = torch.jit.trace(_Encode(net, channels_last), x[:2], check_trace=False).eval()
+                if freeze:
+                    traced = torch.jit.freeze(traced)
+                if torch.allclose(traced(x), want, rtol=0.0, atol=tol):
+                    return traced, ", ".join(["trace"] + ["channels-last"] * channels_last + ["frozen"] * freeze)
+        except Exception as e:  # noqa: BLE001 - any tracing failure: the next variant, at last eager
+            failure = f"{type(e).__name__}: {e}"
+    msg = f"TorchScript trace of the encoder failed ({failure}); running it eagerly."
+    warnings.warn(msg, stacklevel=2)
+    return None, "eager"
 
 
 def export_onnx(model: ForwardNetwork) -> bytes:

@@ -132,13 +132,18 @@ class CirclatNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self.estimator = self.library = None
+        self._drop_model()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
         self._deactivate()
-        self.estimator = self.library = None
+        self._drop_model()
         return TransitionCallbackReturn.SUCCESS
+
+    def _drop_model(self) -> None:
+        if self.estimator is not None:
+            self.estimator.close()  # its encoder helper thread (parallel_pair)
+        self.estimator = self.library = None
 
     def _configure(self) -> None:
         p = {n: self.get_parameter(n).value for n in self._names}
@@ -189,6 +194,7 @@ class CirclatNode(LifecycleNode):
             runtime=p["runtime"],
             placement_search=p["placement_search"],
             verify_candidates=p["verify_candidates"],
+            parallel_pair=p["parallel_pair"],
         )
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.library = None
@@ -720,7 +726,8 @@ def entry() -> int:
 def default_threads() -> int:
     """torch threads for ``threads:=0``: half the logical CPUs, at least 1. The node shares the
     machine with its executor, DDS and the camera driver; on 2 cores one torch thread answered 60 Hz
-    pairs with p50 10.0 ms against 12.2 ms for two (docs/benchmarks.md "Speed")."""
+    pairs with p50 10.0 ms against 12.2 ms for two, and with ``parallel_pair`` (one such thread for
+    each image of the pair) 8.5 ms (docs/benchmarks.md "Speed")."""
     return max(1, (os.cpu_count() or 2) // 2)
 
 

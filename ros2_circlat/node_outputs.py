@@ -16,8 +16,8 @@
 
 :class:`Outputs` creates the publishers on a node (relative names, so namespaces and remaps apply)
 and turns one estimate into messages: the confidence first (also for estimates under the
-threshold), then the rotation and grasp quaternions, the RViz pose and arrow, the debug image (only
-while someone subscribes) and the plain angles.
+threshold), then the rotation and grasp quaternions, the RViz pose and arrow, the debug image and
+the plain angles; each only while someone subscribes to it (the debug image is not even built).
 """
 
 from __future__ import annotations
@@ -56,8 +56,8 @@ class Outputs:
         msg = Vector3Stamped()
         msg.header = header
         msg.vector.x, msg.vector.y, msg.vector.z = confidence, peak, 1.0 if ambiguous else 0.0
-        self.pubs["confidence"].publish(msg)
-        self.pubs["ambiguous"].publish(Bool(data=ambiguous))
+        self._pub("confidence", msg)
+        self._pub("ambiguous", Bool(data=ambiguous))
 
     def orientation(self, header, axis: str, yaw: float, grasp: float) -> None:
         """The rotation and grasp quaternions about ``axis``, and the RViz pose and arrow."""
@@ -65,7 +65,7 @@ class Outputs:
             q = QuaternionStamped()
             q.header = header
             q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(axis, ang)
-            self.pubs[attr].publish(q)
+            self._pub(attr, q)
         self.rviz(header, axis, yaw)
 
     def rviz(self, header, axis: str, yaw: float) -> None:
@@ -75,13 +75,21 @@ class Outputs:
         pose = PoseStamped()
         pose.header = header
         pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
-        self.pubs["pose"].publish(pose)
+        self._pub("pose", pose)
         m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
         m.header = header
         m.pose = pose.pose
         m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
         m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
-        self.pubs["marker"].publish(m)
+        self._pub("marker", m)
+
+    def _pub(self, attr: str, msg) -> None:
+        """Publish where someone listens: a topic without subscribers is skipped (nothing would be
+        delivered; each publish costs about 60 us of serialisation and rmw on 2 cores: on the
+        speed bench, which listens to ``rotation`` alone, 0.53 -> 0.34 ms a pair)."""
+        pub = self.pubs[attr]
+        if pub.get_subscription_count() > 0:
+            pub.publish(msg)
 
     def wants_debug(self) -> bool:
         return self.pubs["debug"].get_subscription_count() > 0
@@ -98,8 +106,8 @@ class Outputs:
         self.pubs["debug"].publish(msg)
 
     def angles(self, yaw: float, grasp: float) -> None:
-        self.pubs["yaw"].publish(Float64(data=yaw))
-        self.pubs["grasp"].publish(Float64(data=grasp))
+        self._pub("yaw", Float64(data=yaw))
+        self._pub("grasp", Float64(data=grasp))
 
     def diagnostics(self, arr: DiagnosticArray) -> None:
         self.pubs["diagnostics"].publish(arr)

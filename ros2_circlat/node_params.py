@@ -62,6 +62,12 @@ PARAMS: tuple[Param, ...] = (
     Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
     Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256)),
     Param(
+        "parallel_pair",
+        True,
+        "encode the two images of a pair on two threads at once, each with `threads` torch threads (on 2 cores "
+        "a pair then costs about one image's time); false = one batch on one thread",
+    ),
+    Param(
         "runtime",
         "torch",
         "what runs the encoder: torch (a TorchScript trace) or onnx (ONNX Runtime on the CPU, the same latents, "

@@ -15,7 +15,7 @@
 """How should eq. 7's candidates be verified? The choices behind ``verify_candidates`` (issue 10).
 
     python3 scripts/verify_probe.py MODEL.pt --coil COIL20_DIR [--mask-rotations 4] [--grid-radius rms]
-        [--candidates 6] [--flip-pairs] [--seeds 0 1 2 3] [--pairs 200]
+        [--candidates 6] [--flip-pairs] [--full-res] [--seeds 0 1 2 3] [--pairs 200]
 
 Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
 each pair's candidates the one-pass eq. 7 curve's highest peaks (:func:`~ros2_circlat.registration.candidate_shifts`),
@@ -44,7 +44,7 @@ from ros2_circlat.data.perturb import ROBOT
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
-from ros2_circlat.registration import candidate_shifts, register
+from ros2_circlat.registration import FINE, _cosine, candidate_shifts, register, warp_onto
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -54,6 +54,9 @@ ap.add_argument("--grid-radius", default="rms", choices=("rms", "area"))
 ap.add_argument("--candidates", type=int, default=6)
 ap.add_argument(
     "--flip-pairs", action="store_true", help="candidates: the best candidates/2 peaks and each one turned by 180 deg"
+)
+ap.add_argument(
+    "--full-res", action="store_true", help="also: candidates scored, or a last fine round, at the input's resolution"
 )
 ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
 ap.add_argument("--pairs", type=int, default=200)
@@ -88,7 +91,7 @@ for sd in a.seeds:
         else:
             cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
         ar = torch.arange(len(xa))
-        fwd, rev, peak, argmaxes = [], [], [], []
+        fwd, rev, peak, argmaxes, full, fine, fine_peak, fine_am = [], [], [], [], [], [], [], []
         for i in range(K):
             ang = enc.cfg.polar_sign * cand[:, i].float() * (TWO_PI / R)
             c, s, score = register(g_a, g_b, c_a, c_b, r_b / r_a, ang)
@@ -99,6 +102,14 @@ for sd in a.seeds:
             fwd.append(score)
             rev.append(score_rev)
             argmaxes.append(sim.argmax(1))
+            if a.full_res:  # the registered placement scored on the input-resolution features
+                full.append(_cosine(f_a[:, None], warp_onto(f_b, c_a, c[:, None], s[:, None], ang))[:, 0])
+                # and a last fine round there (offsets in px of the input)
+                c2, s2, sc2 = register(f_a, f_b, c_a, c, s, ang, rounds=(FINE,))
+                sim2 = circular_similarity(z_a, enc._polar_stack(f_b, c2, s2 * r_a), centre=False)
+                fine.append(sc2)
+                fine_peak.append(torch.where(d <= sep, sim2, torch.tensor(-9.0)).amax(1))
+                fine_am.append(sim2.argmax(1))
         fw, rv, pk, am = (torch.stack(v, 1) for v in (fwd, rev, peak, argmaxes))
 
         def final(choice, am=am, ar=ar):
@@ -113,6 +124,12 @@ for sd in a.seeds:
             "verify symmetric + peak": final((fw + rv + pk).argmax(1)),
             "verify + 0.5 peak": final((fw + 0.5 * pk).argmax(1)),
         }
+        if a.full_res:
+            fu, fi, fp, fa = (torch.stack(v, 1) for v in (full, fine, fine_peak, fine_am))
+            out["full-res score + peak"] = final((fu + pk).argmax(1))
+            out["half + full-res score + peak"] = final((fw + fu + pk).argmax(1))
+            out["full-res fine round + its peak"] = final((fi + fp).argmax(1), am=fa)
+            out["full-res fine round + its peak, half-res choice"] = final((fw + pk).argmax(1), am=fa)
     for k, y in out.items():
         res.setdefault(k, []).append((e_pi(ps.alpha, y).mean(), e_2pi(ps.alpha, y).mean()))
 flips = " (half of them the others turned by 180 deg)" if a.flip_pairs else ""

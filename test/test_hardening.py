@@ -323,6 +323,7 @@ STARTUP_MISTAKES = [
     (["-p", "queue_size:=0"], "queue_size"),
     (["-p", "diagnostics_period:=0.0"], "diagnostics_period"),
     (["-p", "reliable:=maybe"], "reliable"),
+    (["-p", "parallel_pair:=2"], "parallel_pair"),
     (["-p", "model_path:="], "model_path:="),
     (["--params-file", "/nonexistent/p.yaml"], "params file"),
     (["--params-file", "MALFORMED"], "params file"),

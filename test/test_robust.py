@@ -775,12 +775,75 @@ def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra)
     traced, eager = Estimator(None, model=net), Estimator(None, model=net, trace=False)
     assert traced.traced and not eager.traced
     assert isinstance(traced._encode, torch.jit.ScriptModule)
+    assert traced.trace_variant == "trace, channels-last, frozen"  # every preset takes the fast variant
+    # the caller's model is not converted: its own BatchNorms and NCHW weights stay
+    assert all(p.is_contiguous() for p in net.parameters())
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
     rng = np.random.default_rng(1)
     for b in (1, 2, 5):  # traced with a pair; the graph serves any batch
         imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
         zt, ze = traced.encode(imgs), eager.encode(imgs)
         assert zt.shape == ((b, 9, 24) if extra.get("placement_search") else (b, 24))
         np.testing.assert_allclose(zt, ze, rtol=1e-5, atol=1e-6)
+
+
+def test_trace_falls_back_variant_by_variant(monkeypatch):
+    """Where freezing fails the plain trace serves; where tracing fails too, the eager encoder (with
+    a warning that names why)."""
+    from ros2_circlat import estimator as est_mod
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(preset="centred", R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8)
+    net = ForwardNetwork(cfg).eval()
+
+    def refuse(*a, **k):
+        raise RuntimeError("freezing refused here")
+
+    monkeypatch.setattr(torch.jit, "freeze", refuse)
+    traced, variant = est_mod.traced_encoder(net)
+    assert variant == "trace" and isinstance(traced, torch.jit.ScriptModule)
+    x = torch.rand(2, 3, 32, 32)
+    with torch.no_grad():
+        np.testing.assert_allclose(traced(x).numpy(), net.encode_latents(x).numpy(), rtol=1e-5, atol=1e-6)
+    monkeypatch.setattr(torch.jit, "trace", refuse)
+    with pytest.warns(UserWarning, match="TorchScript trace of the encoder failed .RuntimeError: freezing refused"):
+        assert est_mod.traced_encoder(net) == (None, "eager")
+
+
+def test_parallel_pair_encodes_the_halves_on_two_threads_with_the_one_batch_latents():
+    """parallel_pair: a batch's second half is encoded on the helper thread while the caller encodes
+    the first; the latents are the one-batch latents (to float rounding: other kernels at batch 1)."""
+    import threading
+
+    from ros2_circlat.estimator import Estimator
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(preset="centred", R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8)
+    net = ForwardNetwork(cfg).eval()
+    one, par = Estimator(None, model=net), Estimator(None, model=net, parallel_pair=True)
+    seen: list[tuple[str, int]] = []
+    inner = par._encode
+
+    def spy(x):
+        seen.append((threading.current_thread().name, x.shape[0]))
+        return inner(x)
+
+    par._encode = spy
+    rng = np.random.default_rng(2)
+    for b in (1, 2, 3, 6):
+        imgs = list(rng.integers(0, 256, (b, 48, 40, 3), dtype=np.uint8))
+        seen.clear()
+        np.testing.assert_allclose(par.encode(imgs), one.encode(imgs), rtol=1e-5, atol=1e-6)
+        if b == 1:
+            assert seen == [("MainThread", 1)]
+        else:
+            assert sorted(seen) == sorted([("MainThread", b // 2), ("circlat-encode_0", b - b // 2)])
+    r1, r2 = par.estimate(imgs[:3], imgs[3:]), one.estimate(imgs[:3], imgs[3:])
+    np.testing.assert_allclose(r1.yaw, r2.yaw, atol=1e-5)
+    par.close()
+    seen.clear()
+    np.testing.assert_allclose(par.encode(imgs), one.encode(imgs), rtol=1e-5, atol=1e-6)
+    assert seen == [("MainThread", 6)]  # closed: one batch on the caller's thread
 
 
 @needs_coil20

@@ -72,6 +72,23 @@ def encoder_rows(checkpoint: str, repeats: int, runtime: str = "torch") -> list[
     rows.append(
         {"what": "pair estimate from 128 px frames (resize to the input included)", "median_ms": med, "p95_ms": p95}
     )
+    # as the node runs it: parallel_pair, each image with half the threads (threads:=0 on 2 cores: one)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(max(1, threads // 2))
+    par = Estimator(checkpoint, runtime=runtime, parallel_pair=True)
+    try:
+        med, p95 = timeit(lambda: par.estimate(frames[:1], frames[1:]), repeats)
+    finally:
+        par.close()
+        torch.set_num_threads(threads)
+    rows.append(
+        {
+            "what": f"pair estimate from 128 px frames, parallel_pair: the two images on two threads of "
+            f"{max(1, threads // 2)} torch thread(s) each (the node's default)",
+            "median_ms": med,
+            "p95_ms": p95,
+        }
+    )
     big = list(rng.integers(0, 255, (128, s, s, c), dtype=np.uint8))
     med, _ = timeit(lambda: est.estimate(big[:64], big[64:]), max(3, repeats // 10))
     rows.append(

@@ -26,8 +26,10 @@ the current view's latent recomputed at the registered placement. The candidate 
 - the cosine plus eq. 7's plain-cosine peak within 12 degrees of the candidate after the re-placement
   ("+ peak", what ``verify_candidates`` does), or plus half of it;
 
-and the angle is eq. 7 as written on the reference's latent and the chosen one. Prints E_pi per seed,
-their median and mean, and the median E_2pi.
+and the angle is eq. 7 as written on the reference's latent and the chosen one (one row reads its
+argmax only within 12 degrees of the chosen candidate instead). ``--full-res``: also the candidates
+scored, or given a last fine round of registration, at the input's resolution instead of half of it.
+Prints E_pi per seed, their median and mean, and the median E_2pi.
 """
 
 import argparse
@@ -111,6 +113,14 @@ for sd in a.seeds:
                 fine_peak.append(torch.where(d <= sep, sim2, torch.tensor(-9.0)).amax(1))
                 fine_am.append(sim2.argmax(1))
         fw, rv, pk, am = (torch.stack(v, 1) for v in (fwd, rev, peak, argmaxes))
+        win = []  # eq. 7 after each candidate's re-placement, its argmax read within +-sep of the candidate
+        for i in range(K):
+            ang = enc.cfg.polar_sign * cand[:, i].float() * (TWO_PI / R)
+            c, s, _ = register(g_a, g_b, c_a, c_b, r_b / r_a, ang)
+            sim = circular_similarity(z_a, enc._polar_stack(f_b, c, s * r_a), centre=False)
+            d = ((torch.arange(R)[None] - cand[:, i : i + 1] + R // 2) % R - R // 2).abs()
+            win.append(torch.where(d <= sep, sim, torch.tensor(-9.0)).argmax(1))
+        wa = torch.stack(win, 1)
 
         def final(choice, am=am, ar=ar):
             return wrap_pi(shift_to_angle(am[ar, choice].numpy(), R))
@@ -123,6 +133,7 @@ for sd in a.seeds:
             "verify + peak (verify_candidates)": final((fw + pk).argmax(1)),
             "verify symmetric + peak": final((fw + rv + pk).argmax(1)),
             "verify + 0.5 peak": final((fw + 0.5 * pk).argmax(1)),
+            "verify + peak, eq. 7 read within the candidate's window": final((fw + pk).argmax(1), am=wa),
         }
         if a.full_res:
             fu, fi, fp, fa = (torch.stack(v, 1) for v in (full, fine, fine_peak, fine_am))

@@ -117,15 +117,22 @@ class CirclatNode(LifecycleNode):
             return self._failed("activate", e)
         self.get_logger().info(
             f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
-            f"px, {self.estimator.cfg.preset}, {self._runtime_name()} encoder) on "
+            f"px, {self.estimator.cfg.preset}, encoder {self._runtime_name()}) on "
             f"{self.device}; mode {self.p['mode']}"
         )
         return super().on_activate(state)
 
     def _runtime_name(self) -> str:
-        if self.estimator.runtime == "onnx":
-            return "ONNX Runtime"
-        return "traced" if self.estimator.traced else "eager"
+        """How the encoder runs, for the start-up line: "ONNX Runtime", "traced (channels-last,
+        frozen)" or "eager", and whether a pair's two images are encoded at once (``parallel_pair``)."""
+        est = self.estimator
+        if est.runtime == "onnx":
+            name = "ONNX Runtime"
+        else:
+            name = "eager"
+            if est.traced:
+                name = f"traced ({est.trace_variant.removeprefix('trace').lstrip(', ') or 'plain'})"
+        return name + (", a pair's two images on two threads" if self.p["parallel_pair"] else "")
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self._deactivate()

@@ -231,11 +231,6 @@ class _Encode(torch.nn.Module):
         return self.model.encode_latents(x01)
 
 
-def trace_encoder(model: ForwardNetwork, device: str = "cpu") -> torch.jit.ScriptModule | None:
-    """:func:`traced_encoder`'s module alone."""
-    return traced_encoder(model, device)[0]
-
-
 def traced_encoder(model: ForwardNetwork, device: str = "cpu") -> tuple[torch.jit.ScriptModule | None, str]:
     """The encoder (normalisation included) as a TorchScript trace, or None where tracing fails (a
     warning names why; the caller then runs it eagerly).

@@ -38,7 +38,7 @@ import torch.nn.functional as F
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT, render
 from ros2_circlat.data.textures import make_sources, texture_bank
-from ros2_circlat.estimator import export_onnx, trace_encoder
+from ros2_circlat.estimator import export_onnx, traced_encoder
 
 
 def robot_views(coil: str, n: int = 16, size: int = 64) -> torch.Tensor:
@@ -72,7 +72,7 @@ def main() -> None:
     model.eval()
     cfg = model.cfg
     graph = export_onnx(model)  # what the node's runtime:=onnx runs
-    traced = trace_encoder(model)  # the node's default
+    traced, _ = traced_encoder(model)  # the node's default
     assert traced is not None, "the TorchScript trace failed"
     views = robot_views(args.coil, size=cfg.image_size)
     sessions = {}

@@ -93,7 +93,7 @@ for sd in a.seeds:
         else:
             cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
         ar = torch.arange(len(xa))
-        fwd, rev, peak, argmaxes, full, fine, fine_peak, fine_am = [], [], [], [], [], [], [], []
+        fwd, rev, peak, argmaxes, win, full, fine, fine_peak, fine_am = [], [], [], [], [], [], [], [], []
         for i in range(K):
             ang = enc.cfg.polar_sign * cand[:, i].float() * (TWO_PI / R)
             c, s, score = register(g_a, g_b, c_a, c_b, r_b / r_a, ang)
@@ -104,6 +104,7 @@ for sd in a.seeds:
             fwd.append(score)
             rev.append(score_rev)
             argmaxes.append(sim.argmax(1))
+            win.append(torch.where(d <= sep, sim, torch.tensor(-9.0)).argmax(1))  # argmax within +-sep
             if a.full_res:  # the registered placement scored on the input-resolution features
                 full.append(_cosine(f_a[:, None], warp_onto(f_b, c_a, c[:, None], s[:, None], ang))[:, 0])
                 # and a last fine round there (offsets in px of the input)
@@ -112,15 +113,7 @@ for sd in a.seeds:
                 fine.append(sc2)
                 fine_peak.append(torch.where(d <= sep, sim2, torch.tensor(-9.0)).amax(1))
                 fine_am.append(sim2.argmax(1))
-        fw, rv, pk, am = (torch.stack(v, 1) for v in (fwd, rev, peak, argmaxes))
-        win = []  # eq. 7 after each candidate's re-placement, its argmax read within +-sep of the candidate
-        for i in range(K):
-            ang = enc.cfg.polar_sign * cand[:, i].float() * (TWO_PI / R)
-            c, s, _ = register(g_a, g_b, c_a, c_b, r_b / r_a, ang)
-            sim = circular_similarity(z_a, enc._polar_stack(f_b, c, s * r_a), centre=False)
-            d = ((torch.arange(R)[None] - cand[:, i : i + 1] + R // 2) % R - R // 2).abs()
-            win.append(torch.where(d <= sep, sim, torch.tensor(-9.0)).argmax(1))
-        wa = torch.stack(win, 1)
+        fw, rv, pk, am, wa = (torch.stack(v, 1) for v in (fwd, rev, peak, argmaxes, win))
 
         def final(choice, am=am, ar=ar):
             return wrap_pi(shift_to_angle(am[ar, choice].numpy(), R))

@@ -27,7 +27,8 @@ the current view's latent recomputed at the registered placement. The candidate 
   ("+ peak", what ``verify_candidates`` does), or plus half of it;
 
 and the angle is eq. 7 as written on the reference's latent and the chosen one (one row reads its
-argmax only within 12 degrees of the chosen candidate instead). ``--full-res``: also the candidates
+argmax only within 12 degrees of the chosen candidate instead). Last, the shipped choice's answers
+more than 10 degrees off are counted by where they went wrong. ``--full-res``: also the candidates
 scored, or given a last fine round of registration, at the input's resolution instead of half of it.
 Prints E_pi per seed, their median and mean, and the median E_2pi.
 """
@@ -78,6 +79,7 @@ def images(ims):
 
 
 res: dict[str, list] = {}
+failures: dict[str, int] = {}
 for sd in a.seeds:
     ps = coil_pairs(srcs, ROBOT, a.pairs, sd, bank)
     with torch.no_grad():
@@ -136,6 +138,17 @@ for sd in a.seeds:
             out["full-res fine round + its peak, half-res choice"] = final((fw + pk).argmax(1), am=fa)
     for k, y in out.items():
         res.setdefault(k, []).append((e_pi(ps.alpha, y).mean(), e_2pi(ps.alpha, y).mean()))
+    # the shipped choice's answers more than 10 degrees off, by where they went wrong
+    off = np.degrees(np.abs(wrap_pi(out["verify + peak (verify_candidates)"] - ps.alpha))) > 10
+    cand_off = np.degrees(np.abs(wrap_pi(wrap_pi(shift_to_angle(cand.numpy(), R)) - ps.alpha[:, None])))
+    chosen_right = cand_off[ar.numpy(), (fw + pk).argmax(1).numpy()] <= 10
+    any_right = (cand_off <= 10).any(1)
+    for kind, sel in (
+        ("the chosen candidate right, eq. 7 after re-placement elsewhere", off & chosen_right),
+        ("a right candidate present, another chosen", off & ~chosen_right & any_right),
+        ("no candidate within 10 degrees", off & ~any_right),
+    ):
+        failures[kind] = failures.get(kind, 0) + int(sel.sum())
 flips = " (half of them the others turned by 180 deg)" if a.flip_pairs else ""
 print(f"\n{a.model}: mask_rotations {a.mask_rotations}, grid_radius {a.grid_radius}, {K} candidates{flips},")
 print(f"seeds {a.seeds}\n")
@@ -145,3 +158,7 @@ for k, v in res.items():
     arr = np.array(v)
     seeds = " ".join(f"{x:.4f}" for x in arr[:, 0])
     print(f"| {k} | {np.median(arr[:, 0]):.4f} | {arr[:, 0].mean():.4f} | {seeds} | {np.median(arr[:, 1]):.4f} |")
+n_off, n_all = sum(failures.values()), a.pairs * len(a.seeds)
+print(f"\nthe shipped choice's answers more than 10 degrees off ({n_off} of {n_all}):")
+for kind, n in failures.items():
+    print(f"- {kind}: {n}")

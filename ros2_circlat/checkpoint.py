@@ -119,8 +119,11 @@ INFERENCE_FIELDS = (
     "placement_search",
     "grid_radius",
     "verify_candidates",
+    "verify_fourier_mellin",
+    "verify_window",
     "observable_min",
 )
+_BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
 
 
 def export_checkpoint(
@@ -134,7 +137,12 @@ def export_checkpoint(
         if k not in INFERENCE_FIELDS:
             raise CirclatError(f"export can set {', '.join(INFERENCE_FIELDS)}; got {k!r}.")
         try:
-            setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
+            if isinstance(getattr(model.cfg, k), bool):  # bool("false") is True: read the words
+                if str(v).strip().lower() not in _BOOLS:
+                    raise ValueError(v)
+                setattr(model.cfg, k, _BOOLS[str(v).strip().lower()])
+            else:
+                setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
         except ValueError:
             raise CirclatError(f"export {k}={v!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
     ModelConfig.from_dict(model.cfg.to_dict())  # the settings' own checks (e.g. mask_rotations in 1, 2, 4)

@@ -49,6 +49,8 @@ class Estimator:
         runtime: str = "torch",
         verify_candidates: int = -1,
         parallel_pair: bool = False,
+        verify_fourier_mellin: bool | None = None,
+        verify_window: bool | None = None,
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
@@ -59,7 +61,8 @@ class Estimator:
 
         ``verify_candidates`` (0 = off, 1-16; -1 = the checkpoint's setting): the centred preset's check
         of eq. 7's highest peaks by registering the two views (:mod:`.registration`); it acts on pairs
-        (:meth:`encode_pair`, :meth:`estimate`), not on single images.
+        (:meth:`encode_pair`, :meth:`estimate`), not on single images. ``verify_fourier_mellin`` and
+        ``verify_window`` (None = the checkpoint's setting): its two options (:class:`~.model.ModelConfig`).
 
         ``trace``: run the encoder as a TorchScript trace (:func:`traced_encoder`; the same numbers to
         float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
@@ -84,6 +87,8 @@ class Estimator:
             ("mask_rotations", mask_rotations, mask_rotations != 0),
             ("placement_search", placement_search, placement_search != 0),
             ("verify_candidates", verify_candidates, verify_candidates != -1),
+            ("verify_fourier_mellin", verify_fourier_mellin, verify_fourier_mellin is not None),
+            ("verify_window", verify_window, verify_window is not None),
         )
         for name, value, given in settings:
             if given:  # an inference setting over the checkpoint's, checked as the config checks it
@@ -129,24 +134,30 @@ class Estimator:
 
     @torch.inference_mode()
     def encode_pair(
-        self, reference_images, current_images, timings: dict | None = None
+        self, reference_images, current_images, timings: dict | None = None, readout: dict | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Paired views -> (z_ref, z_cur), what eq. 7 compares: :meth:`encode` of each, or with
         ``verify_candidates`` the reference's one-pass latents and the current views' latents with
         their grids placed by registration onto the reference (:func:`~.registration.verified_latents`,
-        run op by op). ``timings`` as :meth:`encode`'s (the registration counts as encoding)."""
+        run op by op). ``timings`` as :meth:`encode`'s (the registration counts as encoding).
+        ``readout`` (optional) receives what :func:`~.inverse.inverse_estimate` needs beside the
+        latents: with ``verify_window``, ``window`` and ``window_bins`` (else nothing)."""
         ref, cur = list(reference_images), list(current_images)
         if not self.cfg.verify_candidates:
             z = self.encode(ref + cur, timings)
             return z[: len(ref)], z[len(ref) :]
-        from .registration import verified_latents
+        from .registration import verified_latents, window_bins
 
         t0 = time.perf_counter()
         x = self.model.normalise(self._inputs(ref + cur))
         t1 = time.perf_counter()
         enc = self.model.encoder
         assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
-        z_ref, z_cur, _ = verified_latents(enc, x[: len(ref)], x[len(ref) :], self.cfg.verify_candidates)
+        z_ref, z_cur, info = verified_latents(
+            enc, x[: len(ref)], x[len(ref) :], self.cfg.verify_candidates, self.cfg.verify_fourier_mellin
+        )
+        if readout is not None and self.cfg.verify_window:
+            readout.update(window=info["window"].cpu().numpy(), window_bins=window_bins(self.cfg.R))
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
@@ -203,13 +214,15 @@ class Estimator:
         inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
 
     def estimate(self, reference_images, current_images) -> InverseResult:
-        z_ref, z_cur = self.encode_pair(reference_images, current_images)
+        readout: dict = {}
+        z_ref, z_cur = self.encode_pair(reference_images, current_images, readout=readout)
         return inverse_estimate(
             z_ref,
             z_cur,
             ambiguity_margin=self.ambiguity_margin,
             temperature=self.temperature,
             observable_min=self.cfg.observable_min,
+            **readout,
         )
 
 

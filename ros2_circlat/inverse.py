@@ -62,6 +62,8 @@ def inverse_estimate(
     temperature: float = 0.1,
     within_deg: float = 10.0,
     observable_min: float = 0.0,
+    window: np.ndarray | None = None,
+    window_bins: int = 0,
 ) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs).
 
@@ -74,7 +76,11 @@ def inverse_estimate(
     curves is high for right and wrong answers alike, the unsearched curve is not.
 
     ``observable_min`` > 0: pairs in which either view's :func:`observability` is below it are marked
-    ``unobservable`` and get confidence 0 (the estimate itself is eq. 7's, unchanged)."""
+    ``unobservable`` and get confidence 0 (the estimate itself is eq. 7's, unchanged).
+
+    ``window`` (b,) shifts: the argmax is taken only within ``window_bins`` of each (``verify_window``:
+    the verified candidate's window, :func:`~.registration.verified_latents`), a refinement of eq. 7;
+    the sub-bin step, margin, ambiguity and confidence read the whole curve at that shift."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
@@ -95,7 +101,13 @@ def inverse_estimate(
     else:
         sim = circular_similarity(z_ref, z_cur).numpy().astype(np.float64)
     res = estimate_from_similarity(
-        sim, subbin=subbin, ambiguity_margin=ambiguity_margin, temperature=temperature, within_deg=within_deg
+        sim,
+        subbin=subbin,
+        ambiguity_margin=ambiguity_margin,
+        temperature=temperature,
+        within_deg=within_deg,
+        window=window,
+        window_bins=window_bins,
     )
     if placement is not None:
         res.placement = placement
@@ -149,10 +161,17 @@ def estimate_from_similarity(
     ambiguity_margin: float = 0.05,
     temperature: float = 0.1,
     within_deg: float = 10.0,
+    window: np.ndarray | None = None,
+    window_bins: int = 0,
 ) -> InverseResult:
+    """Eq. 7's readout of similarity curves (b, R); ``window``, ``window_bins``: :func:`inverse_estimate`."""
     b, R = sim.shape
     rows = np.arange(b)
-    k = sim.argmax(axis=1)
+    if window is None:
+        k = sim.argmax(axis=1)
+    else:
+        near = np.abs((np.arange(R)[None, :] - np.asarray(window).reshape(-1, 1) + R // 2) % R - R // 2)
+        k = np.where(near <= window_bins, sim, -np.inf).argmax(axis=1)
     s0 = sim[rows, k]
     sm = sim[rows, (k - 1) % R]
     sp = sim[rows, (k + 1) % R]

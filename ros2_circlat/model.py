@@ -86,6 +86,10 @@ class ModelConfig:
     verify_candidates: int = 0  # centred preset, inference: 0 = eq. 7 on the one-pass latents; k > 0 = eq. 7's
     # k highest peaks checked by registering the two views, the current view's grid re-placed by the best
     # (registration.verified_latents; a pair-level step, so not with placement_search)
+    verify_fourier_mellin: bool = False  # with verify_candidates > 0: two more candidates, the Fourier-Mellin
+    # angle of the two views' masked features and its 180-degree turn (angles eq. 7's curve may lack)
+    verify_window: bool = False  # with verify_candidates > 0: the estimate is eq. 7's peak within 12 degrees of
+    # the chosen candidate instead of anywhere on the curve (a refinement; benches report eq. 7 as written too)
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -126,6 +130,9 @@ class ModelConfig:
                 f"with placement_search 1 and zoom 0; this one is {self.preset!r} with placement_search "
                 f"{self.placement_search} and zoom {self.zoom}: use verify_candidates 0."
             )
+        for name in ("verify_fourier_mellin", "verify_window"):  # (inert while verify_candidates is 0)
+            if not isinstance(getattr(self, name), bool):
+                raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
         if self.grid_radius not in GRID_RADII:
             raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
@@ -659,6 +666,10 @@ class LossWeights:
     # radius) added to the polar grid's placement (CentredPolarEncoder.forward's jitter); 0 = none
     grid_jitter_px: float = 0.0
     grid_jitter_log_radius: float = 0.0
+    # centred preset, mask-head stage only (``train_only: mask``): weight of matching a teacher head's
+    # mask (the ``init_from`` head: its probabilities by binary cross-entropy, its centre and radius by
+    # the lambda_geom terms), i.e. distilling it into a narrower head; 0 = true masks only
+    lambda_distill: float = 0.0
 
 
 def _mask_head_terms(logits, c_pred, r_pred, masks, size: int) -> tuple[torch.Tensor, ...]:
@@ -673,26 +684,73 @@ def _mask_head_terms(logits, c_pred, r_pred, masks, size: int) -> tuple[torch.Te
     return tgt, bce, centre_px, log_radius
 
 
-def mask_loss(model: ForwardNetwork, x01: torch.Tensor, masks: torch.Tensor, w: LossWeights) -> dict[str, torch.Tensor]:
+def mask_loss(
+    model: ForwardNetwork,
+    x01: torch.Tensor,
+    masks: torch.Tensor,
+    w: LossWeights,
+    teacher: MaskHead | None = None,
+) -> dict[str, torch.Tensor]:
     """The centred preset's mask head alone (training stage ``train_only: mask``): binary
     cross-entropy + soft Dice against the true masks (b, 1, h, w), plus ``lambda_geom`` times the
     centre error (px of the model input) and 10 |log radius ratio| of :func:`mask_moments`: the
-    centre and radius are what place the polar grid. The polar stack and the decoder are not run."""
+    centre and radius are what place the polar grid. The polar stack and the decoder are not run.
+
+    With a ``teacher`` head (frozen) and ``lambda_distill`` > 0, plus ``lambda_distill`` times the
+    same terms (binary cross-entropy and geometry) against the teacher's mask probabilities instead
+    of the true masks: a narrower head learns to place the grid where the head that the polar stack
+    was trained on places it (distillation)."""
     enc = model.encoder
     if not isinstance(enc, CentredPolarEncoder):
         raise TypeError("mask_loss needs the centred preset (it has no mask head otherwise).")
-    logits = enc.mask(model.normalise(x01))
+    xn = model.normalise(x01)
+    logits = enc.mask(xn)
     p = torch.sigmoid(logits)
-    tgt, bce, centre_px, radius = _mask_head_terms(logits, *mask_moments(p), masks, x01.shape[-1])
+    moments = mask_moments(p)
+    tgt, bce, centre_px, radius = _mask_head_terms(logits, *moments, masks, x01.shape[-1])
     dice = 1 - ((2 * (p * tgt).sum((1, 2, 3)) + 1) / (p.sum((1, 2, 3)) + tgt.sum((1, 2, 3)) + 1)).mean()
     total = w.lambda_mask * (bce + dice + w.lambda_geom * (centre_px + 10 * radius))
-    return {
-        "loss": total,
+    out = {
         "mask_bce": bce.detach(),
         "dice": dice.detach(),
         "centre_px": centre_px.detach(),
         "log_radius": radius.detach(),
     }
+    if teacher is not None and w.lambda_distill > 0:
+        with torch.no_grad():
+            p_t = torch.sigmoid(teacher(xn))
+        _, bce_t, centre_t, radius_t = _mask_head_terms(logits, *moments, p_t, x01.shape[-1])
+        total = total + w.lambda_distill * (bce_t + w.lambda_geom * (centre_t + 10 * radius_t))
+        out.update(teacher_centre_px=centre_t.detach(), teacher_log_radius=radius_t.detach())
+    return {"loss": total, **out}
+
+
+def pruned_mask_head(teacher: MaskHead, width: int) -> dict[str, torch.Tensor]:
+    """A narrower :class:`MaskHead`'s starting weights cut from a trained one: in each layer the
+    ``width`` channels of largest BatchNorm scale |gamma| are kept (their convolution weights from and
+    to the kept channels of the neighbouring layers, their BatchNorm parameters and statistics), so
+    the narrow head starts near the wide one's mask instead of from random weights. Returns a state
+    dict for ``MaskHead(cin, width)``."""
+    sd = {k: v.detach().clone() for k, v in teacher.state_dict().items()}
+    convs = [i for i, m in enumerate(teacher.net) if isinstance(m, nn.Conv2d)]
+    first = teacher.net[convs[0]]
+    assert isinstance(first, nn.Conv2d)
+    keep_in = torch.arange(first.in_channels)
+    out: dict[str, torch.Tensor] = {}
+    for ci in convs:
+        wname = f"net.{ci}.weight"
+        bn = teacher.net[ci + 1] if ci + 1 < len(teacher.net) else None
+        if isinstance(bn, nn.BatchNorm2d):
+            keep = bn.weight.detach().abs().argsort(descending=True)[:width].sort().values
+            out[wname] = sd[wname][keep][:, keep_in]
+            for k in ("weight", "bias", "running_mean", "running_var"):
+                out[f"net.{ci + 1}.{k}"] = sd[f"net.{ci + 1}.{k}"][keep]
+            out[f"net.{ci + 1}.num_batches_tracked"] = sd[f"net.{ci + 1}.num_batches_tracked"]
+            keep_in = keep
+        else:  # the final 1x1 convolution to the logits
+            out[wname] = sd[wname][:, keep_in]
+            out[f"net.{ci}.bias"] = sd[f"net.{ci}.bias"]
+    return out
 
 
 def forward_loss(

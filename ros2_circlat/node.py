@@ -484,8 +484,9 @@ class CirclatNode(LifecycleNode):
 
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
         tm: dict = {}
+        readout: dict = {}  # verify_window's window, from encode_pair
         if mode == "pair":
-            z_ref, z_cur = self.estimator.encode_pair([ref_img], [cur_img], tm)
+            z_ref, z_cur = self.estimator.encode_pair([ref_img], [cur_img], tm, readout)
         elif mode == "reference":
             if pending_reference is not None:
                 self.reference = self.estimator.encode([pending_reference])
@@ -493,7 +494,7 @@ class CirclatNode(LifecycleNode):
             if self.reference is None:
                 return
             if self.estimator.cfg.verify_candidates and self._reference_image is not None:
-                z_ref, z_cur = self.estimator.encode_pair([self._reference_image], [cur_img], tm)
+                z_ref, z_cur = self.estimator.encode_pair([self._reference_image], [cur_img], tm, readout)
             else:
                 z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
         else:
@@ -513,6 +514,7 @@ class CirclatNode(LifecycleNode):
             ambiguity_margin=self.estimator.ambiguity_margin,
             temperature=self.estimator.temperature,
             observable_min=self.estimator.cfg.observable_min,
+            **readout,
         )
         if res.unobservable is not None and res.unobservable[0]:
             self.stats.count("unobservable")  # confidence 0: the view shows no turn (a body of revolution)

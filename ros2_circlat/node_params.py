@@ -154,9 +154,10 @@ PARAMS: tuple[Param, ...] = (
         "verify_candidates",
         -1,
         "object-centred models, pairs: check eq. 7's k highest peaks by registering the current view onto the "
-        "reference (turned by each candidate angle) and re-place the current view's polar grid by the best "
-        "(6, with mask_rotations 4: a sixth of the one-pass error on cluttered input, about 30 ms more a pair on 2 "
-        "cores), "
+        "reference (turned by each candidate angle) and re-place the current view's polar grid by the best; the "
+        "shipped checkpoint adds a Fourier-Mellin candidate pair and reads the estimate within 12 degrees of the "
+        "winner (6, with mask_rotations 4: a ninth of the one-pass error on cluttered input, tens of ms more a pair "
+        "on 2 cores), "
         "0 = off; -1 = the checkpoint's setting",
         range=(-1, 16),
     ),

@@ -131,18 +131,42 @@ def register(
     return centre_b, scale, best
 
 
+def window_bins(R: int) -> int:
+    """Half-width in bins of a candidate's window (12 degrees): how far apart candidates are, where
+    a candidate's eq. 7 peak is read, and ``verify_window``'s readout (:func:`~.inverse.inverse_estimate`)."""
+    return max(1, round(R / 30))
+
+
+def fourier_mellin_shifts(f_a: torch.Tensor, f_b: torch.Tensor, R: int) -> torch.Tensor:
+    """``verify_fourier_mellin``'s candidates: the Fourier-Mellin angle
+    (:func:`~.bench.baselines.fourier_mellin`: the FFT magnitude ignores where the object sits) between
+    each pair's masked, normalised views (the channel mean of :meth:`~.model.CentredPolarEncoder._features`
+    without the mask: the background is already zero), and that angle turned by 180 degrees, as shifts
+    of the R-bin circle: (n, c + 1, h, w) x 2 -> (n, 2). Why: the pairs whose right angle is not among
+    eq. 7's highest peaks are about half of the verified estimates' errors beyond 10 degrees
+    (models/README.md); the masked Fourier-Mellin angle is right for some of them."""
+    from .bench.baselines import fourier_mellin
+
+    ga, gb = f_a[:, :-1].mean(1).cpu().numpy(), f_b[:, :-1].mean(1).cpu().numpy()
+    angles = torch.tensor([fourier_mellin(a, b) for a, b in zip(ga, gb)], dtype=torch.float64)
+    s = torch.round(angles / (TWO_PI / R)).long() % R  # counter-clockwise angle -> shift (shift_to_angle's inverse)
+    return torch.stack([s, (s + R // 2) % R], 1).to(f_a.device)
+
+
 @torch.no_grad()
 def verified_latents(
-    encoder: CentredPolarEncoder, x_a: torch.Tensor, x_b: torch.Tensor, k: int
+    encoder: CentredPolarEncoder, x_a: torch.Tensor, x_b: torch.Tensor, k: int, fourier_mellin: bool = False
 ) -> tuple[torch.Tensor, torch.Tensor, dict]:
     """Normalised input images of the reference views x_a and the current views x_b (n, c, h, w) ->
     (z_a, z_b', info): the reference's one-pass latent and the current view's latent with its grid
     where the registration of the best-verified candidate put it (module docstring), both (n, R), for
-    :func:`~.inverse.inverse_estimate`. ``info``: ``candidates`` (n, k) shifts, ``scores`` (n, k)
-    registration cosines, ``peaks`` (n, k) eq. 7's peak within the candidate's window after the
-    re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak)."""
+    :func:`~.inverse.inverse_estimate`. ``fourier_mellin``: two more candidates per pair
+    (:func:`fourier_mellin_shifts`). ``info``: ``candidates`` (n, m) shifts, ``scores`` (n, m)
+    registration cosines, ``peaks`` (n, m) eq. 7's peak within the candidate's window after the
+    re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak) and ``window``
+    (n,) its shift (``verify_window`` reads eq. 7 within :func:`window_bins` of it)."""
     R = encoder.cfg.R
-    sep = max(1, round(R / 30))  # candidates at least 12 degrees apart; the peak read within +-sep
+    sep = window_bins(R)  # candidates at least 12 degrees apart; the peak read within +-sep
     n = x_a.shape[0]
     x = torch.cat([x_a, x_b])  # both views in one batch (every step is per image)
     pf, c, r = encoder.inference_placement(x)
@@ -150,6 +174,8 @@ def verified_latents(
     z = encoder._polar_stack(f, c, r)
     (f_a, f_b), (c_a, c_b), (r_a, r_b), (z_a, z_b) = (v.split(n) for v in (f, c, r, z))
     cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), min(k, R), sep)
+    if fourier_mellin:
+        cand = torch.cat([cand, fourier_mellin_shifts(f_a, f_b, R)], 1)
     m = cand.shape[1]
     # registered at half the input's resolution (the mask head's own): a quarter of the work; every
     # candidate of every pair in one batch, row i * m + j = pair i's candidate j
@@ -167,5 +193,7 @@ def verified_latents(
     d = (torch.arange(R, device=x_a.device)[None, None] - cand[:, :, None] + R // 2) % R - R // 2
     peak = torch.where(d.abs() <= sep, sim, torch.full_like(sim, -math.inf)).amax(2)
     chosen = (score + peak).argmax(1)
-    z_b2 = z_bs[torch.arange(n, device=x_a.device), chosen]
-    return z_a, z_b2, {"candidates": cand, "scores": score, "peaks": peak, "chosen": chosen}
+    rows = torch.arange(n, device=x_a.device)
+    z_b2 = z_bs[rows, chosen]
+    info = {"candidates": cand, "scores": score, "peaks": peak, "chosen": chosen, "window": cand[rows, chosen]}
+    return z_a, z_b2, info

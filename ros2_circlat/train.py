@@ -36,7 +36,16 @@ from .checkpoint import read_checkpoint, save_checkpoint
 from .data.poseset import PairSampler, PoseSet, load_poseset
 from .data.procedural import make_procedural
 from .errors import CirclatError
-from .model import ForwardNetwork, LossWeights, ModelConfig, forward_loss, mask_loss, parameter_count
+from .model import (
+    ForwardNetwork,
+    LossWeights,
+    MaskHead,
+    ModelConfig,
+    forward_loss,
+    mask_loss,
+    parameter_count,
+    pruned_mask_head,
+)
 from .preprocess import to_tensor
 
 
@@ -79,6 +88,9 @@ class TrainConfig:
     # "polar": the reverse, everything but the mask head (frozen from init_from, BatchNorm statistics
     # included): the polar stack learns on the masks the head it will serve with actually predicts
     train_only: str = ""
+    # mask-head stage with a mask_width other than init_from's: "fresh" (random weights) or "prune"
+    # (model.pruned_mask_head: the init_from head's channels of largest BatchNorm scale)
+    mask_init: str = "fresh"
     device: str = "cpu"  # "cuda" under torchrun: one GPU per local rank
     precision: str = "fp32"  # "bf16": mixed precision (autocast) on CUDA; CPUs train in fp32
     threads: int | None = None
@@ -235,10 +247,16 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
     return mc
 
 
-def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=print) -> None:
+def load_initial(
+    model: ForwardNetwork, path: str, mask_only: bool = False, log=print, mask_init: str = "fresh"
+) -> MaskHead | None:
     """Start from a checkpoint's weights (a later training stage). Its model config must equal this
     one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
-    head keeps its fresh initialisation."""
+    head keeps its fresh initialisation (``mask_init`` "fresh") or starts as the checkpoint's head
+    pruned to this width ("prune", :func:`~.model.pruned_mask_head`); the checkpoint's head is then
+    returned (frozen, eval mode: the distillation teacher), else None."""
+    if mask_init not in ("fresh", "prune"):
+        raise CirclatError(f"mask_init {mask_init!r}: use 'fresh' or 'prune'.")
     init = read_checkpoint(path)
     if init.get("encoder_only"):
         raise CirclatError(
@@ -259,7 +277,22 @@ def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=
     missing, _ = model.load_state_dict(state, strict=not fresh_head)
     if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
         raise CirclatError(f"init_from {path}: weights missing outside the mask head: {missing[:3]}.")
-    log(f"initialised from {path} (step {init['step']})" + ("; a fresh mask head" if fresh_head else ""))
+    if not fresh_head:
+        log(f"initialised from {path} (step {init['step']})")
+        return None
+    mc = ModelConfig.from_dict(init["model_config"])
+    teacher = MaskHead(mc.channels, mc.mask_width)
+    teacher.load_state_dict(
+        {k[len("encoder.mask.") :]: v.float() for k, v in init["state_dict"].items() if k.startswith("encoder.mask.")}
+    )
+    teacher.requires_grad_(False).eval()
+    if mask_init == "prune":
+        model.encoder.get_submodule("mask").load_state_dict(pruned_mask_head(teacher, model.cfg.mask_width))
+    log(
+        f"initialised from {path} (step {init['step']}); a mask head of width {model.cfg.mask_width} "
+        + (f"pruned from its {mc.mask_width}" if mask_init == "prune" else "with fresh weights")
+    )
+    return teacher
 
 
 def augment_pair(
@@ -411,13 +444,16 @@ class Objective(torch.nn.Module):
     """One training step's loss as a module (DistributedDataParallel wraps modules): eq. 6 with the
     shift-consistency term (:func:`forward_loss`), or the mask head alone (:func:`mask_loss`)."""
 
-    def __init__(self, model: ForwardNetwork, weights: LossWeights, mask_only: bool = False):
+    def __init__(
+        self, model: ForwardNetwork, weights: LossWeights, mask_only: bool = False, teacher: MaskHead | None = None
+    ):
         super().__init__()
         self.model, self.weights, self.mask_only = model, weights, mask_only
+        self.teacher = [teacher]  # a list: not a submodule (no gradients, not in DDP's parameters)
 
     def forward(self, x, y, r, masks=None, clean=None, teacher_weight: float = 0.0) -> dict:
         if self.mask_only:
-            return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights)
+            return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights, self.teacher[0])
         if masks is None:
             return forward_loss(self.model, x, y, r, self.weights)
         return forward_loss(
@@ -498,8 +534,17 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             f"randomised pairs) and init_from ({frozen})."
         )
     model = ForwardNetwork(mc).to(device)
-    if cfg.init_from and not resume:
-        load_initial(model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log)
+    teacher = None
+    if cfg.init_from:
+        teacher = load_initial(
+            model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log, mask_init=cfg.mask_init
+        )  # (on --resume the weights are then replaced by the checkpoint's below; the teacher stays)
+        teacher = teacher.to(device) if teacher is not None else None
+    if weights.lambda_distill > 0 and teacher is None:
+        raise CirclatError(
+            "loss.lambda_distill needs train_only: mask and init_from a checkpoint whose mask_width differs "
+            "from model.mask_width (the teacher head)."
+        )
     if cfg.train_only == "mask":
         params = list(model.encoder.get_submodule("mask").parameters())
     elif cfg.train_only == "polar":
@@ -524,7 +569,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if cfg.perturb:
         randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream)
     gen = torch.Generator().manual_seed(cfg.seed + step + stream)
-    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
+    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask", teacher=teacher)
     if ranks.distributed:
         from torch.nn.parallel import DistributedDataParallel
 

@@ -41,6 +41,7 @@ import torch
 import torch.nn.functional as F
 
 from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
+from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import coil_pairs
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT
@@ -60,6 +61,11 @@ ap.add_argument(
 )
 ap.add_argument(
     "--full-res", action="store_true", help="also: candidates scored, or a last fine round, at the input's resolution"
+)
+ap.add_argument(
+    "--fm-candidates",
+    action="store_true",
+    help="two more candidates: Fourier-Mellin on the two views' masked features, and it turned by 180 deg",
 )
 ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
 ap.add_argument("--pairs", type=int, default=200)
@@ -94,6 +100,13 @@ for sd in a.seeds:
             cand = torch.cat([best, (best + R // 2) % R], 1)
         else:
             cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
+        if a.fm_candidates:  # angles (counter-clockwise) as shifts: shift_to_angle's inverse
+            fm = np.array(
+                [fourier_mellin(f_a[i, :-1].mean(0).numpy(), f_b[i, :-1].mean(0).numpy()) for i in range(len(xa))]
+            )
+            fm_shift = torch.from_numpy(np.round(fm / (TWO_PI / R)).astype(np.int64) % R)
+            cand = torch.cat([cand, fm_shift[:, None], ((fm_shift + R // 2) % R)[:, None]], 1)
+        K = cand.shape[1]
         ar = torch.arange(len(xa))
         fwd, rev, peak, argmaxes, win, full, fine, fine_peak, fine_am = [], [], [], [], [], [], [], [], []
         for i in range(K):

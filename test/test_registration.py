@@ -24,7 +24,7 @@ from conftest import needs_coil20
 
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ModelConfig
-from ros2_circlat.registration import FINE, candidate_shifts, register, warp_onto
+from ros2_circlat.registration import FINE, candidate_shifts, fourier_mellin_shifts, register, warp_onto
 
 W = 64
 
@@ -126,6 +126,59 @@ def test_candidate_shifts_are_the_highest_peaks_apart():
     assert candidate_shifts(sim, 1, 4)[0].tolist() == [5]
 
 
+def test_window_readout_takes_the_peak_within_the_window_and_reads_the_whole_curve_there():
+    """A hand-built curve: its highest value at bin 50 (0.9), a lower peak at bin 10 (0.6, neighbours
+    0.5 and 0.3). Without a window eq. 7 answers 50; with the window 12 +- 4 it answers 10, the
+    parabola through 0.5, 0.6, 0.3 puts the sub-bin shift at 10 - 0.5 (0.5 - 0.3) / (0.5 - 1.2 + 0.3)
+    = 9.75, and the confidence is the softmax mass of the whole curve within 10 degrees of bin 10."""
+    from ros2_circlat.inverse import estimate_from_similarity
+
+    R = 120
+    sim = np.zeros((1, R))
+    sim[0, 50], sim[0, 49], sim[0, 51] = 0.9, 0.8, 0.8
+    sim[0, 10], sim[0, 9], sim[0, 11] = 0.6, 0.5, 0.3
+    plain = estimate_from_similarity(sim)
+    win = estimate_from_similarity(sim, window=np.array([12]), window_bins=4)
+    assert plain.shift[0] == 50 and win.shift[0] == 10
+    assert win.shift_subbin[0] == pytest.approx(9.75)
+    p = np.exp(sim[0] / 0.1) / np.exp(sim[0] / 0.1).sum()
+    assert win.confidence[0] == pytest.approx(p[10 - 3 : 10 + 4].sum())  # 10 degrees = 3 bins of 3
+    narrow = estimate_from_similarity(sim, window=np.array([12]), window_bins=1)
+    assert narrow.shift[0] == 11  # bins 11-13 only: the highest of them
+
+
+def test_fourier_mellin_shifts_of_a_view_turned_by_opencv():
+    """View b is view a turned counter-clockwise by 40 degrees about a point off the frame's centre
+    (OpenCV) and moved by (3, -2) px: the masked Fourier-Mellin candidates are shift 13 (40 degrees
+    / 3-degree bins = 13.3) within a bin, and the one 180 degrees away."""
+    a = smooth_pattern(3)
+    b = opencv_view(a, (30.0, 34.0), 40.0, 1.0, (3.0, -2.0))
+
+    def feat(im):  # the masked image in three channels, then its mask
+        return torch.from_numpy(np.stack([im, im, im, (np.abs(im) > 0.05).astype(np.float32)]))[None]
+
+    s = fourier_mellin_shifts(feat(a), feat(b), 120)[0].tolist()
+    assert abs(s[0] - 13) <= 1, s
+    assert s[1] == (s[0] + 60) % 120
+
+
+def test_verify_options_are_booleans_and_export_reads_true_and_false(tmp_path):
+    from ros2_circlat.checkpoint import export_checkpoint, load_checkpoint
+    from ros2_circlat.resources import default_model_path
+
+    assert ModelConfig(preset="centred", verify_window=True).verify_window  # inert until verify_candidates > 0
+    with pytest.raises(CirclatError, match="verify_fourier_mellin=1; use true or false"):
+        ModelConfig(preset="centred", verify_candidates=6, verify_fourier_mellin=1)
+    dst = tmp_path / "v.pt"
+    export_checkpoint(
+        default_model_path(), dst, {"verify_candidates": "6", "verify_fourier_mellin": "true", "verify_window": "false"}
+    )
+    cfg = load_checkpoint(dst)[0].cfg
+    assert cfg.verify_fourier_mellin is True and cfg.verify_window is False  # bool("false") would be True
+    with pytest.raises(CirclatError, match="verify_window='maybe': verify_window needs a bool"):
+        export_checkpoint(default_model_path(), tmp_path / "x.pt", {"verify_candidates": "6", "verify_window": "maybe"})
+
+
 def test_verify_candidates_is_checked_like_the_other_inference_settings():
     assert ModelConfig(preset="centred", verify_candidates=6).verify_candidates == 6
     with pytest.raises(CirclatError, match="verify_candidates=17; use 0 .off. to 16"):
@@ -164,7 +217,9 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     from ros2_circlat.angles import angle_error_summary, wrap_pi
     from ros2_circlat.bench.robustness import auroc
 
-    pairs, one, out = shipped_on_robot_pairs({"verify_candidates": 6})
+    pairs, one, out = shipped_on_robot_pairs(
+        {"verify_candidates": 6, "verify_fourier_mellin": False, "verify_window": False}
+    )
     verified = angle_error_summary(pairs.alpha, out["subbin"])
     as_written = angle_error_summary(pairs.alpha, out["eq7"])
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
@@ -175,3 +230,33 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
 
 
 MEASURED_VERIFY_E_PI = 0.0020  # 100 pairs, seed 0 (one pass 0.0258); AUROC 0.961
+
+
+@needs_coil20
+def test_fourier_mellin_candidates_and_the_window_readout_on_the_robot_level():
+    """verify_candidates:=6 with its two options on the shipped default, the same 100 robot-level
+    pairs as above: the masked Fourier-Mellin angle and its 180-degree turn join eq. 7's six peaks
+    as candidates, and the published readout (sub-bin) is eq. 7's peak within 12 degrees of the chosen
+    candidate. Measured: the constants below; eq. 7 as written on the same latents beside it."""
+    from conftest import shipped_on_robot_pairs
+
+    from ros2_circlat.angles import angle_error_summary, wrap_pi
+    from ros2_circlat.bench.robustness import auroc
+
+    pairs, one, out = shipped_on_robot_pairs(
+        {"verify_candidates": 6, "verify_fourier_mellin": True, "verify_window": True}
+    )
+    windowed = angle_error_summary(pairs.alpha, out["subbin"])
+    as_written = angle_error_summary(pairs.alpha, out["eq7"])
+    right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
+    assert windowed["E_pi"] < 3 * MEASURED_FMW_E_PI, (one, windowed)
+    assert windowed["E_2pi"] < 3 * MEASURED_FMW_E_2PI, (one, windowed)
+    assert as_written["E_pi"] < 3 * MEASURED_FMW_AS_WRITTEN_E_PI, as_written
+    assert auroc(out["confidence"], right) > 0.85
+
+
+# 100 pairs, seed 0: the readout E_pi 0.0021, E_2pi 0.0088 (without the options: 0.0020, 0.0278, so the
+# E_2pi bound fails without the window), eq. 7 as written E_pi 0.0019; AUROC 0.966
+MEASURED_FMW_E_PI = 0.0021
+MEASURED_FMW_E_2PI = 0.0088
+MEASURED_FMW_AS_WRITTEN_E_PI = 0.0019

@@ -618,6 +618,98 @@ def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_cent
     assert hist["centre_px"] < MEASURED_MASK_STAGE_CENTRE_PX * 3, hist
 
 
+def test_pruned_mask_head_keeps_the_channels_of_largest_batchnorm_scale():
+    """A width-8 head whose channels 1, 2, 5 and 6 are dead in every layer (BatchNorm scale and shift
+    0: ReLU gives 0, nothing reaches the next layer) is the same function as its width-4 cut: the cut
+    keeps the other four channels (largest |gamma|), their weights to and from the kept channels."""
+    from ros2_circlat.model import MaskHead, pruned_mask_head
+
+    torch.manual_seed(0)
+    wide = MaskHead(3, 8)
+    dead, live = [1, 2, 5, 6], [0, 3, 4, 7]
+    bns = [m for m in wide.net if isinstance(m, torch.nn.BatchNorm2d)]
+    with torch.no_grad():
+        for bn in bns:
+            bn.weight.uniform_(0.5, 2.0)
+            bn.bias.uniform_(-0.2, 0.2)
+            bn.running_mean.uniform_(-0.5, 0.5)
+            bn.running_var.uniform_(0.5, 2.0)
+            bn.weight[dead] = 0.0
+            bn.bias[dead] = 0.0
+    wide.eval()
+    narrow = MaskHead(3, 4)
+    narrow.load_state_dict(pruned_mask_head(wide, 4))
+    narrow.eval()
+    assert torch.equal(narrow.net[0].weight, wide.net[0].weight[live])
+    assert torch.equal(narrow.net[3].weight, wide.net[3].weight[live][:, live])
+    assert torch.equal(narrow.net[-1].weight, wide.net[-1].weight[:, live])
+    x = torch.randn(2, 3, 32, 32)
+    with torch.no_grad():
+        assert torch.allclose(narrow(x), wide(x), atol=1e-5), float((narrow(x) - wide(x)).abs().max())
+
+
+def test_mask_loss_distillation_terms_against_a_teacher_identical_to_the_student():
+    """With the student's own head as the teacher, the teacher's centre and radius errors are 0 and
+    the distillation adds lambda_distill x the binary entropy of the student's mask (the cross-entropy
+    of p against itself), written out here from the logits."""
+    from ros2_circlat.model import LossWeights, mask_loss
+
+    torch.manual_seed(1)
+    cfg = ModelConfig(R=24, image_size=32, channels=3, preset="centred", width=8, hidden=32, mask_width=8)
+    model = ForwardNetwork(cfg).eval()
+    x = torch.rand(4, 3, 32, 32)
+    masks = (torch.rand(4, 1, 32, 32) > 0.5).float()
+    plain = mask_loss(model, x, masks, LossWeights(lambda_distill=0.0), teacher=model.encoder.mask)
+    both = mask_loss(model, x, masks, LossWeights(lambda_distill=0.7), teacher=model.encoder.mask)
+    assert "teacher_centre_px" not in plain
+    assert float(both["teacher_centre_px"]) == pytest.approx(0.0, abs=1e-6)
+    assert float(both["teacher_log_radius"]) == pytest.approx(0.0, abs=1e-6)
+    with torch.no_grad():
+        logits = model.encoder.mask(model.normalise(x)).double()
+    p = torch.sigmoid(logits)
+    entropy = float(-(p * torch.log(p) + (1 - p) * torch.log(1 - p)).mean())
+    assert float((both["loss"] - plain["loss"]).detach()) == pytest.approx(0.7 * entropy, rel=1e-4)
+
+
+def test_mask_stage_distils_a_pruned_narrower_head(tiny_centred, tmp_path):
+    """``mask_init: prune`` + ``loss.lambda_distill``: a head of half the width, cut from the
+    checkpoint's and trained on its masks, places the grid within a pixel of it (teacher centre error
+    in the history) and estimates under offset and scale about as well as the wide head's model (a
+    fresh head fails both bounds after as many steps); without a teacher (no narrower head)
+    lambda_distill is one clear error."""
+    from ros2_circlat.checkpoint import read_checkpoint
+
+    out = tmp_path / "distilled.pt"
+    train_stage(
+        tiny_centred,
+        out,
+        "mask",
+        mask_width=6,
+        lr=3e-3,
+        steps=DISTIL_STEPS,
+        mask_init="prune",
+        loss={"lambda_mask": 0.5, "lambda_distill": 1.0},
+    )
+    sd = read_checkpoint(out)["state_dict"]
+    assert sd["encoder.mask.net.0.weight"].shape[0] == 6
+    hist = read_checkpoint(out)["meta"]["history"][-1]
+    assert hist["teacher_centre_px"] < 3 * MEASURED_DISTIL_TEACHER_PX, hist
+    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
+    assert trained["E_pi"] < 3 * MEASURED_DISTIL_E_PI, trained
+    with pytest.raises(CirclatError, match="lambda_distill needs train_only: mask"):
+        train_stage(tiny_centred, tmp_path / "x.pt", "mask", 12, 1e-3, 1, loss={"lambda_distill": 1.0})
+    with pytest.raises(CirclatError, match="mask_init 'cut': use 'fresh' or 'prune'"):
+        train_stage(tiny_centred, tmp_path / "x.pt", "mask", 6, 1e-3, 1, mask_init="cut")
+    assert not (tmp_path / "x.pt").exists()
+
+
+DISTIL_STEPS = 60
+# measured on this repo's CPU: the pruned head 0.24 px from the teacher's centre, E_pi 6.7e-4 (the wide
+# head's model: 2.9e-4); a fresh head of the same width after the same 60 steps: 1.77 px, E_pi 0.13
+MEASURED_DISTIL_TEACHER_PX = 0.24
+MEASURED_DISTIL_E_PI = 0.00067
+
+
 def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
     from ros2_circlat.errors import CirclatError
     from ros2_circlat.train import TrainConfig, train

@@ -157,6 +157,7 @@ class LatentMethod:
         self.cfg = model.cfg
         self.temperature = temperature
         self.crop = crop
+        self.readout: dict = {}  # verify_window's windows of the last pairs (encode_pairs)
 
     def encode(self, imgs, batch: int = 256) -> torch.Tensor:
         return torch.from_numpy(
@@ -164,15 +165,23 @@ class LatentMethod:
         )
 
     def encode_pairs(self, ref, cur, batch: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs)."""
-        parts = [
-            self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch])) for i in range(0, len(ref), batch)
-        ]
+        """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs);
+        the batches' ``verify_window`` windows, if any, in :attr:`readout`."""
+        parts, windows = [], []
+        for i in range(0, len(ref), batch):
+            readout: dict = {}
+            parts.append(self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=readout))
+            if readout:
+                windows.append(readout["window"])
+                self.readout = {"window_bins": readout["window_bins"]}
+        if windows:
+            self.readout["window"] = np.concatenate(windows)
         return torch.from_numpy(np.concatenate([p[0] for p in parts])), torch.from_numpy(
             np.concatenate([p[1] for p in parts])
         )
 
     def __call__(self, pairs: PairSet) -> dict:
+        self.readout = {}
         if self.crop != "none":
             zr, zc = self.encode_pairs(
                 node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
@@ -186,8 +195,8 @@ class LatentMethod:
             return self._searched(zr, zc)
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
-        res = estimate_from_similarity(
-            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature
+        res = estimate_from_similarity(  # the node's readout (with verify_window: within the window)
+            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **self.readout
         )
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 

@@ -39,7 +39,12 @@ def register(sub) -> None:
     e = sub.add_parser("export", help="a training checkpoint -> a small shippable one (no optimizer state)")
     e.add_argument("--checkpoint", required=True)
     e.add_argument("--out", required=True)
-    e.add_argument("--set", action="append", metavar="KEY=VALUE", help="inference setting, e.g. zoom=4")
+    e.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="inference setting, e.g. zoom=4, verify_candidates=6 or verify_window=false (an unknown key lists them)",
+    )
     e.add_argument("--half", action="store_true", help="store float16 weights")
     e.add_argument(
         "--encoder-only",

@@ -212,21 +212,28 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     Measured E_pi 0.0258 with one pass, 0.0020 verified (0.0024 for eq. 7 as written on the same
     latents); the published confidence ranks the answers (AUROC 0.961 for "within 10 degrees").
     (On 100 pairs one answer 45 degrees off adds 0.005: the bench's 800 pairs are the measurement.)"""
+    one, verified, as_written, au = verified_on_robot_pairs(options=False)
+    assert verified["E_pi"] < 3 * MEASURED_VERIFY_E_PI, (one, verified)
+    assert as_written["E_pi"] < 3 * 0.0024, as_written
+    assert verified["E_pi"] < 0.3 * one["E_pi"], (one, verified)
+    assert au > 0.85
+
+
+def verified_on_robot_pairs(options: bool):
+    """The shipped default with verify_candidates 6, its two options on or off, on the robot level's
+    100 pairs: (one pass's summary, the published readout's, eq. 7 as written's, the AUROC of the
+    confidence for "within 10 degrees")."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
     from ros2_circlat.bench.robustness import auroc
 
     pairs, one, out = shipped_on_robot_pairs(
-        {"verify_candidates": 6, "verify_fourier_mellin": False, "verify_window": False}
+        {"verify_candidates": 6, "verify_fourier_mellin": options, "verify_window": options}
     )
-    verified = angle_error_summary(pairs.alpha, out["subbin"])
-    as_written = angle_error_summary(pairs.alpha, out["eq7"])
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
-    assert verified["E_pi"] < 3 * MEASURED_VERIFY_E_PI, (one, verified)
-    assert as_written["E_pi"] < 3 * 0.0024, as_written
-    assert verified["E_pi"] < 0.3 * one["E_pi"], (one, verified)
-    assert auroc(out["confidence"], right) > 0.85
+    readout, as_written = (angle_error_summary(pairs.alpha, out[k]) for k in ("subbin", "eq7"))
+    return one, readout, as_written, auroc(out["confidence"], right)
 
 
 MEASURED_VERIFY_E_PI = 0.0020  # 100 pairs, seed 0 (one pass 0.0258); AUROC 0.961
@@ -238,21 +245,11 @@ def test_fourier_mellin_candidates_and_the_window_readout_on_the_robot_level():
     pairs as above: the masked Fourier-Mellin angle and its 180-degree turn join eq. 7's six peaks
     as candidates, and the published readout (sub-bin) is eq. 7's peak within 12 degrees of the chosen
     candidate. Measured: the constants below; eq. 7 as written on the same latents beside it."""
-    from conftest import shipped_on_robot_pairs
-
-    from ros2_circlat.angles import angle_error_summary, wrap_pi
-    from ros2_circlat.bench.robustness import auroc
-
-    pairs, one, out = shipped_on_robot_pairs(
-        {"verify_candidates": 6, "verify_fourier_mellin": True, "verify_window": True}
-    )
-    windowed = angle_error_summary(pairs.alpha, out["subbin"])
-    as_written = angle_error_summary(pairs.alpha, out["eq7"])
-    right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
+    one, windowed, as_written, au = verified_on_robot_pairs(options=True)
     assert windowed["E_pi"] < 3 * MEASURED_FMW_E_PI, (one, windowed)
     assert windowed["E_2pi"] < 3 * MEASURED_FMW_E_2PI, (one, windowed)
     assert as_written["E_pi"] < 3 * MEASURED_FMW_AS_WRITTEN_E_PI, as_written
-    assert auroc(out["confidence"], right) > 0.85
+    assert au > 0.85
 
 
 # 100 pairs, seed 0: the readout E_pi 0.0021, E_2pi 0.0088 (without the options: 0.0020, 0.0278, so the

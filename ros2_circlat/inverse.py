@@ -140,6 +140,11 @@ def observability(z, within_deg: float = 10.0) -> np.ndarray:
     return s[:, lags].mean(1)
 
 
+def bins_from(k, R: int) -> np.ndarray:
+    """Circular distance in bins of each of the R shifts from each pair's shift k (b,): (b, R)."""
+    return np.abs((np.arange(R)[None, :] - np.asarray(k).reshape(-1, 1) + R // 2) % R - R // 2)
+
+
 def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, within_deg: float = 10.0) -> np.ndarray:
     """Confidence: the mass of softmax(sim / temperature) within ``within_deg`` of the peak shift k.
 
@@ -151,7 +156,7 @@ def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, wit
     logits = sim / temperature
     p = np.exp(logits - logits.max(1, keepdims=True))
     p /= p.sum(1, keepdims=True)
-    d = np.abs((np.arange(R)[None, :] - k[:, None] + R // 2) % R - R // 2) * 360.0 / R
+    d = bins_from(k, R) * 360.0 / R
     return (p * (d <= within_deg)).sum(1)
 
 
@@ -170,8 +175,7 @@ def estimate_from_similarity(
     if window is None:
         k = sim.argmax(axis=1)
     else:
-        near = np.abs((np.arange(R)[None, :] - np.asarray(window).reshape(-1, 1) + R // 2) % R - R // 2)
-        k = np.where(near <= window_bins, sim, -np.inf).argmax(axis=1)
+        k = np.where(bins_from(window, R) <= window_bins, sim, -np.inf).argmax(axis=1)
     s0 = sim[rows, k]
     sm = sim[rows, (k - 1) % R]
     sp = sim[rows, (k + 1) % R]
@@ -180,7 +184,7 @@ def estimate_from_similarity(
         den = sm - 2.0 * s0 + sp
         ok = den < -1e-12
         frac[ok] = np.clip(0.5 * (sm[ok] - sp[ok]) / den[ok], -0.5, 0.5)
-    d = np.abs((np.arange(R)[None, :] - k[:, None] + R // 2) % R - R // 2)
+    d = bins_from(k, R)
     away = np.where(d >= 2, sim, -np.inf)
     runner_up = away.max(axis=1) if R > 4 else np.full(b, -1.0)
     opp = np.stack([sim[rows, (k + R // 2 + j) % R] for j in (-1, 0, 1)], 1).max(1)

@@ -41,14 +41,13 @@ import torch
 import torch.nn.functional as F
 
 from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
-from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import coil_pairs
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
-from ros2_circlat.registration import FINE, _cosine, candidate_shifts, register, warp_onto
+from ros2_circlat.registration import FINE, _cosine, candidate_shifts, fourier_mellin_shifts, register, warp_onto
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -100,12 +99,8 @@ for sd in a.seeds:
             cand = torch.cat([best, (best + R // 2) % R], 1)
         else:
             cand = candidate_shifts(circular_similarity(z_a, z_b, centre=False), K, sep)
-        if a.fm_candidates:  # angles (counter-clockwise) as shifts: shift_to_angle's inverse
-            fm = np.array(
-                [fourier_mellin(f_a[i, :-1].mean(0).numpy(), f_b[i, :-1].mean(0).numpy()) for i in range(len(xa))]
-            )
-            fm_shift = torch.from_numpy(np.round(fm / (TWO_PI / R)).astype(np.int64) % R)
-            cand = torch.cat([cand, fm_shift[:, None], ((fm_shift + R // 2) % R)[:, None]], 1)
+        if a.fm_candidates:
+            cand = torch.cat([cand, fourier_mellin_shifts(f_a, f_b, R)], 1)
         K = cand.shape[1]
         ar = torch.arange(len(xa))
         fwd, rev, peak, argmaxes, win, full, fine, fine_peak, fine_am = [], [], [], [], [], [], [], [], []

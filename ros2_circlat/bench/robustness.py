@@ -157,37 +157,34 @@ class LatentMethod:
         self.cfg = model.cfg
         self.temperature = temperature
         self.crop = crop
-        self.readout: dict = {}  # verify_window's windows of the last pairs (encode_pairs)
 
     def encode(self, imgs, batch: int = 256) -> torch.Tensor:
         return torch.from_numpy(
             np.concatenate([self.est.encode(list(imgs[i : i + batch])) for i in range(0, len(imgs), batch)])
         )
 
-    def encode_pairs(self, ref, cur, batch: int = 64) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs);
-        the batches' ``verify_window`` windows, if any, in :attr:`readout`."""
-        parts, windows = [], []
+    def encode_pairs(self, ref, cur, batch: int = 64) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs):
+        (z_ref, z_cur, readout), readout the batches' ``verify_window`` windows (else empty)."""
+        zr, zc, windows, readout = [], [], [], {}
         for i in range(0, len(ref), batch):
-            readout: dict = {}
-            parts.append(self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=readout))
+            z = self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=readout)
+            zr.append(z[0])
+            zc.append(z[1])
             if readout:
                 windows.append(readout["window"])
-                self.readout = {"window_bins": readout["window_bins"]}
         if windows:
-            self.readout["window"] = np.concatenate(windows)
-        return torch.from_numpy(np.concatenate([p[0] for p in parts])), torch.from_numpy(
-            np.concatenate([p[1] for p in parts])
-        )
+            readout["window"] = np.concatenate(windows)
+        return torch.from_numpy(np.concatenate(zr)), torch.from_numpy(np.concatenate(zc)), readout
 
     def __call__(self, pairs: PairSet) -> dict:
-        self.readout = {}
+        readout: dict = {}
         if self.crop != "none":
-            zr, zc = self.encode_pairs(
+            zr, zc, readout = self.encode_pairs(
                 node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
             )
         elif self.cfg.verify_candidates:
-            zr, zc = self.encode_pairs(pairs.ref, pairs.cur)
+            zr, zc, readout = self.encode_pairs(pairs.ref, pairs.cur)
         else:
             zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
@@ -196,7 +193,7 @@ class LatentMethod:
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
         res = estimate_from_similarity(  # the node's readout (with verify_window: within the window)
-            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **self.readout
+            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **readout
         )
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 

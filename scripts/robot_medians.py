@@ -18,7 +18,8 @@
 
 For every method of the runs: E_2pi / E_pi of eq. 7 as written ("eq7") and of the node's readout
 ("subbin": with ``verify_window`` the peak within the chosen candidate's window), the median over the
-runs and each run's E_pi, and the median AUROC of the published confidence for "within 10 degrees".
+runs and each run's E_pi, and the median AUROC of the published confidence for "within 10 degrees"
+(over the runs that have one: a run whose every pair was within 10 degrees has none).
 """
 
 import argparse
@@ -56,5 +57,9 @@ for name, r in rows.items():
             continue
         cells.append(f"{statistics.median(x[0] for x in v):.4f} / {statistics.median(x[1] for x in v):.4f}")
         cells.append(", ".join(f"{x[1]:.4f}" for x in v))
-    au = f"{statistics.median(r['auroc']):.3f}" if r.get("auroc") else ""
+    # a run whose every pair was within 10 degrees has no AUROC (nan): the median is over the others
+    aus = [x for x in r.get("auroc", []) if x == x]
+    au = f"{statistics.median(aus):.3f}" if aus else ""
+    if len(aus) < len(r.get("auroc", [])):
+        au += f" ({len(r['auroc']) - len(aus)} run(s) with every pair within 10 deg left out)"
     print(f"| {name} | " + " | ".join(cells) + f" | {au} |")

@@ -209,20 +209,21 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     """verify_candidates:=6 on the shipped default, the robot level's 100 pairs of the placement-search
     test (unseen COIL-20 objects 11-20, unseen texture photographs, each view perturbed on its own):
     eq. 7's 6 best peaks checked by registration, the current view's grid re-placed, eq. 7 again.
-    Measured E_pi 0.0258 with one pass, 0.0020 verified (0.0024 for eq. 7 as written on the same
-    latents); the published confidence ranks the answers (AUROC 0.961 for "within 10 degrees").
+    Measured (stage 6) E_pi 0.0510 with one pass, 0.0011 verified (0.0014 for eq. 7 as written on the
+    same latents); the published confidence ranks the answers (AUROC 0.960 for "within 10 degrees",
+    one answer of the 100 beyond 10 degrees; stage 5: 0.0258, 0.0020, 0.0024, AUROC 0.961).
     (On 100 pairs one answer 45 degrees off adds 0.005: the bench's 800 pairs are the measurement.)"""
-    one, verified, as_written, au = verified_on_robot_pairs(options=False)
+    one, verified, as_written, au, wrong = verified_on_robot_pairs(options=False)
     assert verified["E_pi"] < 3 * MEASURED_VERIFY_E_PI, (one, verified)
-    assert as_written["E_pi"] < 3 * 0.0024, as_written
+    assert as_written["E_pi"] < 3 * 0.0014, as_written
     assert verified["E_pi"] < 0.3 * one["E_pi"], (one, verified)
-    assert au > 0.85
+    assert wrong <= 3 and au > 0.85, (wrong, au)
 
 
 def verified_on_robot_pairs(options: bool):
     """The shipped default with verify_candidates 6, its two options on or off, on the robot level's
     100 pairs: (one pass's summary, the published readout's, eq. 7 as written's, the AUROC of the
-    confidence for "within 10 degrees")."""
+    confidence for "within 10 degrees" (nan when every answer is within), the number of answers beyond)."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
@@ -233,10 +234,11 @@ def verified_on_robot_pairs(options: bool):
     )
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
     readout, as_written = (angle_error_summary(pairs.alpha, out[k]) for k in ("subbin", "eq7"))
-    return one, readout, as_written, auroc(out["confidence"], right)
+    au = auroc(out["confidence"], right) if (~right).any() else float("nan")
+    return one, readout, as_written, au, int((~right).sum())
 
 
-MEASURED_VERIFY_E_PI = 0.0020  # 100 pairs, seed 0 (one pass 0.0258); AUROC 0.961
+MEASURED_VERIFY_E_PI = 0.0011  # 100 pairs, seed 0 (one pass 0.0510), stage 6; AUROC 0.960, one answer wrong
 
 
 @needs_coil20
@@ -245,15 +247,17 @@ def test_fourier_mellin_candidates_and_the_window_readout_on_the_robot_level():
     pairs as above: the masked Fourier-Mellin angle and its 180-degree turn join eq. 7's six peaks
     as candidates, and the published readout (sub-bin) is eq. 7's peak within 12 degrees of the chosen
     candidate. Measured: the constants below; eq. 7 as written on the same latents beside it."""
-    one, windowed, as_written, au = verified_on_robot_pairs(options=True)
+    one, windowed, as_written, au, wrong = verified_on_robot_pairs(options=True)
     assert windowed["E_pi"] < 3 * MEASURED_FMW_E_PI, (one, windowed)
     assert windowed["E_2pi"] < 3 * MEASURED_FMW_E_2PI, (one, windowed)
     assert as_written["E_pi"] < 3 * MEASURED_FMW_AS_WRITTEN_E_PI, as_written
-    assert au > 0.85
+    # measured: no answer beyond 10 degrees (so no AUROC); one wrong answer would still have to rank
+    assert wrong <= 1 and (wrong == 0 or au > 0.85), (wrong, au)
 
 
-# 100 pairs, seed 0: the readout E_pi 0.0021, E_2pi 0.0088 (without the options: 0.0020, 0.0278, so the
-# E_2pi bound fails without the window), eq. 7 as written E_pi 0.0019; AUROC 0.966
-MEASURED_FMW_E_PI = 0.0021
-MEASURED_FMW_E_2PI = 0.0088
-MEASURED_FMW_AS_WRITTEN_E_PI = 0.0019
+# 100 pairs, seed 0, stage 6 (scripts/shipped_test_constants.py): the readout E_pi 0.0010, E_2pi 0.0001
+# (without the options: 0.0011, 0.0100, so the E_2pi bound fails without them), eq. 7 as written E_pi
+# 0.0013; every answer within 10 degrees. (Stage 5: 0.0021, 0.0088, 0.0019; AUROC 0.966.)
+MEASURED_FMW_E_PI = 0.0010
+MEASURED_FMW_E_2PI = 0.0001
+MEASURED_FMW_AS_WRITTEN_E_PI = 0.0013

@@ -516,14 +516,16 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-MEASURED_SHIPPED_E_PI = 0.00031  # measured: E_pi 3.1e-4, median 0.65 deg, no flip (60 pairs, seed 11; stage 4: 3.4e-4)
+# measured (scripts/shipped_test_constants.py): stage 6 E_pi 2.7e-4, median 0.69 deg, no flip (60 pairs, seed 11;
+# stage 5: 3.1e-4, stage 4: 3.4e-4)
+MEASURED_SHIPPED_E_PI = 0.00027
 
 
 @needs_coil20
 def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     """The mask head of stage 5 (configs/robust_n5_mask_scenes.yaml) on real texture photographs it never
     saw as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
-    0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, the shipped stage 5 0.0134."""
+    0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, stage 5 0.0134, the shipped stage 6 0.0167."""
     from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
@@ -537,15 +539,15 @@ def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_TEXTURE_E_PI, s
 
 
-MEASURED_SHIPPED_TEXTURE_E_PI = 0.0134  # measured: E_pi 0.0134, median 1.23 deg, 93 % within 10 deg
+MEASURED_SHIPPED_TEXTURE_E_PI = 0.0167  # measured (stage 6): E_pi 0.0167, median 1.50 deg, no flip
 
 
 @needs_coil20
 def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
     """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
     unseen texture photographs), unseen COIL-20 objects 11-20: measured on these 100 pairs E_pi
-    0.0258 with one pass and 0.0181 with four (the same model, the same pairs; stage 4: 0.0724 and
-    0.0430)."""
+    0.0510 with one pass and 0.0343 with four (the same model, the same pairs; stage 5: 0.0258 and
+    0.0181 on these pairs, though stage 6 is better on 1000 fresh ones; stage 4: 0.0724 and 0.0430)."""
     import copy
 
     from ros2_circlat.angles import angle_error_summary
@@ -566,7 +568,7 @@ def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level
     assert four["E_pi"] < one["E_pi"], (one, four)
 
 
-MEASURED_ROTATIONS_E_PI = 0.0181  # E_pi 0.0181 (one pass: 0.0258), 100 pairs, seed 0
+MEASURED_ROTATIONS_E_PI = 0.0343  # E_pi 0.0343 (one pass: 0.0510), 100 pairs, seed 0 (stage 6)
 
 
 def test_fourier_mellin_survives_flat_and_empty_images():
@@ -942,20 +944,21 @@ def test_parallel_pair_encodes_the_halves_on_two_threads_with_the_one_batch_late
 def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_level():
     """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
-    shift and 27 grid placements of each view. Measured E_pi 0.0258 with one pass, 0.0137 searched;
-    the published confidence still ranks the answers (AUROC 0.855 for "within 10 degrees")."""
+    shift and 27 grid placements of each view. Measured (stage 6) E_pi 0.0510 with one pass, 0.0036
+    searched, one answer of the 100 beyond 10 degrees (a 180-degree flip; stage 5: 0.0258, 0.0137 and an
+    AUROC of the confidence of 0.855 on these pairs: with a single wrong answer an AUROC says nothing,
+    so the count is what is checked)."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
-    from ros2_circlat.bench.robustness import auroc
 
     pairs, one, out = shipped_on_robot_pairs({"placement_search": 27})
     searched = angle_error_summary(pairs.alpha, out["subbin"])
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
-    rated = auroc(out["confidence"], right)
     assert searched["E_pi"] < 3 * MEASURED_SEARCH_E_PI, (one, searched)
     assert searched["E_pi"] < 0.7 * one["E_pi"], (one, searched)
-    assert rated > 0.75, rated
+    assert (~right).sum() <= 3 * MEASURED_SEARCH_WRONG, (~right).sum()
 
 
-MEASURED_SEARCH_E_PI = 0.0137  # E_pi 0.0137 (one pass: 0.0258), 100 pairs, seed 0; AUROC 0.855
+MEASURED_SEARCH_E_PI = 0.0036  # E_pi 0.0036 (one pass: 0.0510), 100 pairs, seed 0 (stage 6)
+MEASURED_SEARCH_WRONG = 1  # answers beyond 10 degrees of the 100

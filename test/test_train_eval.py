@@ -418,7 +418,12 @@ def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
             [*cmd, *extra, "--quiet"], capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path
         )
 
-    run = train(two, launcher=("torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m"))
+    ddp = ("torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m")
+    run = train(two, launcher=ddp)
+    if run.returncode != 0 and "(SIGABRT)" in run.stderr:
+        # once in about 30 full-suite runs (2026-12-18) a gloo rank aborted in C++ (SIGABRT) while the
+        # same test alone passed: one more try; a Python error in a rank (exit code 1) fails at once
+        run = train(two, launcher=ddp)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "distributed: 2 ranks (gloo), batch 16 per rank = 32 pairs per step" in run.stdout
     assert "distributed: all 2 ranks hold identical weights" in run.stdout

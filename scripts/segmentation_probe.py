@@ -58,10 +58,14 @@ def encode(model, ims, masks):
     t32 = F.adaptive_avg_pool2d(t, size // 2)
     c32, r32 = mask_moments(t32)
     up = F.interpolate(t32, size=size, mode="bilinear", align_corners=False)
-    pm, tm = pf > 0.5, t > 0.5
-    iou = (pm & tm).sum((1, 2, 3)).float() / (pm | tm).sum((1, 2, 3)).float().clamp_min(1)
     latents = (enc._polar_latent(x, pf, c, r), enc._polar_latent(x, t, ct, rt), enc._polar_latent(x, up, c32, r32))
-    return latents, iou.numpy(), ((c - ct).norm(dim=1) * size / 2).numpy()
+    return latents, mask_iou(pf, t), ((c - ct).norm(dim=1) * size / 2).numpy()
+
+
+def mask_iou(pf, t) -> np.ndarray:
+    """IoU (b,) of two (b, 1, h, w) mask probabilities, each thresholded at 0.5."""
+    pm, tm = pf > 0.5, t > 0.5
+    return ((pm & tm).sum((1, 2, 3)).float() / (pm | tm).sum((1, 2, 3)).float().clamp_min(1)).numpy()
 
 
 def e_pi_of(model, zr, zc, alpha):
@@ -73,9 +77,7 @@ def e_pi_of(model, zr, zc, alpha):
 def iou_only(model, ims, masks):
     x = model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
     pf = model.encoder.inference_placement(x)[0]
-    t = F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], x.shape[-1])
-    pm, tm = pf > 0.5, t > 0.5
-    iou = ((pm & tm).sum((1, 2, 3)).float() / (pm | tm).sum((1, 2, 3)).float().clamp_min(1)).numpy()
+    iou = mask_iou(pf, F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], x.shape[-1]))
     return f"{np.median(iou):.3f} / {np.percentile(iou, 10):.3f}"
 
 
@@ -95,9 +97,7 @@ def main():
     sign = detect_pose_sign(pset, test_idx)
     banks = {"train": texture_bank("train"), "test": texture_bank("test")}
     ps = poseset_pairs(pset, test_idx, ROBOT, a.pairs, a.seed, banks["test"], sign)
-    # the objects poseset_pairs drew (its generator's first draw)
-    g = torch.Generator().manual_seed(a.seed)
-    obj = test_idx[torch.randint(len(test_idx), (a.pairs,), generator=g).numpy()]
+    obj = ps.objects
     coil = None
     if a.coil:
         coil = coil_pairs(coil_sources(a.coil, objects=list(range(11, 21))), ROBOT, 200, a.seed, banks["test"])

@@ -18,8 +18,10 @@
 
 The same pairs as the tests (unseen COIL-20 objects 11-20): offset +-10 % and scale +-15 % (60 pairs,
 seed 11), unseen texture photographs (100, seed 11), the robot level (100, seed 0) with one pass,
-``mask_rotations:=4`` and ``placement_search:=27`` (with its confidence's AUROC for "within 10 deg").
-The sub-bin readout the tests score. Use it to set the tests' MEASURED_* constants for a new default.
+``mask_rotations:=4``, ``placement_search:=27`` and ``verify_candidates:=6`` with its two options off
+and on (these with their confidence's AUROC for "within 10 deg", the number of answers beyond it and
+eq. 7 as written on the same latents). The sub-bin readout the tests score. Use it to set the tests'
+MEASURED_* constants for a new default (test/test_robust.py, test/test_registration.py).
 """
 
 import argparse
@@ -37,8 +39,8 @@ from ros2_circlat.data.textures import coil_sources, texture_bank
 
 def summary(s: dict) -> str:
     return (
-        f"E_pi {s['E_pi']:.5f}, median {s['median_deg']:.2f} deg, within 10 {s['within_10']:.3f}, "
-        f"flips {s['flip_rate']:.3f}"
+        f"E_2pi {s['E_2pi']:.5f}, E_pi {s['E_pi']:.5f}, median {s['median_deg']:.2f} deg, "
+        f"within 10 {s['within_10']:.3f}, flips {s['flip_rate']:.3f}"
     )
 
 
@@ -47,6 +49,9 @@ def with_setting(model, **setting):
     for k, v in setting.items():
         setattr(m.cfg, k, v)
     return m
+
+
+VERIFY = {"verify_candidates": 6}
 
 
 def main() -> None:
@@ -69,13 +74,24 @@ def main() -> None:
             ("robot, mask_rotations:=4", robot, with_setting(model, mask_rotations=4)),
         ):
             print(f"  {name}: {summary(angle_error_summary(pairs.alpha, LatentMethod(m)(pairs)['subbin']))}")
-        out = LatentMethod(with_setting(model, placement_search=27))(robot)
-        right = np.abs(wrap_pi(out["subbin"] - robot.alpha)) < np.deg2rad(10)
-        print(
-            f"  robot, placement_search:=27: {summary(angle_error_summary(robot.alpha, out['subbin']))}, "
-            f"AUROC {auroc(out['confidence'], right):.3f} (peak {auroc(out['peak'], right):.3f})",
-            flush=True,
-        )
+        for name, setting in (
+            ("placement_search:=27", {"placement_search": 27}),
+            ("verify_candidates:=6, options off", VERIFY | {"verify_fourier_mellin": False, "verify_window": False}),
+            ("verify_candidates:=6, options on", VERIFY | {"verify_fourier_mellin": True, "verify_window": True}),
+        ):
+            out = LatentMethod(with_setting(model, **setting))(robot)
+            right = np.abs(wrap_pi(out["subbin"] - robot.alpha)) < np.deg2rad(10)
+            rated = (
+                f"AUROC {auroc(out['confidence'], right):.3f} (peak {auroc(out['peak'], right):.3f})"
+                if (~right).any()
+                else "no AUROC (every answer within 10 deg)"
+            )
+            print(
+                f"  robot, {name}: {summary(angle_error_summary(robot.alpha, out['subbin']))}, {rated}, "
+                f"{int((~right).sum())} beyond 10 deg; eq. 7 as written "
+                f"E_pi {angle_error_summary(robot.alpha, out['eq7'])['E_pi']:.5f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -255,7 +255,7 @@ def test_fourier_mellin_candidates_and_the_window_readout_on_the_robot_level():
     assert wrong <= 1 and (wrong == 0 or au > 0.85), (wrong, au)
 
 
-# 100 pairs, seed 0, stage 6 (scripts/shipped_test_constants.py): the readout E_pi 0.0010, E_2pi 0.0001
+# 100 pairs, seed 0, stage 6 (scripts/shipped_pairs_probe.py): the readout E_pi 0.0010, E_2pi 0.0001
 # (without the options: 0.0011, 0.0100, so the E_2pi bound fails without them), eq. 7 as written E_pi
 # 0.0013; every answer within 10 degrees. (Stage 5: 0.0021, 0.0088, 0.0019; AUROC 0.966.)
 MEASURED_FMW_E_PI = 0.0010

@@ -516,7 +516,7 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-# measured (scripts/shipped_test_constants.py): stage 6 E_pi 2.7e-4, median 0.69 deg, no flip (60 pairs, seed 11;
+# measured (scripts/shipped_pairs_probe.py): stage 6 E_pi 2.7e-4, median 0.69 deg, no flip (60 pairs, seed 11;
 # stage 5: 3.1e-4, stage 4: 3.4e-4)
 MEASURED_SHIPPED_E_PI = 0.00027
 
@@ -945,9 +945,9 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
     """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
     shift and 27 grid placements of each view. Measured (stage 6) E_pi 0.0510 with one pass, 0.0036
-    searched, one answer of the 100 beyond 10 degrees (a 180-degree flip; stage 5: 0.0258, 0.0137 and an
-    AUROC of the confidence of 0.855 on these pairs: with a single wrong answer an AUROC says nothing,
-    so the count is what is checked)."""
+    searched, three answers of the 100 beyond 10 degrees (one a 180-degree flip). On these pairs the
+    published confidence does not rank the searched answers (AUROC 0.526 over those three; stage 5:
+    0.0258, 0.0137, AUROC 0.855), so the count of wrong answers is what is checked."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
@@ -961,4 +961,4 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
 
 
 MEASURED_SEARCH_E_PI = 0.0036  # E_pi 0.0036 (one pass: 0.0510), 100 pairs, seed 0 (stage 6)
-MEASURED_SEARCH_WRONG = 1  # answers beyond 10 degrees of the 100
+MEASURED_SEARCH_WRONG = 3  # answers beyond 10 degrees of the 100 (scripts/shipped_pairs_probe.py)

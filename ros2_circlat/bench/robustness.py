@@ -59,13 +59,15 @@ FRAME = 128  # rendered frame side in pixels (what a camera crop would hand the 
 @dataclass
 class PairSet:
     """uint8 pairs (n, S, S, c), the true rotation from reference to current (radians), and each
-    view's true object mask (n, S, S) bool: what a perfect segmenter would hand the node."""
+    view's true object mask (n, S, S) bool: what a perfect segmenter would hand the node; for pose-set
+    pairs also each pair's object (index into the pose set)."""
 
     ref: np.ndarray
     cur: np.ndarray
     alpha: np.ndarray
     ref_mask: np.ndarray | None = None
     cur_mask: np.ndarray | None = None
+    objects: np.ndarray | None = None
 
 
 def camera_frames(src, mask, rot, p, size: int, gen, backgrounds, distractors) -> tuple[np.ndarray, np.ndarray]:
@@ -105,7 +107,7 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
         camera_frames(ia, ma, t, p, size, g, backgrounds, (ia, ma)),
         camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma)),
     )
-    return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb)
+    return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb, o)
 
 
 # --------------------------------------------------------------------------- methods

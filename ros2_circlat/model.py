@@ -328,7 +328,13 @@ class PaperDecoder(nn.Module):
 
 
 def _circ_conv(cin, cout, stride=(1, 1)):
-    """3x3 conv, circular along the angle axis (dim 2), zero-padded along the radius (dim 3)."""
+    """3x3 conv, circular along the angle axis (dim 2), zero-padded along the radius (dim 3).
+
+    The angle axis wraps by concatenating its last row before the first and its first after the
+    last: the same values as ``F.pad(x, (0, 0, 1, 1), mode="circular")`` (and the same gradients),
+    but the concatenation keeps a channels-last input channels-last, where the circular pad returns
+    a contiguous tensor that the next convolution converts back: in the node's frozen channels-last
+    trace one image's encode 3.9 -> 3.5 ms at one thread (docs/benchmarks.md "Speed")."""
 
     class CircConv(nn.Module):
         def __init__(self):
@@ -337,7 +343,8 @@ def _circ_conv(cin, cout, stride=(1, 1)):
             self.bn = nn.BatchNorm2d(cout)
 
         def forward(self, x: torch.Tensor) -> torch.Tensor:
-            return F.relu(self.bn(self.conv(F.pad(x, (0, 0, 1, 1), mode="circular"))), inplace=True)
+            x = torch.cat([x[:, :, -1:], x, x[:, :, :1]], 2)  # circular along the angle
+            return F.relu(self.bn(self.conv(x)), inplace=True)
 
     return CircConv()
 

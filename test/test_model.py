@@ -223,6 +223,36 @@ def test_polar_encoder_is_rotation_equivariant_by_construction():
     assert np.array_equal(res.shift, np.arange(1, 24))
 
 
+def test_circular_conv_wraps_the_angle_like_a_circular_pad_and_keeps_channels_last():
+    import torch.nn.functional as F
+
+    from ros2_circlat.model import _circ_conv
+
+    torch.manual_seed(0)
+    layer = _circ_conv(3, 5).eval()
+    x = torch.randn(2, 3, 12, 6)
+    with torch.no_grad():
+        got = layer(x)
+        # the reference: the literal wrap (torch's circular pad along the angle, zeros along the radius)
+        want = F.relu(layer.bn(layer.conv(F.pad(x, (0, 0, 1, 1), mode="circular"))))
+        # and by hand: row 0 of the output sees rows 11, 0, 1 of the input
+        w = layer.conv.weight
+        xp = torch.cat([x[:, :, 11:12], x[:, :, 0:2]], 2)
+        row0 = F.relu(layer.bn(F.conv2d(xp, w, padding=(0, 1))))[:, :, 0]
+        cl = layer.to(memory_format=torch.channels_last)(x.contiguous(memory_format=torch.channels_last))
+    assert torch.equal(got, want)
+    assert torch.allclose(got[:, :, 0], row0, atol=1e-6)
+    assert torch.allclose(cl, want, atol=1e-5)
+    # what the change was for: a channels-last input reaches the convolution channels-last (a circular
+    # pad hands it a contiguous tensor, which costs the node's channels-last trace a conversion per layer)
+    seen = []
+    cl_format = torch.channels_last
+    layer.conv.register_forward_pre_hook(lambda _m, a: seen.append(a[0].is_contiguous(memory_format=cl_format)))
+    with torch.no_grad():
+        layer(x.contiguous(memory_format=torch.channels_last))
+    assert seen == [True]
+
+
 def test_placement_search_latents_start_with_the_own_placement_and_differ_elsewhere():
     """placement_search=K: each view's latent at K grid placements about its mask's centroid and
     radius, the mask's own first (= the encoder's own latent, one pass and with mask rotations)."""

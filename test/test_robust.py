@@ -516,16 +516,17 @@ def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_E_PI and s["flip_rate"] == 0.0, s
 
 
-# measured (scripts/shipped_pairs_probe.py): stage 6 E_pi 2.7e-4, median 0.69 deg, no flip (60 pairs, seed 11;
-# stage 5: 3.1e-4, stage 4: 3.4e-4)
-MEASURED_SHIPPED_E_PI = 0.00027
+# measured (scripts/shipped_pairs_probe.py): stage 7 E_pi 3.7e-4, median 0.61 deg, no flip (60 pairs, seed 11;
+# stage 6: 2.7e-4, stage 5: 3.1e-4, stage 4: 3.4e-4)
+MEASURED_SHIPPED_E_PI = 0.00037
 
 
 @needs_coil20
 def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     """The mask head of stage 5 (configs/robust_n5_mask_scenes.yaml) on real texture photographs it never
     saw as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
-    0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, stage 5 0.0134, the shipped stage 6 0.0167."""
+    0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, stage 5 0.0134, stage 6 0.0167, the shipped
+    stage 7 0.0083."""
     from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
@@ -539,15 +540,16 @@ def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
     assert s["E_pi"] < 3 * MEASURED_SHIPPED_TEXTURE_E_PI, s
 
 
-MEASURED_SHIPPED_TEXTURE_E_PI = 0.0167  # measured (stage 6): E_pi 0.0167, median 1.50 deg, no flip
+MEASURED_SHIPPED_TEXTURE_E_PI = 0.0083  # measured (stage 7): E_pi 0.0083, median 1.09 deg, 4 flips of 100
 
 
 @needs_coil20
 def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
     """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
     unseen texture photographs), unseen COIL-20 objects 11-20: measured on these 100 pairs E_pi
-    0.0510 with one pass and 0.0343 with four (the same model, the same pairs; stage 5: 0.0258 and
-    0.0181 on these pairs, though stage 6 is better on 1000 fresh ones; stage 4: 0.0724 and 0.0430)."""
+    0.0451 with one pass and 0.0310 with four (the same model, the same pairs; stage 6: 0.0510 and
+    0.0343; stage 5: 0.0258 and 0.0181 on these pairs, though stage 6 is better on 1000 fresh ones;
+    stage 4: 0.0724 and 0.0430)."""
     import copy
 
     from ros2_circlat.angles import angle_error_summary
@@ -568,7 +570,7 @@ def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level
     assert four["E_pi"] < one["E_pi"], (one, four)
 
 
-MEASURED_ROTATIONS_E_PI = 0.0343  # E_pi 0.0343 (one pass: 0.0510), 100 pairs, seed 0 (stage 6)
+MEASURED_ROTATIONS_E_PI = 0.0310  # E_pi 0.0310 (one pass: 0.0451), 100 pairs, seed 0 (stage 7)
 
 
 def test_fourier_mellin_survives_flat_and_empty_images():
@@ -944,10 +946,10 @@ def test_parallel_pair_encodes_the_halves_on_two_threads_with_the_one_batch_late
 def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_level():
     """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
-    shift and 27 grid placements of each view. Measured (stage 6) E_pi 0.0510 with one pass, 0.0036
-    searched, three answers of the 100 beyond 10 degrees (one a 180-degree flip). On these pairs the
-    published confidence does not rank the searched answers (AUROC 0.526 over those three; stage 5:
-    0.0258, 0.0137, AUROC 0.855), so the count of wrong answers is what is checked."""
+    shift and 27 grid placements of each view. Measured (stage 7) E_pi 0.0451 with one pass, 0.0080
+    searched, six answers of the 100 beyond 10 degrees. On these pairs the published confidence ranks
+    the searched answers only loosely (AUROC 0.819; stage 6: 0.0510, 0.0036, three wrong, AUROC 0.526;
+    stage 5: 0.0258, 0.0137, AUROC 0.855), so the count of wrong answers is what is checked."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
@@ -960,5 +962,5 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
     assert (~right).sum() <= 3 * MEASURED_SEARCH_WRONG, (~right).sum()
 
 
-MEASURED_SEARCH_E_PI = 0.0036  # E_pi 0.0036 (one pass: 0.0510), 100 pairs, seed 0 (stage 6)
-MEASURED_SEARCH_WRONG = 3  # answers beyond 10 degrees of the 100 (scripts/shipped_pairs_probe.py)
+MEASURED_SEARCH_E_PI = 0.0080  # E_pi 0.0080 (one pass: 0.0451), 100 pairs, seed 0 (stage 7)
+MEASURED_SEARCH_WRONG = 6  # answers beyond 10 degrees of the 100 (scripts/shipped_pairs_probe.py)

@@ -1,6 +1,8 @@
-# Stage 7b (an experiment of 2026-12-18, evening), after stage 7a (configs/robust_n5_mask_stage7.yaml): the
+# Stage 7b of the default model (the default since 2026-12-18, evening), after stage 7a (configs/robust_n5_mask_stage7.yaml): the
 # polar stack (and the decoder) on the masks of the 7a head, the head frozen (train_only: polar), as stage 6b
 # (configs/robust_n5_polar_stage6.yaml) did for 6a's head: 800 steps of 48 pairs, lr 5e-4 cosine.
+# 13 min alone on 2 cores (AMD EPYC); validation E_pi 0.032 -> 0.034. Then: circlat export --checkpoint
+# runs/stage7b/model.pt --out models/circlat_robust.pt
 # Train: circlat train --config configs/robust_n5_polar_stage7.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0

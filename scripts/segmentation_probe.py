@@ -46,11 +46,16 @@ from ros2_circlat.preprocess import fit_image, to_tensor
 from ros2_circlat.train import detect_pose_sign
 
 
+def inputs(model, ims) -> torch.Tensor:
+    """uint8 views -> the model's normalised input (b, c, size, size), as the node prepares them."""
+    return model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
+
+
 @torch.no_grad()
 def encode(model, ims, masks):
     """Latents (own, true 64 px, true 32 px) and the own mask's IoU and centre error (px of the input)."""
     enc = model.encoder
-    x = model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
+    x = inputs(model, ims)
     size = x.shape[-1]
     pf, c, r = enc.inference_placement(x)
     t = F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], size)
@@ -75,7 +80,7 @@ def e_pi_of(model, zr, zc, alpha):
 
 @torch.no_grad()
 def iou_only(model, ims, masks):
-    x = model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
+    x = inputs(model, ims)
     pf = model.encoder.inference_placement(x)[0]
     iou = mask_iou(pf, F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], x.shape[-1]))
     return f"{np.median(iou):.3f} / {np.percentile(iou, 10):.3f}"

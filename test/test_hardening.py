@@ -403,6 +403,11 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
         ref, cur = peer.create_publisher(Image, REF, qos), peer.create_publisher(Image, CUR, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
+        # the node's start-up (torch, the trace, its warm-up) is not part of the flood's 30 s: on a busy
+        # CI machine it once took them all (no answer at all, the test alone passing)
+        deadline = time.monotonic() + 60
+        while not (ref.get_subscription_count() and cur.get_subscription_count()) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
         deadline = time.monotonic() + 30
         k = 0
         while len(got) < 20 and time.monotonic() < deadline:  # flooding; answers are flowing

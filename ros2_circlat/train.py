@@ -81,7 +81,11 @@ class TrainConfig:
     coil: dict = field(default_factory=dict)
     # the training texture bank: how many procedural and structured textures join the photographs,
     # and how many cluttered scenes of training objects laid on bank textures (data.perturb.scene_backgrounds)
-    textures: dict = field(default_factory=lambda: {"procedural": 32, "structured": 0, "scenes": 0})
+    # (extra_photos: two more photographs, data.textures.EXTRA_TRAIN_TEXTURES; recoloured: that many
+    # hue-turned copies of every training photograph, data.textures.recoloured)
+    textures: dict = field(
+        default_factory=lambda: {"procedural": 32, "structured": 0, "scenes": 0, "extra_photos": False, "recoloured": 0}
+    )
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
     # from init_from (whose model config may differ in mask_width only: the head then starts afresh);
@@ -222,7 +226,7 @@ SECTIONS = {
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},
     "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
     "coil": lambda: {"src": "", "objects": "", "share": 0.5},
-    "textures": lambda: {"procedural": 32, "structured": 0, "scenes": 0},
+    "textures": lambda: {"procedural": 32, "structured": 0, "scenes": 0, "extra_photos": False, "recoloured": 0},
     "perturb": _perturb_defaults,
 }
 
@@ -373,7 +377,13 @@ def build_randomised(
     if unknown:
         raise CirclatError(f"textures has unknown keys {unknown}; known keys: {sorted(known)}.")
     bank = texture_bank(
-        "train", size=256, seed=seed, n_procedural=int(tex["procedural"]), n_structured=int(tex["structured"])
+        "train",
+        size=256,
+        seed=seed,
+        n_procedural=int(tex["procedural"]),
+        n_structured=int(tex["structured"]),
+        extra_photos=bool(tex["extra_photos"]),
+        n_recoloured=int(tex["recoloured"]),
     )
     coil = None
     if cfg.coil:

@@ -36,7 +36,15 @@ from ros2_circlat.data.perturb import (
     sweep_families,
     to_uint8,
 )
-from ros2_circlat.data.textures import TEST_TEXTURES, TRAIN_TEXTURES, make_sources, object_mask, texture_bank
+from ros2_circlat.data.textures import (
+    EXTRA_TRAIN_TEXTURES,
+    TEST_TEXTURES,
+    TRAIN_TEXTURES,
+    make_sources,
+    object_mask,
+    recoloured,
+    texture_bank,
+)
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ForwardNetwork, ModelConfig, mask_area_radius, mask_moments, shift
 
@@ -120,6 +128,40 @@ def test_texture_splits_are_disjoint_and_load():
     assert not set(TEST_TEXTURES) & set(TRAIN_TEXTURES)
     bank = texture_bank("test", size=64)
     assert bank.shape == (len(TEST_TEXTURES), 3, 64, 64) and 0.05 < float(bank.mean()) < 0.95
+
+
+def test_recoloured_turns_the_hue_tints_grey_and_inverts_every_other_copy():
+    """A colour photograph: copy 0 keeps every pixel's value (HSV V) and turns every hue by the same
+    angle; copy 1 inverts the value (V -> 255 - V). A grey one (R = G = B = v): each copy maps v
+    linearly between two colours (copy 1 maps 255 - v). Built from hand-made pixels, checked through
+    OpenCV's HSV."""
+    v = np.arange(64, 256, 3, dtype=np.uint8)  # 64 values
+    red = np.zeros((1, 8, 8, 3), np.uint8)
+    red[0, :, :, 0] = v.reshape(8, 8)  # hue 0, saturation 255, value v
+    c0, c1 = recoloured(red, 2, seed=3)
+    h0, h1 = (cv2.cvtColor(c, cv2.COLOR_RGB2HSV).astype(int) for c in (c0, c1))
+    assert np.abs(h0[..., 2] - v.reshape(8, 8)).max() <= 1
+    assert np.abs(h1[..., 2] - (255 - v.reshape(8, 8))).max() <= 1
+    hue = h0[..., 0]
+    assert hue.max() - hue.min() <= 1 and 20 <= hue[0, 0] <= 160  # one turn of 20-160 steps for all
+    grey = np.repeat(v.reshape(1, 8, 8, 1), 3, 3)
+    g0, g1 = recoloured(grey, 2, seed=3).astype(float)
+    lo, hi = g0[0, 0], g0[-1, -1]  # v = 64 and v = 253
+    t = (v.reshape(8, 8, 1).astype(float) - 64) / (253 - 64)
+    assert np.abs(g0 - (lo + t * (hi - lo))).max() <= 1.5  # linear in v, per channel (uint8 rounding)
+    assert np.abs(hi - lo).max() > 10  # a tint, not a constant
+    assert np.abs(g1 - (g1[0, 0] + t * (g1[-1, -1] - g1[0, 0]))).max() <= 1.5  # linear in 255 - v, so in v
+    assert np.array_equal(recoloured(grey, 2, seed=3), recoloured(grey, 2, seed=3))
+
+
+def test_texture_bank_adds_extra_photographs_and_recoloured_copies():
+    n = len(TRAIN_TEXTURES) + len(EXTRA_TRAIN_TEXTURES)
+    bank = texture_bank("train", size=32, n_procedural=2, extra_photos=True, n_recoloured=2)
+    assert bank.shape == (3 * n + 2, 3, 32, 32)
+    plain = texture_bank("train", size=32, n_procedural=2)
+    assert plain.shape[0] == len(TRAIN_TEXTURES) + 2  # the banks of earlier configs are unchanged
+    assert torch.equal(plain[: len(TRAIN_TEXTURES)], bank[: len(TRAIN_TEXTURES)])
+    assert torch.equal(plain[-2:], bank[-2:])
 
 
 def test_scene_backgrounds_lay_objects_on_bank_textures():
@@ -760,7 +802,12 @@ def test_mask_stage_trains_on_cluttered_scenes_and_refuses_unknown_texture_keys(
 
     lines: list[str] = []
     train(config({"procedural": 2, "scenes": 6}, tmp_path / "m.pt"), progress=False, log=lines.append)
-    assert any("6 cluttered scenes" in line for line in lines), lines
+    assert any(f"{len(TRAIN_TEXTURES) + 2} textures + 6 cluttered scenes" in line for line in lines), lines
+    lines.clear()
+    textures = {"procedural": 2, "scenes": 6, "extra_photos": True, "recoloured": 1}
+    train(config(textures, tmp_path / "m2.pt"), progress=False, log=lines.append)
+    n = 2 * (len(TRAIN_TEXTURES) + len(EXTRA_TRAIN_TEXTURES)) + 2
+    assert any(f"{n} textures + 6 cluttered scenes" in line for line in lines), lines
     assert (tmp_path / "m.pt").is_file()
     with pytest.raises(CirclatError, match=r"textures has unknown keys \['scene'\]; known keys"):
         train(config({"scene": 6}, tmp_path / "x.pt"), progress=False, log=lambda *a: None)

@@ -19,7 +19,9 @@ never shows a model a background it was trained on:
 
 - ``TEST_TEXTURES`` (bench): brick, grass, gravel, coffee, rocket;
 - ``TRAIN_TEXTURES`` (training): the other shipped photographs, plus procedural textures
-  (random sinusoid gratings, blobs and noise in random colours).
+  (random sinusoid gratings, blobs and noise in random colours); optionally ``EXTRA_TRAIN_TEXTURES``
+  (two more photographs of things) and recoloured copies of every training photograph
+  (:func:`recoloured`).
 """
 
 from __future__ import annotations
@@ -51,12 +53,17 @@ TRAIN_TEXTURES = (
     "checkerboard",
 )
 
+# photographs of man-made things (a motorcycle among tools, a cat on a rug) that the ``extra_photos``
+# training option adds; not in TRAIN_TEXTURES, so the banks of earlier training configs stay as they were
+EXTRA_TRAIN_TEXTURES = ("stereo_motorcycle", "cat")
+
 
 def _load(name: str, size: int) -> np.ndarray:
     import skimage.data
 
     try:
-        im = np.asarray(getattr(skimage.data, name)())
+        im = getattr(skimage.data, name)()
+        im = np.asarray(im[0] if isinstance(im, tuple) else im)  # stereo_motorcycle: (left, right, disparity)
     except Exception as e:  # a name missing from this scikit-image version, or one that needs a download
         raise CirclatError(f"texture {name!r} is not available from skimage.data ({type(e).__name__}).") from None
     if im.dtype != np.uint8:
@@ -141,16 +148,50 @@ def structured_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
     return out
 
 
+def recoloured(ims: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
+    """(m, size, size, 3) uint8 photographs -> (m * n, size, size, 3): ``n`` recoloured copies of each,
+    its hue turned by a random angle (OpenCV's 180-step hue circle), its saturation scaled by 0.6-1.4,
+    and in every other copy its value inverted (dark things light); a grey photograph (mean saturation
+    under 20 of 255) is instead tinted, its grey levels mapped between two random colours. The same
+    shapes and structure in colours and contrasts the photograph does not have, so that a mask head
+    cannot learn the test objects' colour (or the training photographs' palette) as "object"."""
+    rng = np.random.default_rng(seed + 104729)
+    out = []
+    for im in ims:
+        hsv = cv2.cvtColor(np.ascontiguousarray(im), cv2.COLOR_RGB2HSV).astype(np.int32)
+        grey = hsv[..., 1].mean() < 20
+        for k in range(n):
+            val = 255 - hsv[..., 2] if k % 2 else hsv[..., 2]
+            if grey:
+                lo, hi = rng.random(3), rng.random(3)
+                v = val[..., None] / 255.0
+                out.append((255 * (lo * (1 - v) + hi * v)).astype(np.uint8))
+                continue
+            h = (hsv[..., 0] + int(rng.integers(20, 160))) % 180
+            sat = np.clip(hsv[..., 1] * rng.uniform(0.6, 1.4), 0, 255)
+            out.append(cv2.cvtColor(np.stack([h, sat, val], -1).astype(np.uint8), cv2.COLOR_HSV2RGB))
+    return np.stack(out) if out else np.zeros((0, *ims.shape[1:]), np.uint8)
+
+
 def texture_bank(
-    split: str = "test", size: int = 256, n_procedural: int = 32, seed: int = 0, n_structured: int = 0
+    split: str = "test",
+    size: int = 256,
+    n_procedural: int = 32,
+    seed: int = 0,
+    n_structured: int = 0,
+    extra_photos: bool = False,
+    n_recoloured: int = 0,
 ) -> torch.Tensor:
     """(n, 3, size, size) float [0, 1] texture bank of the ``train`` or ``test`` split; the ``train``
-    split holds the training photographs, ``n_procedural`` :func:`procedural_textures` and
-    ``n_structured`` :func:`structured_textures`."""
+    split holds the training photographs (with ``extra_photos`` also ``EXTRA_TRAIN_TEXTURES``),
+    ``n_recoloured`` :func:`recoloured` copies of each of them, ``n_procedural``
+    :func:`procedural_textures` and ``n_structured`` :func:`structured_textures`."""
     if split == "test":
         ims = [_load(n, size) for n in TEST_TEXTURES]
     elif split == "train":
-        ims = [_load(n, size) for n in TRAIN_TEXTURES] + list(procedural_textures(n_procedural, size, seed))
+        photos = [_load(n, size) for n in TRAIN_TEXTURES + (EXTRA_TRAIN_TEXTURES if extra_photos else ())]
+        ims = photos + list(recoloured(np.stack(photos), n_recoloured, seed))
+        ims += list(procedural_textures(n_procedural, size, seed))
         if n_structured:
             ims += list(structured_textures(n_structured, size, seed))
     else:

@@ -53,43 +53,56 @@ class Outputs:
 
     def confidence(self, header, confidence: float, peak: float, ambiguous: bool) -> None:
         """``confidence`` x: the posterior mass near the estimate, y: the peak cosine, z: 1 if ambiguous."""
-        msg = Vector3Stamped()
-        msg.header = header
-        msg.vector.x, msg.vector.y, msg.vector.z = confidence, peak, 1.0 if ambiguous else 0.0
-        self._pub("confidence", msg)
-        self._pub("ambiguous", Bool(data=ambiguous))
+        if self._wanted("confidence"):
+            msg = Vector3Stamped()
+            msg.header = header
+            msg.vector.x, msg.vector.y, msg.vector.z = confidence, peak, 1.0 if ambiguous else 0.0
+            self.pubs["confidence"].publish(msg)
+        if self._wanted("ambiguous"):
+            self.pubs["ambiguous"].publish(Bool(data=ambiguous))
 
     def orientation(self, header, axis: str, yaw: float, grasp: float) -> None:
         """The rotation and grasp quaternions about ``axis``, and the RViz pose and arrow."""
         for attr, ang in (("rotation", yaw), ("grasp_q", grasp)):
-            q = QuaternionStamped()
-            q.header = header
-            q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(axis, ang)
-            self._pub(attr, q)
+            if self._wanted(attr):
+                q = QuaternionStamped()
+                q.header = header
+                q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(axis, ang)
+                self.pubs[attr].publish(q)
         self.rviz(header, axis, yaw)
 
     def rviz(self, header, axis: str, yaw: float) -> None:
         """PoseStamped (orientation = the estimate; position zero: without depth the object's
         distance is unknown) and an arrow Marker along the turned +x axis, both in the image's frame."""
+        want_pose, want_marker = self._wanted("pose"), self._wanted("marker")
+        if not (want_pose or want_marker):
+            return
         x, y, z, w = axis_quaternion(axis, yaw)
         pose = PoseStamped()
         pose.header = header
         pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
-        self._pub("pose", pose)
-        m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
-        m.header = header
-        m.pose = pose.pose
-        m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
-        m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
-        self._pub("marker", m)
+        if want_pose:
+            self.pubs["pose"].publish(pose)
+        if want_marker:
+            m = Marker(ns="circlat", id=0, type=Marker.ARROW, action=Marker.ADD)
+            m.header = header
+            m.pose = pose.pose
+            m.scale.x, m.scale.y, m.scale.z = 0.1, 0.01, 0.01  # a 10 cm arrow
+            m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.2, 0.2, 1.0
+            self.pubs["marker"].publish(m)
+
+    def _wanted(self, attr: str) -> bool:
+        """Whether anyone listens on this output: a message nobody subscribes to is neither built nor
+        published (nothing would be delivered; each publish costs about 60 us of serialisation and rmw
+        on 2 cores: on the speed bench, which listens to ``rotation`` alone, publishing only there took
+        0.53 -> 0.34 ms a pair; building the seven unheard messages, the Marker most, took about 60-85 us
+        more, measured with time.perf_counter on rclpy's message classes)."""
+        return self.pubs[attr].get_subscription_count() > 0
 
     def _pub(self, attr: str, msg) -> None:
-        """Publish where someone listens: a topic without subscribers is skipped (nothing would be
-        delivered; each publish costs about 60 us of serialisation and rmw on 2 cores: on the
-        speed bench, which listens to ``rotation`` alone, 0.53 -> 0.34 ms a pair)."""
-        pub = self.pubs[attr]
-        if pub.get_subscription_count() > 0:
-            pub.publish(msg)
+        """Publish ``msg`` where someone listens (:meth:`_wanted`)."""
+        if self._wanted(attr):
+            self.pubs[attr].publish(msg)
 
     def wants_debug(self) -> bool:
         return self.pubs["debug"].get_subscription_count() > 0

@@ -637,6 +637,56 @@ def test_debug_image_is_not_built_without_a_subscriber(harness_factory, procedur
     assert calls == []
 
 
+def test_outputs_build_and_publish_only_what_is_subscribed(monkeypatch):
+    """Outputs against stand-in publishers (no DDS): with only ``rotation`` subscribed, one
+    QuaternionStamped goes out, about z by 0.3 rad (hand-computed: z = sin 0.15, w = cos 0.15), and no
+    other message is sent or even built (the Marker is counted); with only ``marker`` subscribed, the
+    arrow goes out with that orientation and the pose it is built from stays unsent."""
+    from std_msgs.msg import Header
+
+    import ros2_circlat.node_outputs as outputs
+
+    built = []
+
+    class CountedMarker(outputs.Marker):
+        def __init__(self, **kw):
+            built.append(1)
+            super().__init__(**kw)
+
+    monkeypatch.setattr(outputs, "Marker", CountedMarker)
+
+    class Pub:
+        def __init__(self, topic):
+            self.topic, self.subscribers, self.sent = topic, 0, []
+
+        def get_subscription_count(self):
+            return self.subscribers
+
+        def publish(self, msg):
+            self.sent.append(msg)
+
+    class Node:
+        def create_publisher(self, _type, topic, _qos):
+            return Pub(topic)
+
+    def run(listened: str):
+        out = outputs.Outputs(Node())
+        out.pubs[listened].subscribers = 1
+        out.confidence(Header(), 0.9, 0.8, False)
+        out.orientation(Header(), "z", 0.3, 0.3)
+        out.angles(0.3, 0.3)
+        return {k: p.sent for k, p in out.pubs.items() if p.sent}
+
+    sent = run("rotation")
+    assert list(sent) == ["rotation"] and len(sent["rotation"]) == 1 and built == []
+    q = sent["rotation"][0].quaternion
+    assert (q.x, q.y) == (0.0, 0.0) and abs(q.z - math.sin(0.15)) < 1e-12 and abs(q.w - math.cos(0.15)) < 1e-12
+    sent = run("marker")
+    assert list(sent) == ["marker"] and len(built) == 1
+    o = sent["marker"][0].pose.orientation
+    assert abs(o.z - math.sin(0.15)) < 1e-12 and abs(o.w - math.cos(0.15)) < 1e-12
+
+
 def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, procedural_set):
     """autostart:=false: a managed node; configure / activate / deactivate / cleanup / shutdown through
     lifecycle_msgs services, as `ros2 lifecycle set` does; images are answered only while active."""

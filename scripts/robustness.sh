@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce the default model and docs/robustness (about 3 hours on 2 CPU cores).
+# Reproduce the default model and docs/robustness (about 6 hours on 2 CPU cores).
 # Usage: scripts/robustness.sh COIL20_DIR
 set -euo pipefail
 COIL=${1:?usage: scripts/robustness.sh COIL20_DIR}
@@ -11,7 +11,16 @@ circlat train --config configs/robust_n5_mask.yaml --set coil.src="$COIL"       
 circlat train --config configs/robust_n5_polar.yaml --set coil.src="$COIL"                    # stage 4: polar stack
 circlat train --config configs/robust_n5_mask_scenes.yaml --set coil.src="$COIL"              # stage 5a: head, cluttered scenes
 circlat train --config configs/robust_n5_polar_scenes.yaml --set coil.src="$COIL"             # stage 5b: polar stack
-circlat export --checkpoint runs/robust_n5_polar_scenes/model.pt --out models/circlat_robust.pt
+circlat export --checkpoint runs/robust_n5_polar_scenes/model.pt --out runs/robust_stage5.pt
+circlat train --config configs/robust_n5_mask_stage6.yaml --set coil.src="$COIL"              # stage 6a: head, longer
+circlat train --config configs/robust_n5_polar_stage6.yaml --set coil.src="$COIL"             # stage 6b: polar stack
+circlat export --checkpoint runs/stage6b/model.pt --out runs/stage6.pt
+circlat train --config configs/robust_n5_mask_stage7.yaml --set coil.src="$COIL"              # stage 7a: head, longer
+circlat train --config configs/robust_n5_polar_stage7.yaml --set coil.src="$COIL"             # stage 7b: polar stack
+circlat export --checkpoint runs/stage7b/model.pt --out runs/stage7.pt
+circlat train --config configs/robust_n5_mask_stage8.yaml --set coil.src="$COIL"              # stage 8a: head, recoloured bank
+circlat train --config configs/robust_n5_polar_stage8.yaml --set coil.src="$COIL"             # stage 8b: polar stack
+circlat export --checkpoint runs/stage8b/model.pt --out models/circlat_robust.pt
 python3 scripts/teacher_probe.py models/circlat_robust.pt "$COIL" --poseset runs/apc80/N5        # where the error lies
 circlat train --config configs/synth_n5_paper.yaml                                            # paper preset
 circlat bench robustness --coil "$COIL" --coil-objects 11-20 --poseset runs/apc80/N5 \

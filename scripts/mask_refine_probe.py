@@ -41,7 +41,7 @@ import torch
 import torch.nn.functional as F
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from segmentation_probe import e_pi_of, inputs, mask_iou  # noqa: E402
+from segmentation_probe import e_pi_of, mask_iou, own_and_true  # noqa: E402
 
 from ros2_circlat.bench.robustness import poseset_pairs  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
@@ -90,11 +90,8 @@ def one_component(p, sigma=0.0):
 def views(model, ims, masks, gc_seed):
     """Each variant's latents (b, R) and mask IoU (b,), the own mask's centre error (b,) px."""
     enc = model.encoder
-    x = inputs(model, ims)
+    x, (pf, c, r), (t, ct, _) = own_and_true(model, ims, masks)
     size = x.shape[-1]
-    pf, c, r = enc.inference_placement(x)
-    t = F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], size)
-    ct, _ = mask_moments(F.avg_pool2d(t, 2))
     out = {"own mask (the node)": (enc._polar_latent(x, pf, c, r), mask_iou(pf, t))}
     u8 = [fit_image(im, model.cfg) for im in ims]
     u8 = [u if u.ndim == 3 and u.shape[2] == 3 else np.repeat(u.reshape(size, size, 1), 3, 2) for u in u8]

@@ -52,14 +52,22 @@ def inputs(model, ims) -> torch.Tensor:
 
 
 @torch.no_grad()
+def own_and_true(model, ims, masks):
+    """The normalised input x, the own mask's placement (mask at the input's size, centre, radius) as
+    the node places it, and the true mask at the input's size with its moments (mask, centre, radius)."""
+    x = inputs(model, ims)
+    pf, c, r = model.encoder.inference_placement(x)
+    t = F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], x.shape[-1])
+    ct, rt = mask_moments(F.avg_pool2d(t, 2))
+    return x, (pf, c, r), (t, ct, rt)
+
+
+@torch.no_grad()
 def encode(model, ims, masks):
     """Latents (own, true 64 px, true 32 px) and the own mask's IoU and centre error (px of the input)."""
     enc = model.encoder
-    x = inputs(model, ims)
+    x, (pf, c, r), (t, ct, rt) = own_and_true(model, ims, masks)
     size = x.shape[-1]
-    pf, c, r = enc.inference_placement(x)
-    t = F.adaptive_avg_pool2d(torch.from_numpy(masks).float()[:, None], size)
-    ct, rt = mask_moments(F.avg_pool2d(t, 2))
     t32 = F.adaptive_avg_pool2d(t, size // 2)
     c32, r32 = mask_moments(t32)
     up = F.interpolate(t32, size=size, mode="bilinear", align_corners=False)

@@ -61,13 +61,21 @@ class Harness:
         return pub
 
     def wait_matched(self, pubs, timeout=10.0):
+        """Until the node's subscriptions see ``pubs`` and the node's outputs see this harness's
+        listeners (an output nobody is known to hear is not published: ``Outputs._wanted``)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if all(p.get_subscription_count() > 0 for p in pubs):
+            if all(p.get_subscription_count() > 0 for p in pubs) and self._outputs_heard():
                 time.sleep(0.3)  # let the reverse discovery settle too
                 return True
             time.sleep(0.05)
-        raise TimeoutError("the node's subscriptions were not discovered")
+        raise TimeoutError("the node's subscriptions, or its outputs' listeners, were not discovered")
+
+    def _outputs_heard(self) -> bool:
+        out = getattr(self.node, "out", None)
+        if out is None:  # not configured (a lifecycle test): nothing to publish yet
+            return True
+        return all(p.get_subscription_count() > 0 for p in out.pubs.values() if p.topic_name in self.received)
 
     def wait_for(self, cond, timeout=20.0):
         deadline = time.monotonic() + timeout

@@ -95,8 +95,8 @@ class Outputs:
         """Whether anyone listens on this output: a message nobody subscribes to is neither built nor
         published (nothing would be delivered; each publish costs about 60 us of serialisation and rmw
         on 2 cores: on the speed bench, which listens to ``rotation`` alone, publishing only there took
-        0.53 -> 0.34 ms a pair; building the seven unheard messages, the Marker most, took about 60-85 us
-        more, measured with time.perf_counter on rclpy's message classes)."""
+        0.53 -> 0.34 ms a pair; not building the seven unheard messages either, the Marker the largest,
+        took the outputs of a pair from 72 to 28 us, ``scripts/outputs_probe.py``)."""
         return self.pubs[attr].get_subscription_count() > 0
 
     def _pub(self, attr: str, msg) -> None:

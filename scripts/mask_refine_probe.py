@@ -15,9 +15,11 @@
 """Where the synthetic robot-level error lies, and whether a training-free mask refinement helps (issue 10).
 
     python3 scripts/mask_refine_probe.py MODEL.pt --poseset runs/apc80/N5 [--pairs 400] [--seed 0]
+    python3 scripts/mask_refine_probe.py MODEL.pt --coil COIL20_DIR [--pairs 400] [--seed 0]
 
 On the bench's robot-level pairs of the pose set's synthetic test objects (as
-``scripts/segmentation_probe.py`` draws them), eq. 7 as written on each view's latent:
+``scripts/segmentation_probe.py`` draws them), or of unseen COIL-20 objects 11-20 (real, grey), eq. 7 as
+written on each view's latent:
 
 1. **Anatomy**: the pairs binned by the worse of their two views' mask IoU (the model's own mask
    against the true one) and by the larger centre error (px of the 64 px input): how many, their E_pi
@@ -43,11 +45,11 @@ import torch.nn.functional as F
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from segmentation_probe import e_pi_of, mask_iou, own_and_true  # noqa: E402
 
-from ros2_circlat.bench.robustness import poseset_pairs  # noqa: E402
+from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
 from ros2_circlat.data.perturb import ROBOT  # noqa: E402
 from ros2_circlat.data.poseset import degenerate_objects, load_poseset  # noqa: E402
-from ros2_circlat.data.textures import texture_bank  # noqa: E402
+from ros2_circlat.data.textures import coil_sources, texture_bank  # noqa: E402
 from ros2_circlat.model import mask_moments  # noqa: E402
 from ros2_circlat.preprocess import fit_image  # noqa: E402
 from ros2_circlat.train import detect_pose_sign  # noqa: E402
@@ -88,7 +90,8 @@ def one_component(p, sigma=0.0):
 
 @torch.no_grad()
 def views(model, ims, masks, gc_seed):
-    """Each variant's latents (b, R) and mask IoU (b,), the own mask's centre error (b,) px."""
+    """Each variant's latents (b, R) and mask IoU (b,), the own mask's centre error (b,) px, and
+    GrabCut's time a view (ms)."""
     enc = model.encoder
     x, (pf, c, r), (t, ct, _) = own_and_true(model, ims, masks)
     size = x.shape[-1]
@@ -100,14 +103,14 @@ def views(model, ims, masks, gc_seed):
     gc = torch.from_numpy(np.stack([grabcut(u, p.numpy()) for u, p in zip(u8, pf[:, 0])]))[:, None].float()
     gc_ms = (time.perf_counter() - t0) / len(u8) * 1e3
     cq, rq = mask_moments(F.avg_pool2d(gc, 2))
-    out[f"GrabCut from the head's mask ({gc_ms:.1f} ms a view)"] = (enc._polar_latent(x, gc, cq, rq), mask_iou(gc, t))
+    out["GrabCut from the head's mask"] = (enc._polar_latent(x, gc, cq, rq), mask_iou(gc, t))
     p32 = torch.sigmoid(enc.mask(x))[:, 0].numpy()
     for name, sigma in (("largest component", 0.0), ("central component (sigma 0.25)", 0.25)):
         q = torch.from_numpy(np.stack([one_component(p, sigma) for p in p32]))[:, None].float()
         cq, rq = enc.placement(q)
         up = F.interpolate(q, size=size, mode="bilinear", align_corners=False)
         out[name] = (enc._polar_latent(x, up, cq, rq), mask_iou(up, t))
-    return out, ((c - ct).norm(dim=1) * size / 2).numpy()
+    return out, ((c - ct).norm(dim=1) * size / 2).numpy(), gc_ms
 
 
 def deg_of(e):
@@ -117,7 +120,9 @@ def deg_of(e):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("model")
-    ap.add_argument("--poseset", required=True)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--poseset", help="the pose set whose synthetic test objects are drawn")
+    src.add_argument("--coil", help="instead: unseen COIL-20 objects 11-20 (real, grey) from this folder")
     ap.add_argument("--pairs", type=int, default=400)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--gc-seeds", type=int, default=3, help="GrabCut runs (its random initialisation)")
@@ -125,22 +130,26 @@ def main():
     torch.set_num_threads(2)
     model, _ = load_checkpoint(a.model)
     model.eval()
-    pset = load_poseset(a.poseset)
-    _, test_idx = pset.split(0)
-    bad = degenerate_objects(pset)
-    test_idx = np.array([i for i in test_idx if pset.objects[i] not in bad])
-    ps = poseset_pairs(pset, test_idx, ROBOT, a.pairs, a.seed, texture_bank("test"), detect_pose_sign(pset, test_idx))
+    if a.coil:
+        ps = coil_pairs(coil_sources(a.coil, objects=list(range(11, 21))), ROBOT, a.pairs, a.seed, texture_bank("test"))
+        what = f"unseen COIL-20 objects 11-20 of {a.coil}"
+    else:
+        pset = load_poseset(a.poseset)
+        _, test_idx = pset.split(0)
+        bad = degenerate_objects(pset)
+        test_idx = np.array([i for i in test_idx if pset.objects[i] not in bad])
+        sign = detect_pose_sign(pset, test_idx)
+        ps = poseset_pairs(pset, test_idx, ROBOT, a.pairs, a.seed, texture_bank("test"), sign)
+        what = f"{len(test_idx)} synthetic test objects of {a.poseset}"
     runs = []
     for s in range(a.gc_seeds):
-        (A, ca), (B, cb) = views(model, ps.ref, ps.ref_mask, s), views(model, ps.cur, ps.cur_mask, s)
+        (A, ca, gc_ms), (B, cb, _) = views(model, ps.ref, ps.ref_mask, s), views(model, ps.cur, ps.cur_mask, s)
         runs.append((A, B))
     A, B = runs[0]
     own = "own mask (the node)"
     e = e_pi_of(model, A[own][0], B[own][0], ps.alpha)
     worst_iou, worst_c = np.minimum(A[own][1], B[own][1]), np.maximum(ca, cb)
-    print(
-        f"{a.model}: robot level, {len(test_idx)} synthetic test objects of {a.poseset}, {a.pairs} pairs, seed {a.seed}"
-    )
+    print(f"{a.model}: robot level, {what}, {a.pairs} pairs, seed {a.seed}")
     print(f"eq. 7 as written, own mask: E_pi {e.mean():.4f}, beyond 10 deg {(deg_of(e) > 10).mean():.3f}\n")
     print("| pairs by their worse view | pairs | E_pi | share of the error | beyond 10 deg |")
     print("|---|---|---|---|---|")
@@ -160,13 +169,13 @@ def main():
     for name in A:
         es, fs = [], []
         for Ar, Br in runs if name.startswith("GrabCut") else runs[:1]:
-            ka, kb = (next(k for k in X if k.split(" (")[0] == name.split(" (")[0]) for X in (Ar, Br))
-            ee = e_pi_of(model, Ar[ka][0], Br[kb][0], ps.alpha)
+            ee = e_pi_of(model, Ar[name][0], Br[name][0], ps.alpha)
             es.append(ee.mean())
             fs.append((deg_of(ee) > 10).mean())
         iou = np.r_[A[name][1], B[name][1]]
         cell = f"{np.median(es):.4f}" + (f" (runs {', '.join(f'{x:.4f}' for x in es)})" if len(es) > 1 else "")
-        print(f"| {name} | {cell} | {np.median(fs):.3f} | {np.median(iou):.3f} / {np.percentile(iou, 10):.3f} |")
+        label = f"{name} ({gc_ms:.1f} ms a view)" if name.startswith("GrabCut") else name
+        print(f"| {label} | {cell} | {np.median(fs):.3f} | {np.median(iou):.3f} / {np.percentile(iou, 10):.3f} |")
 
 
 if __name__ == "__main__":

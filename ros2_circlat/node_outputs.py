@@ -105,7 +105,7 @@ class Outputs:
             self.pubs[attr].publish(msg)
 
     def wants_debug(self) -> bool:
-        return self.pubs["debug"].get_subscription_count() > 0
+        return self._wanted("debug")
 
     def debug(self, header, rgb) -> None:
         """An (h, w, 3) uint8 RGB panel as ``~/debug_image``."""

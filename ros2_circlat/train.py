@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -65,12 +66,12 @@ class TrainConfig:
     steps: int = 2000
     max_minutes: float | None = None  # stop early (and checkpoint) after this wall time
     stop_after: int | None = None  # stop (and checkpoint) at this step of a `steps`-long schedule
-    augment: dict = field(default_factory=lambda: {"translate": 0.0, "jitter": 0.0})
+    augment: dict = field(default_factory=lambda: SECTIONS["augment"]())
     # Independent per-image perturbations (data/perturb.py Perturbation fields, or "train" for its
     # TRAIN preset); empty = the paper's pairs of clean pose-set images.
     perturb: dict | str = field(default_factory=dict)
     # Randomised pairs: canvas pad factor, extra in-plane rotations, pose direction (+1/-1/"auto")
-    sources: dict = field(default_factory=lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"})
+    sources: dict = field(default_factory=lambda: SECTIONS["sources"]())
     val_objects: int = 0  # training objects held out for validation; 0: no validation split, and the
     # periodic evaluation (labelled "test objects" in the log and in meta["validated_on"]) is on the test objects
     # centred preset warm-up: true masks place the polar grid for the first `teacher[0]` share of the
@@ -83,9 +84,7 @@ class TrainConfig:
     # and how many cluttered scenes of training objects laid on bank textures (data.perturb.scene_backgrounds)
     # (extra_photos: two more photographs, data.textures.EXTRA_TRAIN_TEXTURES; recoloured: that many
     # hue-turned copies of every training photograph, data.textures.recoloured)
-    textures: dict = field(
-        default_factory=lambda: {"procedural": 32, "structured": 0, "scenes": 0, "extra_photos": False, "recoloured": 0}
-    )
+    textures: dict = field(default_factory=lambda: SECTIONS["textures"]())
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
     # from init_from (whose model config may differ in mask_width only: the head then starts afresh);
@@ -218,8 +217,9 @@ def _perturb_defaults() -> dict:
     return _dataclass_defaults(Perturbation)
 
 
-# the nested sections of TrainConfig and their known keys with typed defaults
-SECTIONS = {
+# the nested sections of TrainConfig and their known keys with typed defaults (augment, sources and
+# textures are also TrainConfig's defaults)
+SECTIONS: dict[str, Callable[[], dict]] = {
     "model": lambda: _dataclass_defaults(ModelConfig),
     "loss": lambda: _dataclass_defaults(LossWeights),
     "procedural": _procedural_defaults,

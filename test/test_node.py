@@ -534,13 +534,13 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
             for ns in ("left", "right")
         }
         left.wait_matched([p for pair in pubs.values() for p in pair])
-        # and the other way: both nodes' outputs discovered by the listener, and the listener by both
-        # nodes (an output nobody is known to hear is not published: node_outputs.Outputs._wanted), so
-        # no answer is lost to discovery on a busy machine
+        # and the other way: both nodes' outputs discovered by the listener, and both peers' listeners
+        # by each node (an output nobody is known to hear is not published: node_outputs.Outputs._wanted;
+        # each yaw topic has two, one per harness), so no answer is lost to discovery on a busy machine
         assert left.wait_for(
             lambda: (
                 all(left.peer.count_publishers(f"/{ns}/yaw") > 0 for ns in ("left", "right"))
-                and all(h.node.out.pubs["yaw"].get_subscription_count() > 0 for h in (left, right))
+                and all(h.node.out.pubs["yaw"].get_subscription_count() >= 2 for h in (left, right))
             ),
             timeout=20,
         )

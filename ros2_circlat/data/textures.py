@@ -190,7 +190,7 @@ def texture_bank(
         ims = [_load(n, size) for n in TEST_TEXTURES]
     elif split == "train":
         photos = [_load(n, size) for n in TRAIN_TEXTURES + (EXTRA_TRAIN_TEXTURES if extra_photos else ())]
-        ims = photos + list(recoloured(np.stack(photos), n_recoloured, seed))
+        ims = photos + (list(recoloured(np.stack(photos), n_recoloured, seed)) if n_recoloured else [])
         ims += list(procedural_textures(n_procedural, size, seed))
         if n_structured:
             ims += list(structured_textures(n_structured, size, seed))

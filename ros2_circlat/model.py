@@ -72,6 +72,8 @@ class ModelConfig:
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
+    mask_refine: int = 0  # centred preset: 0 = the mask head alone; w > 0 = its logits corrected by a U-Net of
+    # width w that sees the image and them (RefinedMaskHead; a later stage on a trained head)
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
     zoom: float = 0.0  # centred preset, inference: 0 = one pass; k > 0 = a second pass on the original image
     # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
@@ -133,6 +135,8 @@ class ModelConfig:
         for name in ("verify_fourier_mellin", "verify_window"):  # (inert while verify_candidates is 0)
             if not isinstance(getattr(self, name), bool):
                 raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
+        if not 0 <= self.mask_refine <= 256:
+            raise CirclatError(f"mask_refine={self.mask_refine}; use 0 (none) or a U-Net width up to 256.")
         if self.grid_radius not in GRID_RADII:
             raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
@@ -417,6 +421,63 @@ class MaskHead(nn.Module):
         return self.net(x)
 
 
+class UNetRefiner(nn.Module):
+    """A small encoder-decoder (U-Net, Ronneberger et al., MICCAI 2015) from the image and a mask
+    head's logits to a correction of them: (b, c, h, w), (b, 1, h/2, w/2) -> (b, 1, h/2, w/2).
+
+    Down by strides of 2 to h/2 (``w`` channels, the logits joined there), h/4 (2w) and h/8 (4w, then
+    convolutions dilated 2 and 4: at a 64 px input the 8 x 8 level sees the whole frame), then up by
+    bilinear upsampling, each level concatenated with the encoder's at its resolution. Most of its
+    layers run at h/4 and h/8 with more channels than the head's (all at h/2): about 3x the head's
+    parameters at width 16 for about its multiply-adds. The last convolution starts at zero, so a
+    refined head starts as the head it refines."""
+
+    def __init__(self, cin: int, w: int):
+        super().__init__()
+
+        def block(a, b, stride=1, d=1):
+            return [nn.Conv2d(a, b, 3, stride, d, dilation=d, bias=False), nn.BatchNorm2d(b), nn.ReLU(inplace=True)]
+
+        self.down1 = nn.Sequential(*block(cin, w, 2))
+        self.join = nn.Sequential(*block(w + 1, w))
+        self.down2 = nn.Sequential(*block(w, 2 * w, 2), *block(2 * w, 2 * w))
+        self.down3 = nn.Sequential(*block(2 * w, 4 * w, 2), *block(4 * w, 4 * w, d=2), *block(4 * w, 4 * w, d=4))
+        self.up2 = nn.Sequential(*block(6 * w, 2 * w))
+        last = nn.Conv2d(w, 1, 1)
+        with torch.no_grad():
+            last.weight.zero_()
+            last.bias.zero_()  # type: ignore[union-attr]  # (bias=True: never None here)
+        self.up1 = nn.Sequential(*block(3 * w, w), last)
+
+    def forward(self, x: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
+        f1 = self.join(torch.cat([self.down1(x), logits], 1))
+        f2 = self.down2(f1)
+        f3 = self.down3(f2)
+        u2 = self.up2(torch.cat([F.interpolate(f3, size=f2.shape[-2:], mode="bilinear", align_corners=False), f2], 1))
+        return self.up1(torch.cat([F.interpolate(u2, size=f1.shape[-2:], mode="bilinear", align_corners=False), f1], 1))
+
+
+class RefinedMaskHead(MaskHead):
+    """:class:`MaskHead` whose logits a :class:`UNetRefiner` corrects: logits = l + refine(x, l), with
+    l = MaskHead(x). The head's weights keep their names (``net.*``), so a trained head's checkpoint
+    loads into it and the refiner (``refine.*``, starting at zero) is what a later stage trains."""
+
+    def __init__(self, cin: int, w: int, refine_width: int):
+        super().__init__(cin, w)
+        self.refine = UNetRefiner(cin, refine_width)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        logits = self.net(x)
+        return logits + self.refine(x, logits)
+
+
+def mask_head(cfg: ModelConfig) -> MaskHead:
+    """The mask head of ``cfg``: ``mask_width`` channels, refined by a U-Net of width ``mask_refine`` if > 0."""
+    if cfg.mask_refine:
+        return RefinedMaskHead(cfg.channels, cfg.mask_width, cfg.mask_refine)
+    return MaskHead(cfg.channels, cfg.mask_width)
+
+
 def quarter_turn(x: torch.Tensor, k: int) -> torch.Tensor:
     """``torch.rot90(x, k, (2, 3))`` written as flips and a transpose (the same pixels, exactly), which
     ONNX export supports (it has no rot90)."""
@@ -481,7 +542,7 @@ class CentredPolarEncoder(nn.Module):
         rad = (torch.arange(nr) + 0.5) / nr
         unit = torch.stack([rad[None, :] * torch.cos(th)[:, None], -rad[None, :] * torch.sin(th)[:, None]], -1)
         self.register_buffer("unit", unit[None], persistent=False)  # (1, A, nr, 2)
-        self.mask = MaskHead(cfg.channels, cfg.mask_width)
+        self.mask = mask_head(cfg)
         self.conv, self.head = _polar_stack(cfg.channels + 1, cfg.width, cfg.hidden)
 
     def forward(

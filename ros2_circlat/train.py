@@ -43,6 +43,7 @@ from .model import (
     MaskHead,
     ModelConfig,
     forward_loss,
+    mask_head,
     mask_loss,
     parameter_count,
     pruned_mask_head,
@@ -87,7 +88,8 @@ class TrainConfig:
     textures: dict = field(default_factory=lambda: SECTIONS["textures"]())
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
-    # from init_from (whose model config may differ in mask_width only: the head then starts afresh);
+    # from init_from (whose model config may differ in mask_width: the head then starts afresh; or in
+    # mask_refine, 0 there: the trained head loads and its new refiner starts at zero);
     # "polar": the reverse, everything but the mask head (frozen from init_from, BatchNorm statistics
     # included): the polar stack learns on the masks the head it will serve with actually predicts
     train_only: str = ""
@@ -255,7 +257,8 @@ def load_initial(
     model: ForwardNetwork, path: str, mask_only: bool = False, log=print, mask_init: str = "fresh"
 ) -> MaskHead | None:
     """Start from a checkpoint's weights (a later training stage). Its model config must equal this
-    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
+    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_refine`` (0 there: the head
+    loads, its new :class:`~.model.UNetRefiner` starts at zero) or in ``mask_width``, and then the mask
     head keeps its fresh initialisation (``mask_init`` "fresh") or starts as the checkpoint's head
     pruned to this width ("prune", :func:`~.model.pruned_mask_head`); the checkpoint's head is then
     returned (frozen, eval mode: the distillation teacher), else None."""
@@ -268,8 +271,10 @@ def load_initial(
         )
     theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
-    if fresh_head:
-        theirs["mask_width"] = ours["mask_width"]
+    # a refiner added to a trained head (mask_refine 0 -> w): the head's weights load, the refiner starts at zero
+    new_refiner = mask_only and not fresh_head and theirs.get("mask_refine", 0) == 0 and ours["mask_refine"] > 0
+    if fresh_head or new_refiner:
+        theirs["mask_width"], theirs["mask_refine"] = ours["mask_width"], ours["mask_refine"]
     if theirs != ours:
         differ = sorted(k for k in ours if theirs.get(k) != ours[k])
         raise CirclatError(f"init_from {path}: its model config differs from this one's in {', '.join(differ)}.")
@@ -278,14 +283,21 @@ def load_initial(
         for k, v in init["state_dict"].items()
         if not (fresh_head and k.startswith("encoder.mask."))
     }
-    missing, _ = model.load_state_dict(state, strict=not fresh_head)
-    if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
-        raise CirclatError(f"init_from {path}: weights missing outside the mask head: {missing[:3]}.")
+    missing, _ = model.load_state_dict(state, strict=not (fresh_head or new_refiner))
+    new = "encoder.mask.refine." if new_refiner else "encoder.mask."
+    if (fresh_head or new_refiner) and any(not k.startswith(new) for k in missing):
+        raise CirclatError(f"init_from {path}: weights missing outside the new part of the mask head: {missing[:3]}.")
+    if new_refiner:
+        log(
+            f"initialised from {path} (step {init['step']}); its mask head refined by a new U-Net "
+            f"of width {ours['mask_refine']}"
+        )
+        return None
     if not fresh_head:
         log(f"initialised from {path} (step {init['step']})")
         return None
     mc = ModelConfig.from_dict(init["model_config"])
-    teacher = MaskHead(mc.channels, mc.mask_width)
+    teacher = mask_head(mc)
     teacher.load_state_dict(
         {k[len("encoder.mask.") :]: v.float() for k, v in init["state_dict"].items() if k.startswith("encoder.mask.")}
     )

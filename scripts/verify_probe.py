@@ -14,10 +14,11 @@
 
 """How should eq. 7's candidates be verified? The choices behind ``verify_candidates`` (issue 10).
 
-    python3 scripts/verify_probe.py MODEL.pt --coil COIL20_DIR [--mask-rotations 4] [--grid-radius rms]
-        [--candidates 6] [--flip-pairs] [--full-res] [--seeds 0 1 2 3] [--pairs 200]
+    python3 scripts/verify_probe.py MODEL.pt (--coil COIL20_DIR | --poseset POSESET) [--mask-rotations 4]
+        [--grid-radius rms] [--candidates 6] [--flip-pairs] [--full-res] [--seeds 0 1 2 3] [--pairs 200]
 
 Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
+or with ``--poseset`` of the pose set's synthetic test objects at their own poses (``poseset_pairs``),
 each pair's candidates the one-pass eq. 7 curve's highest peaks (:func:`~ros2_circlat.registration.candidate_shifts`),
 each registered (:func:`~ros2_circlat.registration.register`, the current view onto the reference) and
 the current view's latent recomputed at the registered placement. The candidate is chosen by:
@@ -28,7 +29,8 @@ the current view's latent recomputed at the registered placement. The candidate 
 
 and the angle is eq. 7 as written on the reference's latent and the chosen one (one row reads its
 argmax only within 12 degrees of the chosen candidate instead). Last, the shipped choice's answers
-more than 10 degrees off are counted by where they went wrong. ``--full-res``: also the candidates
+more than 10 degrees off are counted by where they went wrong, and its error is split by the worse
+view's own-mask IoU with the true mask (under 0.5, 0.5-0.7, 0.7 and more). ``--full-res``: also the candidates
 scored, or given a last fine round of registration, at the input's resolution instead of half of it.
 Prints E_pi per seed, their median and mean, and the median E_2pi.
 """
@@ -41,17 +43,21 @@ import torch
 import torch.nn.functional as F
 
 from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
-from ros2_circlat.bench.robustness import coil_pairs
+from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT
+from ros2_circlat.data.poseset import degenerate_objects, load_poseset
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
 from ros2_circlat.registration import FINE, _cosine, candidate_shifts, fourier_mellin_shifts, register, warp_onto
+from ros2_circlat.train import detect_pose_sign
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
-ap.add_argument("--coil", required=True)
+src = ap.add_mutually_exclusive_group(required=True)
+src.add_argument("--coil", help="unseen COIL-20 objects 11-20 (real, grey) from this folder")
+src.add_argument("--poseset", help="instead: the pose set's synthetic test objects at their own poses")
 ap.add_argument("--mask-rotations", type=int, default=4, choices=(1, 2, 4))
 ap.add_argument("--grid-radius", default="rms", choices=("rms", "area"))
 ap.add_argument("--candidates", type=int, default=6)
@@ -76,7 +82,19 @@ R, enc, K = model.cfg.R, model.encoder, a.candidates
 enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=a.mask_rotations, grid_radius=a.grid_radius)
 sep = max(1, round(R / 30))
 bank = texture_bank("test")
-srcs = coil_sources(a.coil, objects=list(range(11, 21)))
+if a.coil:
+    srcs = coil_sources(a.coil, objects=list(range(11, 21)))
+    make_pairs = lambda sd: coil_pairs(srcs, ROBOT, a.pairs, sd, bank)  # noqa: E731
+else:
+    pset = load_poseset(a.poseset)
+    test_idx = np.array([i for i in pset.split(0)[1] if pset.objects[i] not in degenerate_objects(pset)])
+    sign = detect_pose_sign(pset, test_idx)
+    make_pairs = lambda sd: poseset_pairs(pset, test_idx, ROBOT, a.pairs, sd, bank, sign)  # noqa: E731
+
+
+def mask_iou(pf, t) -> np.ndarray:
+    pm, tm = pf > 0.5, t > 0.5
+    return ((pm & tm).sum((1, 2, 3)).float() / (pm | tm).sum((1, 2, 3)).float().clamp_min(1)).numpy()
 
 
 def images(ims):
@@ -85,8 +103,9 @@ def images(ims):
 
 res: dict[str, list] = {}
 failures: dict[str, int] = {}
+iou_rows: dict[str, list] = {}
 for sd in a.seeds:
-    ps = coil_pairs(srcs, ROBOT, a.pairs, sd, bank)
+    ps = make_pairs(sd)
     with torch.no_grad():
         xa, xb = images(ps.ref), images(ps.cur)
         pf_a, c_a, r_a = enc.inference_placement(xa)
@@ -151,6 +170,18 @@ for sd in a.seeds:
     cand_off = np.degrees(np.abs(wrap_pi(wrap_pi(shift_to_angle(cand.numpy(), R)) - ps.alpha[:, None])))
     chosen_right = cand_off[ar.numpy(), (fw + pk).argmax(1).numpy()] <= 10
     any_right = (cand_off <= 10).any(1)
+    # and by the worse view's own-mask IoU with the true mask (both at the input's size)
+    t_a, t_b = (
+        F.adaptive_avg_pool2d(torch.from_numpy(m).float()[:, None], xa.shape[-1]) for m in (ps.ref_mask, ps.cur_mask)
+    )
+    worse = np.minimum(mask_iou(pf_a, t_a), mask_iou(pf_b, t_b))
+    e_ship = e_pi(ps.alpha, out["verify + peak (verify_candidates)"])
+    for lo, hi in ((0.0, 0.5), (0.5, 0.7), (0.7, 1.01)):
+        sel = (worse >= lo) & (worse < hi)
+        row = iou_rows.setdefault(f"{lo:.1f}-{min(hi, 1):.1f}", [0, 0.0, 0])
+        row[0] += int(sel.sum())
+        row[1] += float(e_ship[sel].sum())
+        row[2] += int((off & sel).sum())
     for kind, sel in (
         ("the chosen candidate right, eq. 7 after re-placement elsewhere", off & chosen_right),
         ("a right candidate present, another chosen", off & ~chosen_right & any_right),
@@ -170,3 +201,9 @@ n_off, n_all = sum(failures.values()), a.pairs * len(a.seeds)
 print(f"\nthe shipped choice's answers more than 10 degrees off ({n_off} of {n_all}):")
 for kind, n in failures.items():
     print(f"- {kind}: {n}")
+total = sum(r[1] for r in iou_rows.values())
+print("\nthe shipped choice's error by the worse view's own-mask IoU (thresholds 0.5):")
+print("| worse IoU | pairs | E_pi mean | share of the error | > 10 deg |")
+print("|---|---|---|---|---|")
+for k, (n, e, o) in iou_rows.items():
+    print(f"| {k} | {n} | {e / max(n, 1):.4f} | {e / max(total, 1e-12):.0%} | {o} |")

@@ -16,6 +16,7 @@
 Fourier-Mellin, the robustness bench and its scoring. References are built by hand or by OpenCV,
 never by the code under test."""
 
+import dataclasses
 import math
 
 import cv2
@@ -623,14 +624,17 @@ def test_fourier_mellin_survives_flat_and_empty_images():
     assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))
 
 
-def train_stage(init_from, out, train_only: str, mask_width: int, lr: float, steps: int, **extra) -> None:
+def train_stage(
+    init_from, out, train_only: str, mask_width: int, lr: float, steps: int, mask_refine: int = 0, **extra
+) -> None:
     """A later training stage of the tiny centred model (``train_only`` mask or polar), on its data."""
     from ros2_circlat.train import TrainConfig, train
 
+    model = {"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width}
     cfg = TrainConfig(
         data="procedural",
         procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width},
+        model=model | ({"mask_refine": mask_refine} if mask_refine else {}),
         perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
         sources={"pad": 1.6},
         init_from=str(init_from),
@@ -664,6 +668,44 @@ def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_cent
     assert trained["E_pi"] < MEASURED_MASK_STAGE_E_PI * 3, trained
     hist = read_checkpoint(out)["meta"]["history"][-1]
     assert hist["centre_px"] < MEASURED_MASK_STAGE_CENTRE_PX * 3, hist
+
+
+def test_refined_mask_head_starts_as_the_trained_head_and_its_stage_trains_the_refiner(tiny_centred, tmp_path):
+    """``mask_refine`` added to a trained head (a mask stage from a checkpoint without one): once
+    loaded, the refined head's logits and the latents are bit-identical to the checkpoint's (the
+    refiner's last convolution starts at zero: logits + 0); after the stage every weight outside the
+    mask head is unchanged, the refiner has moved off zero, and the estimates under offset and scale
+    stay as good as the first stage's."""
+    from ros2_circlat.checkpoint import load_checkpoint, read_checkpoint
+    from ros2_circlat.model import RefinedMaskHead
+    from ros2_circlat.train import load_initial
+
+    src, _ = load_checkpoint(tiny_centred)
+    model = ForwardNetwork(dataclasses.replace(src.cfg, mask_refine=8))
+    assert isinstance(model.encoder.mask, RefinedMaskHead)
+    load_initial(model, str(tiny_centred), mask_only=True, log=lambda *a: None)
+    src.eval()
+    model.eval()
+    x = torch.rand(3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        assert torch.equal(model.encoder.mask(model.normalise(x)), src.encoder.mask(src.normalise(x)))
+        assert torch.equal(model.encode(x), src.encode(x))
+    with pytest.raises(CirclatError, match="mask_refine"):  # a refiner is new only in a mask stage
+        load_initial(ForwardNetwork(model.cfg), str(tiny_centred), log=lambda *a: None)
+
+    out = tmp_path / "refined.pt"
+    train_stage(tiny_centred, out, "mask", mask_width=12, mask_refine=8, lr=3e-3, steps=MASK_STAGE_STEPS)
+    before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
+    outside = [k for k in after if not k.startswith("encoder.mask.")]
+    assert outside and all(torch.equal(before[k], after[k]) for k in outside)
+    assert float(after["encoder.mask.refine.up1.3.weight"].abs().max()) > 0  # was exactly 0
+    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
+    assert trained["E_pi"] < MEASURED_REFINED_STAGE_E_PI * 3, trained
+
+
+def test_mask_refine_is_validated():
+    with pytest.raises(CirclatError, match="mask_refine=-1"):
+        ModelConfig(preset="centred", mask_refine=-1)
 
 
 def test_pruned_mask_head_keeps_the_channels_of_largest_batchnorm_scale():
@@ -844,6 +886,7 @@ MASK_STAGE_STEPS = 250
 # measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
 MEASURED_MASK_STAGE_E_PI = 0.00023
 MEASURED_MASK_STAGE_CENTRE_PX = 0.25
+MEASURED_REFINED_STAGE_E_PI = 0.00017  # E_pi 1.7e-4, median 0.43 deg, the refined head's stage, this repo's CPU
 
 
 # every preset, and the centred one with each test-time setting that changes its graph
@@ -855,7 +898,20 @@ ENCODER_PRESETS = [
     ("centred", {"mask_rotations": 4}),
     ("centred", {"placement_search": 9}),
     ("centred", {"grid_radius": "area"}),
+    ("centred", {"mask_refine": 8}),
 ]
+
+
+def encoder_under_test(preset: str, extra: dict) -> ForwardNetwork:
+    """A small untrained model of the preset, in eval mode; a mask refiner gets random weights in its
+    last convolution (it starts at zero, which would hide a refiner left out of a graph)."""
+    torch.manual_seed(0)
+    cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
+    net = ForwardNetwork(cfg).eval()
+    if cfg.mask_refine:
+        with torch.no_grad():
+            net.encoder.mask.refine.up1[-1].weight.normal_(0, 0.5)
+    return net
 
 
 @pytest.mark.parametrize(
@@ -869,9 +925,7 @@ def test_onnx_runtime_gives_the_eager_latents_at_any_batch_size(preset, extra):
     pytest.importorskip("onnx")
     from ros2_circlat.estimator import Estimator
 
-    torch.manual_seed(0)
-    cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
-    net = ForwardNetwork(cfg).eval()
+    net = encoder_under_test(preset, extra)
     onnx, eager = Estimator(None, model=net, runtime="onnx"), Estimator(None, model=net, trace=False)
     assert onnx.runtime == "onnx" and not onnx.traced
     assert all(p.requires_grad for p in net.parameters())  # the caller's model is left as it was
@@ -914,9 +968,7 @@ def test_quarter_turn_is_rot90():
 def test_traced_encoder_gives_the_eager_latents_at_any_batch_size(preset, extra):
     from ros2_circlat.estimator import Estimator
 
-    torch.manual_seed(0)
-    cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
-    net = ForwardNetwork(cfg).eval()
+    net = encoder_under_test(preset, extra)
     traced, eager = Estimator(None, model=net), Estimator(None, model=net, trace=False)
     assert traced.traced and not eager.traced
     assert isinstance(traced._encode, torch.jit.ScriptModule)

@@ -7,6 +7,9 @@
 # resolution) fits even its training objects on training photographs only to IoU 0.8: capacity, not data.
 # The refiner runs most of its layers at 1/4 and 1/8 of the input (191 k parameters with the head, about
 # 0.7 ms more an image at batch 1).
+# Result (2026-12-20): trained and measured, not shipped: one pass better on the synthetic test objects,
+# with mask_rotations:=4 verify_candidates:=6 within the seeds' spread of stage 8, a worse confidence, 2.6 ms more a pair
+# (models/README.md, "Stage 9").
 # Train: circlat train --config configs/robust_n5_mask_stage9.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0
@@ -24,7 +27,7 @@ every_rot: 1
 batch_size: 48
 lr: 0.001
 lr_schedule: cosine
-steps: 4000
+steps: 3000
 seed: 16
 threads: 2
 out: runs/stage9a/model.pt

@@ -1,6 +1,9 @@
 # Stage 9b, after stage 9a (configs/robust_n5_mask_stage9.yaml): the polar stack (and the decoder) on the
 # masks of the refined 9a head, the head and its refiner frozen (train_only: polar), as stage 8b
 # (configs/robust_n5_polar_stage8.yaml) did for 8a's head: 800 steps of 48 pairs, lr 5e-4 cosine, 8a's bank.
+# Result (2026-12-20): trained and measured, not shipped: one pass better on the synthetic test objects,
+# with mask_rotations:=4 verify_candidates:=6 within the seeds' spread of stage 8, a worse confidence, 2.6 ms more a pair
+# (models/README.md, "Stage 9").
 # Train: circlat train --config configs/robust_n5_polar_stage9.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0

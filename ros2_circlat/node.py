@@ -30,7 +30,7 @@ import time
 if __name__ == "__main__":  # run as a program: Ctrl-C while the imports below still run exits quietly
     import signal
 
-    _default_sigint = signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
+    signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
 
 import numpy as np
 import rclpy
@@ -727,8 +727,26 @@ def finish(rc: int) -> int:
     return rc
 
 
+_rclpy_handles_signals = False  # set once rclpy.init has installed its signal handlers (see main)
+
+
+def _sigint(signum, frame) -> None:
+    """The program's Python-level SIGINT handler (:func:`entry` and ``python -m``): before rclpy.init,
+    the usual KeyboardInterrupt; after it, nothing, since rclpy's own handler (which calls this one
+    after it) shuts the context down and the node winds down from that. A KeyboardInterrupt raised
+    there could surface inside Python code that C++ called (torch's checkpoint loading, rclpy's
+    callbacks), where pybind11 cannot pass it on and aborts the process (rc -6, "terminate called
+    after throwing an instance of 'pybind11::error_already_set'", seen once in a clean-clone run of
+    test_sigint_during_start_up_exits_0_without_a_traceback on a machine losing time to steal)."""
+    if not _rclpy_handles_signals:
+        raise KeyboardInterrupt
+
+
 def entry() -> int:
     """The ``circlat_node`` console script."""
+    import signal
+
+    signal.signal(signal.SIGINT, _sigint)
     return finish(main())
 
 
@@ -759,6 +777,8 @@ def main(args=None) -> int:
         try:
             _init_quietly(argv)
             initialised = True
+            global _rclpy_handles_signals
+            _rclpy_handles_signals = True
             node = CirclatNode()
         except Exception as e:  # a start-up mistake is one line naming it, never a traceback
             if initialised and not rclpy.ok():
@@ -797,5 +817,5 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, _default_sigint)  # imports done: main() and rclpy handle Ctrl-C from here
+    signal.signal(signal.SIGINT, _sigint)  # imports done: main() and rclpy handle Ctrl-C from here
     sys.exit(finish(main()))

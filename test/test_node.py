@@ -773,6 +773,33 @@ def test_a_sigint_surfacing_inside_the_start_up_error_handler_still_exits_0(monk
     assert not real_ok()  # the context is shut down: the graph was left
 
 
+def test_the_programs_sigint_handler_raises_only_until_rclpy_has_its_own(monkeypatch):
+    """circlat_node as a program (node._sigint): SIGINT is a KeyboardInterrupt until rclpy.init has
+    installed its handlers (main sets the flag right after it, before the node is built); from then on
+    the Python-level handler does nothing (rclpy's shuts the context down), so no KeyboardInterrupt
+    surfaces inside Python code that C++ called, where pybind11 aborts the process (rc -6)."""
+    import signal
+
+    import rclpy
+
+    from ros2_circlat import node as node_mod
+
+    monkeypatch.setattr(node_mod, "_rclpy_handles_signals", False)
+    with pytest.raises(KeyboardInterrupt):
+        node_mod._sigint(signal.SIGINT, None)
+    seen = []
+
+    def constructor_stopped_by_a_signal():
+        seen.append(node_mod._rclpy_handles_signals)
+        assert node_mod._sigint(signal.SIGINT, None) is None  # nothing raised while the node is built
+        raise KeyboardInterrupt  # as rclpy's shutdown would end it (any stop; main returns 0)
+
+    monkeypatch.setattr(node_mod, "CirclatNode", constructor_stopped_by_a_signal)
+    monkeypatch.setattr(node_mod, "_stopped_by_signal", False)
+    assert node_mod.main(["circlat_node", "--ros-args"]) == 0
+    assert seen == [True] and not rclpy.ok()
+
+
 def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
     import os
     import signal

@@ -759,6 +759,7 @@ def default_threads() -> int:
 
 
 def main(args=None) -> int:
+    global _rclpy_handles_signals
     argv = list(sys.argv if args is None else args)
     user = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if "-h" in user or "--help" in user:
@@ -777,7 +778,6 @@ def main(args=None) -> int:
         try:
             _init_quietly(argv)
             initialised = True
-            global _rclpy_handles_signals
             _rclpy_handles_signals = True
             node = CirclatNode()
         except Exception as e:  # a start-up mistake is one line naming it, never a traceback
@@ -817,5 +817,4 @@ def main(args=None) -> int:
 
 
 if __name__ == "__main__":
-    signal.signal(signal.SIGINT, _sigint)  # imports done: main() and rclpy handle Ctrl-C from here
-    sys.exit(finish(main()))
+    sys.exit(entry())  # imports done: entry() installs the SIGINT handler of the program

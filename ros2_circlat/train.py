@@ -272,7 +272,7 @@ def load_initial(
     theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
     # a refiner added to a trained head (mask_refine 0 -> w): the head's weights load, the refiner starts at zero
-    new_refiner = mask_only and not fresh_head and theirs.get("mask_refine", 0) == 0 and ours["mask_refine"] > 0
+    new_refiner = mask_only and not fresh_head and theirs["mask_refine"] == 0 and ours["mask_refine"] > 0
     if fresh_head or new_refiner:
         theirs["mask_width"], theirs["mask_refine"] = ours["mask_width"], ours["mask_refine"]
     if theirs != ours:

@@ -37,21 +37,32 @@ Prints E_pi per seed, their median and mean, and the median E_2pi.
 
 import argparse
 import dataclasses
+import sys
+from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
-from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs
-from ros2_circlat.checkpoint import load_checkpoint
-from ros2_circlat.data.perturb import ROBOT
-from ros2_circlat.data.poseset import degenerate_objects, load_poseset
-from ros2_circlat.data.textures import coil_sources, texture_bank
-from ros2_circlat.model import circular_similarity
-from ros2_circlat.preprocess import fit_image, to_tensor
-from ros2_circlat.registration import FINE, _cosine, candidate_shifts, fourier_mellin_shifts, register, warp_onto
-from ros2_circlat.train import detect_pose_sign
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from segmentation_probe import mask_iou  # noqa: E402
+
+from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi  # noqa: E402
+from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs, poseset_test_objects  # noqa: E402
+from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+from ros2_circlat.data.perturb import ROBOT  # noqa: E402
+from ros2_circlat.data.poseset import load_poseset  # noqa: E402
+from ros2_circlat.data.textures import coil_sources, texture_bank  # noqa: E402
+from ros2_circlat.model import circular_similarity  # noqa: E402
+from ros2_circlat.preprocess import fit_image, to_tensor  # noqa: E402
+from ros2_circlat.registration import (  # noqa: E402
+    FINE,
+    _cosine,
+    candidate_shifts,
+    fourier_mellin_shifts,
+    register,
+    warp_onto,
+)
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -87,14 +98,8 @@ if a.coil:
     make_pairs = lambda sd: coil_pairs(srcs, ROBOT, a.pairs, sd, bank)  # noqa: E731
 else:
     pset = load_poseset(a.poseset)
-    test_idx = np.array([i for i in pset.split(0)[1] if pset.objects[i] not in degenerate_objects(pset)])
-    sign = detect_pose_sign(pset, test_idx)
+    test_idx, sign, _ = poseset_test_objects(pset)
     make_pairs = lambda sd: poseset_pairs(pset, test_idx, ROBOT, a.pairs, sd, bank, sign)  # noqa: E731
-
-
-def mask_iou(pf, t) -> np.ndarray:
-    pm, tm = pf > 0.5, t > 0.5
-    return ((pm & tm).sum((1, 2, 3)).float() / (pm | tm).sum((1, 2, 3)).float().clamp_min(1)).numpy()
 
 
 def images(ims):

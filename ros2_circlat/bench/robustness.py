@@ -92,6 +92,20 @@ def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) ->
     return PairSet(a, b, alpha.double().numpy(), ma, mb)
 
 
+def poseset_test_objects(ps) -> tuple[np.ndarray, int, dict[str, str]]:
+    """A pose set's test objects (fold 0) as the bench scores them: those whose renders carry a shape
+    (:func:`~ros2_circlat.data.poseset.degenerate_objects` leaves the others out), their pose sign
+    (:func:`~ros2_circlat.train.detect_pose_sign`), and the left-out test objects with the reason."""
+    from ..data.poseset import degenerate_objects
+    from ..train import detect_pose_sign
+
+    _, test_idx = ps.split(0)
+    bad = {k: v for k, v in degenerate_objects(ps).items() if k in {ps.objects[i] for i in test_idx}}
+    if bad:
+        test_idx = np.array([i for i in test_idx if ps.objects[i] not in bad])
+    return test_idx, detect_pose_sign(ps, test_idx), bad
+
+
 def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int = 1, size: int = FRAME) -> PairSet:
     """Turntable pairs of the given objects' own poses (pose p -> p + q), a shared continuous
     in-plane base angle, every image perturbed on its own."""
@@ -347,20 +361,16 @@ def run_robustness(
             srcs = coil_sources(dpath, objects=coil_objects)
             make = lambda p, s, srcs=srcs: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
         else:
-            from ..data.poseset import degenerate_objects, load_poseset
-            from ..train import detect_pose_sign
+            from ..data.poseset import load_poseset
 
             ps = load_poseset(dpath)
-            _, test_idx = ps.split(0)
-            bad = {k: v for k, v in degenerate_objects(ps).items() if k in {ps.objects[i] for i in test_idx}}
+            test_idx, sign, bad = poseset_test_objects(ps)
             if bad:
-                test_idx = np.array([i for i in test_idx if ps.objects[i] not in bad])
                 log(
                     f"{dname}: {len(bad)} test objects left out, their renders carry no shape: "
                     + "; ".join(f"{k} ({v})" for k, v in bad.items())
                 )
             results.setdefault("excluded_objects", {})[dname] = bad
-            sign = detect_pose_sign(ps, test_idx)
             make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(ps, t, p, n_pairs, s, bank, sg)  # noqa: E731
         rows = []
         levels = [(f, lab, p) for f, lv in fams.items() for lab, p in lv]

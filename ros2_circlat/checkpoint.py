@@ -121,6 +121,7 @@ INFERENCE_FIELDS = (
     "verify_candidates",
     "verify_fourier_mellin",
     "verify_window",
+    "verify_intersect",
     "observable_min",
 )
 _BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}

@@ -154,7 +154,12 @@ class Estimator:
         enc = self.model.encoder
         assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
         z_ref, z_cur, info = verified_latents(
-            enc, x[: len(ref)], x[len(ref) :], self.cfg.verify_candidates, self.cfg.verify_fourier_mellin
+            enc,
+            x[: len(ref)],
+            x[len(ref) :],
+            self.cfg.verify_candidates,
+            self.cfg.verify_fourier_mellin,
+            self.cfg.verify_intersect,
         )
         if readout is not None and self.cfg.verify_window:
             readout.update(window=info["window"].cpu().numpy(), window_bins=window_bins(self.cfg.R))

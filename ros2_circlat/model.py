@@ -92,6 +92,9 @@ class ModelConfig:
     # angle of the two views' masked features and its 180-degree turn (angles eq. 7's curve may lack)
     verify_window: bool = False  # with verify_candidates > 0: the estimate is eq. 7's peak within 12 degrees of
     # the chosen candidate instead of anywhere on the curve (a refinement; benches report eq. 7 as written too)
+    verify_intersect: bool = False  # with verify_candidates > 0: a third vote for each candidate, eq. 7's peak
+    # between the two views' latents from their masks cut to their registered intersection
+    # (registration.intersected_masks: a piece of background one view's mask took is not in the other's)
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -132,7 +135,8 @@ class ModelConfig:
                 f"with placement_search 1 and zoom 0; this one is {self.preset!r} with placement_search "
                 f"{self.placement_search} and zoom {self.zoom}: use verify_candidates 0."
             )
-        for name in ("verify_fourier_mellin", "verify_window"):  # (inert while verify_candidates is 0)
+        # (inert while verify_candidates is 0)
+        for name in ("verify_fourier_mellin", "verify_window", "verify_intersect"):
             if not isinstance(getattr(self, name), bool):
                 raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
         if not 0 <= self.mask_refine <= 256:

@@ -24,7 +24,14 @@ from conftest import needs_coil20
 
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ModelConfig
-from ros2_circlat.registration import FINE, candidate_shifts, fourier_mellin_shifts, register, warp_onto
+from ros2_circlat.registration import (
+    FINE,
+    candidate_shifts,
+    fourier_mellin_shifts,
+    intersected_masks,
+    register,
+    warp_onto,
+)
 
 W = 64
 
@@ -114,6 +121,41 @@ def test_register_finds_the_centre_and_scale_that_opencv_used():
     assert float(worse[0]) < float(score[0]) - 0.2
 
 
+def test_intersected_masks_cut_the_piece_only_one_view_has():
+    """Hand-drawn masks (OpenCV): view a shows an ellipse at (30, 33) px and, apart from it, a square
+    of background the segmenter took for the object; view b shows the ellipse turned by 50 degrees
+    about its centre, moved to (36, 29) px, and no square. Laid on each other at the true placement,
+    a's cut is its ellipse alone (the square gone, the ellipse kept to within the outline's
+    resampling), b's is its ellipse; placed 20 px off, the masks barely meet and both are kept."""
+    ellipse_a = cv2.ellipse(np.zeros((W, W), np.uint8), (30, 33), (12, 6), 0, 0, 360, 1, -1).astype(np.float32)
+    square = np.zeros((W, W), np.float32)
+    square[2:14, 48:60] = 1.0
+    ellipse_b = cv2.ellipse(np.zeros((W, W), np.uint8), (36, 29), (12, 6), -50, 0, 360, 1, -1).astype(np.float32)
+    a, b = np.maximum(ellipse_a, square), ellipse_b
+
+    def cut(cb_px):
+        return intersected_masks(
+            to_t(a),
+            to_t(b),
+            torch.tensor(px_to_grid([30.0, 33.0])[None], dtype=torch.float32),
+            torch.tensor(px_to_grid(cb_px)[None], dtype=torch.float32),
+            torch.ones(1),
+            torch.tensor([np.deg2rad(50.0)], dtype=torch.float32),
+        )
+
+    cut_a, cut_b, ok = cut([36.0, 29.0])
+    cut_a, cut_b = cut_a[0, 0].numpy(), cut_b[0, 0].numpy()
+    assert bool(ok[0])
+    assert cut_a[square > 0].max() == 0.0  # the square has no counterpart in b
+    inner = cv2.erode(ellipse_a, np.ones((3, 3), np.uint8)) > 0  # the outline is resampled
+    assert cut_a[inner].min() > 0.99 and cut_a.sum() == pytest.approx(ellipse_a.sum(), rel=0.15)
+    assert cut_b[cv2.erode(ellipse_b, np.ones((3, 3), np.uint8)) > 0].min() > 0.99
+    assert cut_b.sum() == pytest.approx(ellipse_b.sum(), rel=0.15)
+    off_a, off_b, off_ok = cut([56.0, 29.0])  # nowhere near: nothing to agree on, the masks stay
+    assert not bool(off_ok[0])
+    assert torch.equal(off_a[0, 0], to_t(a)[0, 0]) and torch.equal(off_b[0, 0], to_t(b)[0, 0])
+
+
 def test_candidate_shifts_are_the_highest_peaks_apart():
     """Hand-built curves: peaks at 5 (0.9), 7 (0.8, within the separation of 5), 40 (0.7) and 118
     (0.6, 7 bins from 5 circularly): the candidates are 5, 40, 118 with separation 4; 5, 7, 40 with 1."""
@@ -177,6 +219,12 @@ def test_verify_options_are_booleans_and_export_reads_true_and_false(tmp_path):
     assert cfg.verify_fourier_mellin is True and cfg.verify_window is False  # bool("false") would be True
     with pytest.raises(CirclatError, match="verify_window='maybe': verify_window needs a bool"):
         export_checkpoint(default_model_path(), tmp_path / "x.pt", {"verify_candidates": "6", "verify_window": "maybe"})
+    with pytest.raises(CirclatError, match="verify_intersect='yes please'"):
+        export_checkpoint(default_model_path(), tmp_path / "y.pt", {"verify_intersect": "yes please"})
+    export_checkpoint(default_model_path(), dst, {"verify_candidates": "6", "verify_intersect": "true"})
+    assert load_checkpoint(dst)[0].cfg.verify_intersect is True
+    with pytest.raises(CirclatError, match="verify_intersect=2; use true or false"):
+        ModelConfig(preset="centred", verify_intersect=2)
 
 
 def test_verify_candidates_is_checked_like_the_other_inference_settings():

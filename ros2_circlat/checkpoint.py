@@ -122,6 +122,7 @@ INFERENCE_FIELDS = (
     "verify_fourier_mellin",
     "verify_window",
     "verify_intersect",
+    "verify_agreement",
     "observable_min",
 )
 _BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}

@@ -141,7 +141,8 @@ class Estimator:
         their grids placed by registration onto the reference (:func:`~.registration.verified_latents`,
         run op by op). ``timings`` as :meth:`encode`'s (the registration counts as encoding).
         ``readout`` (optional) receives what :func:`~.inverse.inverse_estimate` needs beside the
-        latents: with ``verify_window``, ``window`` and ``window_bins`` (else nothing)."""
+        latents: with ``verify_window``, ``window`` and ``window_bins``; with ``verify_agreement``,
+        ``agreement`` (else nothing)."""
         ref, cur = list(reference_images), list(current_images)
         if not self.cfg.verify_candidates:
             z = self.encode(ref + cur, timings)
@@ -163,6 +164,8 @@ class Estimator:
         )
         if readout is not None and self.cfg.verify_window:
             readout.update(window=info["window"].cpu().numpy(), window_bins=window_bins(self.cfg.R))
+        if readout is not None and self.cfg.verify_agreement:
+            readout["agreement"] = info["agreement"].cpu().numpy().astype(np.float64)
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3

@@ -64,6 +64,7 @@ def inverse_estimate(
     observable_min: float = 0.0,
     window: np.ndarray | None = None,
     window_bins: int = 0,
+    agreement: np.ndarray | None = None,
 ) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs).
 
@@ -80,7 +81,10 @@ def inverse_estimate(
 
     ``window`` (b,) shifts: the argmax is taken only within ``window_bins`` of each (``verify_window``:
     the verified candidate's window, :func:`~.registration.verified_latents`), a refinement of eq. 7;
-    the sub-bin step, margin, ambiguity and confidence read the whole curve at that shift."""
+    the sub-bin step, margin, ambiguity and confidence read the whole curve at that shift.
+
+    ``agreement`` (b,) in [0, 1] (``verify_agreement``: the two views' mask agreement at the verified
+    placement, :func:`~.registration.mask_agreement`): the confidence is multiplied by it."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
@@ -108,6 +112,7 @@ def inverse_estimate(
         within_deg=within_deg,
         window=window,
         window_bins=window_bins,
+        agreement=agreement,
     )
     if placement is not None:
         res.placement = placement
@@ -168,8 +173,10 @@ def estimate_from_similarity(
     within_deg: float = 10.0,
     window: np.ndarray | None = None,
     window_bins: int = 0,
+    agreement: np.ndarray | None = None,
 ) -> InverseResult:
-    """Eq. 7's readout of similarity curves (b, R); ``window``, ``window_bins``: :func:`inverse_estimate`."""
+    """Eq. 7's readout of similarity curves (b, R); ``window``, ``window_bins``, ``agreement``:
+    :func:`inverse_estimate`."""
     b, R = sim.shape
     rows = np.arange(b)
     if window is None:
@@ -199,6 +206,7 @@ def estimate_from_similarity(
         margin=s0 - runner_up,
         ambiguous=(s0 - opp) < ambiguity_margin,
         similarity=sim,
-        confidence=posterior_mass(sim, k, temperature, within_deg),
+        confidence=posterior_mass(sim, k, temperature, within_deg)
+        * (1.0 if agreement is None else np.clip(np.asarray(agreement, np.float64), 0.0, 1.0)),
         unobservable=np.zeros(b, bool),
     )

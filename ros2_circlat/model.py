@@ -95,6 +95,8 @@ class ModelConfig:
     verify_intersect: bool = False  # with verify_candidates > 0: a third vote for each candidate, eq. 7's peak
     # between the two views' latents from their masks cut to their registered intersection
     # (registration.intersected_masks: a piece of background one view's mask took is not in the other's)
+    verify_agreement: bool = False  # with verify_candidates > 0: the published confidence times the two views'
+    # mask agreement at the winner's placement (registration.mask_agreement): a wrong mask or angle lowers it
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
     # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
@@ -136,7 +138,7 @@ class ModelConfig:
                 f"{self.placement_search} and zoom {self.zoom}: use verify_candidates 0."
             )
         # (inert while verify_candidates is 0)
-        for name in ("verify_fourier_mellin", "verify_window", "verify_intersect"):
+        for name in ("verify_fourier_mellin", "verify_window", "verify_intersect", "verify_agreement"):
             if not isinstance(getattr(self, name), bool):
                 raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
         if not 0 <= self.mask_refine <= 256:

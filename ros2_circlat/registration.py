@@ -185,6 +185,18 @@ def intersected_masks(
     return torch.where(keep, cut_a, pf_a), torch.where(keep, cut_b, pf_b), ok
 
 
+def mask_agreement(
+    pf_a: torch.Tensor, pf_b: torch.Tensor, centre_a: torch.Tensor, centre_b: torch.Tensor, scale, angle
+) -> torch.Tensor:
+    """``verify_agreement``: how well the two views' masks (n, 1, h, w) agree once the estimated turn is
+    undone, the soft IoU sum(min(a, b')) / sum(max(a, b')) of view a's mask and view b's laid on it by the
+    placement (:func:`warp_onto`): (n,) in [0, 1]. Why: the estimate rests on both masks; where one took
+    a piece of background, or the angle is wrong, they do not coincide (models/README.md, "The two masks
+    agree")."""
+    on_a = warp_onto(pf_b, centre_a, centre_b[:, None], scale[:, None], angle)[:, 0]
+    return torch.minimum(pf_a, on_a).sum((1, 2, 3)) / torch.maximum(pf_a, on_a).sum((1, 2, 3)).clamp_min(1e-6)
+
+
 @torch.no_grad()
 def verified_latents(
     encoder: CentredPolarEncoder,
@@ -205,7 +217,8 @@ def verified_latents(
     (``verify_intersect``): a third vote joins each candidate's score + peak, eq. 7's plain-cosine peak
     within its window between the two views' latents from their masks cut to their registered
     intersection (:func:`intersected_masks`), grids at the cuts' moments; ``info["cut_peaks"]`` (n, m).
-    The estimate is still read from the reference's latent and the winner's re-placed one."""
+    The estimate is still read from the reference's latent and the winner's re-placed one.
+    ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement."""
     R = encoder.cfg.R
     sep = window_bins(R)  # candidates at least 12 degrees apart; the peak read within +-sep
     n = x_a.shape[0]
@@ -235,8 +248,8 @@ def verified_latents(
     inwin = d.abs() <= sep
     peak = torch.where(inwin, sim, torch.full_like(sim, -math.inf)).amax(2)
     vote = score + peak
+    pf_a, pf_b = pf.split(n)
     if intersect:  # a third vote: eq. 7's peak between the two views' latents from their cut masks
-        pf_a, pf_b = pf.split(n)
         cut_a, cut_b, _ = intersected_masks(
             pf_a.repeat_interleave(m, 0), pf_b.repeat_interleave(m, 0), c_a_m, c_reg, s_reg, angle
         )
@@ -252,7 +265,15 @@ def verified_latents(
     chosen = vote.argmax(1)
     rows = torch.arange(n, device=x_a.device)
     z_b2 = z_bs[rows, chosen]
-    info = {"candidates": cand, "scores": score, "peaks": peak, "chosen": chosen, "window": cand[rows, chosen]}
+    win = rows * m + chosen  # the winner's row of the (n * m) batch
+    info = {
+        "candidates": cand,
+        "scores": score,
+        "peaks": peak,
+        "chosen": chosen,
+        "window": cand[rows, chosen],
+        "agreement": mask_agreement(pf_a, pf_b, c_a, c_reg[win], s_reg[win], angle[win]),
+    }
     if intersect:
         info["cut_peaks"] = peak_cut
     return z_a, z_b2, info

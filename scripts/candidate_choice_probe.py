@@ -25,8 +25,8 @@ computes them: the registration cosine ("score"), eq. 7's peak of the re-placed 
 candidate's window ("peak"), and, as ``verify_intersect`` adds, that peak between the two views'
 latents from their masks cut to their registered intersection ("cut peak"). Prints E_pi (and E_2pi) per
 seed for the candidate chosen by score + peak (the shipped rule), by score + peak + cut peak
-(``verify_intersect``), and by an oracle that knows the truth (the best candidate mod 180 degrees: what
-a perfect choice among these candidates would score), and the share of the shipped rule's E_pi in
+(``verify_intersect``), and by an oracle that knows the truth (the candidate whose readout is nearest it,
+flips allowed: what a perfect choice among these candidates would score), and the share of the shipped rule's E_pi in
 pairs where no candidate is within 10 degrees (mod 180): what better candidates, not a better choice,
 would have to win.
 """
@@ -40,11 +40,8 @@ import torch
 import torch.nn.functional as F
 
 from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
-from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs, poseset_test_objects
+from ros2_circlat.bench.robustness import robot_pair_maker
 from ros2_circlat.checkpoint import load_checkpoint
-from ros2_circlat.data.perturb import ROBOT
-from ros2_circlat.data.poseset import load_poseset
-from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.inverse import estimate_from_similarity
 from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
@@ -71,14 +68,7 @@ enc = model.encoder
 enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=4)
 model.cfg = enc.cfg
 R, sep = enc.cfg.R, window_bins(enc.cfg.R)
-bank = texture_bank("test")
-if a.coil:
-    srcs = coil_sources(a.coil, objects=list(range(11, 21)))
-    make_pairs = lambda sd: coil_pairs(srcs, ROBOT, a.pairs, sd, bank)  # noqa: E731
-else:
-    pset = load_poseset(a.poseset)
-    test_idx, sign, _ = poseset_test_objects(pset)
-    make_pairs = lambda sd: poseset_pairs(pset, test_idx, ROBOT, a.pairs, sd, bank, sign)  # noqa: E731
+make_pairs = robot_pair_maker(a.coil, a.poseset, a.pairs)
 
 
 def images(ims):
@@ -134,11 +124,13 @@ for sd in a.seeds:
     parts = [votes(ps.ref[i : i + 50], ps.cur[i : i + 50]) for i in range(0, len(ps.ref), 50)]
     cand, score, peak, cut, sim = (np.concatenate([np.asarray(p[k]) for p in parts]) for k in range(5))
     cand_deg = np.degrees(np.abs(np.arcsin(np.abs(np.sin(wrap_pi(shift_to_angle(cand, R)) - ps.alpha[:, None])))))
-    oracle = np.abs(np.sin(wrap_pi(shift_to_angle(cand, R)) - ps.alpha[:, None])).argmin(1)
+    # the oracle: the candidate whose own readout is nearest the truth (E_pi, blind to flips)
+    each = np.stack([readout(sim, cand, np.full(len(cand), j)) for j in range(cand.shape[1])], 1)
+    oracle = e_pi(ps.alpha[:, None], each).argmin(1)
     choices = {
         "score + peak (shipped)": (score + peak).argmax(1),
         "score + peak + cut peak (verify_intersect)": (score + peak + cut).argmax(1),
-        "oracle: the best candidate mod 180 deg": oracle,
+        "oracle: the candidate whose readout is best (E_pi)": oracle,
     }
     for name, ch in choices.items():
         y = readout(sim, cand, ch)

@@ -18,7 +18,8 @@
         [--grid-radius rms] [--candidates 6] [--flip-pairs] [--full-res] [--seeds 0 1 2 3] [--pairs 200]
 
 Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
-or with ``--poseset`` of the pose set's synthetic test objects at their own poses (``poseset_pairs``),
+or with ``--poseset`` of the pose set's synthetic test objects at their own poses (``poseset_pairs``;
+both from ``robot_pair_maker``),
 each pair's candidates the one-pass eq. 7 curve's highest peaks (:func:`~ros2_circlat.registration.candidate_shifts`),
 each registered (:func:`~ros2_circlat.registration.register`, the current view onto the reference) and
 the current view's latent recomputed at the registered placement. The candidate is chosen by:
@@ -48,11 +49,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from segmentation_probe import mask_iou  # noqa: E402
 
 from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi  # noqa: E402
-from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs, poseset_test_objects  # noqa: E402
+from ros2_circlat.bench.robustness import robot_pair_maker  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
-from ros2_circlat.data.perturb import ROBOT  # noqa: E402
-from ros2_circlat.data.poseset import load_poseset  # noqa: E402
-from ros2_circlat.data.textures import coil_sources, texture_bank  # noqa: E402
 from ros2_circlat.model import circular_similarity  # noqa: E402
 from ros2_circlat.preprocess import fit_image, to_tensor  # noqa: E402
 from ros2_circlat.registration import (  # noqa: E402
@@ -92,14 +90,7 @@ model.eval()
 R, enc, K = model.cfg.R, model.encoder, a.candidates
 enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=a.mask_rotations, grid_radius=a.grid_radius)
 sep = max(1, round(R / 30))
-bank = texture_bank("test")
-if a.coil:
-    srcs = coil_sources(a.coil, objects=list(range(11, 21)))
-    make_pairs = lambda sd: coil_pairs(srcs, ROBOT, a.pairs, sd, bank)  # noqa: E731
-else:
-    pset = load_poseset(a.poseset)
-    test_idx, sign, _ = poseset_test_objects(pset)
-    make_pairs = lambda sd: poseset_pairs(pset, test_idx, ROBOT, a.pairs, sd, bank, sign)  # noqa: E731
+make_pairs = robot_pair_maker(a.coil, a.poseset, a.pairs)
 
 
 def images(ims):

@@ -29,6 +29,7 @@ from ros2_circlat.registration import (
     candidate_shifts,
     fourier_mellin_shifts,
     intersected_masks,
+    mask_agreement,
     register,
     warp_onto,
 )
@@ -156,6 +157,43 @@ def test_intersected_masks_cut_the_piece_only_one_view_has():
     assert torch.equal(off_a[0, 0], to_t(a)[0, 0]) and torch.equal(off_b[0, 0], to_t(b)[0, 0])
 
 
+def test_mask_agreement_is_the_iou_of_the_masks_laid_on_each_other():
+    """The ellipse of the test above, turned by 50 degrees and moved by OpenCV: laid back on view a at
+    the true placement the two masks agree but for the outline's resampling (IoU > 0.9); at an angle
+    90 degrees off they do not (an ellipse of axes 12 x 6 on itself turned a quarter: IoU 1/3 in the
+    continuum); with a square of background in view a's mask the IoU is the ellipse's share of a's
+    mask, E / (E + S) (the square has no counterpart); and the confidence is multiplied by it."""
+    from ros2_circlat.inverse import estimate_from_similarity
+
+    ellipse_a = cv2.ellipse(np.zeros((W, W), np.uint8), (30, 33), (12, 6), 0, 0, 360, 1, -1).astype(np.float32)
+    ellipse_b = cv2.ellipse(np.zeros((W, W), np.uint8), (36, 29), (12, 6), -50, 0, 360, 1, -1).astype(np.float32)
+    square = np.zeros((W, W), np.float32)
+    square[2:14, 48:60] = 1.0
+
+    def agree(a, deg):
+        return float(
+            mask_agreement(
+                to_t(a),
+                to_t(ellipse_b),
+                torch.tensor(px_to_grid([30.0, 33.0])[None], dtype=torch.float32),
+                torch.tensor(px_to_grid([36.0, 29.0])[None], dtype=torch.float32),
+                torch.ones(1),
+                torch.tensor([np.deg2rad(deg)], dtype=torch.float32),
+            )[0]
+        )
+
+    right = agree(ellipse_a, 50.0)
+    assert right > 0.9, right
+    assert agree(ellipse_a, 140.0) < 0.5
+    with_square = agree(np.maximum(ellipse_a, square), 50.0)
+    share = ellipse_a.sum() / (ellipse_a.sum() + square.sum())
+    assert with_square == pytest.approx(right * share, rel=0.05), (with_square, right, share)
+    sim = np.cos(np.linspace(0, 2 * np.pi, 120, endpoint=False) - 1.0)[None] * 0.9
+    plain = estimate_from_similarity(sim)
+    halved = estimate_from_similarity(sim, agreement=np.array([0.5]))
+    assert halved.confidence[0] == pytest.approx(0.5 * plain.confidence[0]) and halved.yaw[0] == plain.yaw[0]
+
+
 def test_candidate_shifts_are_the_highest_peaks_apart():
     """Hand-built curves: peaks at 5 (0.9), 7 (0.8, within the separation of 5), 40 (0.7) and 118
     (0.6, 7 bins from 5 circularly): the candidates are 5, 40, 118 with separation 4; 5, 7, 40 with 1."""
@@ -225,6 +263,8 @@ def test_verify_options_are_booleans_and_export_reads_true_and_false(tmp_path):
     assert load_checkpoint(dst)[0].cfg.verify_intersect is True
     with pytest.raises(CirclatError, match="verify_intersect=2; use true or false"):
         ModelConfig(preset="centred", verify_intersect=2)
+    with pytest.raises(CirclatError, match="verify_agreement='no'; use true or false"):
+        ModelConfig(preset="centred", verify_agreement="no")
 
 
 def test_verify_candidates_is_checked_like_the_other_inference_settings():
@@ -258,8 +298,9 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     test (unseen COIL-20 objects 11-20, unseen texture photographs, each view perturbed on its own):
     eq. 7's 6 best peaks checked by registration, the current view's grid re-placed, eq. 7 again.
     Measured (stage 8) E_pi 0.0471 with one pass, 0.0017 verified (0.0020 for eq. 7 as written on the
-    same latents); the published confidence ranks the answers (AUROC 0.948 for "within 10 degrees",
-    three answers of the 100 beyond 10 degrees; stage 7: 0.0451, 0.0068, 0.0071, AUROC 1.000, one
+    same latents); the published confidence (times the two masks' agreement, the shipped file's
+    verify_agreement since 2026-12-20) ranks the answers (AUROC 0.959 for "within 10 degrees", 0.948
+    without the agreement; three answers of the 100 beyond 10 degrees; stage 7: 0.0451, 0.0068, 0.0071, AUROC 1.000, one
     wrong; stage 6: 0.0510, 0.0011, 0.0014, AUROC 0.960; stage 5: 0.0258, 0.0020, 0.0024, AUROC 0.961).
     (On 100 pairs one answer 45 degrees off adds 0.005: the bench's 800 pairs are the measurement.)"""
     one, verified, as_written, au, wrong = verified_on_robot_pairs(options=False)
@@ -287,7 +328,7 @@ def verified_on_robot_pairs(options: bool):
     return one, readout, as_written, au, int((~right).sum())
 
 
-MEASURED_VERIFY_E_PI = 0.0017  # 100 pairs, seed 0 (one pass 0.0471), stage 8; AUROC 0.948, three answers wrong
+MEASURED_VERIFY_E_PI = 0.0017  # 100 pairs, seed 0 (one pass 0.0471), stage 8; AUROC 0.959, three answers wrong
 
 
 @needs_coil20
@@ -300,15 +341,16 @@ def test_fourier_mellin_candidates_and_the_window_readout_on_the_robot_level():
     assert windowed["E_pi"] < 3 * MEASURED_FMW_E_PI, (one, windowed)
     assert windowed["E_2pi"] < 3 * MEASURED_FMW_E_2PI, (one, windowed)
     assert as_written["E_pi"] < 3 * MEASURED_FMW_AS_WRITTEN_E_PI, as_written
-    # measured: two answers beyond 10 degrees, ranked low by the confidence (AUROC 0.918)
+    # measured: two answers beyond 10 degrees, ranked low by the confidence (AUROC 0.954; 0.918 before the
+    # masks' agreement joined it, 2026-12-20)
     assert wrong <= 4 and (wrong == 0 or au > 0.85), (wrong, au)
 
 
 # 100 pairs, seed 0, stage 8 (scripts/shipped_pairs_probe.py): the readout E_pi 0.0016, E_2pi 0.00017
 # (without the options: 0.0017, 0.0100, so the E_2pi bound fails without them), eq. 7 as written E_pi
-# 0.0019; two answers beyond 10 degrees, AUROC 0.918. (Stage 7: 0.0015, 0.00015, 0.0068, one answer
-# beyond, AUROC 1.000; stage 6: 0.0010, 0.0001, 0.0013, every answer within 10 degrees; stage 5:
-# 0.0021, 0.0088, 0.0019, AUROC 0.966.)
+# 0.0019; two answers beyond 10 degrees, AUROC 0.954 (0.918 without verify_agreement). (Stage 7: 0.0015,
+# 0.00015, 0.0068, one answer beyond, AUROC 1.000; stage 6: 0.0010, 0.0001, 0.0013, every answer within
+# 10 degrees; stage 5: 0.0021, 0.0088, 0.0019, AUROC 0.966.)
 MEASURED_FMW_E_PI = 0.0016
 MEASURED_FMW_E_2PI = 0.00017
 MEASURED_FMW_AS_WRITTEN_E_PI = 0.0019

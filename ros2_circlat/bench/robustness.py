@@ -124,6 +124,24 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
     return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb, o)
 
 
+def robot_pair_maker(coil: str | None, poseset: str | None, n: int) -> Callable[[int], PairSet]:
+    """The probe scripts' robot-level pairs (each view perturbed on its own, the test photographs): of
+    the unseen COIL-20 objects 11-20 in the folder ``coil``, or else of the pose set ``poseset``'s shaped
+    test objects at their own poses (:func:`poseset_test_objects`); ``n`` pairs, a function of the seed."""
+    from ..data.perturb import ROBOT
+    from ..data.poseset import load_poseset
+
+    bank = texture_bank("test")
+    if coil:
+        srcs = coil_sources(coil, objects=list(range(11, 21)))
+        return lambda seed: coil_pairs(srcs, ROBOT, n, seed, bank)
+    if not poseset:
+        raise CirclatError("robot pairs need a COIL-20 folder or a pose set.")
+    ps = load_poseset(poseset)
+    test_idx, sign, _ = poseset_test_objects(ps)
+    return lambda seed: poseset_pairs(ps, test_idx, ROBOT, n, seed, bank, sign)
+
+
 # --------------------------------------------------------------------------- methods
 def segmenter_error(masks: np.ndarray, seed: int, max_px: int = 4) -> np.ndarray:
     """Masks as an imperfect segmenter would give them: each grown or shrunk by 0..max_px pixels
@@ -181,16 +199,20 @@ class LatentMethod:
 
     def encode_pairs(self, ref, cur, batch: int = 64) -> tuple[torch.Tensor, torch.Tensor, dict]:
         """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs):
-        (z_ref, z_cur, readout), readout the batches' ``verify_window`` windows (else empty)."""
-        zr, zc, windows, readout = [], [], [], {}
+        (z_ref, z_cur, readout), readout the batches' per-pair ``verify_window`` windows and
+        ``verify_agreement`` agreements, concatenated (else empty)."""
+        zr, zc, readout, per_pair = [], [], {}, {}
         for i in range(0, len(ref), batch):
-            z = self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=readout)
+            part: dict = {}
+            z = self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=part)
             zr.append(z[0])
             zc.append(z[1])
-            if readout:
-                windows.append(readout["window"])
-        if windows:
-            readout["window"] = np.concatenate(windows)
+            for k, v in part.items():
+                if isinstance(v, np.ndarray):
+                    per_pair.setdefault(k, []).append(v)
+                else:
+                    readout[k] = v  # window_bins: the same for every batch
+        readout.update({k: np.concatenate(v) for k, v in per_pair.items()})
         return torch.from_numpy(np.concatenate(zr)), torch.from_numpy(np.concatenate(zc)), readout
 
     def __call__(self, pairs: PairSet) -> dict:

@@ -310,17 +310,35 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     assert wrong <= 6 and au > 0.85, (wrong, au)
 
 
-def verified_on_robot_pairs(options: bool):
-    """The shipped default with verify_candidates 6, its two options on or off, on the robot level's
-    100 pairs: (one pass's summary, the published readout's, eq. 7 as written's, the AUROC of the
-    confidence for "within 10 degrees" (nan when every answer is within), the number of answers beyond)."""
+@needs_coil20
+def test_the_masks_agreement_ranks_the_verified_answers_better_on_the_robot_level():
+    """The shipped file's verify_agreement (the confidence times the two masks' agreement at the verified
+    placement), on the same 100 robot-level pairs with both options: the same answers, the confidence
+    ranking them better than the posterior mass alone. Measured: AUROC 0.954 against 0.918 (two answers
+    beyond 10 degrees); the bench's 4 + 2 seeds: models/README.md, "The two masks agree"."""
+    _, _, agreed, au, wrong = verified_on_robot_pairs(options=True)
+    _, _, alone, au_alone, wrong_alone = verified_on_robot_pairs(options=True, agreement=False)
+    assert agreed == alone and wrong == wrong_alone  # the estimates are untouched
+    assert au > au_alone, (au, au_alone)
+
+
+def verified_on_robot_pairs(options: bool, agreement: bool = True):
+    """The shipped default with verify_candidates 6, its two options on or off (and its mask agreement
+    unless ``agreement`` is False), on the robot level's 100 pairs: (one pass's summary, the published
+    readout's, eq. 7 as written's, the AUROC of the confidence for "within 10 degrees" (nan when every
+    answer is within), the number of answers beyond)."""
     from conftest import shipped_on_robot_pairs
 
     from ros2_circlat.angles import angle_error_summary, wrap_pi
     from ros2_circlat.bench.robustness import auroc
 
     pairs, one, out = shipped_on_robot_pairs(
-        {"verify_candidates": 6, "verify_fourier_mellin": options, "verify_window": options}
+        {
+            "verify_candidates": 6,
+            "verify_fourier_mellin": options,
+            "verify_window": options,
+            "verify_agreement": agreement,
+        }
     )
     right = np.abs(wrap_pi(out["subbin"] - pairs.alpha)) < np.deg2rad(10)
     readout, as_written = (angle_error_summary(pairs.alpha, out[k]) for k in ("subbin", "eq7"))

@@ -153,6 +153,17 @@ def fourier_mellin_shifts(f_a: torch.Tensor, f_b: torch.Tensor, R: int) -> torch
     return torch.stack([s, (s + R // 2) % R], 1).to(f_a.device)
 
 
+def window_peak(sim: torch.Tensor, inwin: torch.Tensor) -> torch.Tensor:
+    """Each candidate's eq. 7 peak within its window: similarity curves (n, m, R) and the window's
+    bins (n, m, R) bool -> (n, m)."""
+    return torch.where(inwin, sim, torch.full_like(sim, -math.inf)).amax(2)
+
+
+def _laid_on(pf_b: torch.Tensor, centre_a, centre_b, scale, angle) -> torch.Tensor:
+    """View b's mask (n, 1, h, w) laid on view a by one placement per pair (:func:`warp_onto`)."""
+    return warp_onto(pf_b, centre_a, centre_b[:, None], scale[:, None], angle)[:, 0]
+
+
 def intersected_masks(
     pf_a: torch.Tensor,
     pf_b: torch.Tensor,
@@ -174,8 +185,10 @@ def intersected_masks(
     turn with the object, here or on a robot's static table. The object's own parts coincide, so their
     intersection is the object as both views see it, and the polar grids placed by the moments of the
     two cuts sit on corresponding points (models/README.md, "The pair cuts the masks")."""
-    on_a = warp_onto(pf_b, centre_a, centre_b[:, None], scale[:, None], angle)[:, 0]
-    on_b = warp_onto(pf_a, centre_b, centre_a[:, None], 1.0 / scale[:, None], -angle)[:, 0]
+    on_a, on_b = (
+        _laid_on(pf_b, centre_a, centre_b, scale, angle),
+        _laid_on(pf_a, centre_b, centre_a, 1.0 / scale, -angle),
+    )
     cut_a, cut_b = torch.minimum(pf_a, on_a), torch.minimum(pf_b, on_b)
     area = lambda m: m.sum((1, 2, 3))  # noqa: E731
     ok = (area(cut_a) >= keep_min * torch.minimum(area(pf_a), area(on_a))) & (
@@ -193,7 +206,7 @@ def mask_agreement(
     placement (:func:`warp_onto`): (n,) in [0, 1]. Why: the estimate rests on both masks; where one took
     a piece of background, or the angle is wrong, they do not coincide (models/README.md, "The two masks
     agree")."""
-    on_a = warp_onto(pf_b, centre_a, centre_b[:, None], scale[:, None], angle)[:, 0]
+    on_a = _laid_on(pf_b, centre_a, centre_b, scale, angle)
     return torch.minimum(pf_a, on_a).sum((1, 2, 3)) / torch.maximum(pf_a, on_a).sum((1, 2, 3)).clamp_min(1e-6)
 
 
@@ -218,6 +231,8 @@ def verified_latents(
     within its window between the two views' latents from their masks cut to their registered
     intersection (:func:`intersected_masks`), grids at the cuts' moments; ``info["cut_peaks"]`` (n, m).
     The estimate is still read from the reference's latent and the winner's re-placed one.
+    ``info["similarities"]`` (n, m, R): eq. 7's plain-cosine curves of the reference's latent and each
+    candidate's re-placed one.
     ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement."""
     R = encoder.cfg.R
     sep = window_bins(R)  # candidates at least 12 degrees apart; the peak read within +-sep
@@ -246,7 +261,7 @@ def verified_latents(
     sim = circular_similarity(z_a.repeat_interleave(m, 0), z_bs.reshape(n * m, R), centre=False).view(n, m, R)
     d = (torch.arange(R, device=x_a.device)[None, None] - cand[:, :, None] + R // 2) % R - R // 2
     inwin = d.abs() <= sep
-    peak = torch.where(inwin, sim, torch.full_like(sim, -math.inf)).amax(2)
+    peak = window_peak(sim, inwin)
     vote = score + peak
     pf_a, pf_b = pf.split(n)
     if intersect:  # a third vote: eq. 7's peak between the two views' latents from their cut masks
@@ -260,7 +275,7 @@ def verified_latents(
         z_cut = encoder._polar_stack(encoder._features(x_m, cuts), c_cut, r_cut)
         za_cut, zb_cut = z_cut.split(n * m)
         sim_cut = circular_similarity(za_cut, zb_cut, centre=False).view(n, m, R)
-        peak_cut = torch.where(inwin, sim_cut, torch.full_like(sim_cut, -math.inf)).amax(2)
+        peak_cut = window_peak(sim_cut, inwin)
         vote = vote + peak_cut
     chosen = vote.argmax(1)
     rows = torch.arange(n, device=x_a.device)
@@ -272,6 +287,7 @@ def verified_latents(
         "peaks": peak,
         "chosen": chosen,
         "window": cand[rows, chosen],
+        "similarities": sim,
         "agreement": mask_agreement(pf_a, pf_b, c_a, c_reg[win], s_reg[win], angle[win]),
     }
     if intersect:

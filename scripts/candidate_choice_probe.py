@@ -33,25 +33,16 @@ would have to win.
 
 import argparse
 import dataclasses
-import math
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
-from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
+from ros2_circlat.angles import e_2pi, e_pi, shift_to_angle, wrap_pi
 from ros2_circlat.bench.robustness import robot_pair_maker
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.inverse import estimate_from_similarity
-from ros2_circlat.model import circular_similarity
 from ros2_circlat.preprocess import fit_image, to_tensor
-from ros2_circlat.registration import (
-    candidate_shifts,
-    fourier_mellin_shifts,
-    intersected_masks,
-    register,
-    window_bins,
-)
+from ros2_circlat.registration import verified_latents, window_bins
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -75,41 +66,13 @@ def images(ims):
     return model.normalise(to_tensor(np.stack([fit_image(im, model.cfg) for im in ims])))
 
 
-def peak_in_window(sim, inwin):
-    return torch.where(inwin, sim, torch.full_like(sim, -math.inf)).amax(2)
-
-
 @torch.no_grad()
 def votes(ref, cur):
-    """Candidates (n, m), their three votes (n, m) each, and the re-placed similarity curves (n, m, R)."""
+    """Candidates (n, m), their three votes (n, m) each, and the re-placed similarity curves (n, m, R),
+    as :func:`~ros2_circlat.registration.verified_latents` computes them (with ``intersect``)."""
     xa, xb = images(ref), images(cur)
-    n = len(xa)
-    x = torch.cat([xa, xb])
-    pf, c, r = enc.inference_placement(x)
-    f = enc._features(x, pf)
-    z = enc._polar_stack(f, c, r)
-    (f_a, f_b), (c_a, c_b), (r_a, r_b), (z_a, _z_b), (pf_a, pf_b) = (v.split(n) for v in (f, c, r, z, pf))
-    cand = candidate_shifts(circular_similarity(z_a, _z_b, centre=False), 6, sep)
-    cand = torch.cat([cand, fourier_mellin_shifts(f_a, f_b, R)], 1)
-    m = cand.shape[1]
-
-    def rep(v):
-        return v.repeat_interleave(m, 0)
-
-    angle = enc.cfg.polar_sign * cand.reshape(-1).float() * (TWO_PI / R)
-    c_reg, s_reg, score = register(
-        rep(F.avg_pool2d(f_a, 2)), rep(F.avg_pool2d(f_b, 2)), rep(c_a), rep(c_b), rep(r_b / r_a), angle
-    )
-    z_bs = enc._polar_stack(rep(f_b), c_reg, s_reg * rep(r_a))
-    sim = circular_similarity(rep(z_a), z_bs, centre=False).view(n, m, R)
-    d = (torch.arange(R)[None, None] - cand[:, :, None] + R // 2) % R - R // 2
-    inwin = d.abs() <= sep
-    cut_a, cut_b, _ = intersected_masks(rep(pf_a), rep(pf_b), rep(c_a), c_reg, s_reg, angle)
-    cuts = torch.cat([cut_a, cut_b])
-    c_cut, r_cut = enc.placement(F.avg_pool2d(cuts, 2))
-    z_cut = enc._polar_stack(enc._features(torch.cat([rep(xa), rep(xb)]), cuts), c_cut, r_cut)
-    sim_cut = circular_similarity(*z_cut.split(n * m), centre=False).view(n, m, R)
-    return cand.numpy(), score.view(n, m), peak_in_window(sim, inwin), peak_in_window(sim_cut, inwin), sim.numpy()
+    _, _, info = verified_latents(enc, xa, xb, 6, fourier_mellin=True, intersect=True)
+    return tuple(info[k].numpy() for k in ("candidates", "scores", "peaks", "cut_peaks", "similarities"))
 
 
 def readout(sim, cand, choice):

@@ -18,8 +18,9 @@
 
 For every method of the runs: E_2pi / E_pi of eq. 7 as written ("eq7") and of the node's readout
 ("subbin": with ``verify_window`` the peak within the chosen candidate's window), the median over the
-runs and each run's E_pi, and the median AUROC of the published confidence for "within 10 degrees"
-(over the runs that have one: a run whose every pair was within 10 degrees has none).
+runs and each run's E_pi, and the median AUROC of the published confidence for "within 10 degrees", of
+the yaw and of the grasp angle (pi-folded: a flip is right there), over the runs that have one (a run
+whose every pair was within 10 degrees has none).
 """
 
 import argparse
@@ -43,11 +44,12 @@ for run in a.runs:
                 r.setdefault(readout, []).append((m[readout]["E_2pi"], m[readout]["E_pi"]))
         if "confidence" in m:
             r.setdefault("auroc", []).append(m["confidence"]["auroc_within_10"])
+            r.setdefault("auroc_grasp", []).append(m["confidence"].get("auroc_grasp_within_10", float("nan")))
 print(
     f"| {a.dataset}, {a.family}, {len(a.runs)} runs | eq. 7 as written, E_2pi / E_pi (median) | E_pi per run | "
-    "node's readout, E_2pi / E_pi (median) | E_pi per run | AUROC (median) |"
+    "node's readout, E_2pi / E_pi (median) | E_pi per run | AUROC (median) | AUROC, grasp (median) |"
 )
-print("|---|---|---|---|---|---|")
+print("|---|---|---|---|---|---|---|")
 for name, r in rows.items():
     cells = []
     for readout in ("eq7", "subbin"):
@@ -58,8 +60,10 @@ for name, r in rows.items():
         cells.append(f"{statistics.median(x[0] for x in v):.4f} / {statistics.median(x[1] for x in v):.4f}")
         cells.append(", ".join(f"{x[1]:.4f}" for x in v))
     # a run whose every pair was within 10 degrees has no AUROC (nan): the median is over the others
-    aus = [x for x in r.get("auroc", []) if x == x]
-    au = f"{statistics.median(aus):.3f}" if aus else ""
-    if len(aus) < len(r.get("auroc", [])):
-        au += f" ({len(r['auroc']) - len(aus)} run(s) with every pair within 10 deg left out)"
-    print(f"| {name} | " + " | ".join(cells) + f" | {au} |")
+    for key in ("auroc", "auroc_grasp"):
+        aus = [x for x in r.get(key, []) if x == x]
+        au = f"{statistics.median(aus):.3f}" if aus else ""
+        if len(aus) < len(r.get(key, [])):
+            au += f" ({len(r[key]) - len(aus)} run(s) without one left out)"
+        cells.append(au)
+    print(f"| {name} | " + " | ".join(cells) + " |")

@@ -27,7 +27,7 @@ from conftest import COIL20, needs_coil20
 
 from ros2_circlat.angles import wrap_pi
 from ros2_circlat.bench.baselines import fourier_mellin
-from ros2_circlat.bench.robustness import auroc, coverage_errors
+from ros2_circlat.bench.robustness import auroc, confidence_summary, coverage_errors
 from ros2_circlat.data.perturb import (
     Perturbation,
     gaussian_blur,
@@ -344,6 +344,22 @@ def test_auroc_known_values():
     assert auroc(np.array([0.9, 0.3, 0.6, 0.2]), np.array([True, True, False, False])) == 0.75
 
 
+def test_confidence_summary_rates_the_grasp_apart_from_the_yaw():
+    # four pairs, true turn 30 deg: right (2 deg off), flipped (181 deg off: a right grasp), 8 deg and 40 deg
+    # off; the flip is the most confident, the 40-degree miss the least
+    alpha = np.radians([30.0, 30.0, 30.0, 30.0])
+    yaw = np.radians([32.0, 211.0, 22.0, 70.0])
+    conf = np.array([0.6, 0.9, 0.5, 0.1])
+    s = confidence_summary(alpha, yaw, conf, peak=np.array([0.9, 0.8, 0.7, 0.6]))
+    # yaw within 10 deg: pairs 0 and 2 against 1 and 3; ranks of (0.6, 0.5) among (0.9, 0.1): 2 of 4 wins
+    assert s["auroc_within_10"] == 0.5
+    assert s["auroc_grasp_within_10"] == 1.0  # 0, 1, 2 right as grasps, each above 0.1
+    assert s["auroc_peak_within_10"] == 0.75  # 0.9 beats both, 0.7 beats 0.6 only
+    # the most confident half: the flip (E_pi 0.0003) and the right one (E_pi of 2 deg: sin^2)
+    sin2 = lambda deg: math.sin(math.radians(deg)) ** 2  # noqa: E731
+    assert s["keep_50"]["E_pi"] == pytest.approx((sin2(1.0) + sin2(2.0)) / 2)
+
+
 def test_coverage_keeps_the_most_confident():
     alpha = np.zeros(4)
     yaw = np.radians([0.0, 90.0, 0.0, 90.0])
@@ -481,7 +497,8 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     for f in ("robustness.md", "sensitivity_coil20.png", "confidence_roc.png"):
         assert (out / f).is_file()
     md = (out / "robustness.md").read_text()
-    assert "| robot | robot |" in md and "tiny sub-bin" in md and "AUROC" in md
+    assert "| robot | robot |" in md and "tiny sub-bin" in md and "AUROC confidence, grasp" in md
+    assert set(rows[-1]["methods"]["tiny"]["confidence"]) >= {"auroc_within_10", "auroc_grasp_within_10"}
     assert main(["bench", "robustness", "--coil", str(coil), "--model", "bad", "--out", str(out)]) == 2
     assert "LABEL=CHECKPOINT" in capsys.readouterr().err
 

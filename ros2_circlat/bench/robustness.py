@@ -295,6 +295,21 @@ def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
     return angle_error_summary(alpha[idx], yaw[idx])
 
 
+def confidence_summary(alpha, yaw, confidence, peak, within_deg: float = 10.0) -> dict:
+    """How well a published confidence ranks the estimates ``yaw`` of the true turns ``alpha`` (radians,
+    (n,)): its AUROC for the yaw within ``within_deg`` (``auroc_within_10``), the same for the grasp angle
+    (pi-folded: an estimate off by 180 degrees is a right grasp; ``auroc_grasp_within_10``), the peak
+    cosine's AUROC for the yaw, and the errors of the most confident 90 % and 50 % of the pairs."""
+    deg = np.degrees(np.abs(wrap_pi(np.asarray(yaw) - np.asarray(alpha))))
+    return {
+        "auroc_within_10": auroc(confidence, deg <= within_deg),
+        "auroc_grasp_within_10": auroc(confidence, np.minimum(deg, 180 - deg) <= within_deg),
+        "auroc_peak_within_10": auroc(peak, deg <= within_deg),
+        "keep_90": coverage_errors(alpha, yaw, confidence, 0.9),
+        "keep_50": coverage_errors(alpha, yaw, confidence, 0.5),
+    }
+
+
 def run_robustness(
     datasets: dict,
     models: dict[str, str],
@@ -408,13 +423,8 @@ def run_robustness(
                 if "subbin" in est:
                     entry["subbin"] = angle_error_summary(pairs.alpha, est["subbin"])
                 if mname in rated and "confidence" in est:
+                    entry["confidence"] = confidence_summary(pairs.alpha, est["subbin"], est["confidence"], est["peak"])
                     ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
-                    entry["confidence"] = {
-                        "auroc_within_10": auroc(est["confidence"], ok),
-                        "auroc_peak_within_10": auroc(est["peak"], ok),
-                        "keep_90": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.9),
-                        "keep_50": coverage_errors(pairs.alpha, est["subbin"], est["confidence"], 0.5),
-                    }
                     if fam == "robot" and mname == first:
                         row["_roc"] = (est["confidence"], ok)
                 row["methods"][mname] = entry
@@ -467,14 +477,18 @@ def markdown(results: dict) -> str:
                 "Confidence of each model (the published one, and the first's mask_rotations and "
                 "placement_search columns: posterior "
                 "mass within 10 deg; and the peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: "
-                "every pair was within), E_pi of the most confident 90 % / 50 % of the pairs",
+                "every pair was within) of the yaw, and of the grasp angle (pi-folded: a 180-degree flip is "
+                "right there), E_pi of the most confident 90 % / 50 % of the pairs",
                 "",
-                "| family | level | model | AUROC confidence | AUROC peak | E_pi keep 90 % | E_pi keep 50 % |",
-                "|---|---|---|---|---|---|---|",
+                "| family | level | model | AUROC confidence | AUROC confidence, grasp | AUROC peak | E_pi keep 90 % "
+                "| E_pi keep 50 % |",
+                "|---|---|---|---|---|---|---|---|",
             ]
             for fam, lev, m, c in conf:
+                grasp = c.get("auroc_grasp_within_10", float("nan"))
                 lines.append(
-                    f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {c['auroc_peak_within_10']:.3f} | "
+                    f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {grasp:.3f} | "
+                    f"{c['auroc_peak_within_10']:.3f} | "
                     f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |"
                 )
         lines.append("")

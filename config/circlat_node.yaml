@@ -8,6 +8,7 @@
     device: cpu                  # cpu or cuda (falls back to cpu with a warning)
     threads: 0                   # torch CPU threads, 0 = half the logical CPUs (at least 1)
     parallel_pair: true          # the pair's two images encoded on two threads at once (each with `threads`)
+    spin_wait_ms: 0.0            # after a pair, poll this long for the next before blocking (a core kept busy)
     runtime: torch               # torch | onnx (ONNX Runtime, CPU; pip install onnxruntime onnx)
     mode: pair                   # pair | reference | library
     reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw

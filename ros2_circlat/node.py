@@ -245,7 +245,9 @@ class CirclatNode(LifecycleNode):
         suffix = "" if transport == "raw" else "/compressed"
         overrides = QoSOverridingOptions.with_default_policies()
         self.out = Outputs(self)  # publishers first: a message may arrive as soon as a subscription exists
-        self.worker = LatestOnlyWorker(self._process_job, self._worker_error, capacity=p["max_pending"])
+        self.worker = LatestOnlyWorker(
+            self._process_job, self._worker_error, capacity=p["max_pending"], spin_s=p["spin_wait_ms"] / 1e3
+        )
         self.worker.start()
         self.subs = [
             self.create_subscription(

@@ -68,6 +68,14 @@ PARAMS: tuple[Param, ...] = (
         "a pair then costs about one image's time); false = one batch on one thread",
     ),
     Param(
+        "spin_wait_ms",
+        0.0,
+        "after each pair the inference thread polls for the next one this long (yielding its core) before it "
+        "blocks: lower latency on machines whose idle cores come back slowly (shared virtual machines), at the "
+        "price of a core kept busy between frames; 0 = block at once",
+        range=(0.0, 1000.0),
+    ),
+    Param(
         "runtime",
         "torch",
         "what runs the encoder: torch (a TorchScript trace) or onnx (ONNX Runtime on the CPU, the same latents, "

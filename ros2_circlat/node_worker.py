@@ -18,11 +18,19 @@ Callbacks :meth:`LatestOnlyWorker.submit` complete pairs and return at once. At 
 jobs wait; when one more arrives the oldest waiting job is dropped (counted by the caller), so with
 capacity 1 the estimate never lags behind the camera, and with more a replayed bag is answered pair
 by pair. Whatever one job raises goes to ``on_error``; the thread keeps serving.
+
+``spin_s`` > 0: after each job the thread polls for the next one, yielding its core
+(``os.sched_yield``: any runnable thread goes first, and the GIL is released), for up to that long
+before it blocks. Why: on a virtual machine whose cores are shared, a thread that blocks between
+camera frames finds its core cold when it comes back, and a pair then costs up to twice its compute
+(docs/benchmarks.md "Speed"); the price is a core kept busy between frames.
 """
 
 from __future__ import annotations
 
+import os
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -35,10 +43,13 @@ class LatestOnlyWorker:
         on_error: Callable[[BaseException], bool],
         name: str = "circlat-inference",
         capacity: int = 1,
+        spin_s: float = 0.0,
     ):
         """``process(job)`` runs on the worker thread; ``on_error(e)`` returns False to stop the
-        thread (shutting down), True to go on; ``capacity``: how many jobs may wait."""
+        thread (shutting down), True to go on; ``capacity``: how many jobs may wait; ``spin_s``: how
+        long to poll for the next job before blocking (module docstring)."""
         self.process, self.on_error, self.name = process, on_error, name
+        self.spin_s = max(0.0, float(spin_s))
         self.cond = threading.Condition()
         self.capacity = max(1, int(capacity))
         self.jobs: deque = deque()
@@ -82,8 +93,17 @@ class LatestOnlyWorker:
             t.join(timeout=timeout)
         self.thread = None
 
+    def _spin(self) -> None:
+        """Poll for a job for up to ``spin_s``, yielding the core each time (no lock taken: a deque's
+        length is read atomically, the job itself is taken under the lock)."""
+        end = time.monotonic() + self.spin_s
+        while self.running and not self.jobs and time.monotonic() < end:
+            os.sched_yield()
+
     def _run(self) -> None:
         while True:
+            if self.spin_s > 0:
+                self._spin()
             with self.cond:
                 while self.running and not self.jobs:
                     self.cond.wait(0.5)

@@ -15,15 +15,23 @@
 """Why a pair costs more in the node than in `circlat bench speed`'s offline rows (issue 12): the
 node encodes a pair every 16.7 ms at 60 Hz and its threads sleep in between, the offline rows encode
 back to back. This encodes one pair of 128 px frames as the node does (one torch thread; with
-``parallel_pair`` the second image on the estimator's helper thread) after each of three waits:
-none (back to back), ``--gap`` ms asleep (as between camera frames), and ``--gap`` ms of this thread
-spinning (its core kept busy; the helper's still idle), alternating, median of ``--rounds`` rounds
-of ``--pairs`` pairs; encode time as the node's diagnostics report it (``encode_ms``).
+``parallel_pair`` the second image on the estimator's helper thread) after each of four waits:
+none (back to back), ``--gap`` ms asleep (as between camera frames), ``--gap`` ms of this thread
+spinning (its core kept busy; the helper's still idle), and ``--gap`` ms of this thread polling with
+``os.sched_yield`` (what the node's ``spin_wait_ms`` does), alternating, median of ``--rounds``
+rounds of ``--pairs`` pairs; encode time as the node's diagnostics report it (``encode_ms``).
+
+``--cpu-dma-latency``: hold /dev/cpu_dma_latency at 0 us while measuring (root only: Linux PM QoS, the
+usual real-time tuning; the kernel then idles its cores by polling instead of halting them, so a
+slow wake that remains is not the guest's idle states).
 
     python3 scripts/idle_speed_probe.py models/circlat_robust.pt [--gap 12] [--rounds 3] [--pairs 100]
+        [--cpu-dma-latency]
 """
 
 import argparse
+import os
+import struct
 import time
 
 import numpy as np
@@ -36,7 +44,11 @@ ap.add_argument("checkpoint")
 ap.add_argument("--gap", type=float, default=12.0, help="ms between pairs")
 ap.add_argument("--rounds", type=int, default=3)
 ap.add_argument("--pairs", type=int, default=100)
+ap.add_argument("--cpu-dma-latency", action="store_true", help="hold /dev/cpu_dma_latency at 0 (root)")
 a = ap.parse_args()
+if a.cpu_dma_latency:  # held while this process lives (the kernel drops the request when the file closes)
+    qos_fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+    os.write(qos_fd, struct.pack("i", 0))
 torch.set_num_threads(1)  # the node's threads:=0 on 2 cores
 estimators = {
     "parallel_pair (the node's default)": Estimator(a.checkpoint, parallel_pair=True),
@@ -51,10 +63,17 @@ def spin(s: float) -> None:
         pass
 
 
+def yield_spin(s: float) -> None:
+    t = time.perf_counter()
+    while time.perf_counter() - t < s:
+        os.sched_yield()
+
+
 waits = {
     "back to back": None,
     f"{a.gap:g} ms asleep": lambda: time.sleep(a.gap / 1e3),
     f"{a.gap:g} ms spinning": lambda: spin(a.gap / 1e3),
+    f"{a.gap:g} ms polling (sched_yield)": lambda: yield_spin(a.gap / 1e3),
 }
 for est in estimators.values():
     for _ in range(20):

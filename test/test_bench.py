@@ -137,6 +137,20 @@ def test_speed_bench_runs(tiny_checkpoint, capsys):
     for stage in ("decode (per image)", "pairing", "queue", "preprocess", "encode", "inverse", "publish"):
         assert float(rows[f"in node: {stage}"]) >= 0.0  # the node's breakdown arrived over /diagnostics
     assert float(rows["in node: receipt to publish (total)"]) > 0.0
+    node_row = next(ln for ln in out.splitlines() if "node end to end, 10 Hz" in ln)
+    assert float(node_row.split("node_cpu_pct ")[1].split()[0].rstrip("|")) > 0.0  # the node used some CPU
+
+
+def test_cpu_seconds_reads_what_the_kernel_charged_the_process():
+    import math
+    import os
+
+    from ros2_circlat.bench.speed import cpu_seconds
+
+    sum(i * i for i in range(300_000))  # some CPU time of our own
+    t = os.times()
+    assert abs(cpu_seconds(os.getpid()) - (t.user + t.system)) <= 0.05  # the same clock-tick counters
+    assert math.isnan(cpu_seconds(2**22 + 12345))  # no such process (pid_max is at most 2^22)
 
 
 def test_soak_bench_writes_its_series(tiny_checkpoint, tmp_path, capsys):

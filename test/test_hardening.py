@@ -324,6 +324,8 @@ STARTUP_MISTAKES = [
     (["-p", "diagnostics_period:=0.0"], "diagnostics_period"),
     (["-p", "reliable:=maybe"], "reliable"),
     (["-p", "parallel_pair:=2"], "parallel_pair"),
+    (["-p", "spin_wait_ms:=-1.0"], "spin_wait_ms"),
+    (["-p", "spin_wait_ms:=5"], "spin_wait_ms"),
     (["-p", "model_path:="], "model_path:="),
     (["--params-file", "/nonexistent/p.yaml"], "params file"),
     (["--params-file", "MALFORMED"], "params file"),

@@ -146,3 +146,32 @@ def test_worker_with_capacity_keeps_the_newest_jobs_in_order():
         assert done == ["a", "c", "d", "e"]
     finally:
         w.stop()
+
+
+def test_worker_spinning_between_jobs_still_serves_and_stops(monkeypatch):
+    """spin_wait_ms: after a job the thread polls for the next (yielding its core) instead of blocking;
+    jobs arriving then are served, and stop() ends the spin at once, not after spin_s (here 60 s)."""
+    import os
+
+    yields = []
+    real_yield = os.sched_yield
+    monkeypatch.setattr(os, "sched_yield", lambda: yields.append(1) or real_yield())
+    done = []
+    w = LatestOnlyWorker(done.append, on_error=lambda e: True, spin_s=60.0)
+    w.start()
+    try:
+        for job in ("a", "b", "c"):
+            w.submit(job)
+            deadline = time.monotonic() + 5
+            while job not in done and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert done == ["a", "b", "c"]
+        n = len(yields)
+        time.sleep(0.05)
+        assert len(yields) > n  # polling, not blocked on the condition
+    finally:
+        w.stop(timeout=5.0)
+    assert w.thread is None and len(done) == 3
+    n = len(yields)
+    time.sleep(0.05)
+    assert len(yields) == n  # the thread is gone: no more polling

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import subprocess
 import time
@@ -133,6 +134,16 @@ def rss_kb(pid: int) -> int:
     return 0
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time a process has used, in seconds (Linux /proc), NaN where unreadable."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()  # after the command name, which may hold spaces
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
+    except (OSError, IndexError, ValueError):
+        return math.nan
+
+
 def drive_node(
     checkpoint: str,
     hz: float,
@@ -144,7 +155,8 @@ def drive_node(
 ) -> dict:
     """Start the node as its own process (as deployed), publish ``size`` px rgb8 pairs at ``hz`` for
     ``duration`` seconds from this process, and measure: answered/sent, end-to-end latency per pair,
-    the node's /diagnostics, and (``rss_every`` > 0) the node's RSS series."""
+    the node's /diagnostics, the node's CPU use while the pairs were sent (``node_cpu_pct``: 100 = one
+    core busy throughout), and (``rss_every`` > 0) the node's RSS series."""
     import threading
 
     import rclpy
@@ -199,6 +211,7 @@ def drive_node(
             time.sleep(0.05)
         time.sleep(0.5)
         n = int(duration * hz)
+        cpu0 = cpu_seconds(proc.pid)
         t0 = time.perf_counter()
         next_rss = 0.0
         bar = tqdm(total=n, desc=f"node at {hz:g} Hz", disable=not progress, unit="pair")
@@ -217,6 +230,7 @@ def drive_node(
             if delay > 0:
                 time.sleep(delay)
         bar.close()
+        out["node_cpu_pct"] = 100.0 * (cpu_seconds(proc.pid) - cpu0) / (time.perf_counter() - t0)
         time.sleep(1.5)  # the last answers, and one more /diagnostics (every second)
         lat = np.array([(got[k] - sent[k]) * 1e3 for k in sorted(got) if k in sent])
         out.update(sent=n, answered=len(lat), latency_ms=lat.tolist(), diagnostics=dict(diag))
@@ -249,6 +263,7 @@ def node_rows(
                 "sent": r["sent"],
                 "answered": r["answered"],
                 "not_answered": r["sent"] - r["answered"],
+                "node_cpu_pct": r["node_cpu_pct"],
             }
         )
         rows += breakdown_rows(r["diagnostics"], med)
@@ -359,7 +374,7 @@ def main_speed(
     if threads:
         torch.set_num_threads(threads)
     print(
-        f"CPU: {cpu_name()} ({__import__('os').cpu_count()} logical cores), torch {torch.__version__}, "
+        f"CPU: {cpu_name()} ({os.cpu_count()} logical cores), torch {torch.__version__}, "
         f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
     )
     rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats)

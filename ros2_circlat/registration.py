@@ -233,7 +233,9 @@ def verified_latents(
     The estimate is still read from the reference's latent and the winner's re-placed one.
     ``info["similarities"]`` (n, m, R): eq. 7's plain-cosine curves of the reference's latent and each
     candidate's re-placed one.
-    ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement."""
+    ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement.
+    ``info["centres"]`` (n, m, 2) and ``info["scales"]`` (n, m): each candidate's registered placement of
+    view b (:func:`register`: centre in grid units, radius factor relative to view a's)."""
     R = encoder.cfg.R
     sep = window_bins(R)  # candidates at least 12 degrees apart; the peak read within +-sep
     n = x_a.shape[0]
@@ -289,6 +291,8 @@ def verified_latents(
         "window": cand[rows, chosen],
         "similarities": sim,
         "agreement": mask_agreement(pf_a, pf_b, c_a, c_reg[win], s_reg[win], angle[win]),
+        "centres": centres,
+        "scales": s_reg.view(n, m),
     }
     if intersect:
         info["cut_peaks"] = peak_cut

@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from conftest import needs_coil20
+from conftest import COIL20, needs_coil20
 
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.model import ModelConfig
@@ -308,6 +308,38 @@ def test_shipped_default_with_verify_candidates_6_beats_one_pass_at_the_robot_le
     assert as_written["E_pi"] < 3 * 0.0020, as_written
     assert verified["E_pi"] < 0.3 * one["E_pi"], (one, verified)
     assert wrong <= 6 and au > 0.85, (wrong, au)
+
+
+@needs_coil20
+def test_verified_latents_report_where_the_winner_placed_the_current_grid():
+    """A real COIL-20 object (obj11, shrunk to 56 px on a black 128 px frame), turned 40 degrees
+    counter-clockwise about (60, 66) and moved by (8, -6) px by OpenCV: the winning candidate is the 40
+    degrees (3-degree bins), and its registered placement (info centres, scales) puts view b's grid on
+    the point of b that corresponds to view a's grid centre, M (c_a), at the same scale. Measured: 39
+    degrees, 0.35 / 0.82 px off, scale 0.9997."""
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.preprocess import fit_image, to_tensor
+    from ros2_circlat.registration import verified_latents
+    from ros2_circlat.resources import default_model_path
+
+    model, _ = load_checkpoint(default_model_path())
+    model.eval()
+    obj = cv2.imread(str(COIL20 / "obj11__0.png"), cv2.IMREAD_GRAYSCALE)
+    a = np.zeros((128, 128), np.uint8)
+    a[36:92, 36:92] = cv2.resize(obj, (56, 56), interpolation=cv2.INTER_AREA)
+    M = cv2.getRotationMatrix2D((60.0, 66.0), 40.0, 1.0)
+    M[:, 2] += (8.0, -6.0)
+    b = cv2.warpAffine(a, M, (128, 128))
+    x = lambda im: model.normalise(to_tensor(np.stack([fit_image(im, model.cfg)])))  # noqa: E731
+    with torch.no_grad():
+        _, c_a, _ = model.encoder.inference_placement(x(a))
+        _, _, info = verified_latents(model.encoder, x(a), x(b), 6)
+    k = int(info["chosen"][0])
+    assert abs(int(info["window"][0]) * 3 - 40) <= 3
+    to_px = lambda g: ((np.asarray(g, np.float64) + 1) * 128 - 1) / 2  # noqa: E731  grid units -> 128 px
+    expected = M[:, :2] @ to_px(c_a[0]) + M[:, 2]
+    assert np.abs(to_px(info["centres"][0, k]) - expected).max() < 2.5, (to_px(info["centres"][0, k]), expected)
+    assert abs(float(info["scales"][0, k]) - 1.0) < 0.03
 
 
 @needs_coil20

@@ -539,7 +539,9 @@ def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoin
 
 
 def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkpoint, procedural_set):
-    params = {"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 100}
+    # max_pending 8: the left node's two pairs arrive back to back, and with the live default (1) the
+    # first is dropped when the worker has not taken it yet (seen once in a clean-clone run)
+    params = {"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 100, "max_pending": 8}
     left, right = Harness(params, namespace="left"), Harness(params, namespace="right")
     try:
         for h in (left, right):

@@ -84,6 +84,16 @@ def publish_pairs(h, ref, cur, ims, shifts) -> None:
         assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
 
 
+def answers_as_the_torch_estimator(h, tiny_checkpoint, procedural_set) -> None:
+    """Three pairs of a held-out object over DDS: each published yaw is the one the torch Estimator
+    computes for the same pair."""
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    shifts = (3, 9, 20)
+    got, _ = published_yaws_and_confidences(h, ims, shifts)
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[s] for s in shifts]).yaw
+    np.testing.assert_allclose(np.asarray(wrap_pi(got - expected), float), 0.0, atol=1e-4)
+
+
 def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_checkpoint, procedural_set):
     """runtime:=onnx: the encoder under ONNX Runtime, over DDS; each published yaw is the one the
     torch Estimator computes for the same pair."""
@@ -91,15 +101,7 @@ def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_chec
     pytest.importorskip("onnx")
     h = harness_factory(runtime="onnx")
     assert h.node.estimator.runtime == "onnx"
-    h.collect(QuaternionStamped, "/circlat/rotation")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    h.wait_matched([ref, cur])
-    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
-    shifts = (3, 9, 20)
-    publish_pairs(h, ref, cur, ims, shifts)
-    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
-    expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[s] for s in shifts]).yaw
-    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
+    answers_as_the_torch_estimator(h, tiny_checkpoint, procedural_set)
 
 
 def test_spin_wait_answers_with_the_estimators_estimate(harness_factory, tiny_checkpoint, procedural_set):
@@ -107,15 +109,7 @@ def test_spin_wait_answers_with_the_estimators_estimate(harness_factory, tiny_ch
     answered, with the yaw the Estimator computes for it, and the worker is set to poll that long."""
     h = harness_factory(spin_wait_ms=50.0)
     assert h.node.worker.spin_s == pytest.approx(0.05)
-    h.collect(QuaternionStamped, "/circlat/rotation")
-    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
-    h.wait_matched([ref, cur])
-    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
-    shifts = (3, 9, 20)
-    publish_pairs(h, ref, cur, ims, shifts)
-    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
-    expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[s] for s in shifts]).yaw
-    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - expected), float), 0.0, atol=1e-4)
+    answers_as_the_torch_estimator(h, tiny_checkpoint, procedural_set)
 
 
 def published_yaws_and_confidences(h, ims, shifts) -> tuple[np.ndarray, np.ndarray]:

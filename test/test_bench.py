@@ -171,6 +171,8 @@ def test_soak_bench_writes_its_series(tiny_checkpoint, tmp_path, capsys):
                 "10",
                 "--out",
                 str(tmp_path),
+                "--node-param",
+                "spin_wait_ms:=5.0",
                 "--quiet",
             ]
         )
@@ -179,5 +181,6 @@ def test_soak_bench_writes_its_series(tiny_checkpoint, tmp_path, capsys):
     d = json.loads((tmp_path / "soak.json").read_text())
     s = d["summary"]
     assert s["sent"] == 60 and s["answered"] >= 55  # 6 s at 10 Hz; a pair lost to discovery at most
+    assert s["node_params"] == ["spin_wait_ms:=5.0"] and s["node_cpu_pct"] > 0.0  # the node was given it
     assert len(d["rss"]) == 2 and all(kb > 10_000 for _, kb in d["rss"])  # one sample every 5 s, a live process
     assert (tmp_path / "soak.png").stat().st_size > 1000 and "answered / sent" in capsys.readouterr().out

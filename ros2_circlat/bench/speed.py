@@ -270,10 +270,18 @@ def node_rows(
     return rows
 
 
-def soak(checkpoint: str, minutes: float, hz: float, out: str | None = None, progress: bool = True) -> dict:
-    """``circlat bench soak``: N minutes at R Hz; RSS series, answered/sent, latency p50/p95, to JSON
-    and a PNG (RSS and latency over time)."""
-    r = drive_node(checkpoint, hz, minutes * 60, rss_every=5.0, progress=progress)
+def soak(
+    checkpoint: str,
+    minutes: float,
+    hz: float,
+    out: str | None = None,
+    progress: bool = True,
+    node_params: list[str] | None = None,
+) -> dict:
+    """``circlat bench soak``: N minutes at R Hz; RSS series, answered/sent, latency p50/p95, the node's
+    CPU, to JSON and a PNG (RSS and latency over time). ``node_params``: ``name:=value`` settings of the
+    node under test."""
+    r = drive_node(checkpoint, hz, minutes * 60, rss_every=5.0, progress=progress, node_params=node_params)
     lat = np.array(r["latency_ms"])
     rss = [kb for _, kb in r["rss"]]
     summary = {
@@ -287,6 +295,8 @@ def soak(checkpoint: str, minutes: float, hz: float, out: str | None = None, pro
         "rss_start_kb": rss[0] if rss else 0,
         "rss_end_kb": rss[-1] if rss else 0,
         "rss_max_kb": max(rss) if rss else 0,
+        "node_cpu_pct": r["node_cpu_pct"],
+        "node_params": r["node_params"],
         "cpu": cpu_name(),
         "checkpoint": str(checkpoint),
     }

@@ -44,13 +44,23 @@ def _bench_soak(a):
     from ..bench.speed import soak
     from ..resources import default_model_path
 
-    r = soak(a.checkpoint or str(default_model_path()), a.minutes, a.rate, a.out, progress=not a.quiet)
-    print("| minutes | Hz | answered / sent | p50 ms | p95 ms | RSS start MiB | RSS end MiB | RSS max MiB |")
-    print("|---|---|---|---|---|---|---|---|")
+    r = soak(
+        a.checkpoint or str(default_model_path()),
+        a.minutes,
+        a.rate,
+        a.out,
+        progress=not a.quiet,
+        node_params=a.node_param,
+    )
+    print(
+        "| minutes | Hz | answered / sent | p50 ms | p95 ms | RSS start MiB | RSS end MiB | RSS max MiB "
+        "| node CPU % of a core |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
     print(
         f"| {r['minutes']:g} | {r['hz']:g} | {r['answered']} / {r['sent']} | {r['latency_p50_ms']:.1f} | "
         f"{r['latency_p95_ms']:.1f} | {r['rss_start_kb'] / 1024:.1f} | {r['rss_end_kb'] / 1024:.1f} | "
-        f"{r['rss_max_kb'] / 1024:.1f} |"
+        f"{r['rss_max_kb'] / 1024:.1f} | {r['node_cpu_pct']:.0f} |"
     )
     print(f"wrote {a.out}/soak.json, soak.png")
 
@@ -184,5 +194,6 @@ def register(sub) -> None:
     k.add_argument("--minutes", type=positive_float, default=10.0)
     k.add_argument("--rate", type=positive_float, default=30.0, help="pairs per second")
     k.add_argument("--out", default="runs/soak", help="folder for soak.json and soak.png")
+    k.add_argument("--node-param", action="append", metavar="NAME:=VALUE", help="a parameter for the node under test")
     k.add_argument("--quiet", action="store_true")
     k.set_defaults(func=_bench_soak)

@@ -49,8 +49,8 @@ from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi
 from ros2_circlat.bench.robustness import FRAME, auroc, robot_pair_maker
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.inverse import estimate_from_similarity
-from ros2_circlat.preprocess import fit_image, to_tensor
-from ros2_circlat.registration import mask_agreement, verified_latents, warp_onto, window_bins
+from ros2_circlat.preprocess import fit_image, to_tensor, with_channels
+from ros2_circlat.registration import _cosine, mask_agreement, verified_latents, warp_onto, window_bins
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("model")
@@ -77,12 +77,7 @@ def images(ims):
 
 def frames(ims):
     """The 128 px frames themselves, normalised as the model's input (3 channels)."""
-    return model.normalise(to_tensor(np.stack([im if im.ndim == 3 else np.repeat(im[..., None], 3, 2) for im in ims])))
-
-
-def _cos(u, v):
-    dims = tuple(range(1, u.ndim))
-    return (u * v).sum(dims) / (u.pow(2).sum(dims).sqrt() * v.pow(2).sum(dims).sqrt() + 1e-6)
+    return model.normalise(to_tensor(np.stack([with_channels(im, 3) for im in ims])))
 
 
 def _gradients(f):
@@ -110,7 +105,7 @@ def votes(ref, cur):
 
         def laid(feat_a, feat_b):  # each candidate's cosine of view a's features and view b's laid on them
             fa, fb = feat_a.repeat_interleave(m, 0), feat_b.repeat_interleave(m, 0)
-            return _cos(fa, warp_onto(fb, c_a_m, c_b[:, None], s_b[:, None], angle)[:, 0]).view(n, m).numpy()
+            return _cosine(fa[:, None], warp_onto(fb, c_a_m, c_b[:, None], s_b[:, None], angle)).view(n, m).numpy()
 
         f_a, f_b = enc._features(xa, pf_a), enc._features(xb, pf_b)
         up = lambda p: F.interpolate(p, size=(FRAME, FRAME), mode="bilinear", align_corners=False)  # noqa: E731

@@ -485,9 +485,8 @@ def markdown(results: dict) -> str:
                 "|---|---|---|---|---|---|---|---|",
             ]
             for fam, lev, m, c in conf:
-                grasp = c.get("auroc_grasp_within_10", float("nan"))
                 lines.append(
-                    f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {grasp:.3f} | "
+                    f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {c['auroc_grasp_within_10']:.3f} | "
                     f"{c['auroc_peak_within_10']:.3f} | "
                     f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |"
                 )

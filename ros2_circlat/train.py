@@ -214,9 +214,11 @@ def _procedural_defaults() -> dict:
 
 
 def _perturb_defaults() -> dict:
+    """Perturbation's fields but ``texture``: that one names a test photograph of the bench, which
+    training never sees (its backgrounds come from the ``textures`` section's bank)."""
     from .data.perturb import Perturbation
 
-    return _dataclass_defaults(Perturbation)
+    return {k: v for k, v in _dataclass_defaults(Perturbation).items() if k != "texture"}
 
 
 # the nested sections of TrainConfig and their known keys with typed defaults (augment, sources and

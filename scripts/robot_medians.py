@@ -14,7 +14,8 @@
 
 """Per-method medians over seeds of one `circlat bench robustness` row, both readouts side by side.
 
-    python3 scripts/robot_medians.py runs/rbf_seed0 runs/rbf_seed1 ... [--family robot] [--dataset coil20]
+    python3 scripts/robot_medians.py runs/rbf_seed0 runs/rbf_seed1 ... [--family robot] [--level LEVEL]
+        [--dataset coil20]
 
 For every method of the runs: E_2pi / E_pi of eq. 7 as written ("eq7") and of the node's readout
 ("subbin": with ``verify_window`` the peak within the chosen candidate's window), the median over the
@@ -31,12 +32,13 @@ from pathlib import Path
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("runs", nargs="+")
 ap.add_argument("--family", default="robot")
+ap.add_argument("--level", help="the family's level (default: its first), e.g. coffee in 'robot backgrounds'")
 ap.add_argument("--dataset", default="coil20")
 a = ap.parse_args()
 rows: dict[str, dict[str, list]] = {}
 for run in a.runs:
     d = json.loads((Path(run) / "robustness.json").read_text())
-    row = next(r for r in d["datasets"][a.dataset] if r["family"] == a.family)
+    row = next(r for r in d["datasets"][a.dataset] if r["family"] == a.family and a.level in (None, r["level"]))
     for name, m in row["methods"].items():
         r = rows.setdefault(name, {})
         for readout in ("eq7", "subbin"):
@@ -46,7 +48,8 @@ for run in a.runs:
             r.setdefault("auroc", []).append(m["confidence"]["auroc_within_10"])
             r.setdefault("auroc_grasp", []).append(m["confidence"].get("auroc_grasp_within_10", float("nan")))
 print(
-    f"| {a.dataset}, {a.family}, {len(a.runs)} runs | eq. 7 as written, E_2pi / E_pi (median) | E_pi per run | "
+    f"| {a.dataset}, {a.family}{', ' + a.level if a.level else ''}, {len(a.runs)} runs | "
+    "eq. 7 as written, E_2pi / E_pi (median) | E_pi per run | "
     "node's readout, E_2pi / E_pi (median) | E_pi per run | AUROC (median) | AUROC, grasp (median) |"
 )
 print("|---|---|---|---|---|---|---|")

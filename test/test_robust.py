@@ -122,6 +122,10 @@ def test_sweep_families_cover_the_issue():
     robot = fams["robot"][0][1]
     assert (robot.offset, robot.scale, robot.noise, robot.background) == (0.10, 0.15, 6.0, "texture")
     assert {"scale", "light", "white balance", "noise", "blur", "jpeg", "background", "occlusion"} <= set(fams)
+    # the robot level once per test photograph: the same perturbation, only the background named
+    backs = fams["robot backgrounds"]
+    assert [lv for lv, _ in backs] == ["brick", "grass", "gravel", "coffee", "rocket"]
+    assert all(dataclasses.replace(p, texture="") == robot and p.texture == lv for lv, p in backs)
 
 
 # --------------------------------------------------------------------------- textures, masks
@@ -421,6 +425,65 @@ def test_tiny_centred_model_beats_chance_under_offset_and_scale(tiny_centred):
     assert trained["E_pi"] < MEASURED_TINY_E_PI * 3, trained
     assert control["E_pi"] > 0.3, control  # the design alone (untrained mask head) is near chance (0.5)
     assert trained["median_deg"] < 1.6 and trained["flip_rate"] < 0.01, trained
+
+
+def test_robot_backgrounds_levels_draw_from_the_one_named_photograph(
+    tiny_checkpoint, procedural_set, tmp_path, monkeypatch
+):
+    """Each level of "robot backgrounds" renders its pairs on one test photograph: the bank each level's
+    pairs were drawn from is that photograph (its mean colour is skimage's own image's: coffee brown,
+    rocket blue, brick grey), and every level is the robot level otherwise."""
+    import skimage.data
+
+    from ros2_circlat.bench import robustness
+
+    coil = tmp_path / "coil"
+    coil.mkdir()
+    for k in range(2):
+        cv2.imwrite(str(coil / f"obj{k + 1}__0.png"), cv2.cvtColor(procedural_set.images[k, 0], cv2.COLOR_RGB2GRAY))
+    seen = []
+
+    def recording(sources, p, n, seed, backgrounds, *rest, **kw):
+        seen.append((p.texture, backgrounds))
+        return real(sources, p, n, seed, backgrounds, *rest, **kw)
+
+    real = robustness.coil_pairs
+    monkeypatch.setattr(robustness, "coil_pairs", recording)
+    res = robustness.run_robustness(
+        {"coil20": str(coil)},
+        {"tiny": str(tiny_checkpoint)},
+        2,
+        families=["robot backgrounds"],
+        control=False,
+        crops=(),
+        mask_rotations=0,
+        progress=False,
+    )
+    rows = res["datasets"]["coil20"]
+    assert [(r["family"], r["level"]) for r in rows] == [("clean", "none")] + [
+        ("robot backgrounds", n) for n in ("brick", "grass", "gravel", "coffee", "rocket")
+    ]
+    assert rows[4]["perturbation"]["texture"] == "coffee" and rows[4]["perturbation"]["offset"] == 0.10
+    assert seen[0][0] == "" and seen[0][1].shape[0] == len(TEST_TEXTURES)  # clean: black, the whole bank at hand
+    for name, bank in seen[1:]:
+        assert bank.shape[0] == 1, name
+        im = getattr(skimage.data, name)()
+        im = np.repeat(im[..., None], 3, 2) if im.ndim == 2 else im
+        s = min(im.shape[:2])
+        y0, x0 = (im.shape[0] - s) // 2, (im.shape[1] - s) // 2
+        want = im[y0 : y0 + s, x0 : x0 + s].reshape(-1, 3).mean(0) / 255  # its centre square's mean colour
+        # measured within 0.0005 of it; brick, grass and gravel lie 0.027-0.033 apart
+        assert np.abs(bank[0].mean((1, 2)).numpy() - want).max() < 0.002, name
+    with pytest.raises(CirclatError, match="'tiles' is not one of the bench's test photographs; allowed: brick"):
+        robustness.level_bank(seen[0][1], Perturbation(texture="tiles"))
+
+
+def test_training_does_not_take_a_bench_photograph():
+    """``perturb.texture`` names a test photograph: a training config that sets it is refused in one line."""
+    from ros2_circlat.train import TrainConfig
+
+    with pytest.raises(CirclatError, match="unknown key 'texture' in perturb; known: .*offset"):
+        TrainConfig().set("perturb.texture", "brick")
 
 
 def test_bench_scores_a_centred_default_also_with_mask_rotations(tiny_centred, procedural_set, tmp_path):

@@ -46,7 +46,7 @@ from tqdm import tqdm
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
 from ..checkpoint import load_checkpoint
 from ..data.perturb import render, sweep_families, to_uint8
-from ..data.textures import coil_sources, make_sources, parse_objects, texture_bank
+from ..data.textures import TEST_TEXTURES, coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
 from ..estimator import Estimator
 from ..inverse import estimate_from_similarity, inverse_estimate
@@ -122,6 +122,21 @@ def poseset_pairs(ps, objects, p, n: int, seed: int, backgrounds, pose_sign: int
         camera_frames(ib, mb, t, p, size, g, backgrounds, (ia, ma)),
     )
     return PairSet(a, b, wrap_pi(pose_sign * shift_to_angle(q, P)), ka, kb, o)
+
+
+def level_bank(bank: torch.Tensor, p) -> torch.Tensor:
+    """The test photographs (``texture_bank("test")``, in ``TEST_TEXTURES`` order) a perturbation level
+    draws its backgrounds from: all of them, or with ``p.texture`` only the one of that name (the
+    "robot backgrounds" family: which backgrounds the error comes from)."""
+    if not p.texture:
+        return bank
+    if p.texture not in TEST_TEXTURES:
+        raise CirclatError(
+            f"perturbation texture {p.texture!r} is not one of the bench's test photographs; allowed: "
+            f"{', '.join(TEST_TEXTURES)} (or empty: any of them)."
+        )
+    i = TEST_TEXTURES.index(p.texture)
+    return bank[i : i + 1]
 
 
 def robot_pair_maker(coil: str | None, poseset: str | None, n: int) -> Callable[[int], PairSet]:
@@ -396,7 +411,7 @@ def run_robustness(
     for dname, dpath in datasets.items():
         if dname == "coil20":
             srcs = coil_sources(dpath, objects=coil_objects)
-            make = lambda p, s, srcs=srcs: coil_pairs(srcs, p, n_pairs, s, bank)  # noqa: E731
+            make = lambda p, s, srcs=srcs: coil_pairs(srcs, p, n_pairs, s, level_bank(bank, p))  # noqa: E731
         else:
             from ..data.poseset import load_poseset
 
@@ -408,7 +423,9 @@ def run_robustness(
                     + "; ".join(f"{k} ({v})" for k, v in bad.items())
                 )
             results.setdefault("excluded_objects", {})[dname] = bad
-            make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(ps, t, p, n_pairs, s, bank, sg)  # noqa: E731
+            make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(  # noqa: E731
+                ps, t, p, n_pairs, s, level_bank(bank, p), sg
+            )
         rows = []
         levels = [(f, lab, p) for f, lv in fams.items() for lab, p in lv]
         bar = tqdm(levels, desc=f"robustness {dname}", disable=not progress, dynamic_ncols=True)

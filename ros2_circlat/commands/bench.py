@@ -147,7 +147,8 @@ def register(sub) -> None:
     r.add_argument("--pairs", type=int, default=200, help="pairs per perturbation level (same pairs for every method)")
     r.add_argument(
         "--families",
-        help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,background,occlusion,robot",
+        help="comma list (default all): offset,scale,light,white balance,noise,blur,jpeg,background,occlusion,robot,"
+        "robot backgrounds (the robot level on each test photograph alone)",
     )
     r.add_argument("--seed", type=int, default=0)
     r.add_argument(

@@ -32,7 +32,7 @@ all random draws come from one ``torch.Generator`` so a run is reproducible from
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import cv2
 import numpy as np
@@ -40,6 +40,7 @@ import torch
 import torch.nn.functional as F
 
 from ..errors import CirclatError
+from .textures import TEST_TEXTURES
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class Perturbation:
     clutter: int = 0  # distractor objects pasted at the border, behind the object
     occlusion: float = 0.0  # share of the object's area covered by an occluder, uniform in [occ/2, occ]
     grey: float = 0.0  # probability of converting the view to grey (training)
+    texture: str = ""  # bench only: backgrounds from the one test photograph of this name ("" = any of them)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -123,6 +125,8 @@ def sweep_families() -> dict[str, list[tuple[str, Perturbation]]]:
         ],
         "occlusion": [(f"{int(m * 100)} %", P(occlusion=m)) for m in (0.1, 0.2, 0.3)],
         "robot": [("robot", ROBOT)],
+        # the robot level on each test photograph alone: which backgrounds the error comes from
+        "robot backgrounds": [(name, replace(ROBOT, texture=name)) for name in TEST_TEXTURES],
     }
 
 

@@ -5,6 +5,9 @@
 # the synthetic test objects meet the goal on the three test textures and miss it tenfold on the two
 # photographs of things (models/README.md, "Where the synthetic gap lies"); this spends the head's
 # training on backgrounds of things alone.
+# Result (2026-12-20): measured under stage 8's polar stack, not kept: both settings better on the two
+# photographs of things (0.110 / 0.097 -> 0.061 / 0.076), worse on the three textures (0.002-0.004 ->
+# 0.004-0.005), unseen COIL-20 a tie (models/README.md, "Stage 10").
 # Train: circlat train --config configs/robust_n5_mask_stage10.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0

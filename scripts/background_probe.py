@@ -39,7 +39,7 @@ import torch
 from ros2_circlat.angles import e_pi
 from ros2_circlat.bench.robustness import LatentMethod, coil_pairs, level_bank, poseset_pairs, poseset_test_objects
 from ros2_circlat.checkpoint import load_checkpoint
-from ros2_circlat.data.perturb import ROBOT
+from ros2_circlat.data.perturb import ROBOT, sweep_families
 from ros2_circlat.data.poseset import load_poseset
 from ros2_circlat.data.textures import coil_sources, texture_bank
 
@@ -61,10 +61,12 @@ model, _ = load_checkpoint(a.model)
 method = LatentMethod(model)
 
 
+LEVELS = dict(sweep_families()["robot backgrounds"])  # the bench's levels: the robot level on one photograph
+
+
 def pairs_on(name: str, seed: int):
-    return poseset_pairs(
-        ps, test_idx, ROBOT, a.pairs, seed, level_bank(bank, dataclasses.replace(ROBOT, texture=name)), sign
-    )
+    p = LEVELS[name]
+    return poseset_pairs(ps, test_idx, p, a.pairs, seed, level_bank(bank, p), sign)
 
 
 def share(P) -> np.ndarray:

@@ -441,8 +441,8 @@ def run_robustness(
                     entry["subbin"] = angle_error_summary(pairs.alpha, est["subbin"])
                 if mname in rated and "confidence" in est:
                     entry["confidence"] = confidence_summary(pairs.alpha, est["subbin"], est["confidence"], est["peak"])
-                    ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
                     if fam == "robot" and mname == first:
+                        ok = np.degrees(np.abs(wrap_pi(est["subbin"] - pairs.alpha))) <= 10
                         row["_roc"] = (est["confidence"], ok)
                 row["methods"][mname] = entry
             rows.append(row)

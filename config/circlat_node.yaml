@@ -22,7 +22,8 @@
     max_pending: 1               # pairs waiting for the model: 1 = newest only (live); more for bag replay
     max_pixels: 16777216         # largest image (w x h); compressed: checked before decoding
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
-    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp)
+    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp)
+    depth_min_height: 0.01       # crop depth: metres above the supporting plane that count as the object
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     mask_rotations: 0            # 0 = the checkpoint's; 4 = mask averaged over quarter turns (slower, better)
     placement_search: 0          # 0 = the checkpoint's; 27 = each view's polar grid at 27 placements (slower, better on clutter)

@@ -101,9 +101,9 @@ def decode_image(msg, max_pixels: int | None = None) -> np.ndarray:
     enc = str(msg.encoding)
     if enc in DEPTH_ENCODINGS:
         raise ImageDecodeError(
-            "encoding",
-            f"encoding {enc!r} is a depth image, not brightness; publish the "
-            f"camera's colour or mono image (supported: {', '.join(ENCODINGS)}).",
+            "depth",
+            f"encoding {enc!r} is a depth image, not brightness; publish the camera's colour or mono image "
+            f"here (supported: {', '.join(ENCODINGS)}) and the aligned depth on <image topic>/depth with crop:=depth.",
         )
     if enc not in ENCODINGS:
         raise ImageDecodeError("encoding", f"unsupported encoding {enc!r}; supported: {', '.join(ENCODINGS)}.")

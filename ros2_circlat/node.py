@@ -44,6 +44,7 @@ from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
+from .depth import DepthError, depth_metres, mask_from_depth
 from .errors import CirclatError
 from .imaging import crop_mask, crop_roi
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
@@ -280,12 +281,13 @@ class CirclatNode(LifecycleNode):
                         RegionOfInterest, topic + "/roi", self._guarded(lambda m, s=side: self._on_roi(s, m)), qos
                     )
                 )
-            elif p["crop"] == "mask":
+            elif p["crop"] in ("mask", "depth"):
+                on = self._on_mask if p["crop"] == "mask" else self._on_depth
                 self.subs.append(
                     self.create_subscription(
                         Image,
-                        topic + "/mask",
-                        self._guarded(lambda m, s=side: self._on_mask(s, m)),
+                        topic + "/" + p["crop"],
+                        self._guarded(lambda m, s=side, on=on: on(s, m)),
                         qos,
                         qos_overriding_options=overrides,
                     )
@@ -385,7 +387,7 @@ class CirclatNode(LifecycleNode):
             return
         self.stats.stage("decode", (time.monotonic() - t_rx) * 1e3)
         crop = self.p["crop"]
-        if crop == "mask":
+        if crop in ("mask", "depth"):
             with self.lock:
                 got = self.mask_pairers[side].add("reference", _stamp_ns(msg.header), (msg.header, img))
             if got is not None:
@@ -411,6 +413,20 @@ class CirclatNode(LifecycleNode):
             mask = decode_image(msg, self.p["max_pixels"])
         except ImageDecodeError as e:
             return self._crop_error(f"dropping a malformed {side} mask: {e}")
+        with self.lock:
+            got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), mask)
+        if got is not None:
+            self._offer_masked(side, got[1], got[2], t_rx)
+
+    def _on_depth(self, side: str, msg):
+        """crop depth: the object's mask from the aligned depth image, then as a mask (:mod:`.depth`)."""
+        t_rx = time.monotonic()
+        try:
+            mask = mask_from_depth(depth_metres(msg), self.p["depth_min_height"])
+        except DepthError as e:
+            self._count("crop_errors", f"dropping a {side} depth image: {e}", "errors_depth")
+            self.get_logger().warning(f"dropping a {side} depth image: {e}", throttle_duration_sec=5.0)
+            return
         with self.lock:
             got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), mask)
         if got is not None:

@@ -133,8 +133,16 @@ PARAMS: tuple[Param, ...] = (
         "none",
         "where the object is: none (the model finds it in the frame), roi "
         "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
-        "<image topic>/mask, paired by stamp; also erases the background)",
-        choices=("none", "roi", "mask"),
+        "<image topic>/mask, paired by stamp; also erases the background), depth (an aligned depth Image, "
+        "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
+        "its supporting plane nearest the image centre, then as mask)",
+        choices=("none", "roi", "mask", "depth"),
+    ),
+    Param(
+        "depth_min_height",
+        0.01,
+        "crop depth: metres closer to the camera than the supporting plane that count as the object",
+        range=(0.001, 1.0),
     ),
     Param(
         "crop_scale",

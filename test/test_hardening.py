@@ -150,8 +150,8 @@ def bad_raw(img, rng):
 
     return [
         ("errors_encoding", m(encoding="yuv422_weird")),
-        ("errors_encoding", m(encoding="16UC1")),  # a depth image
-        ("errors_encoding", m(encoding="32FC1")),
+        ("errors_depth", m(encoding="16UC1")),  # a depth image on the colour topic
+        ("errors_depth", m(encoding="32FC1")),
         ("errors_size", m(step=3)),
         ("errors_size", m(width=0)),
         ("errors_size", m(height=100000)),

@@ -145,7 +145,8 @@ def test_odd_width_422_is_refused():
 def test_depth_images_are_refused_with_the_reason(enc):
     with pytest.raises(ImageDecodeError, match="depth image") as e:
         decode_image(msg(height=1, width=2, encoding=enc, is_bigendian=0, step=8, data=bytes(8)))
-    assert e.value.kind == "encoding"
+    assert e.value.kind == "depth"  # counted as errors_depth, with the way to use it (crop:=depth)
+    assert "crop:=depth" in str(e.value)
 
 
 def png_bytes(width, height, raw_rows: bytes, colour_type=2, bit_depth=8) -> bytes:

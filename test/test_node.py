@@ -516,6 +516,39 @@ def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, p
     assert h.wait_for(lambda: h.node.diagnostics()["crop_errors"] == 1, 5.0)
 
 
+def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_factory, tiny_checkpoint, procedural_set):
+    """crop:=depth over DDS: 32FC1 and 16UC1 depth images of a tilted table with a block on it (where the
+    object image is pasted) give the block's mask, so the estimate is that of the bare images; a depth
+    image with no return is counted under errors_depth, never published."""
+    h, ref, cur, dref, dcur = crop_setup(harness_factory, "depth", Image, "/depth")
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    vv, uu = np.mgrid[0:96, 0:128]
+    table = 1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)
+
+    def depth(x0, y0, encoding):
+        d = table.copy()
+        d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03  # a 3 cm block under the pasted object
+        if encoding == "16UC1":
+            d = np.round(d * 1000).astype(np.uint16)
+        m = Image(height=96, width=128, encoding=encoding, is_bigendian=0, step=128 * (4 if encoding == "32FC1" else 2))
+        m.data = d.astype(np.float32 if encoding == "32FC1" else np.uint16).tobytes()
+        m.header.stamp.sec = 11
+        return m
+
+    dref.publish(depth(70, 20, "32FC1"))
+    ref.publish(image_msg(wide_frame(ims[0], 70, 20), 11 * 10**9))
+    cur.publish(image_msg(wide_frame(ims[9], 5, 50), 11 * 10**9))
+    dcur.publish(depth(5, 50, "16UC1"))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
+    blank = depth(70, 20, "32FC1")
+    blank.data = np.full((96, 128), np.nan, np.float32).tobytes()
+    dref.publish(blank)
+    assert h.wait_for(lambda: h.node.diagnostics()["errors_depth"] == 1, 5.0)
+    assert h.node.diagnostics()["crop_errors"] == 1 and len(h.received["/circlat/yaw"]) == 1
+
+
 def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoint, procedural_set):
     h = harness_factory(slop=0.05)
     h.collect(QuaternionStamped, "/circlat/rotation")

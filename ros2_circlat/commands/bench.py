@@ -114,6 +114,13 @@ def _bench_robustness(a):
     )
 
 
+def _bench_scenes(a):
+    from ..bench.scenes import main_scenes
+    from ..resources import default_model_path
+
+    main_scenes(a.scenes, a.checkpoint or str(default_model_path()), a.out, not a.fast_only, a.limit, not a.quiet)
+
+
 def register(sub) -> None:
     b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), robustness, speed, soak")
     bs = b.add_subparsers(dest="bench_cmd", required=True)
@@ -190,6 +197,14 @@ def register(sub) -> None:
         "--runtime", choices=("torch", "onnx"), default="torch", help="what runs the encoder, offline and in the node"
     )
     s.set_defaults(func=_bench_speed)
+    c = bs.add_parser("scenes", help="rendered RGB-D pairs (circlat data scenes): whole frame, crop:=depth, true mask")
+    c.add_argument("scenes", help="a folder `circlat data scenes` wrote")
+    c.add_argument("--checkpoint", help="default: the shipped model")
+    c.add_argument("--limit", type=positive_int, help="the first N pairs only")
+    c.add_argument("--fast-only", action="store_true", help="skip the accurate path (mask_rotations 4, verify 6)")
+    c.add_argument("--out", default="runs/scenes_bench", help="folder for scenes.md and scenes.json")
+    c.add_argument("--quiet", action="store_true")
+    c.set_defaults(func=_bench_scenes)
     k = bs.add_parser("soak", help="the node under a steady load for minutes: RSS, answered/sent, latency")
     k.add_argument("--checkpoint", help="default: the shipped model")
     k.add_argument("--minutes", type=positive_float, default=10.0)

@@ -75,6 +75,28 @@ def _data_synth(a):
     print(f"wrote {a.dst}")
 
 
+def _data_scenes(a):
+    from ..data.scenes import render_scenes
+
+    w, sep, h = a.size.partition("x")
+    if not (sep and w.isdigit() and h.isdigit()):
+        raise CirclatError(f"--size {a.size!r}: give WIDTHxHEIGHT, such as 160x160.")
+    fams = tuple(f.strip() for f in a.families.split(",")) if a.families else None
+    render_scenes(
+        a.dst,
+        a.scenes,
+        int(w),
+        int(h),
+        a.seed,
+        a.distractors,
+        **({"families": fams} if fams else {}),
+        split=a.split,
+        workers=a.workers,
+        overwrite=a.overwrite,
+    )
+    print(f"wrote {a.dst}")
+
+
 def register(sub) -> None:
     d = sub.add_parser("data", help="build datasets (COIL-proc, APC-proc, synthetic scans)")
     ds = d.add_subparsers(dest="data_cmd", required=True)
@@ -147,3 +169,24 @@ def register(sub) -> None:
     s.add_argument("--workers", type=int)
     s.add_argument("--overwrite", action="store_true")
     s.set_defaults(func=_data_synth)
+
+    sc = ds.add_parser(
+        "scenes", help="pybullet table-top and bin scenes in pairs (the target turned): RGB, depth, instance masks"
+    )
+    sc.add_argument("dst")
+    sc.add_argument("--scenes", type=positive_int, default=100, help="scene pairs")
+    sc.add_argument("--size", default="160x160", help="WIDTHxHEIGHT of each view")
+    sc.add_argument(
+        "--distractors", type=nonnegative_int, default=3, help="at most this many objects beside the target"
+    )
+    sc.add_argument("--families", help="table texture families, comma list of procedural,structured,pybullet,photo")
+    sc.add_argument(
+        "--split",
+        default="all",
+        choices=("all", "train", "val", "test"),
+        help="the meshes' object split (random_urdfs NNN %% 5: 3 val, 4 test, the rest train)",
+    )
+    sc.add_argument("--seed", type=int, default=0)
+    sc.add_argument("--workers", type=positive_int, help="processes (default: every core)")
+    sc.add_argument("--overwrite", action="store_true")
+    sc.set_defaults(func=_data_scenes)

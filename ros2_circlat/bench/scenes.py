@@ -1,0 +1,185 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``circlat bench scenes``: rendered RGB-D table-top pairs (:mod:`..data.scenes`), every method on the
+same input.
+
+Three inputs per pair, as a robot would have them: the whole frame (``crop:=none``), the crop the
+depth segmenter gives (``crop:=depth``, :mod:`..depth`) and the crop of the renderer's own instance
+mask (``crop:=mask`` with a perfect mask: the ceiling). On each, the model (one pass, and the
+accurate path ``mask_rotations 4, verify_candidates 6``) beside the classical peers (polar
+correlation, Fourier-Mellin), and on the depth crop polar correlation of the object's height above
+its plane. Per method: E_pi (eq. 9), E_2pi (eq. 8), the median error in degrees, the share of
+half-turn flips (error over 150 degrees), and for the model the AUROC of its confidence for "grasp
+within 10 degrees"; per texture family the one-pass rows; the depth mask's IoU.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from ..angles import e_2pi, e_pi, wrap_pi
+from ..atomic import atomic_file
+from ..data.scenes import load_scenes, read_view
+from ..depth import DepthError, height_above_plane, segment_depth
+from ..imaging import crop_mask
+from .baselines import fourier_mellin, polar_phase_correlation
+from .robustness import confidence_summary
+
+PEER_SIZE = 64  # the classical peers see the crop at the model's input size
+
+
+def _fit(img: np.ndarray) -> np.ndarray:
+    return cv2.resize(img, (PEER_SIZE, PEER_SIZE), interpolation=cv2.INTER_AREA)
+
+
+def _summary(truth: np.ndarray, est: np.ndarray, conf: np.ndarray | None = None) -> dict:
+    err = np.degrees(np.abs(wrap_pi(est - truth)))
+    out = {
+        "E_pi": float(e_pi(truth, est).mean()),
+        "E_2pi": float(e_2pi(truth, est).mean()),
+        "median_deg": float(np.median(err)),
+        "flips": float((err > 150).mean()),
+        "n": int(len(truth)),
+    }
+    if conf is not None:
+        c = confidence_summary(truth, est, conf, conf)
+        out["auroc_grasp_within_10"] = c["auroc_grasp_within_10"]
+        out["E_pi_keep_90"] = c["keep_90"]["E_pi"]
+        out["E_pi_keep_50"] = c["keep_50"]["E_pi"]
+    return out
+
+
+def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = None, progress: bool = True) -> dict:
+    """Every pair of the scenes folder ``src`` through every method -> the JSON the command writes."""
+    from ..estimator import Estimator
+
+    meta = load_scenes(src)
+    scenes = meta["scenes"][:limit] if limit else meta["scenes"]
+    fast = Estimator(checkpoint)
+    # the accurate path is the object-centred preset's (its mask head): other models have one pass only
+    centred = fast.cfg.preset == "centred"
+    slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
+    truth, fam, ious, seg_ms, skipped = [], [], [], [], []
+    est: dict[str, list] = {}
+    conf: dict[str, list] = {}
+
+    def put(name, value, c=None):
+        est.setdefault(name, []).append(float(value))
+        if c is not None:
+            conf.setdefault(name, []).append(float(c))
+
+    for s in tqdm(scenes, desc="scenes", unit="pair", disable=not progress):
+        views = {}
+        try:
+            for v in "ab":
+                rgb, depth, inst = read_view(src, s["scene"], v)
+                t0 = time.perf_counter()
+                seg = segment_depth(depth)
+                seg_ms.append((time.perf_counter() - t0) * 1e3)
+                truth_mask = np.where(inst == 1, 255, 0).astype(np.uint8)
+                on, tm = seg.mask > 0, truth_mask > 0
+                ious.append(float((on & tm).sum() / max(1, (on | tm).sum())))
+                height = height_above_plane(depth, seg.plane)
+                h8 = (255 * height / max(1e-6, float(height[on].max()))).clip(0, 255).astype(np.uint8)
+                views[v] = {
+                    "none": rgb,
+                    "depth": crop_mask(rgb, seg.mask),
+                    "mask": crop_mask(rgb, truth_mask),
+                    "height": crop_mask(h8, seg.mask),
+                }
+        except DepthError as e:
+            skipped.append({"scene": s["scene"], "why": str(e)})
+            continue
+        truth.append(float(s["yaw"]))
+        fam.append(s["family"])
+        a, b = views["a"], views["b"]
+        for crop in ("none", "depth", "mask"):
+            r = fast.estimate([a[crop]], [b[crop]])
+            put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
+            if slow is not None:
+                r = slow.estimate([a[crop]], [b[crop]])
+                put(f"model, accurate | {crop}", r.yaw[0], r.confidence[0])
+            put(f"polar correlation | {crop}", polar_phase_correlation(_fit(a[crop]), _fit(b[crop])))
+            put(f"Fourier-Mellin | {crop}", fourier_mellin(_fit(a[crop]), _fit(b[crop])))
+        put("polar correlation on height | depth", polar_phase_correlation(_fit(a["height"]), _fit(b["height"])))
+    if not truth:
+        raise DepthError(f"{src}: no scene gave a depth segmentation ({skipped[:1]}).")
+    t = np.asarray(truth)
+    rows = {k: _summary(t, np.asarray(v), np.asarray(conf[k]) if k in conf else None) for k, v in est.items()}
+    fams = sorted(set(fam))
+    f_arr = np.asarray(fam)
+    by_family = {
+        k: {f: _summary(t[f_arr == f], np.asarray(est[k])[f_arr == f]) for f in fams}
+        for k in est
+        if k.startswith("model, one pass") or k.startswith("polar correlation on height")
+    }
+    return {
+        "src": str(src),
+        "checkpoint": str(checkpoint),
+        "pairs": len(truth),
+        "skipped": skipped,
+        "depth_mask_iou_median": float(np.median(ious)),
+        "depth_mask_iou_p10": float(np.percentile(ious, 10)),
+        "depth_segment_ms_median": float(np.median(seg_ms)),
+        "rows": rows,
+        "by_family": by_family,
+        "per_pair": {"yaw": truth, "family": fam, "estimates": est, "confidence": conf},
+    }
+
+
+def table(res: dict) -> str:
+    lines = [
+        f"{res['pairs']} rendered pairs ({res['src']}), {len(res['skipped'])} without a depth segmentation; "
+        f"depth mask IoU median {res['depth_mask_iou_median']:.3f}, p10 {res['depth_mask_iou_p10']:.3f}, "
+        f"{res['depth_segment_ms_median']:.1f} ms a view",
+        "",
+        "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | E_pi kept 90 % / 50 % |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for k, r in res["rows"].items():
+        m, crop = k.split(" | ")
+        au = f"{r['auroc_grasp_within_10']:.3f}" if "auroc_grasp_within_10" in r else ""
+        kept = f"{r['E_pi_keep_90']:.4f} / {r['E_pi_keep_50']:.4f}" if "E_pi_keep_90" in r else ""
+        lines.append(
+            f"| {m} | crop:={crop} | {r['E_pi']:.4f} | {r['E_2pi']:.4f} | {r['median_deg']:.2f} | "
+            f"{r['flips']:.3f} | {au} | {kept} |"
+        )
+    fams = sorted({f for v in res["by_family"].values() for f in v})
+    lines += ["", "E_pi by the table's texture family", "", "| method | input | " + " | ".join(fams) + " |"]
+    lines.append("|---|---|" + "---|" * len(fams))
+    for k, v in res["by_family"].items():
+        m, crop = k.split(" | ")
+        lines.append(f"| {m} | crop:={crop} | " + " | ".join(f"{v[f]['E_pi']:.4f}" for f in fams) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main_scenes(
+    src, checkpoint: str, out: str, accurate: bool = True, limit: int | None = None, progress: bool = True
+) -> dict:
+    res = run_scenes(src, checkpoint, accurate, limit, progress)
+    md = table(res)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    for name, text in (("scenes.json", json.dumps(res, indent=1)), ("scenes.md", md)):
+        with atomic_file(Path(out) / name, "w") as f:
+            f.write(text)
+    print(md, end="")
+    print(f"wrote {out}/scenes.md, scenes.json")
+    return res

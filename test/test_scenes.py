@@ -1,0 +1,140 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""`circlat data scenes` (pybullet RGB-D pairs) against geometry built without the generator, and
+`circlat bench scenes` on them."""
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+from ros2_circlat.angles import wrap_pi  # noqa: E402
+from ros2_circlat.bench.baselines import polar_phase_correlation  # noqa: E402
+from ros2_circlat.cli import main  # noqa: E402
+from ros2_circlat.data.scenes import load_scenes, read_view, render_scenes  # noqa: E402
+from ros2_circlat.depth import segment_depth  # noqa: E402
+from ros2_circlat.errors import CirclatError  # noqa: E402
+from ros2_circlat.imaging import crop_mask  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    dst = tmp_path_factory.mktemp("scenes") / "s"
+    render_scenes(dst, 16, 128, 128, seed=3, workers=2, progress=False)
+    return dst
+
+
+def test_depth_is_the_distance_along_the_axis_to_the_table(scenes):
+    """Table pixels, fitted by least squares (not the segmenter's RANSAC): the table is the plane z = 0
+    under the camera, so along the optical axis it lies camera_height / cos(tilt) away."""
+    meta = load_scenes(scenes)
+    checked = 0
+    for s in meta["scenes"]:
+        if s["bin"]:
+            continue  # bin walls are instance 0 too
+        _, depth, inst = read_view(scenes, s["scene"], "a")
+        ys, xs = np.nonzero((inst == 0) & np.isfinite(depth))
+        A = np.stack([xs, ys, np.ones_like(xs)], 1).astype(np.float64)
+        plane, *_ = np.linalg.lstsq(A, 1.0 / depth[ys, xs], rcond=None)
+        centre = 1.0 / (plane @ [63.5, 63.5, 1.0])
+        want = s["views"]["a"]["camera_height_m"] / math.cos(math.radians(s["tilt_deg"]))
+        assert abs(centre - want) < 0.005 * want  # measured within 0.1 %
+        checked += 1
+    assert checked >= 5
+
+
+def test_the_depth_segmenter_finds_pybullets_own_instance(scenes):
+    ious = []
+    for s in load_scenes(scenes)["scenes"]:
+        for v in "ab":
+            _, depth, inst = read_view(scenes, s["scene"], v)
+            on, truth = segment_depth(depth).mask > 0, inst == 1
+            assert truth.sum() == s["views"][v]["target_px"] > 20
+            ious.append((on & truth).sum() / (on | truth).sum())
+    assert np.median(ious) > 0.9  # measured 0.99 on 400 scenes
+
+
+def test_the_truth_turn_is_what_the_images_show(scenes):
+    """Polar correlation of the instance-mask crops (the renderer's masks) reads the recorded turn:
+    its sign and size, with the half turn folded (some objects look alike turned by 180 degrees)."""
+    err = []
+    for s in load_scenes(scenes)["scenes"]:
+        crops = []
+        for v in "ab":
+            rgb, _, inst = read_view(scenes, s["scene"], v)
+            crops.append(cv2.resize(crop_mask(rgb, np.where(inst == 1, 255, 0).astype(np.uint8)), (64, 64)))
+        d = abs(float(wrap_pi(polar_phase_correlation(*crops) - s["yaw"])))
+        err.append(math.degrees(min(d, math.pi - d)))
+    assert np.median(err) < 3.0  # measured 0.9 degrees (400 scenes: 0.93)
+
+
+def test_scenes_are_deterministic_and_refuse_bad_arguments(scenes, tmp_path):
+    again = render_scenes(tmp_path / "again", 2, 128, 128, seed=3, workers=1, progress=False)
+    for name in ("a_rgb.png", "b_depth.png", "b_instances.png"):
+        assert np.array_equal(
+            cv2.imread(str(again / "00001" / name), cv2.IMREAD_UNCHANGED),
+            cv2.imread(str(scenes / "00001" / name), cv2.IMREAD_UNCHANGED),
+        )
+    with pytest.raises(CirclatError, match="families"):
+        render_scenes(tmp_path / "x", 2, families=("marble",), progress=False)
+    with pytest.raises(CirclatError, match="scenes.yaml"):
+        load_scenes(tmp_path)
+
+
+def test_bench_scenes_scores_every_method_on_every_input(scenes, tiny_checkpoint, tmp_path, capsys):
+    out = tmp_path / "bench"
+    main(
+        [
+            "bench",
+            "scenes",
+            str(scenes),
+            "--checkpoint",
+            str(tiny_checkpoint),
+            "--out",
+            str(out),
+            "--quiet",
+            "--limit",
+            "12",
+        ]
+    )
+    res = json.loads((out / "scenes.json").read_text())
+    assert res["pairs"] == 12 and res["depth_mask_iou_median"] > 0.9
+    for crop in ("none", "depth", "mask"):
+        for m in ("model, one pass", "polar correlation", "Fourier-Mellin"):
+            r = res["rows"][f"{m} | {crop}"]
+            assert r["n"] == 12 and 0 <= r["E_pi"] <= 1
+    # on the true masks' crops polar correlation reads the turn (the test above); on the whole frame it cannot
+    assert res["rows"]["polar correlation | mask"]["median_deg"] < 3.0
+    assert res["rows"]["polar correlation | none"]["median_deg"] > 10.0
+    assert "model, accurate | none" not in res["rows"]  # the tiny model is not object-centred: one pass only
+    assert "| polar correlation on height | crop:=depth |" in capsys.readouterr().out
+
+
+def test_object_splits_are_disjoint_and_cover_the_catalogue():
+    from ros2_circlat.data.scenes import split_catalogue
+    from ros2_circlat.data.synth import mesh_catalogue
+
+    cat = mesh_catalogue()
+    parts = {s: set(split_catalogue(cat, s)) for s in ("train", "val", "test")}
+    assert parts["train"] | parts["val"] | parts["test"] == set(cat)
+    assert not (parts["train"] & parts["val"] or parts["train"] & parts["test"] or parts["val"] & parts["test"])
+    assert "random_urdfs/004/004.urdf" in parts["test"] and "random_urdfs/013/013.urdf" in parts["val"]
+    assert 150 <= len(parts["test"]) <= 250  # a fifth of the thousand meshes
+    with pytest.raises(CirclatError, match="split"):
+        split_catalogue(cat, "holdout")

@@ -139,13 +139,13 @@ def window_bins(R: int) -> int:
 
 def fourier_mellin_shifts(f_a: torch.Tensor, f_b: torch.Tensor, R: int) -> torch.Tensor:
     """``verify_fourier_mellin``'s candidates: the Fourier-Mellin angle
-    (:func:`~.bench.baselines.fourier_mellin`: the FFT magnitude ignores where the object sits) between
+    (:func:`~.classical.fourier_mellin`: the FFT magnitude ignores where the object sits) between
     each pair's masked, normalised views (the channel mean of :meth:`~.model.CentredPolarEncoder._features`
     without the mask: the background is already zero), and that angle turned by 180 degrees, as shifts
     of the R-bin circle: (n, c + 1, h, w) x 2 -> (n, 2). Why: the pairs whose right angle is not among
     eq. 7's highest peaks are about half of the verified estimates' errors beyond 10 degrees
     (models/README.md); the masked Fourier-Mellin angle is right for some of them."""
-    from .bench.baselines import fourier_mellin
+    from .classical import fourier_mellin
 
     ga, gb = f_a[:, :-1].mean(1).cpu().numpy(), f_b[:, :-1].mean(1).cpu().numpy()
     angles = torch.tensor([fourier_mellin(a, b) for a, b in zip(ga, gb)], dtype=torch.float64)

@@ -349,7 +349,7 @@ def detect_polar_sign(mc: ModelConfig, ps: PoseSet, train_idx: np.ndarray, seed:
 def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
     """Which way the pose index turns on the display (+1 counter-clockwise), from the classical
     polar correlation (no training) on clean pairs a tenth of a turn apart."""
-    from .bench.baselines import polar_phase_correlation
+    from .classical import polar_phase_correlation
 
     q = max(1, ps.n_poses // 10)
     votes = [

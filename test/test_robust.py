@@ -26,8 +26,8 @@ import torch
 from conftest import COIL20, needs_coil20
 
 from ros2_circlat.angles import wrap_pi
-from ros2_circlat.bench.baselines import fourier_mellin
 from ros2_circlat.bench.robustness import auroc, confidence_summary, coverage_errors
+from ros2_circlat.classical import fourier_mellin
 from ros2_circlat.data.perturb import (
     Perturbation,
     gaussian_blur,

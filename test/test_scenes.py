@@ -25,7 +25,7 @@ import pytest
 pytest.importorskip("pybullet")
 
 from ros2_circlat.angles import wrap_pi  # noqa: E402
-from ros2_circlat.bench.baselines import polar_phase_correlation  # noqa: E402
+from ros2_circlat.classical import polar_phase_correlation  # noqa: E402
 from ros2_circlat.cli import main  # noqa: E402
 from ros2_circlat.data.scenes import load_scenes, read_view, render_scenes  # noqa: E402
 from ros2_circlat.depth import segment_depth  # noqa: E402

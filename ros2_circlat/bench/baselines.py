@@ -12,97 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Baselines a robotics engineer would otherwise pick, on the same pairs as the model.
-
-- polar phase correlation (no training): centre on the object, warpPolar, circular
-  cross-correlation along the angle axis (1-degree bins), then resolve the 180-degree case in
-  the image domain by comparing the reference rotated by both candidates with the current image;
-- principal-axis angle from image moments (pi-periodic: scored with E_pi only);
-- a siamese CNN regressor as in the paper's section 4.1, trained from scratch (sin, cos; MSE).
+"""Baselines a robotics engineer would otherwise pick, on the same pairs as the model: the classical
+estimators of :mod:`..classical` (re-exported here) and a siamese CNN regressor as in the paper's
+section 4.1, trained from scratch (sin, cos; MSE).
 
 Angles follow the datasets' convention: positive = counter-clockwise in the image.
 """
 
 from __future__ import annotations
 
-import math
 import time
 
-import cv2
 import numpy as np
 import torch
 import torch.nn as nn
 
-from ..angles import wrap_pi
+from ..classical import fourier_mellin, moments_angle, object_centre, polar_phase_correlation, principal_axis
 from ..model import FastEncoder, ModelConfig, parameter_count
 from ..preprocess import to_tensor
-
-
-def _grey(img: np.ndarray) -> np.ndarray:
-    if img.ndim == 3:
-        g = img[:, :, 0] if img.shape[2] == 1 else cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-    else:
-        g = img
-    return g.astype(np.float32)
-
-
-def object_centre(img: np.ndarray, threshold: float = 10.0) -> tuple[float, float]:
-    """Centroid of the object mask (pixels brighter than the erased background), else of intensity."""
-    g = _grey(img)
-    m = (g > threshold).astype(np.float32)
-    w = m if m.sum() > 10 else g
-    M = cv2.moments(w)
-    if M["m00"] <= 0:
-        return (g.shape[1] - 1) / 2, (g.shape[0] - 1) / 2
-    # plain floats for OpenCV
-    return float(M["m10"] / M["m00"]), float(M["m01"] / M["m00"])
-
-
-def polar_phase_correlation(
-    ref: np.ndarray, cur: np.ndarray, bins: int = 360, resolve_flip: bool = True, centre: str = "object"
-) -> float:
-    """Relative in-plane rotation (radians, counter-clockwise positive) from ref to cur."""
-    g1, g2 = _grey(ref), _grey(cur)
-    h, w = g1.shape
-    if centre == "object":
-        c1, c2 = object_centre(ref), object_centre(cur)
-    else:
-        c1 = c2 = ((w - 1) / 2, (h - 1) / 2)
-    rmax = min(h, w) / 2
-    nr = int(rmax)
-    # warpPolar: rows are angles measured clockwise on the display (y points down)
-    c1, c2 = (float(c1[0]), float(c1[1])), (float(c2[0]), float(c2[1]))
-    # WARP_FILL_OUTLIERS: without it, polar samples beyond the image are left uninitialised
-    p1 = cv2.warpPolar(g1, (nr, bins), c1, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
-    p2 = cv2.warpPolar(g2, (nr, bins), c2, rmax, cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
-    p1 = p1 - p1.mean()
-    p2 = p2 - p2.mean()
-    F1, F2 = np.fft.rfft(p1, axis=0), np.fft.rfft(p2, axis=0)
-    corr = np.fft.irfft((F2 * np.conj(F1)).sum(axis=1), n=bins)
-    k = int(np.argmax(corr))
-    a = -2 * math.pi * k / bins  # clockwise rows -> counter-clockwise angle
-    if resolve_flip:
-        scores = []
-        for cand in (a, a + math.pi):
-            M = cv2.getRotationMatrix2D(c1, math.degrees(cand), 1.0)
-            M[:, 2] += np.array(c2) - np.array(c1)
-            rot = cv2.warpAffine(g1, M, (w, h))
-            scores.append(float(np.corrcoef(rot.ravel(), g2.ravel())[0, 1]) if rot.std() > 0 and g2.std() > 0 else 0.0)
-        if scores[1] > scores[0]:
-            a += math.pi
-    return float(wrap_pi(a))
-
-
-def principal_axis(img: np.ndarray) -> float:
-    """Orientation of the principal axis (radians, counter-clockwise), defined modulo pi."""
-    g = _grey(img)
-    m = (g > 10).astype(np.float32)
-    M = cv2.moments(m if m.sum() > 10 else g)
-    return -0.5 * math.atan2(2 * M["mu11"], M["mu20"] - M["mu02"])
-
-
-def moments_angle(ref: np.ndarray, cur: np.ndarray) -> float:
-    return float(wrap_pi(principal_axis(cur) - principal_axis(ref)))
 
 
 class SiameseRegressor(nn.Module):
@@ -156,50 +83,12 @@ def train_siamese(
     return model, {"steps": step, "train_seconds": time.perf_counter() - t0, "parameters": parameter_count(model)}
 
 
-def _hann2(h: int, w: int) -> np.ndarray:
-    return np.outer(np.hanning(h), np.hanning(w)).astype(np.float32)
-
-
-def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360, band: float = 1.0) -> float:
-    """Fourier-Mellin rotation estimate (radians, counter-clockwise positive), no training.
-
-    The FFT magnitude ignores translation; on a log-polar grid about the zero frequency a rotation
-    is a shift along the angle axis and a scale change a shift along log-radius, so one 2-D phase
-    correlation of the two log-polar magnitude spectra gives both. The magnitude of a real image's
-    spectrum is symmetric (period pi): the 180-degree case is resolved in the image domain by
-    undoing each candidate rotation and scale and phase-correlating the translation; the candidate
-    with the stronger translation peak wins.
-    """
-    g1, g2 = _grey(ref), _grey(cur)
-    h, w = g1.shape
-    win = _hann2(h, w)
-    ys, xs = np.mgrid[0:h, 0:w]
-    r2 = ((ys - h / 2) / h) ** 2 + ((xs - w / 2) / w) ** 2
-    hp = (1.0 - np.cos(np.pi * np.clip(np.sqrt(r2) * 2, 0, 1))).astype(np.float32)  # high-pass emphasis
-
-    def logpolar(g):
-        mag = np.abs(np.fft.fftshift(np.fft.fft2((g - g.mean()) * win))).astype(np.float32) * hp
-        lp = cv2.warpPolar(
-            np.log1p(mag),
-            (w // 2, bins),
-            (w / 2, h / 2),
-            band * min(h, w) / 2,
-            cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS,
-        )
-        lp = lp - lp.mean(axis=0, keepdims=True)  # the radial profile is the same at every angle
-        return lp * np.hanning(lp.shape[1])[None, :].astype(np.float32)  # periodic in angle, not in radius
-
-    lp1, lp2 = logpolar(g1), logpolar(g2)
-    (dx, dy), _ = cv2.phaseCorrelate(lp1.astype(np.float64), lp2.astype(np.float64))
-    a = -2 * math.pi * dy / bins  # warpPolar rows turn clockwise on the display
-    log_s = dx * math.log(band * min(h, w) / 2) / (w // 2)  # the spectrum scales by 1/s
-    # a peak far along log-radius is spurious (an empty or flat image): keep the scale within 1/2..2
-    s_img = math.exp(-min(max(log_s, -math.log(2.0)), math.log(2.0))) if math.isfinite(log_s) else 1.0
-    best, best_a = -np.inf, a
-    for cand in (a, a + math.pi):
-        M = cv2.getRotationMatrix2D((w / 2, h / 2), math.degrees(cand), s_img)
-        rot = cv2.warpAffine(g1, M, (w, h))
-        _, resp = cv2.phaseCorrelate((rot * win).astype(np.float64), (g2 * win).astype(np.float64))
-        if resp > best:
-            best, best_a = resp, cand
-    return float(wrap_pi(best_a))
+__all__ = [
+    "SiameseRegressor",
+    "fourier_mellin",
+    "moments_angle",
+    "object_centre",
+    "polar_phase_correlation",
+    "principal_axis",
+    "train_siamese",
+]

@@ -37,10 +37,10 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
+from ..classical import fourier_mellin, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, height_above_plane, segment_depth
 from ..imaging import crop_mask
-from .baselines import fourier_mellin, polar_phase_correlation
 from .robustness import confidence_summary
 
 PEER_SIZE = 64  # the classical peers see the crop at the model's input size

@@ -41,3 +41,7 @@ for thr in (0.2, 0.4, 0.6):
     show(f"model if confidence > {thr} else height polar", np.where(conf > thr, m, ph))
 oracle = cands[np.argmin(np.stack([fold(c, t) for c in cands]), 0), np.arange(len(t))]
 show("oracle of three", oracle)
+# the model's angle, its half turn decided by the height map's polar correlation
+flip = d(m + np.pi, ph) < d(m, ph)
+show("model, half turn from the height polar", np.where(flip, m + np.pi, m))
+show("polar rgb, half turn from the height polar", np.where(d(pr + np.pi, ph) < d(pr, ph), pr + np.pi, pr))

@@ -265,7 +265,7 @@ def traced_encoder(model: ForwardNetwork, device: str = "cpu") -> tuple[torch.ji
     Where the graph allows it the trace is of a channels-last copy of the model (oneDNN's
     convolutions run faster on NHWC tensors), frozen (``torch.jit.freeze``: each BatchNorm folded into
     the convolution before it): together 17 % less time an image on the development CPU at one
-    thread (docs/benchmarks.md "Speed"); the caller's model is left as it was. Each variant is
+    thread (docs/experiments.md "Speed"); the caller's model is left as it was. Each variant is
     checked against the eager encoder on a batch of 3 before it is used, to float rounding (1e-4 of
     the latents' largest magnitude); the first that passes serves: channels-last and frozen, frozen,
     the plain trace (the second value names it). TorchScript is deprecated in recent torch; where a release
@@ -333,7 +333,7 @@ def onnx_encoder(
 ) -> Callable[[torch.Tensor], torch.Tensor]:
     """The encoder run by ONNX Runtime on the CPU (:func:`export_onnx`): the same latents as torch
     (checked on a batch of 3 before it is used) in less time on a CPU (`scripts/onnx_speed_probe.py`,
-    docs/benchmarks.md "Speed"). ``threads`` (0 = torch's thread count) intra-op threads, which do not
+    docs/experiments.md "Speed"). ``threads`` (0 = torch's thread count) intra-op threads, which do not
     spin between calls (a spinning pool takes the cores the executor and the camera driver need)."""
     try:
         import onnx  # noqa: F401 - torch's exporter needs it

@@ -99,7 +99,7 @@ class ModelConfig:
     # mask agreement at the winner's placement (registration.mask_agreement): a wrong mask or angle lowers it
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
     # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
-    # pairs get confidence 0; 0 = no check. Calibrated per model (models/README.md)
+    # pairs get confidence 0; 0 = no check. Calibrated per model (docs/experiments.md)
 
     def __post_init__(self):
         self.paper_dense = tuple(self.paper_dense)
@@ -345,7 +345,7 @@ def _circ_conv(cin, cout, stride=(1, 1)):
     but the concatenation keeps a channels-last input channels-last, where the circular pad returns
     a contiguous tensor that the next convolution converts back: with the node's frozen channels-last
     trace one image 2.91 -> 2.62 ms, one pair as the node runs it 4.70 -> 4.38 ms (``circlat bench
-    speed``, docs/benchmarks.md "Speed")."""
+    speed``, docs/experiments.md "Speed")."""
 
     class CircConv(nn.Module):
         def __init__(self):
@@ -515,7 +515,7 @@ def mask_area_radius(p: torch.Tensor) -> torch.Tensor:
     both ways). Scale-covariant like the RMS radius, but mass far from the centre weighs no more than mass
     near it: a stray blob of area a adds about a / (4 pi r) to it, against a (d^2 - r^2) / (2 r A) to the
     RMS radius r of a mask of area A when the blob lies at a distance d (``ModelConfig.grid_radius``
-    "area"; what it does to the estimates: models/README.md, "Not the mask's shape")."""
+    "area"; what it does to the estimates: docs/experiments.md, "Not the mask's shape")."""
     _b, _, h, w = p.shape
     area = p.sum((1, 2, 3)) * (4.0 / (h * w))
     return (area / (2 * math.pi)).clamp_min(1e-8).sqrt()
@@ -631,7 +631,7 @@ class CentredPolarEncoder(nn.Module):
         scaled), the mask's own placement first: (b, c, h, w) -> (b, K, R). Index 0 is ``forward(x)``.
 
         Why: given each view's true mask the polar stack is nearly exact, and its remaining error on
-        clutter is where the mask head puts the grid (models/README.md); the pair itself says which
+        clutter is where the mask head puts the grid (docs/experiments.md); the pair itself says which
         nearby placements agree best (:func:`~.inverse.inverse_estimate` on (b, K, R) latents)."""
         grid = PLACEMENT_GRIDS[self.cfg.placement_search]
         pf, centre, radius = self.inference_placement(x)

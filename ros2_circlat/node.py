@@ -772,7 +772,7 @@ def default_threads() -> int:
     """torch threads for ``threads:=0``: half the logical CPUs, at least 1. The node shares the
     machine with its executor, DDS and the camera driver; on 2 cores one torch thread answered 60 Hz
     pairs with p50 10.0 ms against 12.2 ms for two, and with ``parallel_pair`` (one such thread for
-    each image of the pair) 8.5 ms (docs/benchmarks.md "Speed")."""
+    each image of the pair) 8.5 ms (docs/experiments.md "Speed")."""
     return max(1, (os.cpu_count() or 2) // 2)
 
 

@@ -23,7 +23,7 @@ by pair. Whatever one job raises goes to ``on_error``; the thread keeps serving.
 (``os.sched_yield``: any runnable thread goes first, and the GIL is released), for up to that long
 before it blocks. Why: on a virtual machine whose cores are shared, a thread that blocks between
 camera frames finds its core cold when it comes back, and a pair then costs up to twice its compute
-(docs/benchmarks.md "Speed"); the price is a core kept busy between frames.
+(docs/experiments.md "Speed"); the price is a core kept busy between frames.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@
 
 """Beyond the paper: eq. 7's candidate angles checked by registering the two views (centred preset).
 
-Why (models/README.md, "Not the mask's shape but the grid's placement"): given each view's own mask and
+Why (docs/experiments.md, "Not the mask's shape but the grid's placement"): given each view's own mask and
 the *true* grid placement the shipped model is nearly exact; its error on clutter is the two views'
 grid centres landing on different points of the object, because each view's mask errs on its own. The
 pair itself fixes that: rotated by the right angle, the current view's masked image lies on the
@@ -32,7 +32,7 @@ reference's once its grid sits on the point that corresponds to the reference's 
 3. view b's latent is computed again with its grid where each candidate's registration put it, and
    eq. 7's plain-cosine peak within 12 degrees of the candidate read from it; the candidate with the
    highest registration cosine + that peak wins (the images' and the latents' votes: the cosine alone
-   leaves about twice the error, models/README.md), and eq. 7 (:func:`~.inverse.inverse_estimate`)
+   leaves about twice the error, docs/experiments.md), and eq. 7 (:func:`~.inverse.inverse_estimate`)
    reads the angle from the reference's latent and the winner's, as always.
 
 No training is involved; the latents, the polar stack and eq. 7 are the model's own.
@@ -144,7 +144,7 @@ def fourier_mellin_shifts(f_a: torch.Tensor, f_b: torch.Tensor, R: int) -> torch
     without the mask: the background is already zero), and that angle turned by 180 degrees, as shifts
     of the R-bin circle: (n, c + 1, h, w) x 2 -> (n, 2). Why: the pairs whose right angle is not among
     eq. 7's highest peaks are about half of the verified estimates' errors beyond 10 degrees
-    (models/README.md); the masked Fourier-Mellin angle is right for some of them."""
+    (docs/experiments.md); the masked Fourier-Mellin angle is right for some of them."""
     from .classical import fourier_mellin
 
     ga, gb = f_a[:, :-1].mean(1).cpu().numpy(), f_b[:, :-1].mean(1).cpu().numpy()
@@ -184,7 +184,7 @@ def intersected_masks(
     elsewhere (or nowhere) in the other view once the object's turn is undone: the background does not
     turn with the object, here or on a robot's static table. The object's own parts coincide, so their
     intersection is the object as both views see it, and the polar grids placed by the moments of the
-    two cuts sit on corresponding points (models/README.md, "The pair cuts the masks")."""
+    two cuts sit on corresponding points (docs/experiments.md, "The pair cuts the masks")."""
     on_a, on_b = (
         _laid_on(pf_b, centre_a, centre_b, scale, angle),
         _laid_on(pf_a, centre_b, centre_a, 1.0 / scale, -angle),
@@ -204,7 +204,7 @@ def mask_agreement(
     """``verify_agreement``: how well the two views' masks (n, 1, h, w) agree once the estimated turn is
     undone, the soft IoU sum(min(a, b')) / sum(max(a, b')) of view a's mask and view b's laid on it by the
     placement (:func:`warp_onto`): (n,) in [0, 1]. Why: the estimate rests on both masks; where one took
-    a piece of background, or the angle is wrong, they do not coincide (models/README.md, "The two masks
+    a piece of background, or the angle is wrong, they do not coincide (docs/experiments.md, "The two masks
     agree")."""
     on_a = _laid_on(pf_b, centre_a, centre_b, scale, angle)
     return torch.minimum(pf_a, on_a).sum((1, 2, 3)) / torch.maximum(pf_a, on_a).sum((1, 2, 3)).clamp_min(1e-6)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-DEFAULT_MODEL = "circlat_robust.pt"  # see models/README.md; circlat_n5.pt is the earlier overhead model
+DEFAULT_MODEL = "circlat_robust.pt"  # see models/circlat_robust.md; circlat_n5.pt is the earlier overhead model
 
 
 def shipped_file(*parts: str) -> Path:
@@ -44,7 +44,7 @@ def shipped_file(*parts: str) -> Path:
 
 # The shipped model for each camera elevation (degrees above the table; the APC layout's N1..N5,
 # ``data.synth.ELEVATIONS_DEG``): the node's ``camera_elevation_deg`` picks the nearest. From 10 to 70
-# degrees the turn is out of the image plane: a learned latent per camera (N1-N4, models/README.md
+# degrees the turn is out of the image plane: a learned latent per camera (N1-N4, docs/experiments.md
 # "Side-view models"); straight down, the default model.
 CAMERA_MODELS: dict[float, str] = {
     10.0: "circlat_n1.pt",
@@ -56,7 +56,7 @@ CAMERA_MODELS: dict[float, str] = {
 
 
 def default_model_path() -> str:
-    """The shipped default model (see models/README.md)."""
+    """The shipped default model (see models/circlat_robust.md)."""
     return str(shipped_file("models", DEFAULT_MODEL))
 
 

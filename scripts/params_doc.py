@@ -12,15 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Rewrite the README's parameter table from ros2_circlat.node_params (the test holds it verbatim)."""
+"""Write docs/parameters.md from ros2_circlat.node_params (test_package holds it verbatim)."""
 
-import re
 from pathlib import Path
 
 from ros2_circlat.node_params import markdown_table
 
-readme = Path(__file__).resolve().parents[1] / "README.md"
-text = readme.read_text()
-new = re.sub(r"^\| parameter \| type \|.*?\n(?!\|)", lambda m: markdown_table(), text, count=1, flags=re.S | re.M)
-readme.write_text(new)
-print("README parameter table:", "unchanged" if new == text else "rewritten")
+HEAD = """# Node parameters
+
+`circlat_node --help` prints the same table and exits without starting anything. Every parameter is in
+`config/circlat_node.yaml` with its default (installed to `share/ros2_circlat/config`); this page, the
+help text and the node's declarations come from one table, `ros2_circlat/node_params.py` (regenerate
+this page with `python3 scripts/params_doc.py`). Runtime parameters change with `ros2 param set` and take
+effect at once; the others are read at start-up (they are declared read-only).
+
+"""
+
+out = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+text = HEAD + markdown_table()
+old = out.read_text() if out.is_file() else ""
+out.write_text(text)
+print("docs/parameters.md:", "unchanged" if text == old else "rewritten")

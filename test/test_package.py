@@ -45,7 +45,9 @@ def test_every_camera_elevation_has_a_shipped_model_within_the_size_budget():
     for elevation, name in CAMERA_MODELS.items():
         assert (models / name).stat().st_size <= 20 * 2**20, name
         ck = read_checkpoint(models / name)
-        assert f"`{name}`" in (models / "README.md").read_text()  # each has its card
+        card = models / name.replace(".pt", ".md")  # each has its own short card, listed in the index
+        assert card.is_file() and len(card.read_text()) <= 8000, card
+        assert f"`{name}`" in card.read_text() and f"`{name}`" in (models / "README.md").read_text()
         if elevation < 89.0:  # side and oblique views: trained on that camera's renders, named in the file
             assert ck["meta"]["label"].startswith(f"N{ELEVATIONS_DEG.index(elevation) + 1}-side"), name
     assert sum(f.stat().st_size for f in models.glob("*.pt")) <= 25 * 2**20
@@ -74,10 +76,11 @@ def test_shipped_node_params_and_readme_follow_the_parameter_table():
     assert params == yaml_defaults()  # same names, same defaults, same types
     from ros2_circlat.node_params import markdown_table
 
-    readme = (ROOT / "README.md").read_text()
-    missing = [p.name for p in PARAMS if f"`{p.name}`" not in readme]
-    assert not missing, f"README does not list {missing}"
-    assert markdown_table() in readme  # the README's table is the node's table, verbatim
+    page = (ROOT / "docs" / "parameters.md").read_text()
+    missing = [p.name for p in PARAMS if f"`{p.name}`" not in page]
+    assert not missing, f"docs/parameters.md does not list {missing}"
+    assert markdown_table() in page  # the page's table is the node's table, verbatim (scripts/params_doc.py)
+    assert "docs/parameters.md" in (ROOT / "README.md").read_text()
 
 
 def _graph_names_while(cmd, timeout=15.0):

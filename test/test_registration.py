@@ -347,7 +347,7 @@ def test_the_masks_agreement_ranks_the_verified_answers_better_on_the_robot_leve
     """The shipped file's verify_agreement (the confidence times the two masks' agreement at the verified
     placement), on the same 100 robot-level pairs with both options: the same answers, the confidence
     ranking them better than the posterior mass alone. Measured: AUROC 0.954 against 0.918 (two answers
-    beyond 10 degrees); the bench's 4 + 2 seeds: models/README.md, "The two masks agree"."""
+    beyond 10 degrees); the bench's 4 + 2 seeds: docs/experiments.md, "The two masks agree"."""
     _, _, agreed, au, wrong = verified_on_robot_pairs(options=True)
     _, _, alone, au_alone, wrong_alone = verified_on_robot_pairs(options=True, agreement=False)
     assert agreed == alone and wrong == wrong_alone  # the estimates are untouched

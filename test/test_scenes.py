@@ -124,6 +124,7 @@ def test_bench_scenes_scores_every_method_on_every_input(scenes, tiny_checkpoint
     assert res["rows"]["polar correlation | none"]["median_deg"] > 10.0
     assert "model, accurate | none" not in res["rows"]  # the tiny model is not object-centred: one pass only
     assert "| polar correlation on height | crop:=depth |" in capsys.readouterr().out
+    assert (out / "examples.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_object_splits_are_disjoint_and_cover_the_catalogue():

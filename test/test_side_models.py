@@ -78,7 +78,7 @@ def test_the_side_models_flag_a_body_of_revolution_and_not_other_objects(side_vi
     0.65) and the 30-degree one (circlat_n2.pt, 0.6) on fresh renders: the body-of-revolution pairs
     flagged (confidence 0), no catalogue pair. The
     same N4 network without the check publishes a median confidence of 0.992 for the bodies of
-    revolution (models/README.md "Bodies of revolution")."""
+    revolution (docs/experiments.md "Bodies of revolution")."""
     m = MEASURED[camera]
     rev, other = side_views[camera]
     est = Estimator(model_for_elevation(m["elevation"])[1])

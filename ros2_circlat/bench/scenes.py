@@ -78,6 +78,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
     centred = fast.cfg.preset == "centred"
     slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
+    shown: list[tuple] = []  # the first pairs, for the picture
     est: dict[str, list] = {}
     conf: dict[str, list] = {}
 
@@ -114,6 +115,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
         for crop in ("none", "depth", "mask"):
             r = fast.estimate([a[crop]], [b[crop]])
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
+            if crop == "depth" and len(shown) < 4:
+                shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
             if slow is not None:
                 r = slow.estimate([a[crop]], [b[crop]])
                 put(f"model, accurate | {crop}", r.yaw[0], r.confidence[0])
@@ -142,7 +145,28 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
         "rows": rows,
         "by_family": by_family,
         "per_pair": {"yaw": truth, "family": fam, "estimates": est, "confidence": conf},
+        "_shown": shown,
     }
+
+
+def plot_examples(shown: list[tuple], path) -> None:
+    """A PNG of the first pairs: both frames, both crop:=depth crops, the truth and the one-pass estimate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(shown), 4, figsize=(8, 2.1 * len(shown)), squeeze=False)
+    for row, (fa, fb, ca, cb, t, y) in zip(axes, shown):
+        for ax, im, title in zip(row, (fa, fb, ca, cb), ("view a", "view b", "crop:=depth a", "crop:=depth b")):
+            ax.imshow(im)
+            ax.set_title(title, fontsize=8)
+            ax.axis("off")
+        row[3].set_title(f"true {np.degrees(t):.0f}, est {np.degrees(y):.0f} deg", fontsize=8)
+    fig.tight_layout()
+    with atomic_file(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=90)
+    plt.close(fig)
 
 
 def table(res: dict) -> str:
@@ -177,9 +201,10 @@ def main_scenes(
     res = run_scenes(src, checkpoint, accurate, limit, progress)
     md = table(res)
     Path(out).mkdir(parents=True, exist_ok=True)
+    plot_examples(res.pop("_shown"), Path(out) / "examples.png")
     for name, text in (("scenes.json", json.dumps(res, indent=1)), ("scenes.md", md)):
         with atomic_file(Path(out) / name, "w") as f:
             f.write(text)
     print(md, end="")
-    print(f"wrote {out}/scenes.md, scenes.json")
+    print(f"wrote {out}/scenes.md, scenes.json, examples.png")
     return res

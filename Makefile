@@ -20,6 +20,7 @@ install: $(VENV)/.installed
 
 demo: install
 	$(VENV)/bin/circlat demo
+	$(VENV)/bin/circlat demo --bag bags/scenes_rgbd --crop depth
 
 test: install
 	$(PY) -m pytest -q --timeout=300 test

@@ -47,7 +47,10 @@ def run_demo(
     plots: str | None = None,
     timeout: float = 120.0,
     log=print,
+    crop: str = "none",
 ) -> dict:
+    """Replay ``bag`` into the node (its own process) and score its answers; ``crop`` is the node's crop
+    parameter (depth: the bag's ``<image topic>/depth`` topics cut each view out, as on an RGB-D camera)."""
     import subprocess
 
     import rclpy
@@ -75,7 +78,8 @@ def run_demo(
     diag: dict[str, str] = {}
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
     proc = subprocess.Popen(
-        node_command(str(model), "diagnostics_period:=0.5", "max_pending:=64"),  # a replay: answer every pair
+        # a replay: answer every pair
+        node_command(str(model), "diagnostics_period:=0.5", "max_pending:=64", f"crop:={crop}"),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -138,7 +142,10 @@ def run_demo(
         done = threading.Event()
 
         def player_thread():
-            play(bag, rate=rate, node=player, wait_subscribers=60.0, topics=[T.REFERENCE, T.CURRENT])  # node start-up
+            topics = [T.REFERENCE, T.CURRENT]
+            if crop == "depth":
+                topics += [T.REFERENCE + "/depth", T.CURRENT + "/depth"]
+            play(bag, rate=rate, node=player, wait_subscribers=60.0, topics=topics)  # waits for the node's start-up
             done.set()
 
         th = threading.Thread(target=player_thread, daemon=True)
@@ -212,7 +219,8 @@ def main_demo(
     rate: float = 1.0,
     plots: str | None = None,
     timeout: float = 120.0,
+    crop: str = "none",
 ) -> None:
-    summ = run_demo(model, bag, rate, plots, timeout)
+    summ = run_demo(model, bag, rate, plots, timeout, crop=crop)
     if summ["pairs_answered"] < summ["pairs_sent"]:
         print(f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer (dropped or late).")

@@ -139,3 +139,36 @@ def test_object_splits_are_disjoint_and_cover_the_catalogue():
     assert 150 <= len(parts["test"]) <= 250  # a fifth of the thousand meshes
     with pytest.raises(CirclatError, match="split"):
         split_catalogue(cat, "holdout")
+
+
+def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_checkpoint, tmp_path):
+    from ros2_circlat.bag.evaluate import evaluate_bag
+    from ros2_circlat.bag.read import iter_triples
+    from ros2_circlat.bag.write import make_scene_bag
+    from ros2_circlat.depth import mask_from_depth
+    from ros2_circlat.estimator import Estimator
+    from ros2_circlat.resources import shipped_file
+
+    bag = make_scene_bag(scenes, tmp_path / "rgbd", pairs=5, compress="zstd", progress=False)
+    triples = list(iter_triples(bag, depth=True))
+    assert len(triples) == 5
+    for t, s in zip(triples, load_scenes(scenes)["scenes"]):
+        rgb, depth, _ = read_view(scenes, s["scene"], "a")
+        assert np.array_equal(t.reference, rgb)
+        same = np.isfinite(depth)
+        assert np.array_equal(np.isfinite(t.reference_depth), same)
+        assert np.abs(t.reference_depth[same] - depth[same]).max() < 1e-6  # whole millimetres both ways
+        assert abs(float(wrap_pi(t.yaw - s["yaw"]))) < 1e-9  # REP 103 in the bag, the image sign back out
+    got = evaluate_bag(bag, tiny_checkpoint, crop="depth")
+    est = Estimator(tiny_checkpoint)
+    crops = [
+        [crop_mask(v, mask_from_depth(d)) for v, d in ((t.reference, t.reference_depth), (t.current, t.current_depth))]
+        for t in triples
+    ]
+    want = est.estimate([c[0] for c in crops], [c[1] for c in crops]).yaw
+    from ros2_circlat.angles import angle_error_summary
+
+    assert got["n"] == 5 and got["pairs_without_object"] == 0
+    assert abs(got["E_pi"] - angle_error_summary(np.array([t.yaw for t in triples]), want)["E_pi"]) < 1e-9
+    with pytest.raises(CirclatError, match="no depth topic"):
+        next(iter_triples(shipped_file("bags", "synth_n5_pairs"), depth=True))

@@ -24,23 +24,43 @@ from ..estimator import Estimator
 from .read import iter_triples
 
 
-def evaluate_bag(bag, checkpoint, batch: int = 32, **topics) -> dict:
+def evaluate_bag(bag, checkpoint, batch: int = 32, crop: str = "none", **topics) -> dict:
+    """``crop``: none (the frames as they are) or depth (each view cut out by its aligned depth image, as
+    the node's ``crop:=depth``; a pair whose depth gives no object is left out, as the node drops it,
+    and counted in ``pairs_without_object``)."""
+    if crop not in ("none", "depth"):
+        raise CirclatError(f"crop={crop!r}; use none or depth.")
     est = Estimator(checkpoint)
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
+    no_object = 0
+
+    def views(t):
+        if crop == "none":
+            return t.reference, t.current
+        from ..depth import mask_from_depth
+        from ..imaging import crop_mask
+
+        return crop_mask(t.reference, mask_from_depth(t.reference_depth)), crop_mask(
+            t.current, mask_from_depth(t.current_depth)
+        )
 
     def flush():
-        res = est.estimate([t.reference for t in buf], [t.current for t in buf])
-        truth.extend(t.yaw for t in buf)
+        res = est.estimate([v[0] for _, v in buf], [v[1] for _, v in buf])
+        truth.extend(t.yaw for t, _ in buf)
         yaw.extend(res.yaw)
         amb.extend(res.ambiguous)
         conf.extend(res.confidence)
         buf.clear()
 
-    for tr in iter_triples(bag, **topics):
+    for tr in iter_triples(bag, depth=crop == "depth", **topics):
         if tr.yaw is None:
             raise CirclatError(f"bag {bag} has no ground-truth topic; bag evaluate needs one.")
-        buf.append(tr)
+        try:
+            buf.append((tr, views(tr)))
+        except CirclatError:  # DepthError, an empty mask: the node would drop this pair and count it
+            no_object += 1
+            continue
         if len(buf) == batch:
             flush()
     if buf:
@@ -53,6 +73,8 @@ def evaluate_bag(bag, checkpoint, batch: int = 32, **topics) -> dict:
         mean_confidence=float(np.mean(conf)),
         bag=str(bag),
         checkpoint=str(checkpoint),
+        crop=crop,
+        pairs_without_object=no_object,
     )
     return s
 

@@ -184,6 +184,10 @@ class Triple:
     current: np.ndarray
     yaw: float | None  # true relative yaw, radians, image convention (see angles.image_to_rep103)
     record: dict  # object, camera, poses (from custom_data) where known
+    reference_depth: np.ndarray | None = (
+        None  # (h, w) metres, NaN = no return: <image topic>/depth where the bag has it
+    )
+    current_depth: np.ndarray | None = None
 
 
 def truth_is_rep103(path) -> bool:
@@ -194,9 +198,14 @@ def truth_is_rep103(path) -> bool:
 
 
 def iter_triples(
-    path, reference_topic: str = T.REFERENCE, current_topic: str = T.CURRENT, truth_topic: str = T.TRUTH
+    path,
+    reference_topic: str = T.REFERENCE,
+    current_topic: str = T.CURRENT,
+    truth_topic: str = T.TRUTH,
+    depth: bool = False,
 ) -> Iterator[Triple]:
-    """Pairs synchronised by header stamp; the truth is optional (None when absent)."""
+    """Pairs synchronised by header stamp; the truth is optional (None when absent). ``depth``: also
+    each view's aligned depth from ``<image topic>/depth`` (a bag without them is refused)."""
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -220,16 +229,37 @@ def iter_triples(
                 f"bag {path}: the truth topic {truth_topic} holds {types[truth_topic]}, not {T.TRUTH_TYPE}."
             )
         with_truth = truth_topic in have
+        slots = {reference_topic: "ref", current_topic: "cur"}
+        if depth:
+            from ..depth import DepthError, depth_metres
+
+            for t, name in ((reference_topic + "/depth", "ref_depth"), (current_topic + "/depth", "cur_depth")):
+                if t not in have:
+                    raise CirclatError(f"bag {path} has no depth topic {t} (topics: {sorted(have)}).")
+                slots[t] = name
         pending: dict[int, dict] = {}
-        for conn, _, raw in iter_messages(reader, {reference_topic, current_topic, truth_topic}):
+        for conn, _, raw in iter_messages(reader, {*slots, truth_topic}):
             msg = ts.deserialize_cdr(raw, conn.msgtype)
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             slot = pending.setdefault(stamp, {})
             if conn.topic == truth_topic:
                 q = quaternion_yaw(msg.quaternion)
                 slot["yaw"] = float(rep103_to_image(q)) if rep103 else q  # Triple.yaw: image convention
+            elif slots[conn.topic].endswith("depth"):
+                try:
+                    slot[slots[conn.topic]] = depth_metres(msg)
+                except DepthError as e:
+                    raise CirclatError(f"bag {path}, {conn.topic} at {stamp} ns: {e}") from None
             else:
-                slot["ref" if conn.topic == reference_topic else "cur"] = decode_image(msg)
-            if "ref" in slot and "cur" in slot and ("yaw" in slot or not with_truth):
+                slot[slots[conn.topic]] = decode_image(msg)
+            if all(v in slot for v in slots.values()) and ("yaw" in slot or not with_truth):
                 del pending[stamp]
-                yield Triple(stamp, slot["ref"], slot["cur"], slot.get("yaw"), records.get(stamp, {}))
+                yield Triple(
+                    stamp,
+                    slot["ref"],
+                    slot["cur"],
+                    slot.get("yaw"),
+                    records.get(stamp, {}),
+                    slot.get("ref_depth"),
+                    slot.get("cur_depth"),
+                )

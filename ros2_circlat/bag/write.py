@@ -169,6 +169,111 @@ def make_bag(
     return dst
 
 
+def depth_fields(depth_m: np.ndarray) -> dict:
+    """Image fields of a depth image in metres (NaN = no return) as 16UC1 millimetres (0 = no return)."""
+    mm = np.nan_to_num(np.round(np.asarray(depth_m, np.float64) * 1000.0), nan=0.0).clip(0, 65535).astype("<u2")
+    h, w = mm.shape
+    return {
+        "height": h,
+        "width": w,
+        "encoding": "16UC1",
+        "is_bigendian": 0,
+        "step": 2 * w,
+        "data": mm.reshape(-1).view(np.uint8),
+    }
+
+
+def make_scene_bag(
+    src,
+    dst,
+    pairs: int | None = None,
+    rate: float = 5.0,
+    compress: str | None = None,
+    frame_id: str = "circlat_camera",
+    reference_topic: str = T.REFERENCE,
+    current_topic: str = T.CURRENT,
+    truth_topic: str = T.TRUTH,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Path:
+    """A folder of `circlat data scenes` -> a bag of its pairs in order: each view's RGB on the image
+    topics, its aligned depth (16UC1, mm) on ``<image topic>/depth`` (what ``crop:=depth`` subscribes),
+    the true turn on the truth topic, one stamp per pair."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.typesys import Stores, get_typestore
+
+    from ..data.scenes import load_scenes, read_view
+
+    meta = load_scenes(src)
+    dst = Path(dst)
+    if dst.exists() and not overwrite:
+        raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
+    if not (math.isfinite(rate) and rate > 0):
+        raise CirclatError(f"--rate {rate}: use a finite number of pairs per second > 0.")
+    if compress not in (None, "", "none", "zstd"):
+        raise CirclatError(f"--compress {compress!r}: use zstd or none.")
+    scenes = meta["scenes"][: pairs or None]
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    Image, Header = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
+    qos = [T.camera_qos()]
+    records = []
+    with atomic_dir(dst, overwrite=overwrite) as tmpdir:
+        tmp = tmpdir / dst.name
+        w = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress == "zstd":
+            w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        with w:
+            conns = {
+                (side, kind): w.add_connection(
+                    topic + ("/depth" if kind == "depth" else ""), T.IMAGE_TYPE, typestore=ts, offered_qos_profiles=qos
+                )
+                for side, topic in (("a", reference_topic), ("b", current_topic))
+                for kind in ("rgb", "depth")
+            }
+            c_tru = w.add_connection(truth_topic, T.TRUTH_TYPE, typestore=ts, offered_qos_profiles=qos)
+            for i, sc in enumerate(tqdm(scenes, desc="bag make", disable=not progress)):
+                t = START_NS + int(round(i * 1e9 / rate))
+                hdr = Header(stamp=Time(sec=t // 10**9, nanosec=t % 10**9), frame_id=frame_id)
+                for side in "ab":
+                    rgb, depth, _ = read_view(src, sc["scene"], side)
+                    f = image_fields(rgb, "rgb8")
+                    f["data"] = np.frombuffer(f["data"], np.uint8)
+                    w.write(conns[side, "rgb"], t, ts.serialize_cdr(Image(header=hdr, **f), T.IMAGE_TYPE))
+                    d = depth_fields(depth)
+                    w.write(conns[side, "depth"], t, ts.serialize_cdr(Image(header=hdr, **d), T.IMAGE_TYPE))
+                yaw = float(wrap_pi(sc["yaw"]))
+                qx, qy, qz, qw = axis_quaternion("z", float(image_to_rep103(yaw)))
+                w.write(
+                    c_tru, t, ts.serialize_cdr(QS(header=hdr, quaternion=Quat(x=qx, y=qy, z=qz, w=qw)), T.TRUTH_TYPE)
+                )
+                records.append(
+                    {"stamp_ns": t, "object": sc["target"], "scene": sc["scene"], "family": sc["family"], "yaw": yaw}
+                )
+            w.set_custom_data(T.PAIRS_KEY, json.dumps(records, separators=(",", ":")))
+            w.set_custom_data(
+                T.INFO_KEY,
+                json.dumps(
+                    {
+                        "dataset": str(src),
+                        "camera": "rendered RGB-D, overhead",
+                        "seed": meta.get("seed"),
+                        "split": meta.get("split"),
+                        "rate_hz": rate,
+                        "reference_topic": reference_topic,
+                        "current_topic": current_topic,
+                        "depth_topics": [reference_topic + "/depth", current_topic + "/depth"],
+                        "truth_topic": truth_topic,
+                        "yaw_convention": YAW_CONVENTION,
+                    }
+                ),
+            )
+        finish_bag(tmp, tmpdir)
+    return dst
+
+
 def finish_bag(written: Path, final_tmp: Path) -> None:
     """CRCs into every MCAP file of a just-written bag, then its files up into the atomic folder."""
     from .mcap_check import rewrite_as_rosbag2

@@ -26,8 +26,25 @@ from .argtypes import nonnegative_float, positive_float, positive_int
 
 
 def _bag_make(a):
-    from ..bag.write import make_bag, resolve_source
+    from pathlib import Path
 
+    from ..bag.write import make_bag, make_scene_bag, resolve_source
+
+    if (Path(a.src) / "scenes.yaml").is_file():  # `circlat data scenes`: RGB and depth, the pairs in order
+        make_scene_bag(
+            a.src,
+            a.dst,
+            a.pairs,
+            a.rate,
+            a.compress,
+            a.frame_id,
+            a.reference_topic,
+            a.current_topic,
+            a.truth_topic,
+            a.overwrite,
+        )
+        print(f"wrote {a.dst}: up to {a.pairs} RGB-D pairs at {a.rate} Hz from {a.src}")
+        return
     ps = resolve_source(a.src, a.camera)
     make_bag(
         ps,
@@ -85,7 +102,12 @@ def _bag_evaluate(a):
     from ..bag.evaluate import evaluate_bag, format_summary
 
     s = evaluate_bag(
-        a.bag, a.checkpoint, reference_topic=a.reference_topic, current_topic=a.current_topic, truth_topic=a.truth_topic
+        a.bag,
+        a.checkpoint,
+        crop=a.crop,
+        reference_topic=a.reference_topic,
+        current_topic=a.current_topic,
+        truth_topic=a.truth_topic,
     )
     print(format_summary(s))
     if a.json:
@@ -107,7 +129,9 @@ def _topic_args(p):
 def register(sub) -> None:
     b = sub.add_parser("bag", help="rosbag2 tools: make, info, recover, play, evaluate")
     bs = b.add_subparsers(dest="bag_cmd", required=True)
-    m = bs.add_parser("make", help="APC-proc set (or raw APC-layout scans) -> MCAP rosbag2 bag of pairs")
+    m = bs.add_parser(
+        "make", help="APC-proc set, raw APC-layout scans or `circlat data scenes` (RGB-D) -> MCAP rosbag2 bag of pairs"
+    )
     m.add_argument("src")
     m.add_argument("dst")
     m.add_argument("--camera", default="N5")
@@ -169,5 +193,11 @@ def register(sub) -> None:
     e.add_argument("bag")
     e.add_argument("--checkpoint", required=True)
     e.add_argument("--json", metavar="FILE")
+    e.add_argument(
+        "--crop",
+        choices=("none", "depth"),
+        default="none",
+        help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does",
+    )
     _topic_args(e)
     e.set_defaults(func=_bag_evaluate)

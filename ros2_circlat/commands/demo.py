@@ -23,7 +23,7 @@ from __future__ import annotations
 def _demo(a):
     from ..demo import main_demo
 
-    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout)
+    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout, a.crop)
 
 
 def register(sub) -> None:
@@ -33,4 +33,10 @@ def register(sub) -> None:
     d.add_argument("--rate", type=float, default=1.0, help="playback rate multiplier")
     d.add_argument("--plots", metavar="DIR", help="save true-vs-estimated and pair PNGs here")
     d.add_argument("--timeout", type=float, default=180.0)
+    d.add_argument(
+        "--crop",
+        choices=("none", "depth"),
+        default="none",
+        help="the node's crop: depth for an RGB-D bag such as bags/scenes_rgbd",
+    )
     d.set_defaults(func=_demo)

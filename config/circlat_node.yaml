@@ -24,6 +24,7 @@
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp)
     depth_min_height: 0.01       # crop depth: metres above the supporting plane that count as the object
+    peer_check: true             # crop mask/depth: confidence times the agreement with polar correlation on the same crops
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     mask_rotations: 0            # 0 = the checkpoint's; 4 = mask averaged over quarter turns (slower, better)
     placement_search: 0          # 0 = the checkpoint's; 27 = each view's polar grid at 27 placements (slower, better on clutter)

@@ -148,3 +148,27 @@ def fourier_mellin(ref: np.ndarray, cur: np.ndarray, bins: int = 360, band: floa
         if resp > best:
             best, best_a = resp, cand
     return float(wrap_pi(best_a))
+
+
+PEER_SIZE = 64  # the classical peers see a crop at the model's input size
+PEER_SCALE_DEG = 5.0
+
+
+def peer_agreement(
+    yaw: float, views: list[tuple[np.ndarray, np.ndarray]], scale_deg: float = PEER_SCALE_DEG
+) -> tuple[float, list[float]]:
+    """How well an estimate ``yaw`` (radians, counter-clockwise on the display) agrees with polar phase
+    correlation on the same crops: ``views`` is a list of (reference crop, current crop), e.g. the
+    colour crops and the height maps of ``crop:=depth``. -> (exp(-sum of the folded disagreements in
+    degrees / ``scale_deg``), each peer's angle). Folded: modulo a half turn, so that a flip of a
+    symmetric object (a right grasp) is no disagreement. The factor multiplies the published confidence:
+    an estimate that no independent method shares is the kind that is wrong."""
+    total, angles = 0.0, []
+    for ref, cur in views:
+        r = cv2.resize(ref, (PEER_SIZE, PEER_SIZE), interpolation=cv2.INTER_AREA)
+        c = cv2.resize(cur, (PEER_SIZE, PEER_SIZE), interpolation=cv2.INTER_AREA)
+        a = polar_phase_correlation(r, c)
+        angles.append(a)
+        d = abs(math.degrees(float(wrap_pi(a - yaw))))
+        total += min(d, 180.0 - d)
+    return math.exp(-total / scale_deg), angles

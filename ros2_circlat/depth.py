@@ -157,12 +157,28 @@ def segment_depth(
 def mask_from_depth(depth: np.ndarray, min_height: float = 0.01, max_side: int = 320) -> np.ndarray:
     """:func:`segment_depth`'s mask at the depth image's own size, the segmentation itself run on the
     image decimated to at most ``max_side`` pixels a side (a VGA frame costs what a 320 px one does)."""
+    return object_from_depth(depth, min_height, max_side)[0]
+
+
+def object_from_depth(
+    depth: np.ndarray, min_height: float = 0.01, max_side: int = 320
+) -> tuple[np.ndarray, np.ndarray]:
+    """(mask, height) at the depth image's own size: :func:`mask_from_depth`'s mask and the object's
+    height map as uint8 (0 off the object, 255 at its highest point), what ``crop:=depth``'s peer check
+    correlates besides the colours."""
     h, w = depth.shape[:2]
     step = max(1, int(np.ceil(max(h, w) / max_side)))
-    seg = segment_depth(depth[::step, ::step], min_height=min_height)
+    small = depth[::step, ::step]
+    seg = segment_depth(small, min_height=min_height)
+    on = seg.mask > 0
+    height = height_above_plane(small, seg.plane) * on
+    h8 = (255 * height / max(1e-6, float(height.max()))).clip(0, 255).astype(np.uint8)
     if step == 1:
-        return seg.mask
-    return cv2.resize(seg.mask, (w, h), interpolation=cv2.INTER_NEAREST)
+        return seg.mask, h8
+    return (
+        cv2.resize(seg.mask, (w, h), interpolation=cv2.INTER_NEAREST),
+        cv2.resize(h8, (w, h), interpolation=cv2.INTER_NEAREST),
+    )
 
 
 def height_above_plane(depth: np.ndarray, plane) -> np.ndarray:

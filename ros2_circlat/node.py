@@ -44,7 +44,8 @@ from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
-from .depth import DepthError, depth_metres, mask_from_depth
+from .classical import peer_agreement
+from .depth import DepthError, depth_metres, object_from_depth
 from .errors import CirclatError
 from .imaging import crop_mask, crop_roi
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
@@ -422,7 +423,7 @@ class CirclatNode(LifecycleNode):
         """crop depth: the object's mask from the aligned depth image, then as a mask (:mod:`.depth`)."""
         t_rx = time.monotonic()
         try:
-            mask = mask_from_depth(depth_metres(msg), self.p["depth_min_height"])
+            mask = object_from_depth(depth_metres(msg), self.p["depth_min_height"])  # (mask, height map)
         except DepthError as e:
             self._count("crop_errors", f"dropping a {side} depth image: {e}", "errors_depth")
             self.get_logger().warning(f"dropping a {side} depth image: {e}", throttle_duration_sec=5.0)
@@ -433,31 +434,37 @@ class CirclatNode(LifecycleNode):
             self._offer_masked(side, got[1], got[2], t_rx)
 
     def _offer_masked(self, side: str, header_img, mask, t_rx):
+        """An image and its mask (crop mask) or its (mask, height map) (crop depth) -> the crop, into pairing;
+        the height map's crop travels with it for the peer check."""
         header, img = header_img
+        mask, height = mask if isinstance(mask, tuple) else (mask, None)
         try:
             img = crop_mask(img, mask, self.p["crop_scale"])
+            if height is not None:
+                height = crop_mask(height, mask, self.p["crop_scale"])
         except CirclatError as e:
             return self._crop_error(f"dropping a {side} image: {e}")
-        self._offer(side, header, img, t_rx)
+        self._offer(side, header, img, t_rx, height)
 
     def _crop_error(self, what: str) -> None:
         self._count("crop_errors", what)
         self.get_logger().warning(what, throttle_duration_sec=5.0)
 
-    def _offer(self, side: str, header, img, t_rx):
+    def _offer(self, side: str, header, img, t_rx, height=None):
         """One decoded (and cropped) image into pairing; the newest complete job waits for the worker."""
         stamp = _stamp_ns(header)
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
-                pair = self.pairer.add(side, stamp, (header, img, t_rx))
+                pair = self.pairer.add(side, stamp, (header, img, t_rx, height))
                 if pair is None:
                     return
                 self.stats.t_last_pair = t_rx
-                (_, ref_img, t_ref), (cur_header, cur_img, t_cur) = pair[1], pair[2]
+                (_, ref_img, t_ref, ref_h), (cur_header, cur_img, t_cur, cur_h) = pair[1], pair[2]
                 self.stats.stage("pairing", abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
-                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()))
+                heights = (ref_h, cur_h) if ref_h is not None and cur_h is not None else None
+                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()), heights)
             elif side == "reference":
                 self._reference_pending = img  # encoded by the worker before its next estimate
                 return
@@ -466,7 +473,7 @@ class CirclatNode(LifecycleNode):
                     self.capture_next = False
                     self._reference_pending = img
                     return
-                job = (mode, header, None, img, (t_rx, time.monotonic()))
+                job = (mode, header, None, img, (t_rx, time.monotonic()), None)
                 self.stats.t_last_pair = t_rx
             if self.worker is not None and self.worker.submit(job):
                 self.stats.count("pairs_dropped")
@@ -497,7 +504,7 @@ class CirclatNode(LifecycleNode):
         return True
 
     def _process(self, job, pending_reference):
-        mode, header, ref_img, cur_img, (t_rx, t_queued) = job
+        mode, header, ref_img, cur_img, (t_rx, t_queued), heights = job
         from .inverse import inverse_estimate
 
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
@@ -541,6 +548,11 @@ class CirclatNode(LifecycleNode):
         if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):
             self._count("non_finite", "eq. 7 gave a non-finite score (a constant latent?)")
             return
+        if mode == "pair" and self.p["peer_check"] and self.p["crop"] in ("mask", "depth"):
+            # the classical peers on the same crops (and the height maps): a turn they do not share is
+            # the kind that is wrong (docs/experiments.md, "The peer check")
+            views = [(ref_img, cur_img)] + ([heights] if heights is not None else [])
+            confidence *= peer_agreement(float(res.yaw[0]), views)[0]
         with self.lock:
             p = dict(self.p)
         out = self.out

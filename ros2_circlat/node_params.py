@@ -145,6 +145,14 @@ PARAMS: tuple[Param, ...] = (
         range=(0.001, 1.0),
     ),
     Param(
+        "peer_check",
+        True,
+        "crop mask or depth, pair mode: the published confidence times exp(-d / 5 degrees), d the estimate's "
+        "disagreement (modulo a half turn) with polar correlation on the same two crops and, with depth, on the "
+        "object's two height maps; the estimate itself is unchanged",
+        runtime=True,
+    ),
+    Param(
         "crop_scale",
         2.0,
         "crop mode: side of the square crop in units of the ROI's or mask's longer side",

@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+from ros2_circlat.classical import peer_agreement  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -535,13 +536,27 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
         m.header.stamp.sec = 11
         return m
 
+    h.collect(Vector3Stamped, "/circlat/confidence")
     dref.publish(depth(70, 20, "32FC1"))
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 11 * 10**9))
     cur.publish(image_msg(wide_frame(ims[9], 5, 50), 11 * 10**9))
     dcur.publish(depth(5, 50, "16UC1"))
-    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
-    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
+    res = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]])
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - res.yaw[0])) < 1e-5
+    # peer_check (its factor has known-value tests in test_classical.py): the confidence times the
+    # agreement with polar correlation on the two crops and on the two height maps' crops
+    from ros2_circlat.depth import depth_metres, object_from_depth
+    from ros2_circlat.imaging import crop_mask
+
+    hs = []
+    for x0, y0, enc in ((70, 20, "32FC1"), (5, 50, "16UC1")):
+        mask, height = object_from_depth(depth_metres(depth(x0, y0, enc)))
+        hs.append(crop_mask(height, mask, 1.0))
+    factor, _ = peer_agreement(float(res.yaw[0]), [(ims[0], ims[9]), tuple(hs)])
+    assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
+        res.confidence[0] * factor, rel=1e-4, abs=1e-9
+    )
     blank = depth(70, 20, "32FC1")
     blank.data = np.full((96, 128), np.nan, np.float32).tobytes()
     dref.publish(blank)

@@ -22,7 +22,9 @@ accurate path ``mask_rotations 4, verify_candidates 6``) beside the classical pe
 correlation, Fourier-Mellin), and on the depth crop polar correlation of the object's height above
 its plane. Per method: E_pi (eq. 9), E_2pi (eq. 8), the median error in degrees, the share of
 half-turn flips (error over 150 degrees), and for the model the AUROC of its confidence for "grasp
-within 10 degrees"; per texture family the one-pass rows; the depth mask's IoU.
+within 10 degrees" and the error of its most confident 90 % and 50 %, also with the node's
+``peer_check`` (:func:`..classical.peer_agreement`); per texture family the one-pass rows; the depth
+mask's IoU.
 """
 
 from __future__ import annotations
@@ -37,13 +39,11 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import fourier_mellin, polar_phase_correlation
+from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, height_above_plane, segment_depth
 from ..imaging import crop_mask
 from .robustness import confidence_summary
-
-PEER_SIZE = 64  # the classical peers see the crop at the model's input size
 
 
 def _fit(img: np.ndarray) -> np.ndarray:
@@ -115,6 +115,10 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
         for crop in ("none", "depth", "mask"):
             r = fast.estimate([a[crop]], [b[crop]])
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
+            if crop in ("depth", "mask"):  # the node's peer check on the same crops: the estimate, reweighed
+                peers = [(a[crop], b[crop])] + ([(a["height"], b["height"])] if crop == "depth" else [])
+                factor = peer_agreement(float(r.yaw[0]), peers)[0]
+                put(f"model, one pass + peer check | {crop}", r.yaw[0], r.confidence[0] * factor)
             if crop == "depth" and len(shown) < 4:
                 shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
             if slow is not None:

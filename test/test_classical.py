@@ -1,0 +1,53 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The classical estimators' peer check (``peer_check``): known values on a real photograph turned by OpenCV."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+skdata = pytest.importorskip("skimage.data")
+
+from ros2_circlat.classical import peer_agreement  # noqa: E402
+
+
+def turned_pair(deg):
+    """The cat's face as a disc on black, and the same turned ``deg`` counter-clockwise on the display."""
+    face = cv2.resize(skdata.chelsea()[30:210, 170:350], (96, 96), interpolation=cv2.INTER_AREA)
+    disc = np.zeros((96, 96), np.uint8)
+    cv2.circle(disc, (48, 48), 44, 255, -1)
+    ref = face * (disc[:, :, None] > 0)
+    M = cv2.getRotationMatrix2D((47.5, 47.5), deg, 1.0)
+    return ref, cv2.warpAffine(ref, M, (96, 96))
+
+
+def test_agreement_is_one_where_the_peer_agrees_and_falls_with_the_disagreement():
+    ref, cur = turned_pair(40.0)
+    right, (peer,) = peer_agreement(math.radians(40.0), [(ref, cur)])
+    assert abs(math.degrees(peer) - 40.0) < 1.0  # polar correlation reads the turn
+    assert right > 0.8  # within a degree: exp(-1/5) at worst
+    off, _ = peer_agreement(math.radians(70.0), [(ref, cur)])
+    assert off == pytest.approx(right * math.exp(-30.0 / 5.0), rel=0.05)  # 30 degrees more: e^-6
+    # a half turn is no disagreement: the grasp is the same
+    assert peer_agreement(math.radians(220.0), [(ref, cur)])[0] == pytest.approx(right, rel=1e-6)
+
+
+def test_every_peer_view_counts():
+    ref, cur = turned_pair(-25.0)
+    one, _ = peer_agreement(math.radians(-25.0), [(ref, cur)])
+    two, angles = peer_agreement(math.radians(-25.0), [(ref, cur), (ref, cur)])
+    assert len(angles) == 2 and two == pytest.approx(one * one, rel=1e-6)

@@ -486,3 +486,61 @@ def test_malformed_custom_data_is_reported_not_ignored(bag, tmp_path):
     meta_file.write_text(yaml.safe_dump(meta))
     with pytest.raises(CirclatError, match="custom_data 'circlat.pairs' is not valid JSON"):
         next(iter_triples(broken))
+
+
+def test_a_bag_that_does_not_say_its_truth_convention_is_not_read_by_a_guess(bag, tiny_checkpoint, tmp_path, capsys):
+    """A copy without circlat.info (another tool's writer): bag evaluate refuses to guess the truth's
+    sign (it read the old image sign silently: median 80.9 degrees), and --truth-convention says it."""
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    meta = yaml.safe_load((copy / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"].pop("custom_data", None)
+    (copy / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert main(["bag", "evaluate", str(copy), "--checkpoint", str(tiny_checkpoint)]) == 2
+    assert "--truth-convention rep103" in capsys.readouterr().err
+    assert (
+        main(["bag", "evaluate", str(bag), "--checkpoint", str(tiny_checkpoint), "--json", str(tmp_path / "a.json")])
+        == 0
+    )
+    args = ["bag", "evaluate", str(copy), "--checkpoint", str(tiny_checkpoint), "--truth-convention", "rep103"]
+    assert main([*args, "--json", str(tmp_path / "b.json")]) == 0
+    a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
+    assert a["E_pi"] == b["E_pi"] and a["median_deg"] == b["median_deg"]  # the same reading as the bag's own
+
+
+def test_unreadable_metadata_text_is_one_line(bag, tiny_checkpoint, tmp_path, capsys):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(bag, bad)
+    text = (bad / "metadata.yaml").read_bytes()
+    (bad / "metadata.yaml").write_bytes(text.replace(b"circlat.info:", b"circlat.info: \xff\xfe\x80 garbage\n  x:", 1))
+    assert b"\xff\xfe" in (bad / "metadata.yaml").read_bytes()
+    assert main(["bag", "evaluate", str(bad), "--checkpoint", str(tiny_checkpoint)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "metadata.yaml cannot be read" in err
+
+
+@pytest.mark.parametrize(
+    "extra, says",
+    [
+        (["--reference-topic", "bad topic"], "not a valid ROS 2 topic name"),
+        (["--truth-topic", "/circlat/2truth"], "not a valid ROS 2 topic name"),
+        (["--frame-id", "cam\x00era"], "control characters"),
+        (["--rate", "1e12"], "at most 1000 pairs a second"),
+    ],
+)
+def test_bag_make_refuses_what_could_never_be_played(small_set, tmp_path, capsys, extra, says):
+    small_set.save(tmp_path / "ps")
+    assert main(["bag", "make", str(tmp_path / "ps"), str(tmp_path / "b"), "--pairs", "2", *extra]) == 2
+    err = capsys.readouterr().err
+    assert says in err and "Traceback" not in err and not (tmp_path / "b").exists()
+
+
+def test_bag_play_refuses_a_remap_to_an_invalid_name(bag, capsys):
+    pytest.importorskip("rclpy")
+    assert main(["bag", "play", str(bag), "--remap", f"{T.CURRENT}:=bad topic"]) == 2
+    err = capsys.readouterr().err
+    assert "not a valid ROS 2 topic name" in err and "Traceback" not in err

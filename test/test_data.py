@@ -176,6 +176,20 @@ def test_apc_proc_bad_inputs(tiny_scan, tmp_path, capsys):
     assert "N5_" in capsys.readouterr().err
 
 
+def test_apc_proc_mask_of_another_size_is_one_line(tiny_scan, tmp_path, capsys):
+    """A mask of another size than its scan's other masks and images: one line naming it (it was a
+    numpy ValueError traceback from the union of the masks)."""
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_scan, bad)
+    m = mask_path(bad, "synth_001", 5, 90)
+    cv2.imwrite(str(m), cv2.resize(cv2.imread(str(m), cv2.IMREAD_GRAYSCALE), (80, 64), interpolation=cv2.INTER_NEAREST))
+    with pytest.raises(CirclatError, match=r"N5_90_mask\.pbm is 80x64"):
+        build_apc_proc(bad, "N5", poses=12, progress=False)
+    assert main(["data", "apc-proc", str(bad), str(tmp_path / "out"), "--camera", "N5"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "N5_90_mask.pbm" in err
+
+
 def test_apc_proc_takes_the_pose_count_from_our_renderer(tiny_scan, tmp_path, capsys):
     # tiny_scan was rendered at 12 poses (30-degree steps): without --poses apc-proc reads that from
     # synth.yaml instead of assuming APC's 120 (whose N1_3.jpg does not exist there)

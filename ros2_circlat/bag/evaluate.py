@@ -24,10 +24,12 @@ from ..estimator import Estimator
 from .read import iter_triples
 
 
-def evaluate_bag(bag, checkpoint, batch: int = 32, crop: str = "none", **topics) -> dict:
+def evaluate_bag(
+    bag, checkpoint, batch: int = 32, crop: str = "none", truth_convention: str | None = None, **topics
+) -> dict:
     """``crop``: none (the frames as they are) or depth (each view cut out by its aligned depth image, as
-    the node's ``crop:=depth``; a pair whose depth gives no object is left out, as the node drops it,
-    and counted in ``pairs_without_object``)."""
+    the node's ``crop:=depth``; a pair whose depth gives no object is left out, as the node drops it, and
+    counted in ``pairs_without_object``). ``truth_convention``: see :func:`.read.iter_triples`."""
     if crop not in ("none", "depth"):
         raise CirclatError(f"crop={crop!r}; use none or depth.")
     est = Estimator(checkpoint)
@@ -53,7 +55,7 @@ def evaluate_bag(bag, checkpoint, batch: int = 32, crop: str = "none", **topics)
         conf.extend(res.confidence)
         buf.clear()
 
-    for tr in iter_triples(bag, depth=crop == "depth", **topics):
+    for tr in iter_triples(bag, depth=crop == "depth", convention=truth_convention, **topics):
         if tr.yaw is None:
             raise CirclatError(f"bag {bag} has no ground-truth topic; bag evaluate needs one.")
         try:

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import CirclatError
 from .read import iter_messages, open_bag
+from .topics import check_topic_name
 
 if TYPE_CHECKING:
     from rclpy.qos import QoSProfile
@@ -155,7 +156,16 @@ def play(
                     f"--remap {unknown[0]}: the bag has no such topic (topics: "
                     f"{sorted({c.topic for c in reader.connections})})."
                 )
+            for bag_topic, target in remap.items():
+                check_topic_name(target, f"--remap {bag_topic}:=")
             for c in conns:
+                if c.topic not in remap:
+                    try:
+                        check_topic_name(c.topic, f"bag {path}: its topic")
+                    except CirclatError as e:
+                        raise CirclatError(
+                            f"{e} Play it with --remap {c.topic}:=/a/valid/name or leave it out with --topics."
+                        ) from None
                 if c.topic not in pubs:
                     q = rclpy_qos(getattr(c.ext, "offered_qos_profiles", []))  # rosbag2 connections carry QoS
                     q = apply_qos_override(q, (qos_overrides or {}).get(c.topic, {}))

@@ -156,8 +156,10 @@ def custom_data(path) -> dict:
     f = bag_folder(path) / "metadata.yaml"
     try:
         meta = yaml.safe_load(f.read_text())["rosbag2_bagfile_information"]
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as e:
-        raise CirclatError(f"bag {f.parent}: metadata.yaml cannot be read ({type(e).__name__}: {e}).") from None
+    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as e:  # ValueError: not UTF-8 text
+        raise CirclatError(
+            f"bag {f.parent}: metadata.yaml cannot be read ({type(e).__name__}: {str(e)[:200]})."
+        ) from None
     data = meta.get("custom_data") if isinstance(meta, dict) else None
     return data if isinstance(data, dict) else {}
 
@@ -190,11 +192,18 @@ class Triple:
     current_depth: np.ndarray | None = None
 
 
-def truth_is_rep103(path) -> bool:
-    """Bags from `circlat bag make` since the REP 103 change say so in circlat.info; older ones
-    stored the image convention."""
-    info = custom_json(path, T.INFO_KEY, {})
-    return isinstance(info, dict) and str(info.get("yaw_convention", "")).startswith("rep103")
+TRUTH_CONVENTIONS = ("rep103", "image")
+
+
+def truth_convention(path) -> str | None:
+    """How the bag's truth quaternion turns, as its circlat.info says: ``rep103`` (right-hand about +z of
+    the optical frame, as the node publishes; `circlat bag make`), ``image`` (counter-clockwise on the
+    display: bags made before the REP 103 change say so by saying nothing else), None: no circlat.info
+    at all (a bag copied or written by another tool), so the reader must be told."""
+    info = custom_json(path, T.INFO_KEY, None)
+    if not isinstance(info, dict):
+        return None
+    return "rep103" if str(info.get("yaw_convention", "")).startswith("rep103") else "image"
 
 
 def iter_triples(
@@ -203,14 +212,20 @@ def iter_triples(
     current_topic: str = T.CURRENT,
     truth_topic: str = T.TRUTH,
     depth: bool = False,
+    convention: str | None = None,
 ) -> Iterator[Triple]:
     """Pairs synchronised by header stamp; the truth is optional (None when absent). ``depth``: also
-    each view's aligned depth from ``<image topic>/depth`` (a bag without them is refused)."""
+    each view's aligned depth from ``<image topic>/depth`` (a bag without them is refused).
+    ``convention`` (rep103 or image) says how the truth turns where the bag does not; a bag with a
+    truth topic that says nothing and no ``convention`` is refused rather than read by a guess."""
     from rosbags.typesys import Stores, get_typestore
 
+    if convention not in (None, *TRUTH_CONVENTIONS):
+        raise CirclatError(f"truth convention {convention!r}; use rep103 or image.")
     ts = get_typestore(Stores.ROS2_JAZZY)
     path = bag_folder(path)
-    rep103 = truth_is_rep103(path)
+    said = truth_convention(path)
+    rep103 = (convention or said) == "rep103"
     pairs = custom_json(path, T.PAIRS_KEY, [])
     if not isinstance(pairs, list) or not all(isinstance(r, dict) and "stamp_ns" in r for r in pairs):
         raise CirclatError(f"bag {path}: custom_data {T.PAIRS_KEY!r} is not a list of pair records with stamp_ns.")
@@ -229,6 +244,12 @@ def iter_triples(
                 f"bag {path}: the truth topic {truth_topic} holds {types[truth_topic]}, not {T.TRUTH_TYPE}."
             )
         with_truth = truth_topic in have
+        if with_truth and said is None and convention is None:
+            raise CirclatError(
+                f"bag {path} does not say how its truth on {truth_topic} turns (no circlat.info): pass "
+                "--truth-convention rep103 (right-hand about +z of the optical frame, as the node publishes) "
+                "or image (counter-clockwise on the display)."
+            )
         slots = {reference_topic: "ref", current_topic: "cur"}
         if depth:
             from ..depth import DepthError, depth_metres

@@ -16,7 +16,10 @@
 
 from __future__ import annotations
 
+import re
 from typing import TYPE_CHECKING
+
+from ..errors import CirclatError
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Qos
@@ -28,6 +31,21 @@ IMAGE_TYPE = "sensor_msgs/msg/Image"
 TRUTH_TYPE = "geometry_msgs/msg/QuaternionStamped"
 PAIRS_KEY = "circlat.pairs"  # custom_data: JSON list of per-pair records (object, camera, poses, yaw)
 INFO_KEY = "circlat.info"  # custom_data: JSON dict (dataset, camera, topics, seed)
+
+
+_TOPIC = re.compile(r"^(~/?|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
+
+
+def check_topic_name(name: str, what: str = "topic") -> str:
+    """``name`` if ROS 2 accepts it as a topic name (letters, digits and underscores in ``/``-separated
+    tokens that do not start with a digit, an optional leading ``/`` or ``~``), else a CirclatError
+    in one line: a bag written or remapped with it could never be played."""
+    if not isinstance(name, str) or not _TOPIC.match(name):
+        raise CirclatError(
+            f"{what} {name!r} is not a valid ROS 2 topic name (letters, digits, _ in /-separated tokens that "
+            f"do not start with a digit), e.g. /circlat/current/image_raw."
+        )
+    return name
 
 
 def camera_qos() -> Qos:

@@ -46,6 +46,23 @@ YAW_CONVENTION = (
 )
 
 
+MAX_RATE = 1000.0  # pairs a second: beyond any camera; stamps closer than a millisecond apart say a typo
+
+
+def check_names(reference_topic: str, current_topic: str, truth_topic: str, frame_id: str, rate: float) -> None:
+    """The bag's topic names and frame id as ROS 2 takes them, and a camera's rate, before any work."""
+    for what, t in (
+        ("--reference-topic", reference_topic),
+        ("--current-topic", current_topic),
+        ("--truth-topic", truth_topic),
+    ):
+        T.check_topic_name(t, what)
+    if not frame_id or any(ord(ch) < 32 for ch in frame_id):
+        raise CirclatError(f"--frame-id {frame_id!r}: use a non-empty name without control characters (NUL, newline).")
+    if math.isfinite(rate) and rate > MAX_RATE:
+        raise CirclatError(f"--rate {rate:g}: at most {MAX_RATE:g} pairs a second (stamps a millisecond apart).")
+
+
 def resolve_source(src, camera: str = "N5") -> PoseSet:
     """A pose set folder, an apc-proc output (DST/N{c}/), or raw APC-layout scans (run apc-proc)."""
     src = Path(src)
@@ -92,6 +109,7 @@ def make_bag(
         raise CirclatError(f"--pairs {pairs}: use at least 1.")
     if size is not None and size < 1:
         raise CirclatError(f"--size {size}: use a positive number of pixels.")
+    check_names(reference_topic, current_topic, truth_topic, frame_id, rate)
     if len({reference_topic, current_topic, truth_topic}) < 3:
         raise CirclatError(
             f"the reference, current and truth topics must differ (got {reference_topic}, "
@@ -205,6 +223,7 @@ def make_scene_bag(
 
     from ..data.scenes import load_scenes, read_view
 
+    check_names(reference_topic, current_topic, truth_topic, frame_id, rate)
     meta = load_scenes(src)
     dst = Path(dst)
     if dst.exists() and not overwrite:

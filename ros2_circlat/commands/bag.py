@@ -105,6 +105,7 @@ def _bag_evaluate(a):
         a.bag,
         a.checkpoint,
         crop=a.crop,
+        truth_convention=a.truth_convention,
         reference_topic=a.reference_topic,
         current_topic=a.current_topic,
         truth_topic=a.truth_topic,
@@ -198,6 +199,12 @@ def register(sub) -> None:
         choices=("none", "depth"),
         default="none",
         help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does",
+    )
+    e.add_argument(
+        "--truth-convention",
+        choices=("rep103", "image"),
+        help="how the truth turns where the bag does not say (no circlat.info): rep103 (as the node publishes) "
+        "or image (counter-clockwise on the display)",
     )
     _topic_args(e)
     e.set_defaults(func=_bag_evaluate)

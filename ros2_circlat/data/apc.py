@@ -124,6 +124,11 @@ def process_object(
     for a in angles:
         mp = mask_path(src, obj, cam, a)
         masks.append(read_mask(mp, polarity))
+        if masks[-1].shape != masks[0].shape:  # before the union of all masks, which needs one size
+            raise CirclatError(
+                f"mask {mp} is {masks[-1].shape[1]}x{masks[-1].shape[0]}, the first mask of {obj} "
+                f"N{cam} {masks[0].shape[1]}x{masks[0].shape[0]}: a scan's masks and images share one size."
+            )
     x0, y0, side = square_crop_box(masks, margin)
     out = np.empty((len(angles), size, size, 3), np.uint8)
     for i, a in enumerate(angles):

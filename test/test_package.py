@@ -197,3 +197,36 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
         if name != "use_sim_time":  # rclpy's own parameter
             assert name in BY_NAME and str(BY_NAME[name].default) == args[name][0], name
     assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()
+
+
+def test_package_xml_declares_every_ros_package_the_code_imports():
+    """rosdep installs what package.xml names: every ROS package imported by the package and the launch
+    file is an exec_depend, every one the tests import a test_depend or exec_depend."""
+    import ast
+
+    root = ET.parse(ROOT / "package.xml").getroot()
+    execs = {e.text for e in root.findall("exec_depend")}
+    tests = execs | {e.text for e in root.findall("test_depend")}
+
+    def ros_imports(folder):
+        names = set()
+        for f in (ROOT / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(f.read_text())):
+                mods = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+                if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    mods = [node.module]
+                for m in mods:
+                    top = m.split(".")[0]
+                    if top in ("rclpy", "launch", "launch_ros", "ament_index_python") or top.endswith(
+                        ("_msgs", "_srvs")
+                    ):
+                        names.add(top)
+                    if top == "rcl_interfaces" or top == "builtin_interfaces":
+                        names.add(top)
+        return names
+
+    shipped = ros_imports("ros2_circlat") | ros_imports("launch")
+    assert {"rclpy", "launch", "launch_ros", "sensor_msgs"} <= shipped  # the scan sees them
+    assert not shipped - execs, f"package.xml lacks exec_depend {sorted(shipped - execs)}"
+    missing = ros_imports("test") - tests
+    assert not missing, f"package.xml lacks test_depend {sorted(missing)}"

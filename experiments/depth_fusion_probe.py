@@ -59,3 +59,9 @@ show("oracle of three", oracle)
 flip = d(m + np.pi, ph) < d(m, ph)
 show("model, half turn from the height polar", np.where(flip, m + np.pi, m))
 show("polar rgb, half turn from the height polar", np.where(d(pr + np.pi, ph) < d(pr, ph), pr + np.pi, pr))
+# the half turn by the majority of the two polars (height and colour), the model's angle kept
+votes = (d(m + np.pi, ph) < d(m, ph)).astype(int) + (d(m + np.pi, pr) < d(m, pr)).astype(int)
+show("model, half turn if both polars say so", np.where(votes == 2, m + np.pi, m))
+mm, pm = E["model, one pass | mask"], E["polar correlation | mask"]
+show("crop:=mask: model", mm)
+show("crop:=mask: model, half turn if the colour polar says so", np.where(d(mm + np.pi, pm) < d(mm, pm), mm + np.pi, mm))

@@ -172,3 +172,12 @@ def peer_agreement(
         d = abs(math.degrees(float(wrap_pi(a - yaw))))
         total += min(d, 180.0 - d)
     return math.exp(-total / scale_deg), angles
+
+
+def peers_say_half_turn(yaw: float, angles: list[float]) -> bool:
+    """True where two or more peer angles all lie nearer ``yaw`` + pi than ``yaw``: ``crop:=depth``'s peer
+    check then turns the estimate by half a turn (the colour crops' and the height maps' polar
+    correlation both seeing the object the other way round; docs/experiments.md, "The peer check")."""
+    if len(angles) < 2:
+        return False
+    return all(abs(float(wrap_pi(a - yaw - math.pi))) < abs(float(wrap_pi(a - yaw))) for a in angles)

@@ -44,7 +44,7 @@ from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
-from .classical import peer_agreement
+from .classical import peer_agreement, peers_say_half_turn
 from .depth import DepthError, depth_metres, object_from_depth
 from .errors import CirclatError
 from .imaging import crop_mask, crop_roi
@@ -552,7 +552,11 @@ class CirclatNode(LifecycleNode):
             # the classical peers on the same crops (and the height maps): a turn they do not share is
             # the kind that is wrong (docs/experiments.md, "The peer check")
             views = [(ref_img, cur_img)] + ([heights] if heights is not None else [])
-            confidence *= peer_agreement(float(res.yaw[0]), views)[0]
+            factor, angles = peer_agreement(float(res.yaw[0]), views)
+            confidence *= factor  # folded: the same whichever half turn
+            if peers_say_half_turn(float(res.yaw[0]), angles):  # colour and height both see it turned back
+                res.yaw[0] = wrap_pi(res.yaw[0] + math.pi)
+                self.stats.count("peer_half_turns")
         with self.lock:
             p = dict(self.p)
         out = self.out

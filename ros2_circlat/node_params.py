@@ -149,7 +149,8 @@ PARAMS: tuple[Param, ...] = (
         True,
         "crop mask or depth, pair mode: the published confidence times exp(-d / 5 degrees), d the estimate's "
         "disagreement (modulo a half turn) with polar correlation on the same two crops and, with depth, on the "
-        "object's two height maps; the estimate itself is unchanged",
+        "object's two height maps; with depth, where both peers see the object turned by half a turn from the "
+        "estimate, the estimate is turned by half a turn (counted as peer_half_turns)",
         runtime=True,
     ),
     Param(

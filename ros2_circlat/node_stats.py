@@ -45,6 +45,7 @@ COUNTERS = (
     "pairs_dropped",
     "decode_errors",
     "low_confidence",
+    "peer_half_turns",  # crop depth, peer_check: estimates turned by half a turn because both peers saw it so
     "unobservable",  # pairs with a view that shows no turn (the model's observable_min check): confidence 0
     "errors_encoding",
     "errors_size",

@@ -51,3 +51,24 @@ def test_every_peer_view_counts():
     one, _ = peer_agreement(math.radians(-25.0), [(ref, cur)])
     two, angles = peer_agreement(math.radians(-25.0), [(ref, cur), (ref, cur)])
     assert len(angles) == 2 and two == pytest.approx(one * one, rel=1e-6)
+
+
+def test_a_half_turn_needs_every_peer_and_at_least_two():
+    from ros2_circlat.classical import peers_say_half_turn
+
+    yaw = math.radians(30.0)
+    back = [math.radians(212.0), math.radians(205.0)]  # both near yaw + 180 degrees
+    assert peers_say_half_turn(yaw, back)
+    assert not peers_say_half_turn(yaw, back[:1])  # one peer alone never turns the estimate
+    assert not peers_say_half_turn(yaw, [back[0], math.radians(33.0)])  # the peers disagree
+    assert not peers_say_half_turn(yaw, [math.radians(31.0), math.radians(28.0)])
+
+
+def test_the_half_turn_is_read_from_a_real_turned_pair():
+    """The estimate off by half a turn on a real photograph: both views agree it is the other way round."""
+    from ros2_circlat.classical import peers_say_half_turn
+
+    ref, cur = turned_pair(70.0)
+    _, angles = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
+    assert peers_say_half_turn(math.radians(250.0), angles)
+    assert not peers_say_half_turn(math.radians(70.0), angles)

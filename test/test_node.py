@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
-from ros2_circlat.classical import peer_agreement  # noqa: E402
+from ros2_circlat.classical import peer_agreement, peers_say_half_turn  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -543,7 +543,6 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
     dcur.publish(depth(5, 50, "16UC1"))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
     res = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]])
-    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - res.yaw[0])) < 1e-5
     # peer_check (its factor has known-value tests in test_classical.py): the confidence times the
     # agreement with polar correlation on the two crops and on the two height maps' crops
     from ros2_circlat.depth import depth_metres, object_from_depth
@@ -553,7 +552,10 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
     for x0, y0, enc in ((70, 20, "32FC1"), (5, 50, "16UC1")):
         mask, height = object_from_depth(depth_metres(depth(x0, y0, enc)))
         hs.append(crop_mask(height, mask, 1.0))
-    factor, _ = peer_agreement(float(res.yaw[0]), [(ims[0], ims[9]), tuple(hs)])
+    factor, angles = peer_agreement(float(res.yaw[0]), [(ims[0], ims[9]), tuple(hs)])
+    # the estimate of the bare images, turned by half a turn only where both peers see it so
+    want = res.yaw[0] + (math.pi if peers_say_half_turn(float(res.yaw[0]), angles) else 0.0)
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
     assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
         res.confidence[0] * factor, rel=1e-4, abs=1e-9
     )

@@ -30,6 +30,7 @@ mask's IoU.
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -39,7 +40,7 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, polar_phase_correlation
+from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, peers_say_half_turn, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, height_above_plane, segment_depth
 from ..imaging import crop_mask
@@ -117,8 +118,9 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
             if crop in ("depth", "mask"):  # the node's peer check on the same crops: the estimate, reweighed
                 peers = [(a[crop], b[crop])] + ([(a["height"], b["height"])] if crop == "depth" else [])
-                factor = peer_agreement(float(r.yaw[0]), peers)[0]
-                put(f"model, one pass + peer check | {crop}", r.yaw[0], r.confidence[0] * factor)
+                factor, angles = peer_agreement(float(r.yaw[0]), peers)
+                flipped = float(r.yaw[0]) + (math.pi if peers_say_half_turn(float(r.yaw[0]), angles) else 0.0)
+                put(f"model, one pass + peer check | {crop}", wrap_pi(flipped), r.confidence[0] * factor)
             if crop == "depth" and len(shown) < 4:
                 shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
             if slow is not None:

@@ -49,8 +49,41 @@ YAW_CONVENTION = (
 MAX_RATE = 1000.0  # pairs a second: beyond any camera; stamps closer than a millisecond apart say a typo
 
 
-def check_names(reference_topic: str, current_topic: str, truth_topic: str, frame_id: str, rate: float) -> None:
-    """The bag's topic names and frame id as ROS 2 takes them, and a camera's rate, before any work."""
+def _message_types():
+    """The Jazzy typestore and the message classes a bag of pairs is written with."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    t = ts.types
+    return (
+        ts,
+        t["sensor_msgs/msg/Image"],
+        t["std_msgs/msg/Header"],
+        t["builtin_interfaces/msg/Time"],
+        t["geometry_msgs/msg/QuaternionStamped"],
+        t["geometry_msgs/msg/Quaternion"],
+    )
+
+
+def check_bag_args(
+    dst,
+    overwrite: bool,
+    rate: float,
+    compress: str | None,
+    reference_topic: str,
+    current_topic: str,
+    truth_topic: str,
+    frame_id: str,
+) -> Path:
+    """What every `bag make` checks before any work: the destination, a camera's rate, the compression,
+    the topic names and frame id as ROS 2 takes them -> the destination as a Path."""
+    dst = Path(dst)
+    if dst.exists() and not overwrite:
+        raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
+    if not (math.isfinite(rate) and rate > 0):
+        raise CirclatError(f"--rate {rate}: use a finite number of pairs per second > 0.")
+    if compress not in (None, "", "none", "zstd"):
+        raise CirclatError(f"--compress {compress!r}: use zstd or none.")
     for what, t in (
         ("--reference-topic", reference_topic),
         ("--current-topic", current_topic),
@@ -59,8 +92,9 @@ def check_names(reference_topic: str, current_topic: str, truth_topic: str, fram
         T.check_topic_name(t, what)
     if not frame_id or any(ord(ch) < 32 for ch in frame_id):
         raise CirclatError(f"--frame-id {frame_id!r}: use a non-empty name without control characters (NUL, newline).")
-    if math.isfinite(rate) and rate > MAX_RATE:
+    if rate > MAX_RATE:
         raise CirclatError(f"--rate {rate:g}: at most {MAX_RATE:g} pairs a second (stamps a millisecond apart).")
+    return dst
 
 
 def resolve_source(src, camera: str = "N5") -> PoseSet:
@@ -98,18 +132,12 @@ def make_bag(
 ) -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-    from rosbags.typesys import Stores, get_typestore
 
-    dst = Path(dst)
-    if dst.exists() and not overwrite:
-        raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
-    if not (math.isfinite(rate) and rate > 0):
-        raise CirclatError(f"--rate {rate}: use a finite number of pairs per second > 0.")
+    dst = check_bag_args(dst, overwrite, rate, compress, reference_topic, current_topic, truth_topic, frame_id)
     if pairs < 1:
         raise CirclatError(f"--pairs {pairs}: use at least 1.")
     if size is not None and size < 1:
         raise CirclatError(f"--size {size}: use a positive number of pixels.")
-    check_names(reference_topic, current_topic, truth_topic, frame_id, rate)
     if len({reference_topic, current_topic, truth_topic}) < 3:
         raise CirclatError(
             f"the reference, current and truth topics must differ (got {reference_topic}, "
@@ -123,15 +151,10 @@ def make_bag(
         names = list(ps.objects) if objects in ("all", "test") else objects.split(",")
     idx = ps.object_indices(names)
     rng = np.random.default_rng(seed)
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    Image, Header = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"]
-    Time = ts.types["builtin_interfaces/msg/Time"]
-    QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
+    ts, Image, Header, Time, QS, Quat = _message_types()
     qos = [T.camera_qos()]
     records = []
     camera = ps.meta.get("camera") or ""
-    if compress not in (None, "", "none", "zstd"):
-        raise CirclatError(f"--compress {compress!r}: use zstd or none.")
     with atomic_dir(dst, overwrite=overwrite) as tmpdir:
         tmp = tmpdir / dst.name  # rosbags names the storage file after its folder: <name>_0.mcap
         w = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -219,24 +242,13 @@ def make_scene_bag(
     the true turn on the truth topic, one stamp per pair."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-    from rosbags.typesys import Stores, get_typestore
 
     from ..data.scenes import load_scenes, read_view
 
-    check_names(reference_topic, current_topic, truth_topic, frame_id, rate)
+    dst = check_bag_args(dst, overwrite, rate, compress, reference_topic, current_topic, truth_topic, frame_id)
     meta = load_scenes(src)
-    dst = Path(dst)
-    if dst.exists() and not overwrite:
-        raise CirclatError(f"{dst} already exists; remove it or pass --overwrite.")
-    if not (math.isfinite(rate) and rate > 0):
-        raise CirclatError(f"--rate {rate}: use a finite number of pairs per second > 0.")
-    if compress not in (None, "", "none", "zstd"):
-        raise CirclatError(f"--compress {compress!r}: use zstd or none.")
     scenes = meta["scenes"][: pairs or None]
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    Image, Header = ts.types["sensor_msgs/msg/Image"], ts.types["std_msgs/msg/Header"]
-    Time = ts.types["builtin_interfaces/msg/Time"]
-    QS, Quat = ts.types["geometry_msgs/msg/QuaternionStamped"], ts.types["geometry_msgs/msg/Quaternion"]
+    ts, Image, Header, Time, QS, Quat = _message_types()
     qos = [T.camera_qos()]
     records = []
     with atomic_dir(dst, overwrite=overwrite) as tmpdir:

@@ -114,14 +114,12 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
 
 # model settings an export may change: the weights stay as trained
 INFERENCE_FIELDS = (
-    "zoom",
     "mask_rotations",
     "placement_search",
     "grid_radius",
     "verify_candidates",
     "verify_fourier_mellin",
     "verify_window",
-    "verify_intersect",
     "verify_agreement",
     "observable_min",
 )

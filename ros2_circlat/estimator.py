@@ -31,7 +31,7 @@ from .checkpoint import load_checkpoint
 from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
 from .model import CentredPolarEncoder, ForwardNetwork, ModelConfig
-from .preprocess import fit_image, square_crop, to_tensor
+from .preprocess import fit_image, to_tensor
 
 
 class Estimator:
@@ -124,8 +124,6 @@ class Estimator:
         images = [np.asarray(im) for im in images]
         x = self._inputs(images)
         t1 = time.perf_counter()
-        if self.cfg.preset == "centred" and self.cfg.zoom > 0:
-            x = self._zoomed(images, x)
         z = self._run_encoder(x).cpu().numpy()
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
@@ -160,7 +158,6 @@ class Estimator:
             x[len(ref) :],
             self.cfg.verify_candidates,
             self.cfg.verify_fourier_mellin,
-            self.cfg.verify_intersect,
         )
         if readout is not None and self.cfg.verify_window:
             readout.update(window=info["window"].cpu().numpy(), window_bins=window_bins(self.cfg.R))
@@ -193,20 +190,6 @@ class Estimator:
     def _inputs(self, images) -> torch.Tensor:
         """Images (any size, grey/RGB/RGBA uint8) -> the model's input (b, c, size, size) in [0, 1]."""
         return to_tensor(np.stack([fit_image(np.asarray(im), self.cfg) for im in images])).to(self.device)
-
-    def _zoomed(self, images, x):
-        """The centred preset's second pass: find the object at the model's input size, then cut it out
-        of the original image (full resolution) at a fixed size relative to its mask radius."""
-        from .imaging import crop_square
-
-        _, _, centre, radius = self.model.encoder(self.model.normalise(x), aux=True)
-        out = []
-        for im, c, r in zip(images, centre.cpu().numpy(), radius.cpu().numpy()):
-            sq = square_crop(im, self.cfg)
-            S = sq.shape[0]
-            side = max(8.0, self.cfg.zoom * float(r) * S)
-            out.append(fit_image(crop_square(sq, (c[0] + 1) * S / 2 - 0.5, (c[1] + 1) * S / 2 - 0.5, side), self.cfg))
-        return to_tensor(np.stack(out)).to(self.device)
 
     def warm_up(self) -> None:
         """Run the whole path on blank frames (a pair and a single image, three times each: the

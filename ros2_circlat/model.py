@@ -55,6 +55,10 @@ PLACEMENT_GRIDS: dict[int, tuple] = {
 }
 
 
+# settings of experiments not kept, which checkpoints of earlier versions carry: accepted when off
+RETIRED_SETTINGS = {"mask_refine": 0, "zoom": 0.0, "verify_intersect": False}
+
+
 @dataclass
 class ModelConfig:
     R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
@@ -72,11 +76,7 @@ class ModelConfig:
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
-    mask_refine: int = 0  # centred preset: 0 = the mask head alone; w > 0 = its logits corrected by a U-Net of
-    # width w that sees the image and them (RefinedMaskHead; a later stage on a trained head)
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
-    zoom: float = 0.0  # centred preset, inference: 0 = one pass; k > 0 = a second pass on the original image
-    # cropped about the first pass's mask centroid, side k x RMS radius (see estimator.Estimator)
     mask_rotations: int = 1  # centred preset, inference: average the mask over 1, 2 or 4 exact quarter
     # turns of the input (test-time augmentation; see CentredPolarEncoder.mask_probability)
     placement_search: int = 1  # centred preset, inference: candidate polar-grid placements per view
@@ -92,9 +92,6 @@ class ModelConfig:
     # angle of the two views' masked features and its 180-degree turn (angles eq. 7's curve may lack)
     verify_window: bool = False  # with verify_candidates > 0: the estimate is eq. 7's peak within 12 degrees of
     # the chosen candidate instead of anywhere on the curve (a refinement; benches report eq. 7 as written too)
-    verify_intersect: bool = False  # with verify_candidates > 0: a third vote for each candidate, eq. 7's peak
-    # between the two views' latents from their masks cut to their registered intersection
-    # (registration.intersected_masks: a piece of background one view's mask took is not in the other's)
     verify_agreement: bool = False  # with verify_candidates > 0: the published confidence times the two views'
     # mask agreement at the winner's placement (registration.mask_agreement): a wrong mask or angle lowers it
     observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
@@ -131,18 +128,16 @@ class ModelConfig:
             )
         if not 0 <= self.verify_candidates <= MAX_VERIFY_CANDIDATES:
             raise CirclatError(f"verify_candidates={self.verify_candidates}; use 0 (off) to {MAX_VERIFY_CANDIDATES}.")
-        if self.verify_candidates and (self.preset != "centred" or self.placement_search != 1 or self.zoom > 0):
+        if self.verify_candidates and (self.preset != "centred" or self.placement_search != 1):
             raise CirclatError(
                 f"verify_candidates={self.verify_candidates} needs an object-centred model (preset centred) "
-                f"with placement_search 1 and zoom 0; this one is {self.preset!r} with placement_search "
-                f"{self.placement_search} and zoom {self.zoom}: use verify_candidates 0."
+                f"with placement_search 1; this one is {self.preset!r} with placement_search "
+                f"{self.placement_search}: use verify_candidates 0."
             )
         # (inert while verify_candidates is 0)
-        for name in ("verify_fourier_mellin", "verify_window", "verify_intersect", "verify_agreement"):
+        for name in ("verify_fourier_mellin", "verify_window", "verify_agreement"):
             if not isinstance(getattr(self, name), bool):
                 raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
-        if not 0 <= self.mask_refine <= 256:
-            raise CirclatError(f"mask_refine={self.mask_refine}; use 0 (none) or a U-Net width up to 256.")
         if self.grid_radius not in GRID_RADII:
             raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
@@ -165,6 +160,15 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> ModelConfig:
+        if not isinstance(d, dict):
+            raise CirclatError(f"model config is a {type(d).__name__}, not a mapping of settings.")
+        d = dict(d)
+        for name, off in RETIRED_SETTINGS.items():  # settings of experiments not kept (docs/experiments.md)
+            if name in d and d.pop(name) not in (off, None):
+                raise CirclatError(
+                    f"this checkpoint turns on {name}, a setting of an experiment that was not kept and is no "
+                    f"longer in ros2_circlat (docs/experiments.md); re-export it with {name} at {off!r}."
+                )
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:
@@ -427,60 +431,8 @@ class MaskHead(nn.Module):
         return self.net(x)
 
 
-class UNetRefiner(nn.Module):
-    """A small encoder-decoder (U-Net, Ronneberger et al., MICCAI 2015) from the image and a mask
-    head's logits to a correction of them: (b, c, h, w), (b, 1, h/2, w/2) -> (b, 1, h/2, w/2).
-
-    Down by strides of 2 to h/2 (``w`` channels, the logits joined there), h/4 (2w) and h/8 (4w, then
-    convolutions dilated 2 and 4: at a 64 px input the 8 x 8 level sees the whole frame), then up by
-    bilinear upsampling, each level concatenated with the encoder's at its resolution. Most of its
-    layers run at h/4 and h/8 with more channels than the head's (all at h/2): about 3x the head's
-    parameters at width 16 for about its multiply-adds. The last convolution starts at zero, so a
-    refined head starts as the head it refines."""
-
-    def __init__(self, cin: int, w: int):
-        super().__init__()
-
-        def block(a, b, stride=1, d=1):
-            return [nn.Conv2d(a, b, 3, stride, d, dilation=d, bias=False), nn.BatchNorm2d(b), nn.ReLU(inplace=True)]
-
-        self.down1 = nn.Sequential(*block(cin, w, 2))
-        self.join = nn.Sequential(*block(w + 1, w))
-        self.down2 = nn.Sequential(*block(w, 2 * w, 2), *block(2 * w, 2 * w))
-        self.down3 = nn.Sequential(*block(2 * w, 4 * w, 2), *block(4 * w, 4 * w, d=2), *block(4 * w, 4 * w, d=4))
-        self.up2 = nn.Sequential(*block(6 * w, 2 * w))
-        last = nn.Conv2d(w, 1, 1)
-        with torch.no_grad():
-            last.weight.zero_()
-            last.bias.zero_()  # type: ignore[union-attr]  # (bias=True: never None here)
-        self.up1 = nn.Sequential(*block(3 * w, w), last)
-
-    def forward(self, x: torch.Tensor, logits: torch.Tensor) -> torch.Tensor:
-        f1 = self.join(torch.cat([self.down1(x), logits], 1))
-        f2 = self.down2(f1)
-        f3 = self.down3(f2)
-        u2 = self.up2(torch.cat([F.interpolate(f3, size=f2.shape[-2:], mode="bilinear", align_corners=False), f2], 1))
-        return self.up1(torch.cat([F.interpolate(u2, size=f1.shape[-2:], mode="bilinear", align_corners=False), f1], 1))
-
-
-class RefinedMaskHead(MaskHead):
-    """:class:`MaskHead` whose logits a :class:`UNetRefiner` corrects: logits = l + refine(x, l), with
-    l = MaskHead(x). The head's weights keep their names (``net.*``), so a trained head's checkpoint
-    loads into it and the refiner (``refine.*``, starting at zero) is what a later stage trains."""
-
-    def __init__(self, cin: int, w: int, refine_width: int):
-        super().__init__(cin, w)
-        self.refine = UNetRefiner(cin, refine_width)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        logits = self.net(x)
-        return logits + self.refine(x, logits)
-
-
 def mask_head(cfg: ModelConfig) -> MaskHead:
-    """The mask head of ``cfg``: ``mask_width`` channels, refined by a U-Net of width ``mask_refine`` if > 0."""
-    if cfg.mask_refine:
-        return RefinedMaskHead(cfg.channels, cfg.mask_width, cfg.mask_refine)
+    """The mask head of ``cfg``: ``mask_width`` channels."""
     return MaskHead(cfg.channels, cfg.mask_width)
 
 
@@ -741,10 +693,6 @@ class LossWeights:
     # radius) added to the polar grid's placement (CentredPolarEncoder.forward's jitter); 0 = none
     grid_jitter_px: float = 0.0
     grid_jitter_log_radius: float = 0.0
-    # centred preset, mask-head stage only (``train_only: mask``): weight of matching a teacher head's
-    # mask (the ``init_from`` head: its probabilities by binary cross-entropy, its centre and radius by
-    # the lambda_geom terms), i.e. distilling it into a narrower head; 0 = true masks only
-    lambda_distill: float = 0.0
 
 
 def _mask_head_terms(logits, c_pred, r_pred, masks, size: int) -> tuple[torch.Tensor, ...]:
@@ -764,17 +712,11 @@ def mask_loss(
     x01: torch.Tensor,
     masks: torch.Tensor,
     w: LossWeights,
-    teacher: MaskHead | None = None,
 ) -> dict[str, torch.Tensor]:
     """The centred preset's mask head alone (training stage ``train_only: mask``): binary
     cross-entropy + soft Dice against the true masks (b, 1, h, w), plus ``lambda_geom`` times the
     centre error (px of the model input) and 10 |log radius ratio| of :func:`mask_moments`: the
-    centre and radius are what place the polar grid. The polar stack and the decoder are not run.
-
-    With a ``teacher`` head (frozen) and ``lambda_distill`` > 0, plus ``lambda_distill`` times the
-    same terms (binary cross-entropy and geometry) against the teacher's mask probabilities instead
-    of the true masks: a narrower head learns to place the grid where the head that the polar stack
-    was trained on places it (distillation)."""
+    centre and radius are what place the polar grid. The polar stack and the decoder are not run."""
     enc = model.encoder
     if not isinstance(enc, CentredPolarEncoder):
         raise TypeError("mask_loss needs the centred preset (it has no mask head otherwise).")
@@ -791,41 +733,7 @@ def mask_loss(
         "centre_px": centre_px.detach(),
         "log_radius": radius.detach(),
     }
-    if teacher is not None and w.lambda_distill > 0:
-        with torch.no_grad():
-            p_t = torch.sigmoid(teacher(xn))
-        _, bce_t, centre_t, radius_t = _mask_head_terms(logits, *moments, p_t, x01.shape[-1])
-        total = total + w.lambda_distill * (bce_t + w.lambda_geom * (centre_t + 10 * radius_t))
-        out.update(teacher_centre_px=centre_t.detach(), teacher_log_radius=radius_t.detach())
     return {"loss": total, **out}
-
-
-def pruned_mask_head(teacher: MaskHead, width: int) -> dict[str, torch.Tensor]:
-    """A narrower :class:`MaskHead`'s starting weights cut from a trained one: in each layer the
-    ``width`` channels of largest BatchNorm scale |gamma| are kept (their convolution weights from and
-    to the kept channels of the neighbouring layers, their BatchNorm parameters and statistics), so
-    the narrow head starts near the wide one's mask instead of from random weights. Returns a state
-    dict for ``MaskHead(cin, width)``."""
-    sd = {k: v.detach().clone() for k, v in teacher.state_dict().items()}
-    convs = [i for i, m in enumerate(teacher.net) if isinstance(m, nn.Conv2d)]
-    first = teacher.net[convs[0]]
-    assert isinstance(first, nn.Conv2d)
-    keep_in = torch.arange(first.in_channels)
-    out: dict[str, torch.Tensor] = {}
-    for ci in convs:
-        wname = f"net.{ci}.weight"
-        bn = teacher.net[ci + 1] if ci + 1 < len(teacher.net) else None
-        if isinstance(bn, nn.BatchNorm2d):
-            keep = bn.weight.detach().abs().argsort(descending=True)[:width].sort().values
-            out[wname] = sd[wname][keep][:, keep_in]
-            for k in ("weight", "bias", "running_mean", "running_var"):
-                out[f"net.{ci + 1}.{k}"] = sd[f"net.{ci + 1}.{k}"][keep]
-            out[f"net.{ci + 1}.num_batches_tracked"] = sd[f"net.{ci + 1}.num_batches_tracked"]
-            keep_in = keep
-        else:  # the final 1x1 convolution to the logits
-            out[wname] = sd[wname][:, keep_in]
-            out[f"net.{ci}.bias"] = sd[f"net.{ci}.bias"]
-    return out
 
 
 def forward_loss(

@@ -164,40 +164,6 @@ def _laid_on(pf_b: torch.Tensor, centre_a, centre_b, scale, angle) -> torch.Tens
     return warp_onto(pf_b, centre_a, centre_b[:, None], scale[:, None], angle)[:, 0]
 
 
-def intersected_masks(
-    pf_a: torch.Tensor,
-    pf_b: torch.Tensor,
-    centre_a: torch.Tensor,
-    centre_b: torch.Tensor,
-    scale: torch.Tensor,
-    angle: torch.Tensor,
-    keep_min: float = 0.3,
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """``verify_intersect``: each view's mask cut to the part the other view's mask covers once the
-    two are laid on each other by the registered placement (:func:`warp_onto`: b's mask turned back by
-    ``angle`` about ``centre_b``, ``scale`` times, onto a at ``centre_a``; and a's onto b by the inverse
-    map). Soft masks (n, 1, h, w) in [0, 1]; centres (n, 2); scale, angle (n,) -> the two cut masks and
-    a bool (n,): whether each pair's cut kept at least ``keep_min`` of the smaller mask's area (else
-    the pair keeps its own masks: no agreement to cut to).
-
-    Why: where a view's own mask takes a piece of the background for the object, that piece lies
-    elsewhere (or nowhere) in the other view once the object's turn is undone: the background does not
-    turn with the object, here or on a robot's static table. The object's own parts coincide, so their
-    intersection is the object as both views see it, and the polar grids placed by the moments of the
-    two cuts sit on corresponding points (docs/experiments.md, "The pair cuts the masks")."""
-    on_a, on_b = (
-        _laid_on(pf_b, centre_a, centre_b, scale, angle),
-        _laid_on(pf_a, centre_b, centre_a, 1.0 / scale, -angle),
-    )
-    cut_a, cut_b = torch.minimum(pf_a, on_a), torch.minimum(pf_b, on_b)
-    area = lambda m: m.sum((1, 2, 3))  # noqa: E731
-    ok = (area(cut_a) >= keep_min * torch.minimum(area(pf_a), area(on_a))) & (
-        area(cut_b) >= keep_min * torch.minimum(area(pf_b), area(on_b))
-    )
-    keep = ok[:, None, None, None]
-    return torch.where(keep, cut_a, pf_a), torch.where(keep, cut_b, pf_b), ok
-
-
 def mask_agreement(
     pf_a: torch.Tensor, pf_b: torch.Tensor, centre_a: torch.Tensor, centre_b: torch.Tensor, scale, angle
 ) -> torch.Tensor:
@@ -217,7 +183,6 @@ def verified_latents(
     x_b: torch.Tensor,
     k: int,
     fourier_mellin: bool = False,
-    intersect: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor, dict]:
     """Normalised input images of the reference views x_a and the current views x_b (n, c, h, w) ->
     (z_a, z_b', info): the reference's one-pass latent and the current view's latent with its grid
@@ -226,11 +191,8 @@ def verified_latents(
     (:func:`fourier_mellin_shifts`). ``info``: ``candidates`` (n, m) shifts, ``scores`` (n, m)
     registration cosines, ``peaks`` (n, m) eq. 7's peak within the candidate's window after the
     re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak) and ``window``
-    (n,) its shift (``verify_window`` reads eq. 7 within :func:`window_bins` of it). ``intersect``
-    (``verify_intersect``): a third vote joins each candidate's score + peak, eq. 7's plain-cosine peak
-    within its window between the two views' latents from their masks cut to their registered
-    intersection (:func:`intersected_masks`), grids at the cuts' moments; ``info["cut_peaks"]`` (n, m).
-    The estimate is still read from the reference's latent and the winner's re-placed one.
+    (n,) its shift (``verify_window`` reads eq. 7 within :func:`window_bins` of it).
+    The estimate is read from the reference's latent and the winner's re-placed one.
     ``info["similarities"]`` (n, m, R): eq. 7's plain-cosine curves of the reference's latent and each
     candidate's re-placed one.
     ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement.
@@ -266,19 +228,6 @@ def verified_latents(
     peak = window_peak(sim, inwin)
     vote = score + peak
     pf_a, pf_b = pf.split(n)
-    if intersect:  # a third vote: eq. 7's peak between the two views' latents from their cut masks
-        cut_a, cut_b, _ = intersected_masks(
-            pf_a.repeat_interleave(m, 0), pf_b.repeat_interleave(m, 0), c_a_m, c_reg, s_reg, angle
-        )
-        cuts = torch.cat([cut_a, cut_b])
-        # the grids at the cuts' moments, at the mask head's resolution (as inference_placement places them)
-        c_cut, r_cut = encoder.placement(F.avg_pool2d(cuts, 2))
-        x_m = torch.cat([x_a.repeat_interleave(m, 0), x_b.repeat_interleave(m, 0)])
-        z_cut = encoder._polar_stack(encoder._features(x_m, cuts), c_cut, r_cut)
-        za_cut, zb_cut = z_cut.split(n * m)
-        sim_cut = circular_similarity(za_cut, zb_cut, centre=False).view(n, m, R)
-        peak_cut = window_peak(sim_cut, inwin)
-        vote = vote + peak_cut
     chosen = vote.argmax(1)
     rows = torch.arange(n, device=x_a.device)
     z_b2 = z_bs[rows, chosen]
@@ -294,6 +243,4 @@ def verified_latents(
         "centres": centres,
         "scales": s_reg.view(n, m),
     }
-    if intersect:
-        info["cut_peaks"] = peak_cut
     return z_a, z_b2, info

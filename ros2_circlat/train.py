@@ -40,13 +40,10 @@ from .errors import CirclatError
 from .model import (
     ForwardNetwork,
     LossWeights,
-    MaskHead,
     ModelConfig,
     forward_loss,
-    mask_head,
     mask_loss,
     parameter_count,
-    pruned_mask_head,
 )
 from .preprocess import to_tensor
 
@@ -88,14 +85,10 @@ class TrainConfig:
     textures: dict = field(default_factory=lambda: SECTIONS["textures"]())
     init_from: str = ""  # start from this checkpoint's weights (a second training stage); "" = random
     # "mask": train the centred preset's mask head alone (model.mask_loss), every other weight frozen
-    # from init_from (whose model config may differ in mask_width: the head then starts afresh; or in
-    # mask_refine, 0 there: the trained head loads and its new refiner starts at zero);
+    # from init_from (whose model config may differ in mask_width: the head then starts afresh);
     # "polar": the reverse, everything but the mask head (frozen from init_from, BatchNorm statistics
     # included): the polar stack learns on the masks the head it will serve with actually predicts
     train_only: str = ""
-    # mask-head stage with a mask_width other than init_from's: "fresh" (random weights) or "prune"
-    # (model.pruned_mask_head: the init_from head's channels of largest BatchNorm scale)
-    mask_init: str = "fresh"
     device: str = "cpu"  # "cuda" under torchrun: one GPU per local rank
     precision: str = "fp32"  # "bf16": mixed precision (autocast) on CUDA; CPUs train in fp32
     threads: int | None = None
@@ -255,17 +248,10 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
     return mc
 
 
-def load_initial(
-    model: ForwardNetwork, path: str, mask_only: bool = False, log=print, mask_init: str = "fresh"
-) -> MaskHead | None:
+def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=print) -> None:
     """Start from a checkpoint's weights (a later training stage). Its model config must equal this
-    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_refine`` (0 there: the head
-    loads, its new :class:`~.model.UNetRefiner` starts at zero) or in ``mask_width``, and then the mask
-    head keeps its fresh initialisation (``mask_init`` "fresh") or starts as the checkpoint's head
-    pruned to this width ("prune", :func:`~.model.pruned_mask_head`); the checkpoint's head is then
-    returned (frozen, eval mode: the distillation teacher), else None."""
-    if mask_init not in ("fresh", "prune"):
-        raise CirclatError(f"mask_init {mask_init!r}: use 'fresh' or 'prune'.")
+    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
+    head keeps its fresh initialisation."""
     init = read_checkpoint(path)
     if init.get("encoder_only"):
         raise CirclatError(
@@ -273,10 +259,8 @@ def load_initial(
         )
     theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
-    # a refiner added to a trained head (mask_refine 0 -> w): the head's weights load, the refiner starts at zero
-    new_refiner = mask_only and not fresh_head and theirs["mask_refine"] == 0 and ours["mask_refine"] > 0
-    if fresh_head or new_refiner:
-        theirs["mask_width"], theirs["mask_refine"] = ours["mask_width"], ours["mask_refine"]
+    if fresh_head:
+        theirs["mask_width"] = ours["mask_width"]
     if theirs != ours:
         differ = sorted(k for k in ours if theirs.get(k) != ours[k])
         raise CirclatError(f"init_from {path}: its model config differs from this one's in {', '.join(differ)}.")
@@ -285,32 +269,13 @@ def load_initial(
         for k, v in init["state_dict"].items()
         if not (fresh_head and k.startswith("encoder.mask."))
     }
-    missing, _ = model.load_state_dict(state, strict=not (fresh_head or new_refiner))
-    new = "encoder.mask.refine." if new_refiner else "encoder.mask."
-    if (fresh_head or new_refiner) and any(not k.startswith(new) for k in missing):
-        raise CirclatError(f"init_from {path}: weights missing outside the new part of the mask head: {missing[:3]}.")
-    if new_refiner:
-        log(
-            f"initialised from {path} (step {init['step']}); its mask head refined by a new U-Net "
-            f"of width {ours['mask_refine']}"
-        )
-        return None
-    if not fresh_head:
-        log(f"initialised from {path} (step {init['step']})")
-        return None
-    mc = ModelConfig.from_dict(init["model_config"])
-    teacher = mask_head(mc)
-    teacher.load_state_dict(
-        {k[len("encoder.mask.") :]: v.float() for k, v in init["state_dict"].items() if k.startswith("encoder.mask.")}
-    )
-    teacher.requires_grad_(False).eval()
-    if mask_init == "prune":
-        model.encoder.get_submodule("mask").load_state_dict(pruned_mask_head(teacher, model.cfg.mask_width))
+    missing, _ = model.load_state_dict(state, strict=not fresh_head)
+    if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
+        raise CirclatError(f"init_from {path}: weights missing outside the mask head: {missing[:3]}.")
     log(
-        f"initialised from {path} (step {init['step']}); a mask head of width {model.cfg.mask_width} "
-        + (f"pruned from its {mc.mask_width}" if mask_init == "prune" else "with fresh weights")
+        f"initialised from {path} (step {init['step']})"
+        + (f"; a mask head of width {model.cfg.mask_width} with fresh weights" if fresh_head else "")
     )
-    return teacher
 
 
 def augment_pair(
@@ -468,16 +433,13 @@ class Objective(torch.nn.Module):
     """One training step's loss as a module (DistributedDataParallel wraps modules): eq. 6 with the
     shift-consistency term (:func:`forward_loss`), or the mask head alone (:func:`mask_loss`)."""
 
-    def __init__(
-        self, model: ForwardNetwork, weights: LossWeights, mask_only: bool = False, teacher: MaskHead | None = None
-    ):
+    def __init__(self, model: ForwardNetwork, weights: LossWeights, mask_only: bool = False):
         super().__init__()
         self.model, self.weights, self.mask_only = model, weights, mask_only
-        self.teacher = [teacher]  # a list: not a submodule (no gradients, not in DDP's parameters)
 
     def forward(self, x, y, r, masks=None, clean=None, teacher_weight: float = 0.0) -> dict:
         if self.mask_only:
-            return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights, self.teacher[0])
+            return mask_loss(self.model, torch.cat([x, y]), torch.cat(masks), self.weights)
         if masks is None:
             return forward_loss(self.model, x, y, r, self.weights)
         return forward_loss(
@@ -558,17 +520,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
             f"randomised pairs) and init_from ({frozen})."
         )
     model = ForwardNetwork(mc).to(device)
-    teacher = None
-    if cfg.init_from:
-        teacher = load_initial(
-            model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log, mask_init=cfg.mask_init
-        )  # (on --resume the weights are then replaced by the checkpoint's below; the teacher stays)
-        teacher = teacher.to(device) if teacher is not None else None
-    if weights.lambda_distill > 0 and teacher is None:
-        raise CirclatError(
-            "loss.lambda_distill needs train_only: mask and init_from a checkpoint whose mask_width differs "
-            "from model.mask_width (the teacher head)."
-        )
+    if cfg.init_from:  # (on --resume the weights are then replaced by the checkpoint's below)
+        load_initial(model, cfg.init_from, mask_only=cfg.train_only == "mask", log=log)
     if cfg.train_only == "mask":
         params = list(model.encoder.get_submodule("mask").parameters())
     elif cfg.train_only == "polar":
@@ -593,7 +546,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if cfg.perturb:
         randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream)
     gen = torch.Generator().manual_seed(cfg.seed + step + stream)
-    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask", teacher=teacher)
+    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
     if ranks.distributed:
         from torch.nn.parallel import DistributedDataParallel
 

@@ -297,3 +297,23 @@ def test_placement_search_finds_the_placements_that_agree_and_keeps_the_own_conf
     assert res.confidence[0] == pytest.approx(sum(p[(5 + d) % R] for d in range(-1, 2)), abs=1e-6)
     one = inverse_estimate(zr[:, 0], zc[:, 0], temperature=T)  # 2-D latents: eq. 7 unchanged
     assert one.placement is None and one.shift[0] == int(np.argmax(cos))
+
+
+def test_settings_of_retired_experiments_load_when_off_and_are_refused_when_on():
+    """Checkpoints of earlier versions carry mask_refine, zoom and verify_intersect (experiments not
+    kept, their code removed): switched off they load as before (the shipped default carries all
+    three), switched on they are one clear error."""
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.errors import CirclatError
+    from ros2_circlat.model import RETIRED_SETTINGS, ModelConfig
+    from ros2_circlat.resources import default_model_path
+
+    shipped = read_checkpoint(default_model_path())["model_config"]
+    assert set(RETIRED_SETTINGS) <= set(shipped)
+    cfg = ModelConfig.from_dict(shipped)
+    assert not any(hasattr(cfg, k) for k in RETIRED_SETTINGS)
+    for name, on in (("zoom", 4.0), ("mask_refine", 16), ("verify_intersect", True)):
+        with pytest.raises(CirclatError, match=f"turns on {name}"):
+            ModelConfig.from_dict({**shipped, name: on})
+    with pytest.raises(CirclatError, match="not a mapping"):
+        ModelConfig.from_dict("string")

@@ -28,7 +28,6 @@ from ros2_circlat.registration import (
     FINE,
     candidate_shifts,
     fourier_mellin_shifts,
-    intersected_masks,
     mask_agreement,
     register,
     warp_onto,
@@ -120,41 +119,6 @@ def test_register_finds_the_centre_and_scale_that_opencv_used():
     # the wrong angle registers worse than the right one (measured cosine 0.61)
     _, _, worse = register(to_t(a), to_t(b), ca, start, torch.ones(1), angle + 0.6)
     assert float(worse[0]) < float(score[0]) - 0.2
-
-
-def test_intersected_masks_cut_the_piece_only_one_view_has():
-    """Hand-drawn masks (OpenCV): view a shows an ellipse at (30, 33) px and, apart from it, a square
-    of background the segmenter took for the object; view b shows the ellipse turned by 50 degrees
-    about its centre, moved to (36, 29) px, and no square. Laid on each other at the true placement,
-    a's cut is its ellipse alone (the square gone, the ellipse kept to within the outline's
-    resampling), b's is its ellipse; placed 20 px off, the masks barely meet and both are kept."""
-    ellipse_a = cv2.ellipse(np.zeros((W, W), np.uint8), (30, 33), (12, 6), 0, 0, 360, 1, -1).astype(np.float32)
-    square = np.zeros((W, W), np.float32)
-    square[2:14, 48:60] = 1.0
-    ellipse_b = cv2.ellipse(np.zeros((W, W), np.uint8), (36, 29), (12, 6), -50, 0, 360, 1, -1).astype(np.float32)
-    a, b = np.maximum(ellipse_a, square), ellipse_b
-
-    def cut(cb_px):
-        return intersected_masks(
-            to_t(a),
-            to_t(b),
-            torch.tensor(px_to_grid([30.0, 33.0])[None], dtype=torch.float32),
-            torch.tensor(px_to_grid(cb_px)[None], dtype=torch.float32),
-            torch.ones(1),
-            torch.tensor([np.deg2rad(50.0)], dtype=torch.float32),
-        )
-
-    cut_a, cut_b, ok = cut([36.0, 29.0])
-    cut_a, cut_b = cut_a[0, 0].numpy(), cut_b[0, 0].numpy()
-    assert bool(ok[0])
-    assert cut_a[square > 0].max() == 0.0  # the square has no counterpart in b
-    inner = cv2.erode(ellipse_a, np.ones((3, 3), np.uint8)) > 0  # the outline is resampled
-    assert cut_a[inner].min() > 0.99 and cut_a.sum() == pytest.approx(ellipse_a.sum(), rel=0.15)
-    assert cut_b[cv2.erode(ellipse_b, np.ones((3, 3), np.uint8)) > 0].min() > 0.99
-    assert cut_b.sum() == pytest.approx(ellipse_b.sum(), rel=0.15)
-    off_a, off_b, off_ok = cut([56.0, 29.0])  # nowhere near: nothing to agree on, the masks stay
-    assert not bool(off_ok[0])
-    assert torch.equal(off_a[0, 0], to_t(a)[0, 0]) and torch.equal(off_b[0, 0], to_t(b)[0, 0])
 
 
 def test_mask_agreement_is_the_iou_of_the_masks_laid_on_each_other():
@@ -257,12 +221,8 @@ def test_verify_options_are_booleans_and_export_reads_true_and_false(tmp_path):
     assert cfg.verify_fourier_mellin is True and cfg.verify_window is False  # bool("false") would be True
     with pytest.raises(CirclatError, match="verify_window='maybe': verify_window needs a bool"):
         export_checkpoint(default_model_path(), tmp_path / "x.pt", {"verify_candidates": "6", "verify_window": "maybe"})
-    with pytest.raises(CirclatError, match="verify_intersect='yes please'"):
-        export_checkpoint(default_model_path(), tmp_path / "y.pt", {"verify_intersect": "yes please"})
-    export_checkpoint(default_model_path(), dst, {"verify_candidates": "6", "verify_intersect": "true"})
-    assert load_checkpoint(dst)[0].cfg.verify_intersect is True
-    with pytest.raises(CirclatError, match="verify_intersect=2; use true or false"):
-        ModelConfig(preset="centred", verify_intersect=2)
+    with pytest.raises(CirclatError, match="verify_agreement='yes please'"):
+        export_checkpoint(default_model_path(), tmp_path / "y.pt", {"verify_agreement": "yes please"})
     with pytest.raises(CirclatError, match="verify_agreement='no'; use true or false"):
         ModelConfig(preset="centred", verify_agreement="no")
 
@@ -273,7 +233,7 @@ def test_verify_candidates_is_checked_like_the_other_inference_settings():
         ModelConfig(preset="centred", verify_candidates=17)
     with pytest.raises(CirclatError, match="needs an object-centred model"):
         ModelConfig(preset="polar", verify_candidates=6)
-    with pytest.raises(CirclatError, match="placement_search 1 and zoom 0"):
+    with pytest.raises(CirclatError, match="with placement_search 1"):
         ModelConfig(preset="centred", verify_candidates=6, placement_search=27)
 
 

@@ -566,19 +566,11 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     assert "LABEL=CHECKPOINT" in capsys.readouterr().err
 
 
-def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path, capsys):
+def test_export_sets_inference_settings_and_refuses_other_keys(tiny_centred, tmp_path, capsys):
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.cli import main
-    from ros2_circlat.estimator import Estimator
 
     out = tmp_path / "z.pt"
-    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "zoom=4"]) == 0
-    model, _ = load_checkpoint(out)
-    assert model.cfg.zoom == 4.0
-    est = Estimator(out)
-    img = np.zeros((64, 64, 3), np.uint8)
-    cv2.circle(img, (40, 24), 9, (200, 80, 30), -1)
-    assert est.encode([img]).shape == (1, model.cfg.R)
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "mask_rotations=4"]) == 0
     assert load_checkpoint(out)[0].cfg.mask_rotations == 4
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "mask_rotations=3"]) == 2
@@ -588,7 +580,10 @@ def test_export_sets_the_zoom_pass_and_refuses_other_keys(tiny_centred, tmp_path
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "grid_radius=max"]) == 2
     assert "grid_radius='max'; use one of rms, area" in capsys.readouterr().err
     assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "R=3"]) == 2
-    assert "export can set zoom, mask_rotations" in capsys.readouterr().err
+    assert "export can set mask_rotations" in capsys.readouterr().err
+    # a retired experiment's setting is refused as unknown
+    assert main(["export", "--checkpoint", str(tiny_centred), "--out", str(out), "--set", "zoom=4"]) == 2
+    assert "zoom" in capsys.readouterr().err
 
 
 def test_confidence_is_the_softmax_mass_near_the_peak():
@@ -704,9 +699,7 @@ def test_fourier_mellin_survives_flat_and_empty_images():
     assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))
 
 
-def train_stage(
-    init_from, out, train_only: str, mask_width: int, lr: float, steps: int, mask_refine: int = 0, **extra
-) -> None:
+def train_stage(init_from, out, train_only: str, mask_width: int, lr: float, steps: int, **extra) -> None:
     """A later training stage of the tiny centred model (``train_only`` mask or polar), on its data."""
     from ros2_circlat.train import TrainConfig, train
 
@@ -714,7 +707,7 @@ def train_stage(
     cfg = TrainConfig(
         data="procedural",
         procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model=model | ({"mask_refine": mask_refine} if mask_refine else {}),
+        model=model,
         perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
         sources={"pad": 1.6},
         init_from=str(init_from),
@@ -748,141 +741,6 @@ def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_cent
     assert trained["E_pi"] < MEASURED_MASK_STAGE_E_PI * 3, trained
     hist = read_checkpoint(out)["meta"]["history"][-1]
     assert hist["centre_px"] < MEASURED_MASK_STAGE_CENTRE_PX * 3, hist
-
-
-def test_refined_mask_head_starts_as_the_trained_head_and_its_stage_trains_the_refiner(tiny_centred, tmp_path):
-    """``mask_refine`` added to a trained head (a mask stage from a checkpoint without one): once
-    loaded, the refined head's logits and the latents are bit-identical to the checkpoint's (the
-    refiner's last convolution starts at zero: logits + 0); after the stage every weight outside the
-    mask head is unchanged, the refiner has moved off zero, and the estimates under offset and scale
-    stay as good as the first stage's."""
-    from ros2_circlat.checkpoint import load_checkpoint, read_checkpoint
-    from ros2_circlat.model import RefinedMaskHead
-    from ros2_circlat.train import load_initial
-
-    src, _ = load_checkpoint(tiny_centred)
-    model = ForwardNetwork(dataclasses.replace(src.cfg, mask_refine=8))
-    assert isinstance(model.encoder.mask, RefinedMaskHead)
-    load_initial(model, str(tiny_centred), mask_only=True, log=lambda *a: None)
-    src.eval()
-    model.eval()
-    x = torch.rand(3, 3, 32, 32, generator=torch.Generator().manual_seed(0))
-    with torch.no_grad():
-        assert torch.equal(model.encoder.mask(model.normalise(x)), src.encoder.mask(src.normalise(x)))
-        assert torch.equal(model.encode(x), src.encode(x))
-    with pytest.raises(CirclatError, match="mask_refine"):  # a refiner is new only in a mask stage
-        load_initial(ForwardNetwork(model.cfg), str(tiny_centred), log=lambda *a: None)
-
-    out = tmp_path / "refined.pt"
-    train_stage(tiny_centred, out, "mask", mask_width=12, mask_refine=8, lr=3e-3, steps=MASK_STAGE_STEPS)
-    before, after = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
-    outside = [k for k in after if not k.startswith("encoder.mask.")]
-    assert outside and all(torch.equal(before[k], after[k]) for k in outside)
-    assert float(after["encoder.mask.refine.up1.3.weight"].abs().max()) > 0  # was exactly 0
-    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
-    assert trained["E_pi"] < MEASURED_REFINED_STAGE_E_PI * 3, trained
-
-
-def test_mask_refine_is_validated():
-    with pytest.raises(CirclatError, match="mask_refine=-1"):
-        ModelConfig(preset="centred", mask_refine=-1)
-
-
-def test_pruned_mask_head_keeps_the_channels_of_largest_batchnorm_scale():
-    """A width-8 head whose channels 1, 2, 5 and 6 are dead in every layer (BatchNorm scale and shift
-    0: ReLU gives 0, nothing reaches the next layer) is the same function as its width-4 cut: the cut
-    keeps the other four channels (largest |gamma|), their weights to and from the kept channels."""
-    from ros2_circlat.model import MaskHead, pruned_mask_head
-
-    torch.manual_seed(0)
-    wide = MaskHead(3, 8)
-    dead, live = [1, 2, 5, 6], [0, 3, 4, 7]
-    bns = [m for m in wide.net if isinstance(m, torch.nn.BatchNorm2d)]
-    with torch.no_grad():
-        for bn in bns:
-            bn.weight.uniform_(0.5, 2.0)
-            bn.bias.uniform_(-0.2, 0.2)
-            bn.running_mean.uniform_(-0.5, 0.5)
-            bn.running_var.uniform_(0.5, 2.0)
-            bn.weight[dead] = 0.0
-            bn.bias[dead] = 0.0
-    wide.eval()
-    narrow = MaskHead(3, 4)
-    narrow.load_state_dict(pruned_mask_head(wide, 4))
-    narrow.eval()
-    assert torch.equal(narrow.net[0].weight, wide.net[0].weight[live])
-    assert torch.equal(narrow.net[3].weight, wide.net[3].weight[live][:, live])
-    assert torch.equal(narrow.net[-1].weight, wide.net[-1].weight[:, live])
-    x = torch.randn(2, 3, 32, 32)
-    with torch.no_grad():
-        assert torch.allclose(narrow(x), wide(x), atol=1e-5), float((narrow(x) - wide(x)).abs().max())
-
-
-def test_mask_loss_distillation_terms_against_a_teacher_identical_to_the_student():
-    """With the student's own head as the teacher, the teacher's centre and radius errors are 0 and
-    the distillation adds lambda_distill x the binary entropy of the student's mask (the cross-entropy
-    of p against itself), written out here from the logits."""
-    from ros2_circlat.model import LossWeights, mask_loss
-
-    torch.manual_seed(1)
-    cfg = ModelConfig(R=24, image_size=32, channels=3, preset="centred", width=8, hidden=32, mask_width=8)
-    model = ForwardNetwork(cfg).eval()
-    x = torch.rand(4, 3, 32, 32)
-    masks = (torch.rand(4, 1, 32, 32) > 0.5).float()
-    plain = mask_loss(model, x, masks, LossWeights(lambda_distill=0.0), teacher=model.encoder.mask)
-    both = mask_loss(model, x, masks, LossWeights(lambda_distill=0.7), teacher=model.encoder.mask)
-    assert "teacher_centre_px" not in plain
-    assert float(both["teacher_centre_px"]) == pytest.approx(0.0, abs=1e-6)
-    assert float(both["teacher_log_radius"]) == pytest.approx(0.0, abs=1e-6)
-    with torch.no_grad():
-        logits = model.encoder.mask(model.normalise(x)).double()
-    p = torch.sigmoid(logits)
-    entropy = float(-(p * torch.log(p) + (1 - p) * torch.log(1 - p)).mean())
-    assert float((both["loss"] - plain["loss"]).detach()) == pytest.approx(0.7 * entropy, rel=1e-4)
-
-
-def test_mask_stage_distils_a_pruned_narrower_head(tiny_centred, tmp_path):
-    """``mask_init: prune`` + ``loss.lambda_distill``: a head of half the width, cut from the
-    checkpoint's and trained on its masks, places the grid within a pixel of it (teacher centre error
-    in the history) and estimates under offset and scale about as well as the wide head's model (a
-    fresh head fails both bounds after as many steps); without a teacher (no narrower head)
-    lambda_distill is one clear error."""
-    from ros2_circlat.checkpoint import read_checkpoint
-
-    out = tmp_path / "distilled.pt"
-    train_stage(
-        tiny_centred,
-        out,
-        "mask",
-        mask_width=6,
-        lr=3e-3,
-        steps=DISTIL_STEPS,
-        mask_init="prune",
-        loss={"lambda_mask": 0.5, "lambda_distill": 1.0},
-    )
-    sd = read_checkpoint(out)["state_dict"]
-    assert sd["encoder.mask.net.0.weight"].shape[0] == 6
-    hist = read_checkpoint(out)["meta"]["history"][-1]
-    assert hist["teacher_centre_px"] < 3 * MEASURED_DISTIL_TEACHER_PX, hist
-    trained = score_under(out, Perturbation(offset=0.10, scale=0.15))
-    assert trained["E_pi"] < 3 * MEASURED_DISTIL_E_PI, trained
-    with pytest.raises(CirclatError, match="lambda_distill needs train_only: mask"):
-        train_stage(tiny_centred, tmp_path / "x.pt", "mask", 12, 1e-3, 1, loss={"lambda_distill": 1.0})
-    with pytest.raises(CirclatError, match="mask_init 'cut': use 'fresh' or 'prune'"):
-        train_stage(tiny_centred, tmp_path / "x.pt", "mask", 6, 1e-3, 1, mask_init="cut")
-    assert not (tmp_path / "x.pt").exists()
-
-
-DISTIL_STEPS = 60
-# measured on this repo's CPU: the pruned head 0.24 px from the teacher's centre, E_pi 6.7e-4 (the wide
-# head's model: 2.9e-4); a fresh head of the same width after the same 60 steps: 1.77 px, E_pi 0.13.
-# On 2026-12-20's machine (also "AMD EPYC", the first stage bit-for-bit the same: E_pi 2.0e-4) the same
-# 60 steps gave 0.225 px and E_pi 0.0061 (training seeds 1, 2, 3: 0.0061, 0.0083, 0.0061; two or three
-# of the 300 pairs far off): these few steps land differently on another CPU's rounding, so the bound is
-# 3x the larger of the two machines' values, still 7x under the fresh head's 0.13 (measured: this test's
-# stage and score_under, with TrainConfig.seed 1, 2 and 3)
-MEASURED_DISTIL_TEACHER_PX = 0.24
-MEASURED_DISTIL_E_PI = 0.0061
 
 
 def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
@@ -971,7 +829,6 @@ MASK_STAGE_STEPS = 250
 # measured on this repo's CPU: E_pi 2.3e-4 (median 0.52 deg; the first stage: 2.0e-4), centre error 0.25 px
 MEASURED_MASK_STAGE_E_PI = 0.00023
 MEASURED_MASK_STAGE_CENTRE_PX = 0.25
-MEASURED_REFINED_STAGE_E_PI = 0.00017  # E_pi 1.7e-4, median 0.43 deg, the refined head's stage, this repo's CPU
 
 
 # every preset, and the centred one with each test-time setting that changes its graph
@@ -983,20 +840,14 @@ ENCODER_PRESETS = [
     ("centred", {"mask_rotations": 4}),
     ("centred", {"placement_search": 9}),
     ("centred", {"grid_radius": "area"}),
-    ("centred", {"mask_refine": 8}),
 ]
 
 
 def encoder_under_test(preset: str, extra: dict) -> ForwardNetwork:
-    """A small untrained model of the preset, in eval mode; a mask refiner gets random weights in its
-    last convolution (it starts at zero, which would hide a refiner left out of a graph)."""
+    """A small untrained model of the preset, in eval mode."""
     torch.manual_seed(0)
     cfg = ModelConfig(preset=preset, R=24, image_size=32, channels=3, width=8, hidden=32, mask_width=8, **extra)
-    net = ForwardNetwork(cfg).eval()
-    if cfg.mask_refine:
-        with torch.no_grad():
-            net.encoder.mask.refine.up1[-1].weight.normal_(0, 0.5)
-    return net
+    return ForwardNetwork(cfg).eval()
 
 
 @pytest.mark.parametrize(

@@ -29,7 +29,7 @@ def _export(a):
     for kv in a.set or []:
         k, sep, v = kv.partition("=")
         if not sep:
-            raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. zoom=4.")
+            raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. mask_rotations=4.")
         settings[k] = v
     size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only)
     print(f"wrote {a.out} ({size / 1e6:.2f} MB, step {step}, no optimizer state)")
@@ -43,7 +43,8 @@ def register(sub) -> None:
         "--set",
         action="append",
         metavar="KEY=VALUE",
-        help="inference setting, e.g. zoom=4, verify_candidates=6 or verify_window=false (an unknown key lists them)",
+        help="inference setting, e.g. mask_rotations=4, verify_candidates=6 or verify_window=false "
+        "(an unknown key lists them)",
     )
     e.add_argument("--half", action="store_true", help="store float16 weights")
     e.add_argument(

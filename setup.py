@@ -84,7 +84,7 @@ setup(
     entry_points={
         "console_scripts": [
             "circlat = ros2_circlat.cli:main",
-            "circlat_node = ros2_circlat.node:entry",
+            "circlat_node = ros2_circlat.node_main:entry",
         ],
     },
 )

@@ -46,9 +46,9 @@ def main(argv=None) -> int:
 
             sys.stdout.write(help_text())
             return 0
-        from . import node
+        from . import node_main
 
-        return node.finish(node.main(["circlat_node"] + argv[1:]))
+        return node_main.finish(node_main.main(["circlat_node"] + argv[1:]))
     args = build_parser().parse_args(argv)
     try:
         rc = args.func(args)

@@ -447,8 +447,8 @@ def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_s
 
 
 def test_threads_0_means_half_the_logical_cpus(monkeypatch):
-    from ros2_circlat import node
+    from ros2_circlat import node_main
 
     for cpus, want in ((2, 1), (1, 1), (16, 8), (None, 1)):
-        monkeypatch.setattr(node.os, "cpu_count", lambda cpus=cpus: cpus)
-        assert node.default_threads() == want
+        monkeypatch.setattr(node_main.os, "cpu_count", lambda cpus=cpus: cpus)
+        assert node_main.default_threads() == want

@@ -811,6 +811,7 @@ def test_a_sigint_surfacing_inside_the_start_up_error_handler_still_exits_0(monk
     import rclpy
 
     from ros2_circlat import node as node_mod
+    from ros2_circlat import node_main
 
     def constructor_under_a_dead_context():
         raise RuntimeError("Failed to create lifecycle state machine: rcl node's context is invalid")
@@ -824,19 +825,19 @@ def test_a_sigint_surfacing_inside_the_start_up_error_handler_still_exits_0(monk
         return real_ok(*args, **kwargs)
 
     monkeypatch.setattr(node_mod, "CirclatNode", constructor_under_a_dead_context)
-    monkeypatch.setattr(node_mod.rclpy, "ok", ok_interrupted_once)
-    monkeypatch.setattr(node_mod, "_stopped_by_signal", False)
+    monkeypatch.setattr(node_main.rclpy, "ok", ok_interrupted_once)
+    monkeypatch.setattr(node_main, "_stopped_by_signal", False)
     try:
-        rc = node_mod.main(["circlat_node", "--ros-args"])
+        rc = node_main.main(["circlat_node", "--ros-args"])
     except KeyboardInterrupt:
         pytest.fail("the KeyboardInterrupt escaped main() (a traceback and rc -2 for the user)")
     assert rc == 0
-    assert node_mod._stopped_by_signal and len(calls) >= 2  # the handler's check, then leaving the graph
+    assert node_main._stopped_by_signal and len(calls) >= 2  # the handler's check, then leaving the graph
     assert not real_ok()  # the context is shut down: the graph was left
 
 
 def test_the_programs_sigint_handler_raises_only_until_rclpy_has_its_own(monkeypatch):
-    """circlat_node as a program (node._sigint): SIGINT is a KeyboardInterrupt until rclpy.init has
+    """circlat_node as a program (node_main._sigint): SIGINT is a KeyboardInterrupt until rclpy.init has
     installed its handlers (main sets the flag right after it, before the node is built); from then on
     the Python-level handler does nothing (rclpy's shuts the context down), so no KeyboardInterrupt
     surfaces inside Python code that C++ called, where pybind11 aborts the process (rc -6)."""
@@ -845,20 +846,21 @@ def test_the_programs_sigint_handler_raises_only_until_rclpy_has_its_own(monkeyp
     import rclpy
 
     from ros2_circlat import node as node_mod
+    from ros2_circlat import node_main
 
-    monkeypatch.setattr(node_mod, "_rclpy_handles_signals", False)
+    monkeypatch.setattr(node_main, "_rclpy_handles_signals", False)
     with pytest.raises(KeyboardInterrupt):
-        node_mod._sigint(signal.SIGINT, None)
+        node_main._sigint(signal.SIGINT, None)
     seen = []
 
     def constructor_stopped_by_a_signal():
-        seen.append(node_mod._rclpy_handles_signals)
-        assert node_mod._sigint(signal.SIGINT, None) is None  # nothing raised while the node is built
+        seen.append(node_main._rclpy_handles_signals)
+        assert node_main._sigint(signal.SIGINT, None) is None  # nothing raised while the node is built
         raise KeyboardInterrupt  # as rclpy's shutdown would end it (any stop; main returns 0)
 
     monkeypatch.setattr(node_mod, "CirclatNode", constructor_stopped_by_a_signal)
-    monkeypatch.setattr(node_mod, "_stopped_by_signal", False)
-    assert node_mod.main(["circlat_node", "--ros-args"]) == 0
+    monkeypatch.setattr(node_main, "_stopped_by_signal", False)
+    assert node_main.main(["circlat_node", "--ros-args"]) == 0
     assert seen == [True] and not rclpy.ok()
 
 

@@ -36,7 +36,9 @@ def _panel(img: np.ndarray | None, title: str) -> np.ndarray:
         out = np.zeros((PANEL, PANEL, 3), np.uint8)
     else:
         rgb = np.repeat(img, 3, axis=2) if img.shape[2] == 1 else img[:, :, :3]
-        out = cv2.resize(np.ascontiguousarray(rgb), (PANEL, PANEL), interpolation=cv2.INTER_NEAREST)
+        out = np.asarray(
+            cv2.resize(np.ascontiguousarray(rgb), (PANEL, PANEL), interpolation=cv2.INTER_NEAREST), np.uint8
+        )
     cv2.putText(out, title, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 0), 1, cv2.LINE_AA)
     return out
 

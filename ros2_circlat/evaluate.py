@@ -229,7 +229,7 @@ COLUMNS = [
 
 
 def mean_row(rows: list[dict]) -> dict:
-    out = {"label": "Mean"}
+    out: dict = {"label": "Mean"}
     for k, _ in COLUMNS:
         vals = [r[k] for r in rows if k in r]
         if vals:
@@ -274,7 +274,7 @@ def run_evaluate(
             named = ", ".join(f"{n} ({why})" for n, why in sorted(r["degenerate_objects"].items()))
             n_bad = len(r["degenerate_objects"])
             log(f"{r['label']}: {n_bad} of {len(r['objects'])} objects render no usable shape: {named}")
-    result = {"data": str(data), "rows": [public(r) for r in rows]}
+    result: dict = {"data": str(data), "rows": [public(r) for r in rows]}
     if len(rows) > 1:
         result["mean"] = mean_row(rows)
     if json_path:

@@ -52,7 +52,7 @@ def loss_curves(history: list[dict], path, title: str = "") -> None:
 
 def error_histogram(errors_deg: np.ndarray, path, title: str = "") -> None:
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.hist(errors_deg, bins=np.arange(0, 181, 2.5))
+    ax.hist(errors_deg, bins=list(np.arange(0, 181, 2.5)))
     ax.set_yscale("log")
     ax.set_xlabel("absolute angle error (deg)")
     ax.set_ylabel("pairs")

@@ -69,7 +69,7 @@ def evaluate_bag(
         flush()
     if not truth:
         raise CirclatError(f"bag {bag} holds no complete pairs.")
-    s = angle_error_summary(np.array(truth), np.array(yaw))
+    s: dict = dict(angle_error_summary(np.array(truth), np.array(yaw)))
     s.update(
         ambiguous_rate=float(np.mean(amb)),
         mean_confidence=float(np.mean(conf)),

@@ -241,6 +241,8 @@ def rewrite_as_rosbag2(path, ros_distro: str = "jazzy", type_hashes: dict[str, s
                 w.start(profile="ros2", library="ros2_circlat (mcap-python)")
                 schema_ids, channel_ids = {}, {}
                 for schema, channel, message in reader.iter_messages(log_time_order=False):
+                    if schema is None:  # a ros2 profile's channels always name a schema
+                        raise CirclatError(f"{path}: channel {channel.topic} has no schema.")
                     if schema.id not in schema_ids:
                         schema_ids[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
                     if channel.id not in channel_ids:

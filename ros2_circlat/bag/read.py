@@ -260,7 +260,7 @@ def iter_triples(
                 slots[t] = name
         pending: dict[int, dict] = {}
         for conn, _, raw in iter_messages(reader, {*slots, truth_topic}):
-            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            msg: Any = ts.deserialize_cdr(raw, conn.msgtype)
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             slot = pending.setdefault(stamp, {})
             if conn.topic == truth_topic:

@@ -26,6 +26,7 @@ import json
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -352,7 +353,7 @@ def recover_bag(src, dst, overwrite: bool = False) -> dict:
     dst = Path(dst)
     with atomic_dir(dst, overwrite=overwrite) as tmpdir:
         tmp = tmpdir / dst.name
-        conns = {}
+        conns: dict[str, Any] = {}  # topic -> its connection, None for a type the typestore lacks
         with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
             for f in files:
                 for ch, t, raw in recover_messages(f, skipped):

@@ -39,6 +39,7 @@ import torch
 
 from ..angles import angle_error_summary, shift_to_angle
 from ..data.poseset import PairSampler, load_poseset
+from ..errors import CirclatError
 from ..preprocess import to_tensor
 from ..train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
@@ -111,13 +112,16 @@ def bench_dataset(
     """Every method on the same ``n_pairs`` test pairs. Trained methods get ``steps`` optimiser steps
     (batch 64: pairs seen = 64 x steps), which reproduce on any machine; ``budget_min`` (minutes of
     wall time) replaces that budget when given."""
+    if budget_min is None and steps is None:
+        raise CirclatError("bench accuracy needs a budget: --steps or --budget.")
+    n_steps = int(steps or 0)
     ps_full = load_poseset(data)
     label = ps_full.meta.get("camera") or ps_full.name
     ps = ps_full.resized(size)
     train_idx, test_idx = ps.split(0)
     o, p, s = eval_pairs(ps, test_idx, n_pairs, seed)
     alpha = shift_to_angle(s, ps.n_poses)
-    results = {}
+    results: dict[str, dict] = {}
     wd = Path(workdir) / label
     for m in methods:
         log(f"[{label}] {m} ...")
@@ -133,7 +137,7 @@ def bench_dataset(
                 model=model,
                 loss={"lambda_shift": 0.0 if m == "paper" else 1.0},
                 every_rot=1,
-                steps=10**7 if budget_min else int(steps),
+                steps=10**7 if budget_min else n_steps,
                 max_minutes=budget_min,
                 lr=1e-3 if m == "paper" else 2e-3,
                 lr_schedule="cosine",
@@ -181,17 +185,19 @@ def bench_dataset(
                 "infer_ms_per_pair": per_pair_ms(lambda a, b, est=est: est.estimate([a], [b]), ps, o, p, s),
             }
         elif m == "siamese":
-            net, info = train_siamese(
-                ps, train_idx, budget_min or float("inf"), seed=seed, max_steps=None if budget_min else int(steps)
+            siamese, info = train_siamese(
+                ps, train_idx, budget_min or float("inf"), seed=seed, max_steps=None if budget_min else n_steps
             )
-            est = []
+            parts = []
             for i in range(0, len(o), 256):
                 sl = slice(i, i + 256)
                 a, b = ps.images[o[sl], p[sl]], ps.images[o[sl], (p[sl] + s[sl]) % ps.n_poses]
-                est.append(net.angle(to_tensor(a), to_tensor(b)))
-            est = np.concatenate(est)
-            t_inf = per_pair_ms(lambda a, b, net=net: net.angle(to_tensor(a[None]), to_tensor(b[None])), ps, o, p, s)
-            a = angle_error_summary(alpha, est)
+                parts.append(siamese.angle(to_tensor(a), to_tensor(b)))
+            siamese_yaw = np.concatenate(parts)
+            t_inf = per_pair_ms(
+                lambda a, b, net=siamese: net.angle(to_tensor(a[None]), to_tensor(b[None])), ps, o, p, s
+            )
+            a = angle_error_summary(alpha, siamese_yaw)
             results[m] = {
                 **{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
                 "parameters": info["parameters"],
@@ -201,8 +207,8 @@ def bench_dataset(
         else:
             fn = polar_phase_correlation if m == "polar-corr" else moments_angle
             src = ps_full  # the classical methods see the full-resolution images
-            est, t_inf = run_classical(fn, src, o, p, s)
-            a = angle_error_summary(alpha, est)
+            classical_yaw, t_inf = run_classical(fn, src, o, p, s)
+            a = angle_error_summary(alpha, classical_yaw)
             results[m] = {
                 **{k: a[k] for k in ("E_2pi", "E_pi", "median_deg", "flip_rate")},
                 "parameters": 0,
@@ -218,7 +224,7 @@ def bench_dataset(
         "data": str(data),
         "test_objects": [ps.objects[i] for i in test_idx],
         "results": results,
-        "budget": {"steps": None if budget_min else int(steps), "minutes": budget_min},
+        "budget": {"steps": None if budget_min else n_steps, "minutes": budget_min},
     }
 
 

@@ -216,7 +216,9 @@ class LatentMethod:
         """:meth:`~.estimator.Estimator.encode_pair` in batches (``verify_candidates`` acts on pairs):
         (z_ref, z_cur, readout), readout the batches' per-pair ``verify_window`` windows and
         ``verify_agreement`` agreements, concatenated (else empty)."""
-        zr, zc, readout, per_pair = [], [], {}, {}
+        zr, zc = [], []
+        readout: dict = {}
+        per_pair: dict[str, list[np.ndarray]] = {}
         for i in range(0, len(ref), batch):
             part: dict = {}
             z = self.est.encode_pair(list(ref[i : i + batch]), list(cur[i : i + batch]), readout=part)
@@ -233,6 +235,7 @@ class LatentMethod:
     def __call__(self, pairs: PairSet) -> dict:
         readout: dict = {}
         if self.crop != "none":
+            assert pairs.ref_mask is not None and pairs.cur_mask is not None  # crops come with masks
             zr, zc, readout = self.encode_pairs(
                 node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
             )
@@ -423,9 +426,10 @@ def run_robustness(
                     + "; ".join(f"{k} ({v})" for k, v in bad.items())
                 )
             results.setdefault("excluded_objects", {})[dname] = bad
-            make = lambda p, s, ps=ps, t=test_idx, sg=sign: poseset_pairs(  # noqa: E731
-                ps, t, p, n_pairs, s, level_bank(bank, p), sg
-            )
+
+            def make(p, s, ps=ps, t=test_idx, sg=sign) -> PairSet:
+                return poseset_pairs(ps, t, p, n_pairs, s, level_bank(bank, p), sg)
+
         rows = []
         levels = [(f, lab, p) for f, lv in fams.items() for lab, p in lv]
         bar = tqdm(levels, desc=f"robustness {dname}", disable=not progress, dynamic_ncols=True)

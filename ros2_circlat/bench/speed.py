@@ -25,6 +25,7 @@ import os
 import platform
 import subprocess
 import time
+from typing import Any
 
 import numpy as np
 import torch
@@ -179,24 +180,35 @@ def drive_node(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    out = {"hz": hz, "duration_s": duration, "frame_px": size, "rss": [], "node_params": list(node_params or [])}
+    out: dict[str, Any] = {
+        "hz": hz,
+        "duration_s": duration,
+        "frame_px": size,
+        "rss": [],
+        "node_params": list(node_params or []),
+    }
     try:
         peer = rclpy.create_node("bench_peer", context=ctx)
         sent: dict[int, float] = {}
         got: dict[int, float] = {}
         diag: dict[str, str] = {}
+
+        def on_rotation(m: Any) -> None:
+            got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.perf_counter())
+
+        def on_diagnostics(m: Any) -> None:
+            diag.update({kv.key: kv.value for st in m.status if "circlat_node" in st.name for kv in st.values})
+
         peer.create_subscription(
             QuaternionStamped,
             "/circlat/rotation",
-            lambda m: got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.perf_counter()),
+            on_rotation,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
         )
         peer.create_subscription(
             DiagnosticArray,
             "/diagnostics",
-            lambda m: diag.update(
-                {kv.key: kv.value for st in m.status if "circlat_node" in st.name for kv in st.values}
-            ),
+            on_diagnostics,
             10,
         )
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -351,7 +351,7 @@ def to_uint8(x: torch.Tensor, jpeg: int = 0) -> np.ndarray:
         for i, im in enumerate(a):
             bgr = im if im.shape[2] == 1 else im[:, :, ::-1]
             _ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(jpeg)])
-            dec = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+            dec = np.asarray(cv2.imdecode(buf, cv2.IMREAD_UNCHANGED))  # our own encoding: never None
             out[i] = dec.reshape(im.shape) if im.shape[2] == 1 else dec[:, :, ::-1]
         a = out
     return a

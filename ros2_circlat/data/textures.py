@@ -138,7 +138,7 @@ def structured_textures(n: int, size: int, seed: int = 0) -> np.ndarray:
                 g = rng.random((int(size / 2**o / rng.uniform(1, 3)) + 2,) * 2).astype(np.float32)
                 acc += cv2.resize(g, (size, size), interpolation=cv2.INTER_LINEAR) / 2**o
             if rng.random() < 0.5:  # streaks, as grass blades
-                acc = cv2.blur(acc, (1, int(rng.integers(3, 15))))
+                acc = np.asarray(cv2.blur(acc, (1, int(rng.integers(3, 15)))), np.float32)
             acc = (acc - acc.min()) / max(1e-6, float(np.ptp(acc)))
             other = rng.random(3).astype(np.float32)
             img = base[None, None] * acc[:, :, None] + other[None, None] * (1 - acc[:, :, None])
@@ -169,7 +169,9 @@ def recoloured(ims: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
                 continue
             h = (hsv[..., 0] + int(rng.integers(20, 160))) % 180
             sat = np.clip(hsv[..., 1] * rng.uniform(0.6, 1.4), 0, 255)
-            out.append(cv2.cvtColor(np.stack([h, sat, val], -1).astype(np.uint8), cv2.COLOR_HSV2RGB))
+            out.append(
+                np.asarray(cv2.cvtColor(np.stack([h, sat, val], -1).astype(np.uint8), cv2.COLOR_HSV2RGB), np.uint8)
+            )
     return np.stack(out) if out else np.zeros((0, *ims.shape[1:]), np.uint8)
 
 
@@ -232,7 +234,7 @@ def make_sources(images: np.ndarray, pad: float = 1.0, size: int | None = None) 
         mc[y0 : y0 + h, x0 : x0 + w] = m
         if size and size != H:
             canvas = cv2.resize(canvas, (size, size), interpolation=cv2.INTER_AREA).reshape(size, size, -1)
-            mc = cv2.resize(mc.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA)
+            mc = np.asarray(cv2.resize(mc.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA))
         out_i.append(canvas)
         out_m.append(mc.astype(np.float32))
     imgs = torch.from_numpy(np.stack(out_i)).permute(0, 3, 1, 2).float() / 255.0
@@ -266,6 +268,8 @@ def coil_sources(
             f = folder / f"obj{k}__{v}.png"
             if f.is_file():
                 g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+                if g is None:
+                    raise CirclatError(f"{f} is not a readable image.")
                 ims.append(np.repeat(g[:, :, None], 3, 2))
     if not ims:
         raise CirclatError(f"{src} holds no COIL images objK__i.png.")

@@ -61,9 +61,10 @@ def _stamp_ns(header) -> int:
 
 
 def _item_bytes(item) -> int:
-    """Bytes held by a pairing-queue item: (header, image) or a mask image."""
-    img = item[1] if isinstance(item, tuple) else item
-    return int(getattr(img, "nbytes", 0))
+    """Bytes held by a pairing-queue item: a (header, image, ...) tuple, a (mask, height map) tuple
+    (crop depth) or a mask image: every array in it counts."""
+    parts = item if isinstance(item, tuple) else (item,)
+    return int(sum(getattr(p, "nbytes", 0) for p in parts))
 
 
 class CirclatNode(LifecycleNode):

@@ -882,3 +882,14 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0, out
     assert "Traceback" not in out and "error" not in out.lower(), out
+
+
+def test_pairing_queues_count_every_array_an_item_holds():
+    """max_queue_mb bounds what waits for pairing: with crop:=depth an item carries the crop and its
+    height map, and a mask pairer holds (mask, height map); each array counts."""
+    from ros2_circlat.node import _item_bytes
+
+    img, h = np.zeros((10, 20, 3), np.uint8), np.zeros((10, 20), np.uint8)
+    assert _item_bytes((None, img, 0.5, None)) == 600
+    assert _item_bytes((None, img, 0.5, h)) == 800
+    assert _item_bytes((h, h)) == 400 and _item_bytes(h) == 200

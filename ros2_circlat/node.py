@@ -117,10 +117,14 @@ class CirclatNode(LifecycleNode):
         except Exception as e:  # e.g. a bad qos_overrides value, raised by create_subscription
             self._deactivate()
             return self._failed("activate", e)
+        cfg = self.estimator.cfg
         self.get_logger().info(
-            f"active: {self.p['model_path']} (R={self.estimator.R}, {self.estimator.cfg.image_size} "
-            f"px, {self.estimator.cfg.preset}, encoder {self._runtime_name()}) on "
-            f"{self.device}; mode {self.p['mode']}"
+            f"active: {self.p['model_path']} (R={self.estimator.R}, {cfg.image_size} "
+            f"px, {cfg.preset}, encoder {self._runtime_name()}) on "
+            f"{self.device}; mode {self.p['mode']}; crop {self.p['crop']}"
+            + (" with peer_check" if self.p["crop"] in ("mask", "depth") and self.p["peer_check"] else "")
+            + f"; effective inference settings: mask_rotations {cfg.mask_rotations}, placement_search "
+            f"{cfg.placement_search}, verify_candidates {cfg.verify_candidates}, grid_radius {cfg.grid_radius}"
         )
         return super().on_activate(state)
 

@@ -455,6 +455,8 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
         proc.terminate()
         out, _ = proc.communicate(timeout=20)
     assert "mode reference" in out and "Traceback" not in out
+    # the effective settings, the checkpoint's where no parameter overrides them
+    assert "effective inference settings: mask_rotations 1, placement_search 1, verify_candidates 0" in out
 
 
 def wide_frame(img, x0, y0, h=96, w=128):

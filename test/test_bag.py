@@ -343,10 +343,18 @@ def test_header_only_mcap_and_storage_file_paths(bag, tmp_path, capsys):
         rc = main(cmd)
         err = capsys.readouterr().err
         assert rc in (1, 2) and "Traceback" not in err
+    # a bare MCAP file (no metadata.yaml), as `ros2 bag info` reads one: its own summary and rosbag2 record
     lone = tmp_path / "lone.mcap"
     lone.write_bytes(f.read_bytes())
-    assert main(["bag", "info", str(lone)]) == 2
-    assert "bag recover" in capsys.readouterr().err
+    assert main(["bag", "info", str(lone), "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "bare MCAP file" in out and "circlat.info" in out and "Check:        ok" in out
+    want = {t["topic"]: t["count"] for t in bag_info(bag)["topics"]}
+    assert {t["topic"]: t["count"] for t in bag_info(lone)["topics"]} == want
+    (tmp_path / "cut.mcap").write_bytes(f.read_bytes()[:5000])
+    assert main(["bag", "info", str(tmp_path / "cut.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert "bag recover" in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize(

@@ -80,9 +80,11 @@ def test_the_default_model_reads_turns_of_real_photographs():
             peer.append(polar_phase_correlation(ref, cur))
             truth.append(math.radians(turn))
     t, y, p = np.asarray(truth), np.asarray(yaw), np.asarray(peer)
-    # measured on these 168 pairs: E_pi 0.0017, E_2pi 0.0053 (one rocket pair turned half a turn);
+    # measured on these 168 pairs: E_pi 0.0017, E_2pi 0.0053, one pair (a rocket) turned half a turn;
     # polar correlation 0.00002 / 0.000003
     assert e_pi(t, y).mean() < 0.005
     assert e_2pi(t, y).mean() < 0.016
+    flips = int((np.degrees(np.abs(np.angle(np.exp(1j * (y - t))))) > 150).sum())
+    assert flips <= 3  # the flip regression: a real photograph read half a turn off
     # the reference, built here without the model: the pairs are what they claim to be
     assert e_2pi(t, p).mean() < 1e-4

@@ -49,9 +49,76 @@ def check_bag(path) -> dict:
     return {"ok": not problems, "problems": problems, "chunks": chunks, "messages_read": n}
 
 
+def mcap_file_info(path, check: bool = False) -> dict:
+    """``bag info`` of a bare MCAP file (no metadata.yaml beside it), as ``ros2 bag info`` reads one: from
+    the file's own summary (channels, schemas, counts, times, chunk compression) and, for a file rosbag2
+    wrote, the custom data of its ``rosbag2`` metadata record. ``check``: every CRC (:func:`check_mcap`)."""
+    import yaml
+    from mcap.reader import make_reader
+
+    from ..errors import CirclatError
+    from .mcap_check import check_mcap
+
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                raise CirclatError(
+                    f"{path}: an MCAP file without a summary (cut short?); `circlat bag recover {path} NEW_BAG` "
+                    "rebuilds a bag from its intact chunks."
+                )
+            meta: dict = {}
+            for rec in reader.iter_metadata():
+                if rec.name == "rosbag2":
+                    meta = yaml.safe_load(rec.metadata.get("serialized_metadata", "")) or {}
+    except CirclatError:
+        raise
+    except Exception as e:  # not an MCAP file, or one whose summary does not parse
+        raise CirclatError(
+            f"{path}: not a readable MCAP file ({type(e).__name__}: {str(e)[:120]}); if it was cut short, "
+            f"`circlat bag recover {path} NEW_BAG` rebuilds a bag from its intact chunks."
+        ) from None
+    st = summary.statistics
+    counts = st.channel_message_counts
+    topics = [
+        {
+            "topic": c.topic,
+            "type": summary.schemas[c.schema_id].name if c.schema_id in summary.schemas else "",
+            "count": int(counts.get(c.id, 0)),
+            "serialization": c.message_encoding,
+        }
+        for c in summary.channels.values()
+    ]
+    n = int(st.message_count)
+    compression = sorted({ci.compression for ci in summary.chunk_indexes if ci.compression})
+    info = {
+        "path": str(path),
+        "duration_s": (st.message_end_time - st.message_start_time) / 1e9 if n else 0.0,
+        "start_ns": st.message_start_time if n else None,
+        "end_ns": st.message_end_time if n else None,
+        "messages": n,
+        "compression": f"chunks {', '.join(compression)}" if compression else "none",
+        "ros_distro": meta.get("ros_distro", ""),
+        "topics": topics,
+        "storage": "mcap",
+        "version": "bare MCAP file (no metadata.yaml)",
+        "files": [path.name],
+        "custom_data_keys": sorted((meta.get("custom_data") or {}) if isinstance(meta, dict) else {}),
+    }
+    if check:
+        rep = check_mcap(path)
+        info["check"] = {"ok": not rep.problems, "problems": rep.problems, "chunks": rep.chunks, "messages_read": 0}
+    return info
+
+
 def bag_info(path, check: bool = False) -> dict:
     from .read import bag_folder
 
+    p = Path(path)
+    if p.is_file() and p.suffix == ".mcap" and not (p.parent / "metadata.yaml").is_file():
+        return mcap_file_info(p, check)
     path = bag_folder(path)
     with open_bag(path) as r:
         topics = [

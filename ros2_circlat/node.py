@@ -383,6 +383,7 @@ class CirclatNode(LifecycleNode):
     def _on_image(self, side: str, msg):
         t_rx = time.monotonic()
         self.stats.arrived(side, t_rx)
+        self.stats.frame_id = str(msg.header.frame_id)  # the camera, for /diagnostics' hardware_id
         try:
             max_px = self.p["max_pixels"]
             img = decode_image(msg, max_px) if isinstance(msg, Image) else decode_compressed(msg, max_px)
@@ -620,8 +621,15 @@ class CirclatNode(LifecycleNode):
     def _publish_diagnostics(self):
         c = self.diagnostics()
         level, message = self.status(c)
-        st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id="none")
-        st.level = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}[level]
+        # diagnostic_updater's convention: the device the status is about, here the camera's frame
+        hardware = self.stats.frame_id or self.get_fully_qualified_name()
+        st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id=hardware)
+        st.level = {
+            "OK": DiagnosticStatus.OK,
+            "WARN": DiagnosticStatus.WARN,
+            "ERROR": DiagnosticStatus.ERROR,
+            "STALE": DiagnosticStatus.STALE,
+        }[level]
         st.message = message
         st.values = [KeyValue(key="model_path", value=self.p["model_path"])] + [
             KeyValue(key=k, value=str(v)) for k, v in c.items()

@@ -73,6 +73,7 @@ class NodeStats:
         self.t_start = clock()
         self.t_last_pair: float | None = None  # when a job was last completed (paired)
         self.t_last_image: dict[str, float] = {}  # side -> when its last image arrived (stale input)
+        self.frame_id = ""  # the last image's frame: the camera /diagnostics names as its hardware_id
         self.arrivals: dict[str, deque] = {s: deque() for s in SIDES}  # arrival times, the last window
         self.latency_ms: deque = deque(maxlen=500)
         self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in STAGES}
@@ -140,13 +141,38 @@ class NodeStats:
             if new > 0:
                 last = self.last_problem.get(key, "")
                 return level, f"{what}: {new} in the last {self.window:g} s (last: {last})"[:400]
+        stale = {}
         for side in needs:  # an input that was flowing and stopped: the camera or its driver went away
             t_last = self.t_last_image.get(side)
             if t_last is not None and now - t_last > self.window:
-                return "WARN", f"{side} input stale: no image for {now - t_last:.0f} s (it was arriving before)"
+                stale[side] = now - t_last
+        if stale and len(stale) == len(needs):  # nothing arrives any more: what is published is old
+            return (
+                "STALE",
+                f"no input: no image for {min(stale.values()):.0f} s on {', '.join(needs)} (it was arriving before)",
+            )
+        if stale:
+            side, gone = next(iter(stale.items()))
+            return "WARN", f"{side} input stale: no image for {gone:.0f} s (it was arriving before)"
+        up = now - self.t_start > self.window
+        silent = [side for side in needs if side not in self.t_last_image]
+        if up and silent and len(silent) < len(needs):  # one camera arrives, the other never did
+            others = ", ".join(n for n in needs if n not in silent)
+            return "WARN", (
+                f"{silent[0]} input silent: no image since start while {others} arrives "
+                "(check the topic name and remaps)"
+            )
+        if len(self.history) > 1:  # a flood: most complete pairs dropped because the model cannot keep up
+            dropped = c["pairs_dropped"] - old["pairs_dropped"]
+            done = c["pairs_processed"] - old["pairs_processed"]
+            if dropped >= 10 and dropped > done:
+                return "WARN", (
+                    f"{dropped} of {dropped + done} pairs dropped in the last {self.window:g} s: the model cannot keep "
+                    "up with the input rate (lower it, crop earlier, or max_pending for a replay)"
+                )
         arriving = all(c[f"{side}_rate_hz"] > 0 for side in needs)
         quiet = self.t_last_pair is None or now - self.t_last_pair > self.window
-        if arriving and quiet and now - self.t_start > self.window:
+        if arriving and quiet and up:
             return "WARN", (
                 f"images arrive but none pair in {self.window:g} s: check the stamps of both topics and slop ({slop} s)"
             )

@@ -444,6 +444,8 @@ def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_s
         time.sleep(0.1)
 
     assert h.wait_for(lambda: warnings(h, "current input stale"), timeout=5)
+    # diagnostic_updater's convention: the status names the camera (the images' frame) as its hardware
+    assert {s.hardware_id for a in h.received["/diagnostics"] for s in a.status} >= {"cam"}
 
 
 def test_threads_0_means_half_the_logical_cpus(monkeypatch):

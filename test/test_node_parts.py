@@ -113,13 +113,37 @@ def test_stats_status_names_the_cause_of_the_last_window():
     s.arrived("current", clock.t)  # both arrive, nothing pairs for more than a window since start
     level, msg = s.status(s.snapshot(Pairer()), both, 0.02)
     assert level == "WARN" and msg.startswith("images arrive but none pair in 5 s") and "slop (0.02 s)" in msg
-    for _ in range(7):  # then both inputs stop
+    for _ in range(7):  # then both inputs stop: what the node published is old
         clock.t += 1.0
         level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
-    assert (level, msg) == (
-        "WARN",
-        "reference input stale: no image for 7 s (it was arriving before)",
-    )
+    assert (level, msg) == ("STALE", "no input: no image for 7 s on reference, current (it was arriving before)")
+    s.arrived("reference", clock.t)  # one comes back: the other is named
+    level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert (level, msg) == ("WARN", "current input stale: no image for 7 s (it was arriving before)")
+
+
+def test_stats_status_names_a_camera_that_never_arrived_and_a_flood_of_drops():
+    clock = Clock()
+    s = NodeStats(clock)
+    both = ("reference", "current")
+    for _ in range(7):  # the reference flows, the current topic never delivers (a wrong name or remap)
+        clock.t += 1.0
+        s.arrived("reference", clock.t)
+        level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert level == "WARN" and msg.startswith("current input silent: no image since start while reference")
+    assert s.status(s.snapshot(Pairer()), ("current",), 0.0) == ("OK", "ok")  # library mode needs no reference
+    flood = NodeStats(clock)
+    for _ in range(7):  # both flow and pair, but 12 of every 15 complete pairs are dropped
+        clock.t += 1.0
+        for side in both:
+            flood.arrived(side, clock.t)
+        flood.t_last_pair = clock.t
+        for _ in range(12):
+            flood.count("pairs_dropped")
+        for _ in range(3):
+            flood.processed(5.0, {})
+        level, msg = flood.status(flood.snapshot(Pairer()), both, 0.0)
+    assert level == "WARN" and msg.startswith("60 of 75 pairs dropped in the last 5 s"), msg
 
 
 def test_worker_with_capacity_keeps_the_newest_jobs_in_order():

@@ -49,6 +49,13 @@ class DepthSegmentation:
     plane: tuple[float, float, float]  # (a, b, c): 1/Z = a u + b v + c on the supporting plane
     valid_share: float  # the share of pixels with a depth
     blobs: int  # the blobs standing out of the plane (the object is one of them)
+    height: np.ndarray  # (h, w) float32 metres above the plane (:func:`height_above_plane`)
+
+    def height_image(self) -> np.ndarray:
+        """The object's height map as uint8: 0 off the object, 255 at its highest point (what
+        ``crop:=depth``'s peer check correlates besides the colours)."""
+        height = self.height * (self.mask > 0)
+        return (255 * height / max(1e-6, float(height.max()))).clip(0, 255).astype(np.uint8)
 
 
 def depth_metres(msg) -> np.ndarray:
@@ -128,10 +135,8 @@ def segment_depth(
             f"depth image: only {100 * share:.0f} % of its pixels have a depth (at least {100 * MIN_VALID:.0f} %)."
         )
     plane, _ = fit_plane(d, seed=seed)
-    vv, uu = np.mgrid[0:h, 0:w]
-    qp = plane[0] * uu + plane[1] * vv + plane[2]  # the plane's inverse depth at every pixel
-    with np.errstate(invalid="ignore", divide="ignore"):
-        zp = np.where(qp > 0, 1.0 / qp, np.inf)  # beyond the plane's horizon: nothing stands there
+    zp = _plane_depth((h, w), plane)
+    with np.errstate(invalid="ignore"):
         raw = (valid & (zp - d > min_height)).astype(np.uint8)
     # holes of no return inside the object (dark or shiny spots, speckle) belong to it; valid gaps do not
     closed = cv2.morphologyEx(raw, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
@@ -151,7 +156,8 @@ def segment_depth(
     np.minimum.at(nearest, lab, d2)  # each blob's pixel nearest the centre (0 where the blob covers it)
     target = int(np.argmin(nearest))
     mask = np.where(labels == target, 255, 0).astype(np.uint8)
-    return DepthSegmentation(mask, (float(plane[0]), float(plane[1]), float(plane[2])), share, len(big))
+    abc = (float(plane[0]), float(plane[1]), float(plane[2]))
+    return DepthSegmentation(mask, abc, share, len(big), _height(zp, d))
 
 
 def mask_from_depth(depth: np.ndarray, min_height: float = 0.01, max_side: int = 320) -> np.ndarray:
@@ -170,9 +176,7 @@ def object_from_depth(
     step = max(1, int(np.ceil(max(h, w) / max_side)))
     small = depth[::step, ::step]
     seg = segment_depth(small, min_height=min_height)
-    on = seg.mask > 0
-    height = height_above_plane(small, seg.plane) * on
-    h8 = (255 * height / max(1e-6, float(height.max()))).clip(0, 255).astype(np.uint8)
+    h8 = seg.height_image()
     if step == 1:
         return seg.mask, h8
     return (
@@ -181,13 +185,21 @@ def object_from_depth(
     )
 
 
+def _plane_depth(shape: tuple[int, int], plane) -> np.ndarray:
+    """The plane (a, b, c)'s depth at every pixel, infinity beyond its horizon (nothing stands there)."""
+    vv, uu = np.mgrid[0 : shape[0], 0 : shape[1]]
+    qp = plane[0] * uu + plane[1] * vv + plane[2]  # the plane's inverse depth
+    with np.errstate(divide="ignore"):
+        return np.where(qp > 0, 1.0 / qp, np.inf)
+
+
+def _height(zp: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        out = np.nan_to_num(zp - depth, nan=0.0, posinf=0.0, neginf=0.0)
+    return np.clip(out, 0, None).astype(np.float32)
+
+
 def height_above_plane(depth: np.ndarray, plane) -> np.ndarray:
     """(h, w) float32: how much closer to the camera than the plane (a, b, c) each pixel is, metres
     (0 where there is no depth or nothing stands out): the object's height map, whatever its colours."""
-    h, w = depth.shape[:2]
-    vv, uu = np.mgrid[0:h, 0:w]
-    qp = plane[0] * uu + plane[1] * vv + plane[2]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        zp = np.where(qp > 0, 1.0 / qp, np.nan)
-        out = np.nan_to_num(zp - depth, nan=0.0, posinf=0.0, neginf=0.0)
-    return np.clip(out, 0, None).astype(np.float32)
+    return _height(_plane_depth(depth.shape[:2], plane), depth)

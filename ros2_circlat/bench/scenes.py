@@ -42,7 +42,7 @@ from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
 from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, peers_say_half_turn, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
-from ..depth import DepthError, height_above_plane, segment_depth
+from ..depth import DepthError, segment_depth
 from ..imaging import crop_mask
 from .robustness import confidence_summary
 
@@ -99,8 +99,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 truth_mask = np.where(inst == 1, 255, 0).astype(np.uint8)
                 on, tm = seg.mask > 0, truth_mask > 0
                 ious.append(float((on & tm).sum() / max(1, (on | tm).sum())))
-                height = height_above_plane(depth, seg.plane)
-                h8 = (255 * height / max(1e-6, float(height[on].max()))).clip(0, 255).astype(np.uint8)
+                h8 = seg.height_image()
                 views[v] = {
                     "none": rgb,
                     "depth": crop_mask(rgb, seg.mask),

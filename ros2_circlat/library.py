@@ -12,41 +12,250 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The single-image use of section 4: stored default-pose latents of known objects.
+"""Known objects (section 4's single-image use): a library of each object's stored views.
 
-``circlat library build`` encodes each object's default-pose image once and saves the
-latents; at run time the inverse network compares a current image with the latent of the named
-object and gives its pose. Saved atomically as a .npz with the checkpoint's R.
+Two kinds of library, one file format (a ``.npz``, saved atomically, self-describing):
+
+* a **pose library**: one default-pose view per object. The inverse network compares the current
+  image's latent with the object's (eq. 7) and gives the in-plane turn from the default pose.
+* a **scan library**: an object's turntable scan (e.g. every 10 degrees, from one or more cameras).
+  A current view from any of those cameras is looked up among the scanned views: its angle relative to
+  the scan's pose 0, interpolated between neighbouring scanned poses, and, when the object is not
+  named, which object it is. This is what reads side views, where the turn is out of the image
+  plane and eq. 7 between two views is at chance for objects the model never saw.
+
+The scan matcher (:class:`ScanMatcher`) compares normalised object crops: the object's mask (given,
+or found on a dark background) fixes the crop's centre and size (offset and scale drop out); inside the
+mask the grey levels are normalised by their mean and spread (gain and contrast drop out) and the
+background is erased. The score of a stored view is the normalised cross-correlation of the two
+crops' appearance plus that of their silhouettes (:data:`SILHOUETTE_WEIGHT`); all stored views are
+scored by one matrix product. Every stored view also keeps the encoder's latent, so that a library
+is tied to the model it was built with (a library from another model is refused).
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from .atomic import atomic_file
+from .data.apc import crop_padded
 from .errors import CirclatError
 
+VERSION = 2
+CROP = 48  # side of the matcher's normalised crops, pixels
+CROP_SCALE = 1.4  # crop side / the mask's longer bounding-box side
+SILHOUETTE_WEIGHT = 1.0  # the silhouette's share of the score beside the appearance
+CONFIDENCE_SCALE = 0.1  # score gap over the best rival pose that gives confidence 1
+BLACK_THRESHOLD = 12  # grey level above which a pixel of a dark-background view is the object
 
-def build_library(estimator, images: dict[str, np.ndarray]) -> dict:
+
+def model_fingerprint(checkpoint) -> str:
+    """The identity of a checkpoint file: the first 16 hex digits of its SHA-256."""
+    h = hashlib.sha256()
+    with open(checkpoint, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------- views -> crops
+def dark_background_mask(img: np.ndarray, threshold: int = BLACK_THRESHOLD) -> np.ndarray:
+    """The object of a view on a black or erased background (COIL, ``crop:=mask``/``depth`` crops):
+    pixels above ``threshold``, closed, holes filled, the parts of at least 0.2 % of the frame. (h, w) bool."""
+    from .data.textures import object_mask
+
+    return object_mask(img, threshold).astype(bool)
+
+
+def grey(img: np.ndarray) -> np.ndarray:
+    img = np.asarray(img)
+    if img.ndim == 2:
+        return img.astype(np.float32)
+    if img.shape[2] == 1:
+        return img[:, :, 0].astype(np.float32)
+    return cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+
+
+def normalised_crop(img: np.ndarray, mask: np.ndarray | None = None, size: int = CROP) -> tuple[np.ndarray, np.ndarray]:
+    """One view -> (appearance, silhouette), each (size, size) float32 with zero mean and unit norm.
+
+    The crop is a square about the mask's bounding-box centre, ``CROP_SCALE`` times its longer side;
+    the appearance is the grey image inside the mask, minus its mean there, over its spread, zero
+    outside; the silhouette is the mask minus its mean. ``mask`` None: :func:`dark_background_mask`.
+    Raises CirclatError when there is no object."""
+    g = grey(img)
+    m = dark_background_mask(img) if mask is None else np.asarray(mask)
+    if m.ndim == 3:
+        m = m[:, :, 0]
+    m = m > 0
+    if m.shape != g.shape:
+        raise CirclatError(f"mask is {m.shape[1]}x{m.shape[0]}, the image {g.shape[1]}x{g.shape[0]}.")
+    ys, xs = np.nonzero(m)
+    if len(xs) < 4:
+        raise CirclatError("no object in the view: its mask is empty.")
+    side = int(math.ceil(CROP_SCALE * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)))
+    x0 = int(round((xs.min() + xs.max() + 1) / 2 - side / 2))
+    y0 = int(round((ys.min() + ys.max() + 1) / 2 - side / 2))
+    # the masked grey and the mask resized together: the first over the second is the object's own
+    # mean grey in every crop pixel, whatever the background was
+    interp = cv2.INTER_AREA if side > size else cv2.INTER_LINEAR
+    a = cv2.resize(crop_padded(g * m, x0, y0, side, 0.0), (size, size), interpolation=interp)
+    w = cv2.resize(crop_padded(m.astype(np.float32), x0, y0, side, 0.0), (size, size), interpolation=interp)
+    inside = w > 0.5
+    if inside.sum() < 4:
+        raise CirclatError("no object in the view: its mask is too small to compare.")
+    app = np.where(inside, a / np.maximum(w, 1e-6), 0.0).astype(np.float32)
+    vals = app[inside]
+    app = np.where(inside, (app - vals.mean()) / (vals.std() + 1e-3), 0.0)
+    sil = w - w.mean()
+    return _unit(app), _unit(sil)
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    x = x.astype(np.float32)
+    return x / (float(np.linalg.norm(x)) + 1e-12)
+
+
+# --------------------------------------------------------------------------- the library
+@dataclass
+class Library:
+    """Stored views of known objects: T views, each of object ``names[object_index[t]]`` at
+    turntable angle ``angle[t]`` (radians from the object's pose 0) seen by ``camera[t]``.
+
+    ``latents`` (T, R): the encoder's latent of every view (eq. 7's input). ``appearance`` and
+    ``silhouette`` (T, CROP, CROP): the scan matcher's crops (:func:`normalised_crop`); None in a pose
+    library. ``model``: the fingerprint of the checkpoint that encoded it ("" when unknown)."""
+
+    names: list[str]
+    R: int
+    latents: np.ndarray
+    object_index: np.ndarray
+    angle: np.ndarray
+    camera: list[str]
+    appearance: np.ndarray | None = None
+    silhouette: np.ndarray | None = None
+    model: str = ""
+    source: str = ""
+    step_deg: float = 0.0
+    version: int = VERSION
+    _features: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def is_scan(self) -> bool:
+        """A scan library (several views of an object, crops to match); else a pose library."""
+        return self.appearance is not None
+
+    def __len__(self) -> int:
+        return len(self.object_index)
+
+    def default_latent(self, name: str) -> np.ndarray:
+        """The latent of the object's pose-0 view (of the first camera): what eq. 7 compares in a pose library."""
+        if name not in self.names:
+            raise CirclatError(f"object {name!r} is not in the library; it has {', '.join(self.names[:8])}.")
+        k = self.names.index(name)
+        idx = np.flatnonzero(self.object_index == k)
+        best = idx[np.argmin(np.abs(wrap(self.angle[idx])))]
+        return self.latents[best]
+
+    def features(self) -> np.ndarray:
+        """(T, 2 CROP^2): each view's appearance and weighted silhouette, the rows the matcher scores."""
+        if self._features is None:
+            if self.appearance is None or self.silhouette is None:
+                raise CirclatError("this is a pose library (one view per object): it has no scans to match.")
+            self._features = feature_rows(self.appearance, self.silhouette)
+        return self._features
+
+
+def feature_rows(appearance: np.ndarray, silhouette: np.ndarray) -> np.ndarray:
+    n = len(appearance)
+    f = np.concatenate([appearance.reshape(n, -1), SILHOUETTE_WEIGHT * silhouette.reshape(n, -1)], 1)
+    return (f / (1 + SILHOUETTE_WEIGHT)).astype(np.float32)
+
+
+def wrap(a) -> np.ndarray:
+    return (np.asarray(a, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass
+class ScanView:
+    """One stored or query view: the object, the camera, the turntable angle (radians), the image
+    (uint8, grey or RGB) and its mask (bool, or None: a dark background)."""
+
+    object: str
+    camera: str
+    angle: float
+    image: np.ndarray
+    mask: np.ndarray | None = None
+
+
+def build_library(estimator, images: dict[str, np.ndarray], model: str = "") -> Library:
+    """A pose library: one default-pose image per object."""
     names = sorted(images)
-    z = estimator.encode([images[n] for n in names])
-    if z.ndim == 3:  # a placement search: the library keeps each object's own placement
-        z = z[:, 0]
-    return {"names": names, "latents": z, "R": estimator.R}
+    z = encode_views(estimator, [images[n] for n in names])
+    n = len(names)
+    return Library(names, estimator.R, z, np.arange(n), np.zeros(n), [""] * n, model=model)
 
 
-def library_from_folder(estimator, folder, pose: int = 0) -> dict:
-    """A pose-set folder (default pose ``pose`` of every object) or a folder of <object>.png images."""
+def encode_views(estimator, images: list[np.ndarray], batch: int = 64) -> np.ndarray:
+    out = []
+    for i in range(0, len(images), batch):
+        z = estimator.encode(images[i : i + batch])
+        out.append(z[:, 0] if z.ndim == 3 else z)  # a placement search: each view's own placement
+    return np.concatenate(out).astype(np.float32)
+
+
+def build_scan_library(
+    estimator, views: list[ScanView], model: str = "", source: str = "", step_deg: float = 0.0, progress: bool = True
+) -> Library:
+    """A scan library from stored views (:func:`read_scan_views`): every view's latent and crops."""
+    from tqdm import tqdm
+
+    if not views:
+        raise CirclatError("no views to build a library from.")
+    names = sorted({v.object for v in views})
+    app, sil = [], []
+    for v in tqdm(views, desc="library", disable=not progress):
+        try:
+            a, s = normalised_crop(v.image, v.mask)
+        except CirclatError as e:
+            raise CirclatError(f"{v.object} {v.camera} at {math.degrees(v.angle):.0f} deg: {e}") from None
+        app.append(a)
+        sil.append(s)
+    z = (
+        encode_views(estimator, [v.image for v in views])
+        if estimator is not None
+        else np.zeros((len(views), 0), np.float32)
+    )
+    return Library(
+        names,
+        estimator.R if estimator is not None else 0,
+        z,
+        np.array([names.index(v.object) for v in views]),
+        np.array([v.angle for v in views], np.float64),
+        [v.camera for v in views],
+        np.stack(app),
+        np.stack(sil),
+        model=model,
+        source=source,
+        step_deg=step_deg,
+    )
+
+
+def library_from_folder(estimator, folder, pose: int = 0, model: str = "") -> Library:
+    """A pose library from a pose-set folder (pose ``pose`` of every object) or a folder of <object>.png images."""
     folder = Path(folder)
     if (folder / "manifest.yaml").is_file():
         from .data.poseset import load_poseset
 
         ps = load_poseset(folder)
-        return build_library(estimator, {n: ps.images[i, pose] for i, n in enumerate(ps.objects)})
+        return build_library(estimator, {n: ps.images[i, pose] for i, n in enumerate(ps.objects)}, model)
     files = sorted(p for p in folder.glob("*") if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
     if not files:
         raise CirclatError(f"{folder} has neither a manifest.yaml nor any .png/.jpg images to build a library from.")
@@ -56,25 +265,260 @@ def library_from_folder(estimator, folder, pose: int = 0) -> dict:
         if im is None:
             raise CirclatError(f"{f} is not a readable image.")
         imgs[f.stem] = cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
-    return build_library(estimator, imgs)
+    return build_library(estimator, imgs, model)
 
 
-def save_library(lib: dict, path) -> None:
+# --------------------------------------------------------------------------- scan folders
+def is_scan_folder(src) -> bool:
+    """A COIL folder (objK__i.png) or an APC-layout scan (<object>/N{c}_{a}.jpg)."""
+    from .data.coil import NAME
+
+    src = Path(src)
+    if not src.is_dir() or (src / "manifest.yaml").is_file():
+        return False
+    if any(NAME.match(f.name) for f in src.iterdir()):
+        return True
+    return any(any(d.glob("N[1-5]_*.jpg")) for d in src.iterdir() if d.is_dir())
+
+
+def read_scan_views(
+    src, step_deg: float | None = 10.0, cameras: str = "all", objects: list[str] | None = None, queries: bool = False
+) -> list[ScanView]:
+    """The turntable views of a scan folder: COIL (``objK__i.png``, 72 poses 5 degrees apart) or the
+    APC layout (``<object>/N{c}_{a}.jpg`` with ``masks/``; ours from ``circlat data synth-scans``).
+
+    ``step_deg``: the views nearest to every multiple of it (the library's scan); None: all views.
+    ``queries``: the other views instead (those a library of that step lacks)."""
+    src = Path(src)
+    if not src.is_dir():
+        raise CirclatError(f"scan source {src} is not a folder.")
+    from .data.coil import NAME
+
+    if any(NAME.match(f.name) for f in src.iterdir()):
+        listing = _coil_listing(src)
+    else:
+        listing = _apc_listing(src, cameras)
+    if objects:
+        unknown = sorted(set(objects) - {o for o, _, _, _ in listing})
+        if unknown:
+            raise CirclatError(f"objects {unknown} are not in {src}.")
+        listing = [row for row in listing if row[0] in objects]
+    chosen = _select(listing, step_deg, queries)
+    if not chosen:
+        raise CirclatError(f"{src}: no views {'between' if queries else 'at'} the {step_deg}-degree scan poses.")
+    views = []
+    for obj, cam, deg, paths in chosen:
+        im = cv2.imread(str(paths[0]), cv2.IMREAD_UNCHANGED)
+        if im is None:
+            raise CirclatError(f"{paths[0]} is not a readable image.")
+        if im.ndim == 3:
+            im = cv2.cvtColor(im[:, :, :3], cv2.COLOR_BGR2RGB)
+        mask = None
+        if paths[1] is not None:
+            from .data.apc import read_mask
+
+            mask = read_mask(paths[1])
+            if mask.shape != im.shape[:2]:
+                raise CirclatError(f"mask {paths[1]} does not match the size of {paths[0]}.")
+        views.append(ScanView(obj, cam, math.radians(deg), im, mask))
+    return views
+
+
+def _coil_listing(src: Path) -> list[tuple]:
+    from .data.coil import detect_naming, scan_coil
+
+    found = scan_coil(src)
+    naming = detect_naming(found)
+    rows = []
+    for obj in sorted(found, key=lambda o: int(o[3:])):
+        poses = found[obj]
+        for a in sorted(poses):
+            deg = float(a) if naming == "angle" else 5.0 * a
+            rows.append((obj, "", deg, (poses[a], None)))
+    return rows
+
+
+def _apc_listing(src: Path, cameras: str) -> list[tuple]:
+    from .data.apc import image_path, list_objects, mask_path, parse_cameras
+
+    rows = []
+    for obj in list_objects(src):
+        for cam in parse_cameras(cameras):
+            angles = sorted(int(p.stem.split("_")[1]) for p in (src / obj).glob(f"N{cam}_*.jpg"))
+            for a in angles:
+                mp = mask_path(src, obj, cam, a)
+                rows.append((obj, f"N{cam}", float(a), (image_path(src, obj, cam, a), mp if mp.is_file() else None)))
+    if not rows:
+        raise CirclatError(f"{src} holds no COIL images (objK__i.png) and no APC-layout views (<object>/N1_0.jpg).")
+    return rows
+
+
+def _select(listing: list[tuple], step_deg: float | None, queries: bool) -> list[tuple]:
+    """The rows nearest to each multiple of step_deg, per object and camera (or, with queries, the rest)."""
+    if step_deg is None:
+        return [] if queries else listing
+    if not step_deg > 0:
+        raise CirclatError(f"--step-deg {step_deg}: use a positive number of degrees.")
+    groups: dict[tuple, list[tuple]] = {}
+    for row in listing:
+        groups.setdefault((row[0], row[1]), []).append(row)
+    out: list[tuple] = []
+    for rows in groups.values():
+        degs = np.array([r[2] for r in rows])
+        keep = set()
+        for k in range(int(round(360 / step_deg))):
+            d = np.abs(wrap(np.radians(degs - k * step_deg)))
+            keep.add(int(np.argmin(d)))
+        out.extend(r for i, r in enumerate(rows) if (i in keep) != queries)
+    return out
+
+
+# --------------------------------------------------------------------------- matching
+@dataclass
+class Match:
+    """A view looked up in a scan library: the object (and its score, and the margin over the best
+    other object), the camera whose scan matched, the turntable angle from the object's pose 0
+    (radians, interpolated between the neighbouring scanned views) and a confidence in [0, 1]."""
+
+    object: str
+    angle: float
+    score: float
+    margin: float
+    camera: str
+    confidence: float
+    gap: float = 1.0  # the peak's score minus the best view of the scan 45 degrees or more away
+
+
+class ScanMatcher:
+    """Looks views up in a scan library (the module's docstring says how)."""
+
+    def __init__(self, library: Library):
+        if not library.is_scan:
+            raise CirclatError("a pose library (one view per object) cannot be matched; build a scan library.")
+        self.lib = library
+        F = library.features()
+        self.F = F / (np.linalg.norm(F, axis=1, keepdims=True) + 1e-12)
+        self.views_of = [np.flatnonzero(library.object_index == k) for k in range(len(library.names))]
+        self.groups: dict[tuple[int, str], np.ndarray] = {}
+        for k, idx in enumerate(self.views_of):
+            for cam in sorted({library.camera[t] for t in idx}):
+                own = np.array([t for t in idx if library.camera[t] == cam])
+                self.groups[(k, cam)] = own[np.argsort(library.angle[own])]
+
+    def scores(self, img: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Every stored view's score against this view: the cosine of their feature rows, (T,) in [-1, 1]."""
+        a, s = normalised_crop(img, mask)
+        q = feature_rows(a[None], s[None])[0]
+        return self.F @ (q / (float(np.linalg.norm(q)) + 1e-12))
+
+    def match(self, img: np.ndarray, mask: np.ndarray | None = None, object_id: str | None = None) -> Match:
+        """The view's object (``object_id``, or the best-scoring one), its angle and confidence."""
+        return self.read(self.scores(img, mask), object_id)
+
+    def read(self, sc: np.ndarray, object_id: str | None = None) -> Match:
+        lib = self.lib
+        per_object = np.array([sc[idx].max() for idx in self.views_of])
+        if object_id:
+            if object_id not in lib.names:
+                raise CirclatError(f"object_id {object_id!r} is not in the library.")
+            k = lib.names.index(object_id)
+        else:
+            k = int(np.argmax(per_object))
+        others = np.delete(per_object, k)
+        margin = float(per_object[k] - others.max()) if len(others) else float(per_object[k])
+        own = self.views_of[k]
+        t = int(own[np.argmax(sc[own])])
+        cam = lib.camera[t]
+        idx = self.groups[(k, cam)]
+        s = sc[idx]
+        i = int(np.flatnonzero(idx == t)[0])
+        angle = self._interpolate(idx, s, i)
+        # the confidence: how far the peak stands over the best view of this scan 45 degrees or more
+        # away (a turn-symmetric object has a rival peak there and a confidence near 0)
+        far = np.abs(wrap(lib.angle[idx] - lib.angle[t])) > math.radians(45)
+        rival = float(s[far].max()) if far.any() else -1.0
+        confidence = float(np.clip((s[i] - rival) / CONFIDENCE_SCALE, 0.0, 1.0))
+        return Match(lib.names[k], angle, float(s[i]), margin, cam, confidence, float(s[i] - rival))
+
+    def _interpolate(self, idx: np.ndarray, s: np.ndarray, i: int) -> float:
+        """The peak of a parabola through the best view's score and its two neighbours in angle
+        (circular, any spacing), as an angle from pose 0."""
+        ang = self.lib.angle[idx]
+        n = len(idx)
+        if n < 3:
+            return float(wrap(ang[i]))
+        x = np.array([wrap(ang[(i - 1) % n] - ang[i]), 0.0, wrap(ang[(i + 1) % n] - ang[i])])
+        y = np.array([s[(i - 1) % n], s[i], s[(i + 1) % n]])
+        if not (x[0] < 0 < x[2]):
+            return float(wrap(ang[i]))
+        c2, c1, _ = np.polyfit(x, y, 2)
+        dx = -c1 / (2 * c2) if c2 < 0 else 0.0
+        dx = float(np.clip(dx, x[0] / 2, x[2] / 2))
+        return float(wrap(ang[i] + dx))
+
+
+# --------------------------------------------------------------------------- files
+def save_library(lib: Library, path) -> None:
+    arrays = {
+        "version": np.array(VERSION),
+        "names": np.array(lib.names),
+        "R": np.array(lib.R),
+        "latents": lib.latents.astype(np.float32),
+        "object_index": lib.object_index.astype(np.int32),
+        "angle": lib.angle.astype(np.float64),
+        "camera": np.array(lib.camera),
+        "model": np.array(lib.model),
+        "source": np.array(lib.source),
+        "step_deg": np.array(float(lib.step_deg)),
+    }
+    if lib.is_scan:
+        assert lib.appearance is not None and lib.silhouette is not None
+        arrays["appearance"] = lib.appearance.astype(np.float16)
+        arrays["silhouette"] = lib.silhouette.astype(np.float16)
     buf = io.BytesIO()
-    np.savez(buf, names=np.array(lib["names"]), latents=lib["latents"], R=np.array(lib["R"]))
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
     with atomic_file(path) as f:
         f.write(buf.getvalue())
 
 
-def load_library(path, R: int | None = None) -> dict:
+def load_library(path, R: int | None = None, model: str | None = None) -> Library:
+    """Read a library file; with ``R`` / ``model``, refuse one built with another model (one line)."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as d:
-            lib = {"names": [str(n) for n in d["names"]], "latents": d["latents"].astype(np.float32), "R": int(d["R"])}
-    except (OSError, KeyError, ValueError) as e:
+            version = int(d["version"]) if "version" in d else 1
+            if version > VERSION:
+                raise CirclatError(
+                    f"object library {path} is version {version}; this ros2_circlat reads up to {VERSION}: "
+                    "upgrade it or rebuild the library."
+                )
+            names = [str(n) for n in d["names"]]
+            latents = d["latents"].astype(np.float32)
+            if version == 1:  # one default-pose latent per object
+                n = len(names)
+                lib = Library(names, int(d["R"]), latents, np.arange(n), np.zeros(n), [""] * n, version=1)
+            else:
+                scan = "appearance" in d
+                lib = Library(
+                    names,
+                    int(d["R"]),
+                    latents,
+                    d["object_index"].astype(np.int64),
+                    d["angle"].astype(np.float64),
+                    [str(c) for c in d["camera"]],
+                    d["appearance"].astype(np.float32) if scan else None,
+                    d["silhouette"].astype(np.float32) if scan else None,
+                    model=str(d["model"]),
+                    source=str(d["source"]),
+                    step_deg=float(d["step_deg"]),
+                )
+    except (OSError, KeyError, ValueError, EOFError) as e:
         raise CirclatError(f"object library {path} cannot be read: {e}") from None
-    if R is not None and lib["R"] != R:
+    if R is not None and lib.R != R:
+        raise CirclatError(f"object library {path} has R={lib.R} but the model has R={R}; rebuild it with this model.")
+    if model and lib.model and lib.model != model:
         raise CirclatError(
-            f"object library {path} has R={lib['R']} but the model has R={R}; rebuild it with this model."
+            f"object library {path} was built with model {lib.model}, not this one ({model}); "
+            "rebuild it with `circlat library build --checkpoint` of this model."
         )
     return lib

@@ -86,6 +86,7 @@ class CirclatNode(LifecycleNode):
         self.out: Outputs | None = None
         self.estimator = None
         self.library = None
+        self.matcher = None
         self.p = {n: self.get_parameter(n).value for n in self._names}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._transition_error: BaseException | None = None
@@ -156,7 +157,7 @@ class CirclatNode(LifecycleNode):
     def _drop_model(self) -> None:
         if self.estimator is not None:
             self.estimator.close()  # its encoder helper thread (parallel_pair)
-        self.estimator = self.library = None
+        self.estimator = self.library = self.matcher = None
 
     def _configure(self) -> None:
         p = {n: self.get_parameter(n).value for n in self._names}
@@ -218,7 +219,10 @@ class CirclatNode(LifecycleNode):
                 raise CirclatError(
                     "mode library needs the parameter library_path (build one with `circlat library build`)."
                 )
-            self.library = load_library(p["library_path"], self.estimator.R)
+            from .library import ScanMatcher, model_fingerprint
+
+            self.library = load_library(p["library_path"], self.estimator.R, model_fingerprint(p["model_path"]))
+            self.matcher = ScanMatcher(self.library) if self.library.is_scan else None
 
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
@@ -344,7 +348,7 @@ class CirclatNode(LifecycleNode):
         check needs the node: an object_id must be in the loaded library."""
         for prm in params:
             v = prm.value
-            if prm.name == "object_id" and self.library is not None and v and v not in self.library["names"]:
+            if prm.name == "object_id" and self.library is not None and v and v not in self.library.names:
                 return SetParametersResult(successful=False, reason=f"object_id {v!r} is not in the library.")
         with self.lock:
             for prm in params:
@@ -527,12 +531,14 @@ class CirclatNode(LifecycleNode):
                 z_ref, z_cur = self.estimator.encode_pair([self._reference_image], [cur_img], tm, readout)
             else:
                 z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
+        elif self.matcher is not None:
+            return self._process_scan(header, cur_img, t_rx)
         else:
             oid = self.p["object_id"]
             if not oid:
                 self.get_logger().warning("library mode: set the parameter object_id", throttle_duration_sec=5.0)
                 return
-            z_ref = self.library["latents"][self.library["names"].index(oid)][None]
+            z_ref = self.library.default_latent(oid)[None]
             z_cur = self.estimator.encode([cur_img], tm)
         if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
             self._count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
@@ -590,6 +596,39 @@ class CirclatNode(LifecycleNode):
                 "publish": (t_end - t_pub) * 1e3,
             },
         )
+
+    def _process_scan(self, header, img, t_rx) -> None:
+        """Library mode with a scan library: the view looked up among the object's scanned views
+        (:class:`~.library.ScanMatcher`); the angle published is the turntable's from the object's
+        pose 0; without ``object_id`` the recognised object goes out on ``object`` as well."""
+        from .library import BLACK_THRESHOLD, dark_background_mask
+
+        with self.lock:
+            p = dict(self.p)
+        t0 = time.monotonic()
+        # crop mask/depth hand over the object on an erased background (exactly 0): every other pixel is it
+        mask = dark_background_mask(img, 0 if p["crop"] in ("mask", "depth") else BLACK_THRESHOLD)
+        try:
+            hit = self.matcher.match(img, mask, p["object_id"] or None)
+        except CirclatError as e:  # no object in the view
+            return self._crop_error(f"library mode: {e}")
+        self.stats.note_identity(hit.object, hit.score, hit.margin)
+        out = self.out
+        if out is None:
+            return
+        amb = hit.gap < self.estimator.ambiguity_margin  # another pose of the scan matches about as well
+        out.confidence(header, hit.confidence, hit.score, amb)
+        if not p["object_id"]:
+            out.object(header, hit.object)
+        if not hit.confidence >= p["confidence_threshold"]:
+            self.stats.count("low_confidence")
+            self.stats.processed()
+            return
+        yaw = float(wrap_pi(p["axis_sign"] * hit.angle + p["angle_offset"]))
+        out.orientation(header, p["axis"], yaw, float(fold_half_pi(yaw)))
+        out.angles(yaw, float(fold_half_pi(yaw)))
+        t_end = time.monotonic()
+        self.stats.processed((t_end - t_rx) * 1e3, {"inverse": (t_end - t0) * 1e3})
 
     def _publish_debug(self, header, mode, ref_img, cur_img, yaw_image, confidence, amb, yaw) -> None:
         from .debug_image import annotate

@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, String
 from visualization_msgs.msg import Marker
 
 from .angles import axis_quaternion
@@ -43,6 +43,7 @@ class Outputs:
         ("pose", PoseStamped, "pose"),  # RViz: Pose display
         ("marker", Marker, "marker"),  # RViz: Marker display
         ("debug", Image, "~/debug_image"),  # built only when subscribed
+        ("object", String, "object"),  # library mode without object_id: the recognised object
     )
 
     def __init__(self, node):
@@ -121,6 +122,10 @@ class Outputs:
     def angles(self, yaw: float, grasp: float) -> None:
         self._pub("yaw", Float64(data=yaw))
         self._pub("grasp", Float64(data=grasp))
+
+    def object(self, header, name: str) -> None:
+        """Library mode without ``object_id``: the object the view was recognised as."""
+        self._pub("object", String(data=name))
 
     def diagnostics(self, arr: DiagnosticArray) -> None:
         self.pubs["diagnostics"].publish(arr)

@@ -78,6 +78,7 @@ class NodeStats:
         self.latency_ms: deque = deque(maxlen=500)
         self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in STAGES}
         self.history: deque = deque()  # (time, snapshot) at each status() call, the last window
+        self.identity: dict[str, Any] = {}  # library mode: the last recognised object, its score and margin
 
     def count(self, counter: str, problem: str | None = None, *also: str) -> None:
         """One more of ``counter`` (and of each of ``also``); ``problem`` is remembered for the status."""
@@ -86,6 +87,11 @@ class NodeStats:
                 self.counters[c] = self.counters.get(c, 0) + 1
             if problem is not None:
                 self.last_problem[counter] = problem
+
+    def note_identity(self, name: str, score: float, margin: float) -> None:
+        """Library mode: the object the last view matched, its score and its margin over the next object."""
+        with self.lock:
+            self.identity = {"object": name, "identity_score": round(score, 4), "identity_margin": round(margin, 4)}
 
     def arrived(self, side: str, t: float) -> None:
         with self.lock:
@@ -115,6 +121,7 @@ class NodeStats:
             c["late_dropped"] = pairer.late_dropped
             c["stamp_resets"] = pairer.resets
             c["queued_mb"] = round(pairer.bytes / 2**20, 3)
+            c.update(self.identity)
             lat = np.array(self.latency_ms) if self.latency_ms else None
             for side, q in self.arrivals.items():
                 while q and now - q[0] > self.window:

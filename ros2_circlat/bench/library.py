@@ -1,0 +1,139 @@
+# Copyright 2026 ros2_circlat maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``circlat library evaluate``: a scan library against the views it does not hold.
+
+Every query (a view of a library object at a turntable pose between the scanned ones) is looked up
+twice: with its object named (the angle: E_2pi, E_pi, median degrees against the scan's own angle)
+and unnamed (identity: top-1 accuracy). ``perturb="robot"`` renders each query as the robustness
+bench does (:data:`~ros2_circlat.data.perturb.ROBOT`: offset, scale, light, noise, an unseen
+photograph behind it), the object's mask handed over as ``crop:=mask``/``depth`` would. Beside the
+matcher: plain correlation (the whole frames, normalised, no mask) against the same scan.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..angles import angle_error_summary
+from ..library import CROP, Library, ScanMatcher, ScanView, grey
+
+
+def plain_rows(images: list[np.ndarray], size: int = CROP) -> np.ndarray:
+    """Plain correlation's templates: each whole frame grey, resized, zero mean, unit norm (T, size^2)."""
+    out = []
+    for im in images:
+        g = grey(im)
+        h, w = g.shape
+        s = min(h, w)
+        g = g[(h - s) // 2 : (h - s) // 2 + s, (w - s) // 2 : (w - s) // 2 + s]
+        g = cv2_resize(g, size).ravel()
+        g = g - g.mean()
+        out.append(g / (np.linalg.norm(g) + 1e-12))
+    return np.stack(out).astype(np.float32)
+
+
+def cv2_resize(g: np.ndarray, size: int) -> np.ndarray:
+    import cv2
+
+    return cv2.resize(g, (size, size), interpolation=cv2.INTER_AREA if g.shape[0] > size else cv2.INTER_LINEAR)
+
+
+def robot_queries(views: list[ScanView], seed: int = 0, size: int = 128) -> list[ScanView]:
+    """The queries at the robot level: each object cut out by its mask, placed on a frame with an
+    offset, a scale, a gain and gamma, noise and one of the bench's test photographs behind it; the
+    rendered mask goes with it."""
+    from ..data.perturb import ROBOT
+    from ..data.textures import texture_bank
+    from ..imaging import crop_mask
+    from ..library import dark_background_mask
+    from .robustness import camera_frames
+
+    bank = texture_bank("test")
+    g = torch.Generator().manual_seed(seed)
+    out: list[ScanView] = []
+    for i in range(0, len(views), 64):
+        chunk = views[i : i + 64]
+        src, msk = [], []
+        for v in chunk:
+            im = v.image if v.image.ndim == 3 else np.repeat(v.image[:, :, None], 3, 2)
+            m = (v.mask if v.mask is not None else dark_background_mask(im)).astype(np.float32)
+            # the object alone (premultiplied) on a canvas twice its size: room for the offset
+            src.append(cv2_resize(crop_mask(im, m, 2.0).astype(np.float32) / 255.0, 128))
+            msk.append(cv2_resize(crop_mask(m, m, 2.0), 128))
+        s_t = torch.from_numpy(np.stack(src)).permute(0, 3, 1, 2).float()
+        m_t = torch.from_numpy(np.stack(msk))[:, None].float()
+        frames, masks = camera_frames(s_t, m_t, torch.zeros(len(chunk)), ROBOT, size, g, bank, None)
+        out.extend(ScanView(v.object, v.camera, v.angle, f, m) for v, f, m in zip(chunk, frames, masks))
+    return out
+
+
+def evaluate_library(
+    library: Library,
+    queries: list[ScanView],
+    plain_templates: list[ScanView] | None = None,
+    progress: bool = True,
+) -> dict:
+    """The matcher (and, given the library's own views, plain correlation: the best whole-frame template of
+    the object, no interpolation) on every query -> results."""
+    m = ScanMatcher(library)
+    named, unnamed, ms = [], [], []
+    for q in tqdm(queries, desc="queries", disable=not progress):
+        t0 = time.perf_counter()
+        hit = m.match(q.image, q.mask)
+        ms.append((time.perf_counter() - t0) * 1e3)
+        unnamed.append(hit.object)
+        named.append(hit.angle if hit.object == q.object else m.match(q.image, q.mask, q.object).angle)
+    truth = np.array([q.angle for q in queries])
+    res = {
+        "queries": len(queries),
+        "library_views": len(library),
+        "objects": len(library.names),
+        "matcher": {
+            **angle_error_summary(truth, np.array(named)),
+            "identity_top1": float(np.mean([u == q.object for u, q in zip(unnamed, queries)])),
+            "ms_per_query_median": float(np.median(ms)),
+        },
+    }
+    if plain_templates is not None:
+        P = plain_rows([v.image for v in plain_templates])
+        S = plain_rows([q.image for q in queries]) @ P.T
+        objs = np.array([v.object for v in plain_templates])
+        angs = np.array([v.angle for v in plain_templates])
+        ang, ids = [], []
+        for i, q in enumerate(queries):
+            ids.append(objs[np.argmax(S[i])])
+            own = np.flatnonzero(objs == q.object)
+            ang.append(angs[own[np.argmax(S[i, own])]])
+        res["plain_correlation"] = {
+            **angle_error_summary(truth, np.array(ang)),
+            "identity_top1": float(np.mean([u == q.object for u, q in zip(ids, queries)])),
+        }
+    return res
+
+
+def print_results(res: dict) -> None:
+    print(f"{res['queries']} queries against {res['library_views']} stored views of {res['objects']} objects")
+    for name in ("matcher", "plain_correlation"):
+        if name in res:
+            r = res[name]
+            ms = f", {r['ms_per_query_median']:.2f} ms a query" if "ms_per_query_median" in r else ""
+            print(
+                f"  {name:18s} E_2pi {r['E_2pi']:.4f}  E_pi {r['E_pi']:.4f}  median {r['median_deg']:.2f} deg  "
+                f"identity {100 * r['identity_top1']:.1f} %{ms}"
+            )

@@ -86,7 +86,7 @@ PARAMS: tuple[Param, ...] = (
         "mode",
         "pair",
         "pair: both topics; reference: every current image against the last reference; "
-        "library: against a stored object's default pose",
+        "library: against a stored object (a scan library: its turntable scan; a pose library: its default pose)",
         choices=("pair", "reference", "library"),
     ),
     Param("reference_topic", "reference/image_raw", "reference image topic (relative: in the node's namespace)"),
@@ -218,8 +218,14 @@ PARAMS: tuple[Param, ...] = (
         "frame (REP 103), x for a camera_link-style frame",
         choices=("x", "y", "z"),
     ),
-    Param("library_path", "", "library mode: object library (.npz) from `circlat library build`"),
-    Param("object_id", "", "library mode: which library object the current image shows", runtime=True),
+    Param("library_path", "", "library mode: object library (.npz) from `circlat library build` with this model"),
+    Param(
+        "object_id",
+        "",
+        "library mode: which library object the current image shows; empty with a scan library: recognised, "
+        "published on `object`",
+        runtime=True,
+    ),
     Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),
     Param(
         "autostart",

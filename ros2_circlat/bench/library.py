@@ -88,6 +88,7 @@ def evaluate_library(
     queries: list[ScanView],
     plain_templates: list[ScanView] | None = None,
     progress: bool = True,
+    estimator=None,
 ) -> dict:
     """The matcher (and, given the library's own views, plain correlation: the best whole-frame template of
     the object, no interpolation) on every query -> results."""
@@ -124,16 +125,46 @@ def evaluate_library(
             **angle_error_summary(truth, np.array(ang)),
             "identity_top1": float(np.mean([u == q.object for u, q in zip(ids, queries)])),
         }
+    if estimator is not None:
+        res.update(learned_rows(library, queries, estimator))
     return res
+
+
+def learned_rows(library: Library, queries: list[ScanView], estimator) -> dict:
+    """The learned peers on the same queries: the encoder's latent as the matcher (the stored view
+    whose latent is nearest, by cosine) and eq. 7 between the object's pose-0 view and the query (the
+    unseen-object use of the model, as a pose library reads a view)."""
+    from ..inverse import inverse_estimate
+    from ..library import encode_views
+
+    zq = encode_views(estimator, [q.image for q in queries])
+    zl = library.latents
+    unit = lambda z: z / (np.linalg.norm(z, axis=1, keepdims=True) + 1e-12)  # noqa: E731
+    S = unit(zq) @ unit(zl).T
+    obj = library.object_index
+    truth = np.array([q.angle for q in queries])
+    ang, ids, eq7 = [], [], []
+    for i, q in enumerate(queries):
+        k = library.names.index(q.object)
+        own = np.flatnonzero(obj == k)
+        ang.append(library.angle[own[np.argmax(S[i, own])]])
+        ids.append(library.names[int(obj[np.argmax(S[i])])] == q.object)
+        eq7.append(library.default_latent(q.object))
+    res = inverse_estimate(np.stack(eq7), zq, ambiguity_margin=estimator.ambiguity_margin)
+    return {
+        "learned_latent": {**angle_error_summary(truth, np.array(ang)), "identity_top1": float(np.mean(ids))},
+        "eq7_from_pose0": angle_error_summary(truth, np.asarray(res.yaw)),
+    }
 
 
 def print_results(res: dict) -> None:
     print(f"{res['queries']} queries against {res['library_views']} stored views of {res['objects']} objects")
-    for name in ("matcher", "plain_correlation"):
+    for name in ("matcher", "plain_correlation", "learned_latent", "eq7_from_pose0"):
         if name in res:
             r = res[name]
             ms = f", {r['ms_per_query_median']:.2f} ms a query" if "ms_per_query_median" in r else ""
             print(
                 f"  {name:18s} E_2pi {r['E_2pi']:.4f}  E_pi {r['E_pi']:.4f}  median {r['median_deg']:.2f} deg  "
-                f"identity {100 * r['identity_top1']:.1f} %{ms}"
+                + (f"identity {100 * r['identity_top1']:.1f} %" if "identity_top1" in r else "")
+                + ms
             )

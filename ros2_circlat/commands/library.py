@@ -68,7 +68,14 @@ def _library_evaluate(a):
     plain = read_scan_views(a.images, step, cams, lib.names) if a.peers else None
     if a.perturb == "robot":
         queries = robot_queries(queries, a.seed)
-    res = evaluate_library(lib, queries, plain)
+    est = None
+    if a.checkpoint:
+        from ..estimator import Estimator
+        from ..library import model_fingerprint
+
+        load_library(a.library, model=model_fingerprint(a.checkpoint))  # the library's own model only
+        est = Estimator(a.checkpoint)
+    res = evaluate_library(lib, queries, plain, estimator=est)
     res.update(library=str(a.library), images=str(a.images), perturb=a.perturb, seed=a.seed)
     print_results(res)
     if a.json:
@@ -104,6 +111,9 @@ def register(sub) -> None:
     e.add_argument("--objects", help="comma-separated objects to query (default the library's)")
     e.add_argument("--perturb", choices=("none", "robot"), default="none", help="robot: as the robustness bench")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument(
+        "--checkpoint", help="the library's model: adds its latent as the matcher and eq. 7 from pose 0 beside"
+    )
     e.add_argument("--no-peers", dest="peers", action="store_false", help="skip plain correlation")
     e.add_argument("--json", help="write the results here")
     e.set_defaults(func=_library_evaluate)

@@ -31,7 +31,7 @@ import torch
 from tqdm import tqdm
 
 from ..angles import angle_error_summary
-from ..library import CROP, Library, ScanMatcher, ScanView, grey
+from ..library import CROP, Library, ScanMatcher, ScanView, grey, wrap
 
 
 def plain_rows(images: list[np.ndarray], size: int = CROP) -> np.ndarray:
@@ -92,15 +92,21 @@ def evaluate_library(
 ) -> dict:
     """The matcher (and, given the library's own views, plain correlation: the best whole-frame template of
     the object, no interpolation) on every query -> results."""
+    from .robustness import auroc, coverage_errors
+
     m = ScanMatcher(library)
-    named, unnamed, ms = [], [], []
+    named, conf, unnamed, ms = [], [], [], []
     for q in tqdm(queries, desc="queries", disable=not progress):
         t0 = time.perf_counter()
         hit = m.match(q.image, q.mask)
         ms.append((time.perf_counter() - t0) * 1e3)
         unnamed.append(hit.object)
-        named.append(hit.angle if hit.object == q.object else m.match(q.image, q.mask, q.object).angle)
+        if hit.object != q.object:
+            hit = m.match(q.image, q.mask, q.object)
+        named.append(hit.angle)
+        conf.append(hit.confidence)
     truth = np.array([q.angle for q in queries])
+    err = np.degrees(np.abs(wrap(np.array(named) - truth)))
     res = {
         "queries": len(queries),
         "library_views": len(library),
@@ -109,6 +115,8 @@ def evaluate_library(
             **angle_error_summary(truth, np.array(named)),
             "identity_top1": float(np.mean([u == q.object for u, q in zip(unnamed, queries)])),
             "ms_per_query_median": float(np.median(ms)),
+            "confidence_auroc_10deg": auroc(np.array(conf), err <= 10.0),
+            "E_pi_most_confident_90": coverage_errors(truth, np.array(named), np.array(conf), 0.9)["E_pi"],
         },
     }
     if plain_templates is not None:
@@ -168,3 +176,8 @@ def print_results(res: dict) -> None:
                 + (f"identity {100 * r['identity_top1']:.1f} %" if "identity_top1" in r else "")
                 + ms
             )
+            if "confidence_auroc_10deg" in r:
+                print(
+                    f"  {'':18s} confidence AUROC (within 10 deg) {r['confidence_auroc_10deg']:.3f}, "
+                    f"the most confident 90 %: E_pi {r['E_pi_most_confident_90']:.4f}"
+                )

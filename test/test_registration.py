@@ -16,6 +16,8 @@
 OpenCV's own rotation (an independent reference), hand-built curves and the shipped model on real
 COIL-20 objects."""
 
+import functools
+
 import cv2
 import numpy as np
 import pytest
@@ -314,6 +316,7 @@ def test_the_masks_agreement_ranks_the_verified_answers_better_on_the_robot_leve
     assert au > au_alone, (au, au_alone)
 
 
+@functools.cache  # two tests ask for the same run (options on): it costs about 23 s
 def verified_on_robot_pairs(options: bool, agreement: bool = True):
     """The shipped default with verify_candidates 6, its two options on or off (and its mask agreement
     unless ``agreement`` is False), on the robot level's 100 pairs: (one pass's summary, the published

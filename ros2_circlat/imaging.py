@@ -13,7 +13,8 @@
 # limitations under the License.
 
 """Image geometry without ROS: crops around the object for the node's ``crop`` modes, and
-rotation about the image centre (datasets and the classical peers).
+rotation about the image centre (datasets and the classical peers), the object of a view on a black
+background.
 
 The default model finds the object anywhere in its frame, but it sees the frame at 64 px: on a
 wide camera image the object must first be cut out. A region of interest (x, y, w, h) or a mask
@@ -75,3 +76,16 @@ def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarr
     side = scale * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
     erased = img * on.reshape(on.shape + (1,) * (img.ndim - 2)).astype(img.dtype)
     return crop_square(erased, float(xs.mean()), float(ys.mean()), side)
+
+
+def object_mask(img: np.ndarray, threshold: int = 12) -> np.ndarray:
+    """Mask of an object on an erased (black) background: threshold, close, fill holes. (h, w) uint8 0/1."""
+    g = img.max(axis=2) if img.ndim == 3 else img
+    m = (g > threshold).astype(np.uint8)
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+    cnts, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros_like(m)
+    if cnts:
+        big = [c for c in cnts if cv2.contourArea(c) >= 0.002 * m.size] or [max(cnts, key=cv2.contourArea)]
+        cv2.drawContours(filled, big, -1, 1, thickness=-1)
+    return filled

@@ -45,8 +45,8 @@ import cv2
 import numpy as np
 
 from .atomic import atomic_file
-from .data.apc import crop_padded
 from .errors import CirclatError
+from .imaging import crop_square, object_mask
 
 VERSION = 2
 CROP = 48  # side of the matcher's normalised crops, pixels
@@ -69,8 +69,6 @@ def model_fingerprint(checkpoint) -> str:
 def dark_background_mask(img: np.ndarray, threshold: int = BLACK_THRESHOLD) -> np.ndarray:
     """The object of a view on a black or erased background (COIL, ``crop:=mask``/``depth`` crops):
     pixels above ``threshold``, closed, holes filled, the parts of at least 0.2 % of the frame. (h, w) bool."""
-    from .data.textures import object_mask
-
     return object_mask(img, threshold).astype(bool)
 
 
@@ -101,13 +99,12 @@ def normalised_crop(img: np.ndarray, mask: np.ndarray | None = None, size: int =
     if len(xs) < 4:
         raise CirclatError("no object in the view: its mask is empty.")
     side = int(math.ceil(CROP_SCALE * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)))
-    x0 = int(round((xs.min() + xs.max() + 1) / 2 - side / 2))
-    y0 = int(round((ys.min() + ys.max() + 1) / 2 - side / 2))
+    cx, cy = (xs.min() + xs.max()) / 2, (ys.min() + ys.max()) / 2  # the bounding box's centre
     # the masked grey and the mask resized together: the first over the second is the object's own
     # mean grey in every crop pixel, whatever the background was
     interp = cv2.INTER_AREA if side > size else cv2.INTER_LINEAR
-    a = cv2.resize(crop_padded(g * m, x0, y0, side, 0.0), (size, size), interpolation=interp)
-    w = cv2.resize(crop_padded(m.astype(np.float32), x0, y0, side, 0.0), (size, size), interpolation=interp)
+    a = cv2.resize(crop_square(g * m, cx, cy, side), (size, size), interpolation=interp)
+    w = cv2.resize(crop_square(m.astype(np.float32), cx, cy, side), (size, size), interpolation=interp)
     inside = w > 0.5
     if inside.sum() < 4:
         raise CirclatError("no object in the view: its mask is too small to compare.")

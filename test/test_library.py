@@ -114,6 +114,7 @@ def test_a_version_1_library_still_loads_as_a_pose_library(tmp_path):
 
 
 def test_node_library_mode_recognises_the_object_and_reads_its_turn(harness_factory, scan_library, scans):
+    import cv2
     from diagnostic_msgs.msg import DiagnosticArray
     from rosharness import image_msg
     from sensor_msgs.msg import Image
@@ -128,8 +129,6 @@ def test_node_library_mode_recognises_the_object_and_reads_its_turn(harness_fact
     h.collect(DiagnosticArray, "/diagnostics")
     img_pub, mask_pub = h.publisher(Image, cur_topic), h.publisher(Image, cur_topic + "/mask")
     h.wait_matched([img_pub, mask_pub])
-    import cv2
-
     view = cv2.cvtColor(cv2.imread(str(scans / "synth_002" / "N4_45.jpg")), cv2.COLOR_BGR2RGB)
     mask = read_mask(scans / "synth_002" / "masks" / "N4_45_mask.pbm").astype(np.uint8) * 255
     img_pub.publish(image_msg(view, 1000))

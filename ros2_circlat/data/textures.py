@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 from ..errors import CirclatError
+from ..imaging import object_mask
 
 TEST_TEXTURES = ("brick", "grass", "gravel", "coffee", "rocket")
 TRAIN_TEXTURES = (
@@ -199,19 +200,6 @@ def texture_bank(
     else:
         raise CirclatError(f"texture split {split!r}; use 'train' or 'test'.")
     return torch.from_numpy(np.stack(ims)).permute(0, 3, 1, 2).float() / 255.0
-
-
-def object_mask(img: np.ndarray, threshold: int = 12) -> np.ndarray:
-    """Mask of an object on an erased (black) background: threshold, close, fill holes. (h, w) uint8 0/1."""
-    g = img.max(axis=2) if img.ndim == 3 else img
-    m = (g > threshold).astype(np.uint8)
-    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
-    cnts, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    filled = np.zeros_like(m)
-    if cnts:
-        big = [c for c in cnts if cv2.contourArea(c) >= 0.002 * m.size] or [max(cnts, key=cv2.contourArea)]
-        cv2.drawContours(filled, big, -1, 1, thickness=-1)
-    return filled
 
 
 def make_sources(images: np.ndarray, pad: float = 1.0, size: int | None = None) -> tuple[torch.Tensor, torch.Tensor]:

@@ -12,6 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+import functools
 import os
 from pathlib import Path
 
@@ -98,6 +99,17 @@ def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
     setting's LatentMethod output)."""
     import copy
 
+    from ros2_circlat.bench.robustness import LatentMethod
+
+    model, pairs, one = _shipped_one_pass_on_robot_pairs(n, seed)
+    tuned = copy.deepcopy(model)
+    for k, v in settings.items():
+        setattr(tuned.cfg, k, v)
+    return pairs, one, LatentMethod(tuned)(pairs)
+
+
+@functools.cache  # the same pairs and one pass for every setting: about 5 s each
+def _shipped_one_pass_on_robot_pairs(n: int, seed: int):
     from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
@@ -106,9 +118,6 @@ def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
     from ros2_circlat.resources import default_model_path
 
     model, _ = load_checkpoint(default_model_path())
-    tuned = copy.deepcopy(model)
-    for k, v in settings.items():
-        setattr(tuned.cfg, k, v)
     pairs = coil_pairs(coil_sources(str(COIL20), objects=list(range(11, 21))), ROBOT, n, seed, texture_bank("test"))
     one = angle_error_summary(pairs.alpha, LatentMethod(model)(pairs)["subbin"])
-    return pairs, one, LatentMethod(tuned)(pairs)
+    return model, pairs, one

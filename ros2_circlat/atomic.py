@@ -31,6 +31,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from .errors import CirclatError
+
 
 def _umask_mode(base: int) -> int:
     """``base`` (0o666 files, 0o777 folders) less the process umask, as open()/mkdir() would give."""
@@ -138,3 +140,16 @@ def atomic_dir(path: str | os.PathLike, overwrite: bool = False) -> Iterator[Pat
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def check_writable(path: str | os.PathLike) -> None:
+    """Refuse, before any work, an output path that :func:`atomic_file` could not write: a folder, or
+    a parent that is not a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise CirclatError(f"output {path} is a folder; name a file in it.")
+    parent = path.parent
+    while not parent.exists():  # atomic_file creates missing folders: the first existing one counts
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise CirclatError(f"output {path}: {parent} is not a folder this process may write in.")

@@ -93,8 +93,16 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
     ckpt = read_checkpoint(path)
     encoder_only = bool(ckpt.get("encoder_only", False))
     try:
-        model = ForwardNetwork(ModelConfig.from_dict(ckpt["model_config"]))
-        sd = {k: v.float() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()}
+        model = ForwardNetwork(ModelConfig.from_dict(ckpt.get("model_config")))
+    except CirclatError as e:
+        raise CirclatError(f"checkpoint {path}: {e}") from None
+    state = ckpt.get("state_dict")
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise CirclatError(
+            f"checkpoint {path}: its state_dict is a {type(state).__name__}, not a mapping of names to tensors."
+        )
+    try:
+        sd = {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
         missing, unexpected = model.load_state_dict(sd, strict=False)
         if encoder_only:
             missing = [k for k in missing if not k.startswith("decoder.")]

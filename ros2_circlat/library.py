@@ -481,6 +481,12 @@ def save_library(lib: Library, path) -> None:
 def load_library(path, R: int | None = None, model: str | None = None) -> Library:
     """Read a library file; with ``R`` / ``model``, refuse one built with another model (one line)."""
     path = Path(path)
+    if not path.is_file():
+        raise CirclatError(f"object library {path} does not exist; build one with `circlat library build`.")
+    with open(path, "rb") as f:
+        magic = f.read(2)
+    if magic != b"PK":  # a zip archive, as np.savez writes
+        raise CirclatError(f"object library {path} is not a library file (an .npz from `circlat library build`).")
     try:
         with np.load(path, allow_pickle=False) as d:
             version = int(d["version"]) if "version" in d else 1

@@ -99,6 +99,17 @@ class ModelConfig:
     # pairs get confidence 0; 0 = no check. Calibrated per model (docs/experiments.md)
 
     def __post_init__(self):
+        for f in fields(self):  # a value of the wrong kind, named, before any arithmetic trips on it
+            v, kind = getattr(self, f.name), type(f.default)
+            ok = {
+                bool: isinstance(v, bool),
+                int: isinstance(v, int) and not isinstance(v, bool),
+                float: isinstance(v, (int, float)) and not isinstance(v, bool),
+                str: isinstance(v, str),
+                tuple: isinstance(v, (tuple, list)),
+            }.get(kind, True)
+            if not ok:
+                raise CirclatError(f"model config {f.name} is {v!r} (a {type(v).__name__}); it must be {KINDS[kind]}.")
         self.paper_dense = tuple(self.paper_dense)
         self.norm_mean = tuple(float(v) for v in self.norm_mean)
         self.norm_std = tuple(float(v) for v in self.norm_std)
@@ -159,7 +170,7 @@ class ModelConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> ModelConfig:
+    def from_dict(cls, d: object) -> ModelConfig:
         if not isinstance(d, dict):
             raise CirclatError(f"model config is a {type(d).__name__}, not a mapping of settings.")
         d = dict(d)
@@ -174,6 +185,9 @@ class ModelConfig:
         if unknown:
             raise CirclatError(f"model config has unknown keys {sorted(unknown)}; known: {sorted(known)}.")
         return cls(**d)
+
+
+KINDS = {bool: "true or false", int: "a whole number", float: "a number", str: "a string", tuple: "a list"}
 
 
 # --------------------------------------------------------------------------- shift, eq. 1

@@ -88,6 +88,7 @@ class CirclatNode(LifecycleNode):
         self.library = None
         self.matcher = None
         self.p = {n: self.get_parameter(n).value for n in self._names}
+        self._warn_unknown_parameters()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._transition_error: BaseException | None = None
         if self.p["autostart"]:
@@ -325,6 +326,22 @@ class CirclatNode(LifecycleNode):
             self.out = None
 
     # ------------------------------------------------------------------ parameters
+    def _warn_unknown_parameters(self) -> None:
+        """A parameter given at start-up that this node does not have (a typo, another node's) would
+        be ignored without a word: name it, and the nearest parameter it has."""
+        import difflib
+
+        known = set(self._names) | {"use_sim_time", "start_type_description_service"}
+        for name in sorted(self._parameter_overrides):
+            if name in known or name.startswith("qos_overrides."):
+                continue
+            near = difflib.get_close_matches(name, self._names, n=1)
+            self.get_logger().warning(
+                f"unknown parameter {name!r} is ignored"
+                + (f"; did you mean {near[0]!r}?" if near else "")
+                + " (circlat_node --help lists them)"
+            )
+
     def _declare(self, prm: Param):
         """Declare one row of :data:`node_params.PARAMS` with its description and range."""
         self._names = getattr(self, "_names", [])
@@ -660,6 +677,15 @@ class CirclatNode(LifecycleNode):
     def _publish_diagnostics(self):
         c = self.diagnostics()
         level, message = self.status(c)
+        twins = self._same_name_count()
+        if twins > 1 and level == "OK":
+            level, message = (
+                "WARN",
+                (
+                    f"{twins} nodes are named {self.get_fully_qualified_name()}: parameter calls, services and "
+                    "lifecycle transitions reach either one; give each its own namespace or __node name"
+                ),
+            )
         # diagnostic_updater's convention: the device the status is about, here the camera's frame
         hardware = self.stats.frame_id or self.get_fully_qualified_name()
         st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id=hardware)
@@ -677,6 +703,15 @@ class CirclatNode(LifecycleNode):
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.out is not None:
             self.out.diagnostics(arr)
+
+    def _same_name_count(self) -> int:
+        """How many nodes in the graph (this one included) have this node's fully qualified name."""
+        fq = self.get_fully_qualified_name()
+        try:
+            graph = self.get_node_names_and_namespaces()
+        except Exception:  # shutting down
+            return 1
+        return sum(1 for name, ns in graph if (ns.rstrip("/") + "/" + name) == fq)
 
     def destroy_node(self) -> None:
         self._stop_worker()  # before the context goes: no publish on a dead context

@@ -16,7 +16,7 @@
 
 The node class (:class:`.node.CirclatNode`) is wiring; this module is the process around it: parse the
 arguments (``--help`` without ROS), ``rclpy.init`` with rcl's own noise held back, build the node, spin,
-and leave the DDS graph however the process is stopped (SIGINT, SIGTERM, a start-up mistake), without a
+and leave the DDS graph however the process is stopped (SIGINT, SIGTERM, SIGHUP, a start-up mistake), without a
 traceback and with the right exit code.
 """
 
@@ -182,7 +182,34 @@ def entry() -> int:
     import signal
 
     signal.signal(signal.SIGINT, _sigint)
+    _hang_up_as_interrupt()
     return finish(main())
+
+
+def _hang_up_as_interrupt() -> None:
+    """SIGHUP (the terminal closed, a supervisor's reload) ends the node as SIGINT does, cleanly,
+    instead of killing it where it stands. A Python-level handler replaces the default action in
+    every thread; the interpreter writes each handled signal's number to its wakeup pipe, and a
+    waiter thread turns a SIGHUP there into SIGINT at once (the main thread may be blocked in rcl's
+    wait, where a Python handler would only run at its next callback), so the one well-trodden
+    shutdown path runs, before rclpy's handlers exist or after."""
+    import signal
+    import threading
+
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    signal.signal(signal.SIGHUP, lambda signum, frame: None)
+    signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+
+    def wait() -> None:
+        while True:
+            got = os.read(r, 64)
+            if not got:
+                return
+            if signal.SIGHUP in got:
+                os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=wait, name="circlat-sighup", daemon=True).start()
 
 
 def default_threads() -> int:

@@ -372,7 +372,7 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
     assert named in errors[0]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, procedural_set):
     """A publisher floods pairs; the signal lands while the worker is estimating."""
     proc = subprocess.Popen(
@@ -454,3 +454,86 @@ def test_threads_0_means_half_the_logical_cpus(monkeypatch):
     for cpus, want in ((2, 1), (1, 1), (16, 8), (None, 1)):
         monkeypatch.setattr(node_main.os, "cpu_count", lambda cpus=cpus: cpus)
         assert node_main.default_threads() == want
+
+
+def test_two_nodes_with_one_name_are_told_in_diagnostics(harness_factory):
+    """Two nodes named /circlat/circlat_node: parameter calls and services reach either; /diagnostics
+    says so (WARN) once each sees the other in the graph."""
+    h = harness_factory()
+    h.collect(DiagnosticArray, "/diagnostics")
+    assert h.wait_for(lambda: h.received["/diagnostics"])
+    assert not warnings(h, "nodes are named")  # alone: no word of it
+    twin = harness_factory()
+    assert twin.wait_for(lambda: twin.node._same_name_count() == 2)
+    assert h.wait_for(lambda: warnings(h, "2 nodes are named /circlat/circlat_node"))
+
+
+def test_an_unknown_parameter_is_named_with_the_nearest_known_one(harness_factory, capfd):
+    harness_factory(slpo=0.1)
+    err = capfd.readouterr().err
+    assert "unknown parameter 'slpo' is ignored; did you mean 'slop'?" in err
+
+
+@pytest.mark.parametrize(
+    "field, value, named",
+    [
+        ("model_config", "string", "model config is a str, not a mapping"),
+        ("state_dict", [1, 2], "its state_dict is a list, not a mapping of names to tensors"),
+        ("R", "36", "model config R is '36' (a str); it must be a whole number"),
+        ("width", None, "model config width is None (a NoneType); it must be a whole number"),
+    ],
+)
+def test_a_malformed_checkpoint_is_one_line_naming_the_file_and_the_field(
+    tiny_checkpoint, tmp_path, field, value, named
+):
+    import torch
+
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.errors import CirclatError
+
+    ck = torch.load(tiny_checkpoint, map_location="cpu", weights_only=True)
+    if field in ("R", "width"):
+        ck["model_config"] = {**ck["model_config"], field: value}
+    else:
+        ck[field] = value
+    bad = tmp_path / "bad.pt"
+    torch.save(ck, bad)
+    with pytest.raises(CirclatError) as e:
+        load_checkpoint(bad)
+    assert str(bad) in str(e.value) and named in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_library_of_random_bytes_is_not_advised_to_be_unpickled(tmp_path):
+    from ros2_circlat.errors import CirclatError
+    from ros2_circlat.library import load_library
+
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(np.random.default_rng(0).bytes(5000))
+    with pytest.raises(CirclatError, match="is not a library file") as e:
+        load_library(junk)
+    assert "pickle" not in str(e.value)
+    with pytest.raises(CirclatError, match="does not exist"):
+        load_library(tmp_path / "none.npz")
+
+
+def test_bag_evaluate_names_a_missing_bag_and_a_folder_as_json_before_any_work(tiny_checkpoint, tmp_path, capsys):
+    from ros2_circlat.cli import main
+
+    assert main(["bag", "evaluate", str(tmp_path / "nowhere"), "--checkpoint", str(tiny_checkpoint)]) != 0
+    assert "bag " + str(tmp_path / "nowhere") + " does not exist." in capsys.readouterr().err
+    # a folder as --json is refused up front: the bag need not even exist for the refusal to come first
+    assert (
+        main(
+            [
+                "bag",
+                "evaluate",
+                str(tmp_path / "nowhere"),
+                "--checkpoint",
+                str(tiny_checkpoint),
+                "--json",
+                str(tmp_path),
+            ]
+        )
+        != 0
+    )
+    assert f"output {tmp_path} is a folder; name a file in it." in capsys.readouterr().err

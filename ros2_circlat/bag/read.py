@@ -153,7 +153,10 @@ def iter_messages(reader, topics=None) -> Iterator[tuple[Connection, int, bytes]
 def custom_data(path) -> dict:
     """metadata.yaml's ``custom_data`` (empty when there is none); malformed metadata is an error
     naming the bag."""
-    f = bag_folder(path) / "metadata.yaml"
+    folder = bag_folder(path)
+    if not folder.exists():
+        raise CirclatError(f"bag {folder} does not exist.")
+    f = folder / "metadata.yaml"
     try:
         meta = yaml.safe_load(f.read_text())["rosbag2_bagfile_information"]
     except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as e:  # ValueError: not UTF-8 text

@@ -99,8 +99,11 @@ def _bag_recover(a):
 
 
 def _bag_evaluate(a):
+    from ..atomic import check_writable
     from ..bag.evaluate import evaluate_bag, format_summary
 
+    if a.json:
+        check_writable(a.json)  # before the evaluation, not after it
     s = evaluate_bag(
         a.bag,
         a.checkpoint,

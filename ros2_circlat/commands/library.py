@@ -53,11 +53,13 @@ def _library_build(a):
 def _library_evaluate(a):
     import json
 
-    from ..atomic import atomic_file
+    from ..atomic import atomic_file, check_writable
     from ..bench.library import evaluate_library, print_results, robot_queries
     from ..errors import CirclatError
     from ..library import load_library, read_scan_views
 
+    if a.json:
+        check_writable(a.json)  # before the evaluation, not after it
     lib = load_library(a.library)
     if not lib.is_scan:
         raise CirclatError(f"{a.library} is a pose library (one view per object); evaluate a scan library.")

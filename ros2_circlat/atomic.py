@@ -24,8 +24,8 @@ never the temporary.
 from __future__ import annotations
 
 import contextlib
-import glob
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -51,15 +51,20 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+_TEMPORARY = re.compile(r"^\.(.+)\.(\d+)-[^./]*\.tmp$")  # what _prefix and mkstemp/mkdtemp name
+
+
 def remove_stale(path: str | os.PathLike) -> list[Path]:
-    """Remove the temporaries of ``path`` left by killed runs (their pid no longer exists)."""
+    """Remove the temporaries left by killed runs (their pid no longer exists) next to ``path``: of
+    any destination in its folder, not only its own (a killed ``bag make bags/a`` leaves hundreds of
+    MB that the next write anywhere in ``bags/`` takes away)."""
     path = Path(path)
     removed: list[Path] = []
     if not path.parent.is_dir():
         return removed
-    for tmp in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
-        pid = tmp.name[len(path.name) + 2 :].split("-", 1)[0]
-        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+    for tmp in path.parent.glob(".*.tmp"):
+        m = _TEMPORARY.match(tmp.name)
+        if m and int(m.group(2)) != os.getpid() and not _pid_alive(int(m.group(2))):
             if tmp.is_dir():
                 shutil.rmtree(tmp, ignore_errors=True)
             else:

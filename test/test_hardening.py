@@ -537,3 +537,21 @@ def test_bag_evaluate_names_a_missing_bag_and_a_folder_as_json_before_any_work(t
         != 0
     )
     assert f"output {tmp_path} is a folder; name a file in it." in capsys.readouterr().err
+
+
+def test_a_write_clears_killed_runs_temporaries_of_other_destinations_in_its_folder(tmp_path):
+    import os
+
+    from ros2_circlat.atomic import atomic_file
+
+    dead = 2**22 + 12345  # above Linux's pid_max: no such process
+    other_bag = tmp_path / f".bag_a.{dead}-k3j_x.tmp"  # a SIGKILLed `bag make bags/bag_a`
+    (other_bag / "sub").mkdir(parents=True)
+    (other_bag / "sub" / "data.mcap").write_bytes(b"x" * 1000)
+    live = tmp_path / f".bag_b.{os.getpid()}-q1.tmp"  # this process's own, in use
+    live.write_bytes(b"y")
+    stranger = tmp_path / ".notes.tmp"  # not one of ours
+    stranger.write_bytes(b"z")
+    with atomic_file(tmp_path / "result.json", "w") as f:
+        f.write("{}")
+    assert not other_bag.exists() and live.exists() and stranger.exists()

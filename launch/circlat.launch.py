@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Launch circlat_node in a namespace with its parameters file.
+"""Launch circlat_node, a lifecycle node, in a namespace with its parameters file.
 
     ros2 launch ros2_circlat circlat.launch.py
     ros2 launch ros2_circlat circlat.launch.py namespace:=left_arm model_path:=/models/mine.pt \
@@ -21,7 +21,9 @@
 Every topic of the node is relative, so ``namespace`` moves all of them (inputs
 ``<ns>/reference/image_raw`` and ``<ns>/current/image_raw``; outputs ``<ns>/rotation``, ...). The
 parameters file (default: the installed ``config/circlat_node.yaml``, keyed ``/**``) applies
-whatever ``node_name`` is; the arguments below override it.
+whatever ``node_name`` is; the arguments below override it. ``autostart:=false`` leaves the node
+unconfigured for a lifecycle manager (``ros2 lifecycle set <ns>/<node_name> configure``); start-up
+parameters can then still be set (``ros2 param set``) before ``configure`` reads them.
 """
 
 import os
@@ -29,12 +31,12 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode
 from launch_ros.parameter_descriptions import ParameterValue
 
 from launch import LaunchDescription
 
-# launch argument -> (default, description); the last six are node parameters of the same name
+# launch argument -> (default, description); the last eight are node parameters of the same name
 ARGUMENTS = {
     "namespace": ("circlat", "namespace of the node and of all its topics"),
     "node_name": ("circlat_node", "node name"),
@@ -45,6 +47,8 @@ ARGUMENTS = {
     "reference_topic": ("reference/image_raw", "reference image topic"),
     "current_topic": ("current/image_raw", "current image topic"),
     "transport": ("raw", "raw or compressed"),
+    "image_transport": ("", "image_transport's own name for transport (raw, compressed); '' = transport"),
+    "autostart": ("true", "configure and activate at start; false: wait for a lifecycle manager"),
 }
 NODE_PARAMETERS = (
     "use_sim_time",
@@ -53,8 +57,10 @@ NODE_PARAMETERS = (
     "reference_topic",
     "current_topic",
     "transport",
+    "image_transport",
+    "autostart",
 )
-VALUE_TYPES = {"use_sim_time": bool, "camera_elevation_deg": float}  # the others are strings
+VALUE_TYPES = {"use_sim_time": bool, "camera_elevation_deg": float, "autostart": bool}  # the others: strings
 
 
 def generate_launch_description():
@@ -68,7 +74,7 @@ def generate_launch_description():
         name: ParameterValue(LaunchConfiguration(name), value_type=VALUE_TYPES.get(name, str))
         for name in NODE_PARAMETERS
     }
-    node = Node(
+    node = LifecycleNode(
         package="ros2_circlat",
         executable="circlat_node",
         name=LaunchConfiguration("node_name"),

@@ -109,7 +109,7 @@ class ModelConfig:
                 tuple: isinstance(v, (tuple, list)),
             }.get(kind, True)
             if not ok:
-                raise CirclatError(f"model config {f.name} is {v!r} (a {type(v).__name__}); it must be {KINDS[kind]}.")
+                raise CirclatError(f"model config {f.name}={v!r}; use {KINDS[kind]}.")
         self.paper_dense = tuple(self.paper_dense)
         self.norm_mean = tuple(float(v) for v in self.norm_mean)
         self.norm_std = tuple(float(v) for v in self.norm_std)
@@ -146,9 +146,6 @@ class ModelConfig:
                 f"{self.placement_search}: use verify_candidates 0."
             )
         # (inert while verify_candidates is 0)
-        for name in ("verify_fourier_mellin", "verify_window", "verify_agreement"):
-            if not isinstance(getattr(self, name), bool):
-                raise CirclatError(f"{name}={getattr(self, name)!r}; use true or false.")
         if self.grid_radius not in GRID_RADII:
             raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
         if not 0.0 <= self.observable_min < 1.0:  # also refuses nan

@@ -38,6 +38,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.service import Service
 from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
@@ -91,6 +92,12 @@ class CirclatNode(LifecycleNode):
         self._warn_unknown_parameters()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._transition_error: BaseException | None = None
+        self.lifecycle = "unconfigured"  # the lifecycle state, as /diagnostics reports it
+        self.srv: Service | None = None  # ~/capture_reference, while active
+        self._failure = ""  # the last failed transition, one line ("" after a success)
+        # /diagnostics in every state (the lifecycle state in the status): its own publisher and timer
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.diag_timer = self.create_timer(self.p["diagnostics_period"], self._guarded(self._publish_diagnostics))
         if self.p["autostart"]:
             for trigger in (self.trigger_configure, self.trigger_activate):
                 trigger()
@@ -102,6 +109,7 @@ class CirclatNode(LifecycleNode):
         """A transition that failed: with autostart the constructor raises it (one line from main);
         a managed node logs it and stays where it was, as lifecycle nodes do."""
         self._transition_error = e
+        self._failure = f"{what} failed: {startup_error(e)}"
         if not self.p.get("autostart", True):
             self.get_logger().error(f"{what} failed: {startup_error(e)}")
         return TransitionCallbackReturn.FAILURE
@@ -110,8 +118,16 @@ class CirclatNode(LifecycleNode):
         try:
             self._configure()
         except Exception as e:
+            self._drop_model()
             return self._failed("configure", e)
+        self.lifecycle, self._failure = "inactive", ""
+        self._restart_diagnostics_timer()
         return TransitionCallbackReturn.SUCCESS
+
+    def _restart_diagnostics_timer(self) -> None:
+        """The timer at the configured ``diagnostics_period`` (a start-up parameter, read at configure)."""
+        self.destroy_timer(self.diag_timer)
+        self.diag_timer = self.create_timer(self.p["diagnostics_period"], self._guarded(self._publish_diagnostics))
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         try:
@@ -119,6 +135,7 @@ class CirclatNode(LifecycleNode):
         except Exception as e:  # e.g. a bad qos_overrides value, raised by create_subscription
             self._deactivate()
             return self._failed("activate", e)
+        self.lifecycle, self._failure = "active", ""
         cfg = self.estimator.cfg
         self.get_logger().info(
             f"active: {self.p['model_path']} (R={self.estimator.R}, {cfg.image_size} "
@@ -144,15 +161,18 @@ class CirclatNode(LifecycleNode):
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self._deactivate()
+        self.lifecycle = "inactive"
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
         self._drop_model()
+        self.lifecycle = "unconfigured"
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
         self._deactivate()
         self._drop_model()
+        self.lifecycle = "finalized"
         return TransitionCallbackReturn.SUCCESS
 
     def _drop_model(self) -> None:
@@ -303,7 +323,6 @@ class CirclatNode(LifecycleNode):
                     )
                 )
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
-        self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))
 
     def _stop_worker(self) -> None:
         if self.worker is not None:
@@ -316,10 +335,9 @@ class CirclatNode(LifecycleNode):
         for sub in getattr(self, "subs", []):
             self.destroy_subscription(sub)
         self.subs = []
-        for name, destroy in (("diag_timer", self.destroy_timer), ("srv", self.destroy_service)):
-            if getattr(self, name, None) is not None:
-                destroy(getattr(self, name))
-                setattr(self, name, None)
+        if self.srv is not None:
+            self.destroy_service(self.srv)
+            self.srv = None
         self._stop_worker()
         if self.out is not None:
             self.out.destroy()
@@ -346,9 +364,11 @@ class CirclatNode(LifecycleNode):
         """Declare one row of :data:`node_params.PARAMS` with its description and range."""
         self._names = getattr(self, "_names", [])
         self._names.append(prm.name)
-        # start-up-only parameters are read-only: rclpy refuses `ros2 param set` on them with the reason
+        # start-up parameters are read at configure: settable only while unconfigured (_on_set_parameters)
         desc = ParameterDescriptor(
-            description=prm.description + (f" ({prm.allowed()})" if prm.allowed() else ""), read_only=not prm.runtime
+            description=prm.description
+            + (f" ({prm.allowed()})" if prm.allowed() else "")
+            + ("" if prm.runtime else " [start-up: set while unconfigured]")
         )
         if prm.range and isinstance(prm.default, float):
             desc.floating_point_range = [
@@ -360,11 +380,17 @@ class CirclatNode(LifecycleNode):
         self.declare_parameter(prm.name, prm.default, desc)
 
     def _on_set_parameters(self, params):
-        """Runtime changes. rclpy has already refused read-only parameters, other types and values
-        outside the declared ranges (the descriptors of :data:`node_params.PARAMS`); what is left to
-        check needs the node: an object_id must be in the loaded library."""
+        """Parameter changes. rclpy has already refused other types and values outside the declared
+        ranges (the descriptors of :data:`node_params.PARAMS`); what is left needs the node: a start-up
+        parameter only while unconfigured (configure reads it), an object_id must be in the library."""
         for prm in params:
             v = prm.value
+            if prm.name in self._names and prm.name not in RUNTIME and self.lifecycle != "unconfigured":
+                return SetParametersResult(
+                    successful=False,
+                    reason=f"{prm.name} is a start-up parameter, read at configure: set it while the node is "
+                    f"unconfigured (it is {self.lifecycle}: deactivate and clean it up first).",
+                )
             if prm.name == "object_id" and self.library is not None and v and v not in self.library.names:
                 return SetParametersResult(successful=False, reason=f"object_id {v!r} is not in the library.")
         with self.lock:
@@ -675,7 +701,12 @@ class CirclatNode(LifecycleNode):
         return self.stats.status(c, needs, self.p["slop"])
 
     def _publish_diagnostics(self):
-        c = self.diagnostics()
+        if self.lifecycle != "active":  # nothing is processed: the state (and a failed transition) alone
+            level = "ERROR" if self._failure else "OK"
+            message = self.lifecycle + (f"; {self._failure}" if self._failure else ": not processing images")
+            self._send_status(level, message, {"lifecycle_state": self.lifecycle})
+            return
+        c = {"lifecycle_state": "active", **self.diagnostics()}
         level, message = self.status(c)
         twins = self._same_name_count()
         if twins > 1 and level == "OK":
@@ -686,8 +717,12 @@ class CirclatNode(LifecycleNode):
                     "lifecycle transitions reach either one; give each its own namespace or __node name"
                 ),
             )
+        self._send_status(level, message, c)
+
+    def _send_status(self, level: str, message: str, c: dict) -> None:
         # diagnostic_updater's convention: the device the status is about, here the camera's frame
-        hardware = self.stats.frame_id or self.get_fully_qualified_name()
+        stats = getattr(self, "stats", None)
+        hardware = (stats.frame_id if stats is not None else "") or self.get_fully_qualified_name()
         st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: rotation estimator", hardware_id=hardware)
         st.level = {
             "OK": DiagnosticStatus.OK,
@@ -701,8 +736,7 @@ class CirclatNode(LifecycleNode):
         ]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
-        if self.out is not None:
-            self.out.diagnostics(arr)
+        self.diag_pub.publish(arr)
 
     def _same_name_count(self) -> int:
         """How many nodes in the graph (this one included) have this node's fully qualified name."""

@@ -22,7 +22,6 @@ the plain angles; each only while someone subscribes to it (the debug image is n
 
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, Vector3Stamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
@@ -50,7 +49,6 @@ class Outputs:
         self.node = node
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = {attr: node.create_publisher(t, topic, qos) for attr, t, topic in self.TOPICS}
-        self.pubs["diagnostics"] = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
 
     def confidence(self, header, confidence: float, peak: float, ambiguous: bool) -> None:
         """``confidence`` x: the posterior mass near the estimate, y: the peak cosine, z: 1 if ambiguous."""
@@ -126,9 +124,6 @@ class Outputs:
     def object(self, header, name: str) -> None:
         """Library mode without ``object_id``: the object the view was recognised as."""
         self._pub("object", String(data=name))
-
-    def diagnostics(self, arr: DiagnosticArray) -> None:
-        self.pubs["diagnostics"].publish(arr)
 
     def destroy(self) -> None:
         for pub in self.pubs.values():

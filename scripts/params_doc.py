@@ -24,7 +24,8 @@ HEAD = """# Node parameters
 `config/circlat_node.yaml` with its default (installed to `share/ros2_circlat/config`); this page, the
 help text and the node's declarations come from one table, `ros2_circlat/node_params.py` (regenerate
 this page with `python3 scripts/params_doc.py`). Runtime parameters change with `ros2 param set` and take
-effect at once; the others are read at start-up (they are declared read-only).
+effect at once; the others are read at configure: `ros2 param set` takes them only while the node is
+unconfigured (with `autostart:=false`, or after `deactivate` and `cleanup`), then `configure` reads them.
 
 """
 

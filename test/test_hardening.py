@@ -461,7 +461,10 @@ def test_two_nodes_with_one_name_are_told_in_diagnostics(harness_factory):
     says so (WARN) once each sees the other in the graph."""
     h = harness_factory()
     h.collect(DiagnosticArray, "/diagnostics")
-    assert h.wait_for(lambda: h.received["/diagnostics"])
+    # earlier tests' nodes of this name may linger in the graph a moment after they closed
+    assert h.wait_for(lambda: h.node._same_name_count() == 1)
+    h.received["/diagnostics"].clear()
+    assert h.wait_for(lambda: len(h.received["/diagnostics"]) >= 2)
     assert not warnings(h, "nodes are named")  # alone: no word of it
     twin = harness_factory()
     assert twin.wait_for(lambda: twin.node._same_name_count() == 2)
@@ -479,8 +482,8 @@ def test_an_unknown_parameter_is_named_with_the_nearest_known_one(harness_factor
     [
         ("model_config", "string", "model config is a str, not a mapping"),
         ("state_dict", [1, 2], "its state_dict is a list, not a mapping of names to tensors"),
-        ("R", "36", "model config R is '36' (a str); it must be a whole number"),
-        ("width", None, "model config width is None (a NoneType); it must be a whole number"),
+        ("R", "36", "model config R='36'; use a whole number"),
+        ("width", None, "model config width=None; use a whole number"),
     ],
 )
 def test_a_malformed_checkpoint_is_one_line_naming_the_file_and_the_field(

@@ -294,7 +294,7 @@ def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
     bad = h.node.set_parameters([Parameter("slop", value=-1.0)])[0]
     assert not bad.successful and "slop" in bad.reason
     ro = h.node.set_parameters([Parameter("model_path", value="/x.pt")])[0]
-    assert not ro.successful and "read-only" in ro.reason  # declared read_only: rclpy refuses it
+    assert not ro.successful and "set it while the node is unconfigured (it is active" in ro.reason
     assert h.node.set_parameters([Parameter("slop", value=0.02)])[0].successful
     ref.publish(image_msg(ims[0], 7_000_000_000))
     cur.publish(image_msg(ims[6], 7_010_000_000))  # 10 ms apart
@@ -801,6 +801,53 @@ def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, p
         assert transition(Transition.TRANSITION_CLEANUP) and state() == State.PRIMARY_STATE_UNCONFIGURED
         assert h.node.estimator is None
         assert transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN) and state() == State.PRIMARY_STATE_FINALIZED
+    finally:
+        h.close()
+
+
+def test_lifecycle_reconfigure_after_a_failed_configure(tiny_checkpoint, procedural_set, tmp_path):
+    """A managed node whose model_path is wrong: configure fails and /diagnostics says ERROR with the
+    reason while it stays unconfigured; `ros2 param set model_path` (settable while unconfigured, as
+    every start-up parameter) and configure again load the model; active, it answers; a start-up
+    parameter is refused once configured."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from lifecycle_msgs.msg import State, Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    missing = tmp_path / "missing.pt"
+    h = Harness({"model_path": str(missing), "autostart": False, "reliable": True, "diagnostics_period": 0.2})
+    try:
+        h.collect(Float64, "/circlat/yaw")
+        h.collect(DiagnosticArray, "/diagnostics")
+        get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
+        change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
+        assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
+
+        def call(cli, req):
+            fut = cli.call_async(req)
+            assert h.wait_for(fut.done, timeout=30)
+            return fut.result()
+
+        def transition(tid):
+            return call(change, ChangeState.Request(transition=Transition(id=tid))).success
+
+        def status(level, text):
+            return any(st.level == level and text in st.message for a in h.received["/diagnostics"] for st in a.status)
+
+        assert h.wait_for(lambda: status(DiagnosticStatus.OK, "unconfigured: not processing images"))
+        assert not transition(Transition.TRANSITION_CONFIGURE)
+        assert call(get, GetState.Request()).current_state.id == State.PRIMARY_STATE_UNCONFIGURED
+        assert h.wait_for(lambda: status(DiagnosticStatus.ERROR, f"configure failed: checkpoint {missing}"))
+        assert h.node.set_parameters([Parameter("model_path", value=str(tiny_checkpoint))])[0].successful
+        assert transition(Transition.TRANSITION_CONFIGURE) and transition(Transition.TRANSITION_ACTIVATE)
+        ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+        h.wait_matched([ref, cur])
+        ims = procedural_set.images[0]
+        ref.publish(image_msg(ims[0], 10**9))
+        cur.publish(image_msg(ims[3], 10**9))
+        assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+        refused = h.node.set_parameters([Parameter("model_path", value=str(missing))])[0]
+        assert not refused.successful and "set it while the node is unconfigured (it is active" in refused.reason
     finally:
         h.close()
 

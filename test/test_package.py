@@ -191,11 +191,16 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     for n in assigns:
         env[n.targets[0].id] = ast.literal_eval(n.value)
     args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]
-    assert {"namespace", "node_name", "params_file", "use_sim_time", "model_path", "transport"} <= set(args)
+    assert {"namespace", "node_name", "params_file", "use_sim_time", "model_path", "transport", "autostart"} <= set(
+        args
+    )
+    assert "LifecycleNode(" in src  # lifecycle events and `ros2 lifecycle` work on what it starts
     for name in node_params:
         assert name in args
         if name != "use_sim_time":  # rclpy's own parameter
-            assert name in BY_NAME and str(BY_NAME[name].default) == args[name][0], name
+            assert name in BY_NAME, name
+            d = BY_NAME[name].default
+            assert (str(d).lower() if isinstance(d, bool) else str(d)) == args[name][0], name  # launch: "true"
     assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()
 
 

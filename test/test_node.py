@@ -757,31 +757,38 @@ def test_outputs_build_and_publish_only_what_is_subscribed(monkeypatch):
     assert abs(o.z - math.sin(0.15)) < 1e-12 and abs(o.w - math.cos(0.15)) < 1e-12
 
 
+def lifecycle_clients(h):
+    """(state(), transition(id)) through the node's lifecycle_msgs services, as `ros2 lifecycle` uses them."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
+    change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
+    assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
+
+    def call(cli, req):
+        fut = cli.call_async(req)
+        assert h.wait_for(fut.done, timeout=30)
+        return fut.result()
+
+    def state():
+        return call(get, GetState.Request()).current_state.id
+
+    def transition(tid):
+        return call(change, ChangeState.Request(transition=Transition(id=tid))).success
+
+    return state, transition
+
+
 def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, procedural_set):
     """autostart:=false: a managed node; configure / activate / deactivate / cleanup / shutdown through
     lifecycle_msgs services, as `ros2 lifecycle set` does; images are answered only while active."""
     from lifecycle_msgs.msg import State, Transition
-    from lifecycle_msgs.srv import ChangeState, GetState
-    from rclpy.executors import SingleThreadedExecutor  # noqa: F401
 
     h = Harness({"model_path": str(tiny_checkpoint), "reliable": True, "qos_depth": 100, "autostart": False})
     try:
         h.collect(Float64, "/circlat/yaw")
-        get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
-        change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
-        assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
-
-        def call(cli, req):
-            fut = cli.call_async(req)
-            assert h.wait_for(fut.done, timeout=20)
-            return fut.result()
-
-        def state():
-            return call(get, GetState.Request()).current_state.id
-
-        def transition(tid):
-            return call(change, ChangeState.Request(transition=Transition(id=tid))).success
-
+        state, transition = lifecycle_clients(h)
         ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
         assert state() == State.PRIMARY_STATE_UNCONFIGURED and ref.get_subscription_count() == 0
         assert transition(Transition.TRANSITION_CONFIGURE) and state() == State.PRIMARY_STATE_INACTIVE
@@ -812,31 +819,20 @@ def test_lifecycle_reconfigure_after_a_failed_configure(tiny_checkpoint, procedu
     parameter is refused once configured."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from lifecycle_msgs.msg import State, Transition
-    from lifecycle_msgs.srv import ChangeState, GetState
 
     missing = tmp_path / "missing.pt"
     h = Harness({"model_path": str(missing), "autostart": False, "reliable": True, "diagnostics_period": 0.2})
     try:
         h.collect(Float64, "/circlat/yaw")
         h.collect(DiagnosticArray, "/diagnostics")
-        get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
-        change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
-        assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
-
-        def call(cli, req):
-            fut = cli.call_async(req)
-            assert h.wait_for(fut.done, timeout=30)
-            return fut.result()
-
-        def transition(tid):
-            return call(change, ChangeState.Request(transition=Transition(id=tid))).success
+        state, transition = lifecycle_clients(h)
 
         def status(level, text):
             return any(st.level == level and text in st.message for a in h.received["/diagnostics"] for st in a.status)
 
         assert h.wait_for(lambda: status(DiagnosticStatus.OK, "unconfigured: not processing images"))
         assert not transition(Transition.TRANSITION_CONFIGURE)
-        assert call(get, GetState.Request()).current_state.id == State.PRIMARY_STATE_UNCONFIGURED
+        assert state() == State.PRIMARY_STATE_UNCONFIGURED
         assert h.wait_for(lambda: status(DiagnosticStatus.ERROR, f"configure failed: checkpoint {missing}"))
         assert h.node.set_parameters([Parameter("model_path", value=str(tiny_checkpoint))])[0].successful
         assert transition(Transition.TRANSITION_CONFIGURE) and transition(Transition.TRANSITION_ACTIVATE)

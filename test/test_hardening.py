@@ -456,19 +456,26 @@ def test_threads_0_means_half_the_logical_cpus(monkeypatch):
         assert node_main.default_threads() == want
 
 
-def test_two_nodes_with_one_name_are_told_in_diagnostics(harness_factory):
-    """Two nodes named /circlat/circlat_node: parameter calls and services reach either; /diagnostics
-    says so (WARN) once each sees the other in the graph."""
-    h = harness_factory()
-    h.collect(DiagnosticArray, "/diagnostics")
-    # earlier tests' nodes of this name may linger in the graph a moment after they closed
-    assert h.wait_for(lambda: h.node._same_name_count() == 1)
-    h.received["/diagnostics"].clear()
-    assert h.wait_for(lambda: len(h.received["/diagnostics"]) >= 2)
-    assert not warnings(h, "nodes are named")  # alone: no word of it
-    twin = harness_factory()
-    assert twin.wait_for(lambda: twin.node._same_name_count() == 2)
-    assert h.wait_for(lambda: warnings(h, "2 nodes are named /circlat/circlat_node"))
+def test_two_nodes_with_one_name_are_told_in_diagnostics(tiny_checkpoint):
+    """Two nodes named /twins/circlat_node: parameter calls and services reach either; /diagnostics
+    says so (WARN) once each sees the other in the graph. A namespace of its own: nodes of earlier
+    tests linger in the graph of this process until their DDS lease ends."""
+    from rosharness import Harness
+
+    params = {"model_path": str(tiny_checkpoint), "diagnostics_period": 0.2}
+    h = Harness(params, namespace="twins")
+    twin = None
+    try:
+        h.collect(DiagnosticArray, "/diagnostics")
+        assert h.wait_for(lambda: len(h.received["/diagnostics"]) >= 2)
+        assert not warnings(h, "nodes are named")  # alone: no word of it
+        twin = Harness(params, namespace="twins")
+        assert twin.wait_for(lambda: twin.node._same_name_count() == 2)
+        assert h.wait_for(lambda: warnings(h, "2 nodes are named /twins/circlat_node"))
+    finally:
+        for x in (twin, h):
+            if x is not None:
+                x.close()
 
 
 def test_an_unknown_parameter_is_named_with_the_nearest_known_one(harness_factory, capfd):

@@ -25,10 +25,12 @@
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp)
     depth_min_height: 0.01       # crop depth: metres above the supporting plane that count as the object
     peer_check: true             # crop mask/depth: confidence times the agreement with polar correlation on the same crops
+    min_level_range: 12          # [runtime] a view whose levels span less than this (of 255) is blank: counted, not estimated
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
-    mask_rotations: 0            # 0 = the checkpoint's; 4 = mask averaged over quarter turns (slower, better)
+    accuracy: auto               # auto: the accurate path (mask_rotations 4, verify_candidates 6) when it fits the pairs' period | fast | accurate
+    mask_rotations: 0            # one pass: 0 = the checkpoint's; 4 = mask averaged over quarter turns
     placement_search: 0          # 0 = the checkpoint's; 27 = each view's polar grid at 27 placements (slower, better on clutter)
-    verify_candidates: -1        # -1 = the checkpoint's; 0 = off; 6 = eq. 7's 6 best peaks checked by registering the views
+    verify_candidates: -1        # one pass: -1 = the checkpoint's; 0 = off; 6 = eq. 7's 6 best peaks checked by registering the views
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
     confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin

@@ -182,22 +182,29 @@ def run_demo(
     truth = np.array([triples[s].yaw for s in got])
     est = np.array([out[s]["yaw"] for s in got])
     summ = angle_error_summary(truth, est)
+    flipped = np.abs(wrap_pi(est - truth)) > math.pi / 2  # angle_error_summary's flips
+    flagged = np.array([bool(out[s].get("ambiguous")) for s in got])
     summ.update(
+        unflagged_flips=int((flipped & ~flagged).sum()),
+        accurate_pairs=int(diag.get("accurate_pairs", 0)),
+        fast_pairs=int(diag.get("fast_pairs", 0)),
         pairs_sent=len(triples),
         pairs_answered=len(got),
         latency_p50_ms=float(diag.get("latency_p50_ms", "nan")),
         latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
         pairs_dropped=int(diag.get("pairs_dropped", 0)),
         decode_errors=int(diag.get("decode_errors", 0)),
+        blank_views=int(diag.get("blank_views", 0)),
     )
     log(
-        "\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | latency p50 ms "
-        "| latency p95 ms |"
+        "\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | flips not flagged "
+        "| accurate / one pass | latency p50 ms | latency p95 ms |"
     )
-    log("|---|---|---|---|---|---|---|---|---|")
+    log("|---|---|---|---|---|---|---|---|---|---|---|")
     log(
         f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
-        f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['latency_p50_ms']:.1f} | "
+        f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['unflagged_flips']} | "
+        f"{summ['accurate_pairs']} / {summ['fast_pairs']} | {summ['latency_p50_ms']:.1f} | "
         f"{summ['latency_p95_ms']:.1f} |"
     )
     if plots:
@@ -223,4 +230,7 @@ def main_demo(
 ) -> None:
     summ = run_demo(model, bag, rate, plots, timeout, crop=crop)
     if summ["pairs_answered"] < summ["pairs_sent"]:
-        print(f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer (dropped or late).")
+        print(
+            f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer: {summ['blank_views']} blank "
+            f"view(s) (nothing to estimate: min_level_range), {summ['pairs_dropped']} pair(s) dropped."
+        )

@@ -140,7 +140,7 @@ class Estimator:
         run op by op). ``timings`` as :meth:`encode`'s (the registration counts as encoding).
         ``readout`` (optional) receives what :func:`~.inverse.inverse_estimate` needs beside the
         latents: with ``verify_window``, ``window`` and ``window_bins``; with ``verify_agreement``,
-        ``agreement`` (else nothing)."""
+        ``agreement`` and ``half_turn_agreement`` (else nothing)."""
         ref, cur = list(reference_images), list(current_images)
         if not self.cfg.verify_candidates:
             z = self.encode(ref + cur, timings)
@@ -152,21 +152,30 @@ class Estimator:
         t1 = time.perf_counter()
         enc = self.model.encoder
         assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
-        z_ref, z_cur, info = verified_latents(
-            enc,
-            x[: len(ref)],
-            x[len(ref) :],
-            self.cfg.verify_candidates,
-            self.cfg.verify_fourier_mellin,
-        )
+        n = len(ref)
+        parts = [  # VERIFY_BATCH pairs at a time: larger batches are slower a pair on a CPU (memory)
+            verified_latents(
+                enc,
+                x[i : min(i + VERIFY_BATCH, n)],
+                x[n + i : n + min(i + VERIFY_BATCH, n)],
+                self.cfg.verify_candidates,
+                self.cfg.verify_fourier_mellin,
+            )
+            for i in range(0, n, VERIFY_BATCH)
+        ]
+
+        def joined(key: str) -> np.ndarray:
+            return torch.cat([p[2][key] for p in parts]).cpu().numpy()
+
         if readout is not None and self.cfg.verify_window:
-            readout.update(window=info["window"].cpu().numpy(), window_bins=window_bins(self.cfg.R))
+            readout.update(window=joined("window"), window_bins=window_bins(self.cfg.R))
         if readout is not None and self.cfg.verify_agreement:
-            readout["agreement"] = info["agreement"].cpu().numpy().astype(np.float64)
+            readout["agreement"] = joined("agreement").astype(np.float64)
+            readout["half_turn_agreement"] = joined("half_turn_agreement").astype(np.float64)
         if timings is not None:
             timings["preprocess_ms"] = (t1 - t0) * 1e3
             timings["encode_ms"] = (time.perf_counter() - t1) * 1e3
-        return z_ref.cpu().numpy(), z_cur.cpu().numpy()
+        return torch.cat([p[0] for p in parts]).cpu().numpy(), torch.cat([p[1] for p in parts]).cpu().numpy()
 
     def _run_encoder(self, x: torch.Tensor) -> torch.Tensor:
         """The encoder on a batch: at once, or with ``parallel_pair`` its second half on the helper
@@ -218,6 +227,7 @@ class Estimator:
 
 
 RUNTIMES = ("torch", "onnx")
+VERIFY_BATCH = 8  # pairs per batch of the verified path (4-16 cost the least a pair on 2 cores)
 
 
 class _Encode(torch.nn.Module):

@@ -78,6 +78,13 @@ def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarr
     return crop_square(erased, float(xs.mean()), float(ys.mean()), side)
 
 
+def level_range(img: np.ndarray) -> int:
+    """max - min of a uint8 image's levels over every channel, on every second pixel each way: how far a
+    view is from blank (a lens cap, the light off, a dark object on a dark background)."""
+    v = np.asarray(img)[::2, ::2]
+    return int(v.max()) - int(v.min()) if v.size else 0
+
+
 def object_mask(img: np.ndarray, threshold: int = 12) -> np.ndarray:
     """Mask of an object on an erased (black) background: threshold, close, fill holes. (h, w) uint8 0/1."""
     g = img.max(axis=2) if img.ndim == 3 else img

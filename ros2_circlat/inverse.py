@@ -65,6 +65,7 @@ def inverse_estimate(
     window: np.ndarray | None = None,
     window_bins: int = 0,
     agreement: np.ndarray | None = None,
+    half_turn_agreement: np.ndarray | None = None,
 ) -> InverseResult:
     """Eq. 7 on batched latents (b, R) -> :class:`InverseResult` (torch or numpy inputs).
 
@@ -84,7 +85,10 @@ def inverse_estimate(
     the sub-bin step, margin, ambiguity and confidence read the whole curve at that shift.
 
     ``agreement`` (b,) in [0, 1] (``verify_agreement``: the two views' mask agreement at the verified
-    placement, :func:`~.registration.mask_agreement`): the confidence is multiplied by it."""
+    placement, :func:`~.registration.mask_agreement`): the confidence is multiplied by it.
+    ``half_turn_agreement`` (b,): the same masks' agreement with the estimate turned by half a turn; a
+    pair whose silhouettes agree at least as well that way is flagged ``ambiguous`` (its answer may be
+    half a turn off: the grasp angle is not)."""
     z_ref = torch.as_tensor(z_ref, dtype=torch.float32)
     z_cur = torch.as_tensor(z_cur, dtype=torch.float32)
     if z_ref.ndim == 1:
@@ -113,6 +117,7 @@ def inverse_estimate(
         window=window,
         window_bins=window_bins,
         agreement=agreement,
+        half_turn_agreement=half_turn_agreement,
     )
     if placement is not None:
         res.placement = placement
@@ -174,9 +179,10 @@ def estimate_from_similarity(
     window: np.ndarray | None = None,
     window_bins: int = 0,
     agreement: np.ndarray | None = None,
+    half_turn_agreement: np.ndarray | None = None,
 ) -> InverseResult:
-    """Eq. 7's readout of similarity curves (b, R); ``window``, ``window_bins``, ``agreement``:
-    :func:`inverse_estimate`."""
+    """Eq. 7's readout of similarity curves (b, R); ``window``, ``window_bins``, ``agreement``,
+    ``half_turn_agreement``: :func:`inverse_estimate`."""
     b, R = sim.shape
     rows = np.arange(b)
     if window is None:
@@ -204,7 +210,12 @@ def estimate_from_similarity(
         grasp=fold_half_pi(yaw),
         peak=s0,
         margin=s0 - runner_up,
-        ambiguous=(s0 - opp) < ambiguity_margin,
+        ambiguous=((s0 - opp) < ambiguity_margin)
+        | (
+            np.zeros(b, bool)
+            if agreement is None or half_turn_agreement is None
+            else np.asarray(half_turn_agreement) >= np.asarray(agreement)
+        ),
         similarity=sim,
         confidence=posterior_mass(sim, k, temperature, within_deg)
         * (1.0 if agreement is None else np.clip(np.asarray(agreement, np.float64), 0.0, 1.0)),

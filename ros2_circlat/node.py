@@ -42,11 +42,12 @@ from rclpy.service import Service
 from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
+from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
 from .classical import peer_agreement, peers_say_half_turn
 from .depth import DepthError, depth_metres, object_from_depth
 from .errors import CirclatError
-from .imaging import crop_mask, crop_roi
+from .imaging import crop_mask, crop_roi, level_range
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_main import default_threads, startup_error
 from .node_outputs import Outputs
@@ -86,6 +87,8 @@ class CirclatNode(LifecycleNode):
         self.worker: LatestOnlyWorker | None = None
         self.out: Outputs | None = None
         self.estimator = None
+        self.accurate = None
+        self.policy = AccuracyPolicy("fast")
         self.library = None
         self.matcher = None
         self.p = {n: self.get_parameter(n).value for n in self._names}
@@ -142,7 +145,13 @@ class CirclatNode(LifecycleNode):
             f"px, {cfg.preset}, encoder {self._runtime_name()}) on "
             f"{self.device}; mode {self.p['mode']}; crop {self.p['crop']}"
             + (" with peer_check" if self.p["crop"] in ("mask", "depth") and self.p["peer_check"] else "")
-            + f"; effective inference settings: mask_rotations {cfg.mask_rotations}, placement_search "
+            + f"; accuracy {self.policy.mode}"
+            + (
+                f" (accurate path: {ACCURATE_SETTINGS})"
+                if self.accurate is not None
+                else " (one pass only: no accurate path for this model or mode)"
+            )
+            + f"; one pass: mask_rotations {cfg.mask_rotations}, placement_search "
             f"{cfg.placement_search}, verify_candidates {cfg.verify_candidates}, grid_radius {cfg.grid_radius}"
         )
         return super().on_activate(state)
@@ -176,9 +185,10 @@ class CirclatNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _drop_model(self) -> None:
-        if self.estimator is not None:
-            self.estimator.close()  # its encoder helper thread (parallel_pair)
-        self.estimator = self.library = self.matcher = None
+        for est in (self.estimator, self.accurate):
+            if est is not None:
+                est.close()  # its encoder helper thread (parallel_pair)
+        self.estimator = self.accurate = self.library = self.matcher = None
 
     def _configure(self) -> None:
         p = {n: self.get_parameter(n).value for n in self._names}
@@ -232,6 +242,20 @@ class CirclatNode(LifecycleNode):
             parallel_pair=p["parallel_pair"],
         )
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
+        self.policy = AccuracyPolicy(p["accuracy"])
+        self.accurate = None  # the accurate path's estimator (accuracy auto or accurate, pair or reference mode)
+        if p["accuracy"] != "fast" and p["mode"] != "library":
+            if self.estimator.cfg.preset != "centred":
+                if p["accuracy"] == "accurate":
+                    raise CirclatError(
+                        f"parameter accuracy=accurate: {p['model_path']} is not an object-centred model, which "
+                        "alone has the accurate path; use accuracy auto or fast."
+                    )
+            else:
+                self.accurate = Estimator(
+                    p["model_path"], device, p["ambiguity_margin"], runtime=p["runtime"], **ACCURATE_SETTINGS
+                )
+                self.accurate.warm_up()
         self.library = None
         if p["mode"] == "library":
             from .library import load_library
@@ -403,8 +427,10 @@ class CirclatNode(LifecycleNode):
                         self.pairer.set_slop(prm.value)
                         for mp in self.mask_pairers.values():
                             mp.set_slop(prm.value)
-                    if prm.name == "ambiguity_margin" and self.estimator is not None:
-                        self.estimator.ambiguity_margin = prm.value
+                    if prm.name == "ambiguity_margin":
+                        for est in (self.estimator, self.accurate):
+                            if est is not None:
+                                est.ambiguity_margin = prm.value
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ inputs
@@ -505,6 +531,14 @@ class CirclatNode(LifecycleNode):
     def _offer(self, side: str, header, img, t_rx, height=None):
         """One decoded (and cropped) image into pairing; the newest complete job waits for the worker."""
         stamp = _stamp_ns(header)
+        if level_range(img) < self.p["min_level_range"]:
+            self._count("blank_views", f"{side}: levels span {level_range(img)} < min_level_range")
+            self.get_logger().warning(
+                f"dropping a blank {side} view (levels span {level_range(img)} of 255, under min_level_range "
+                f"{self.p['min_level_range']}): nothing to estimate",
+                throttle_duration_sec=5.0,
+            )
+            return
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
@@ -527,6 +561,7 @@ class CirclatNode(LifecycleNode):
                     return
                 job = (mode, header, None, img, (t_rx, time.monotonic()), None)
                 self.stats.t_last_pair = t_rx
+            self.policy.offered()
             if self.worker is not None and self.worker.submit(job):
                 self.stats.count("pairs_dropped")
 
@@ -562,18 +597,21 @@ class CirclatNode(LifecycleNode):
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
         tm: dict = {}
         readout: dict = {}  # verify_window's window, from encode_pair
+        path = self.policy.choose() if self.accurate is not None else "fast"
+        est = self.accurate if path == "accurate" and self.accurate is not None else self.estimator
+        t_enc = time.monotonic()
         if mode == "pair":
-            z_ref, z_cur = self.estimator.encode_pair([ref_img], [cur_img], tm, readout)
+            z_ref, z_cur = est.encode_pair([ref_img], [cur_img], tm, readout)
         elif mode == "reference":
             if pending_reference is not None:
                 self.reference = self.estimator.encode([pending_reference])
                 self._reference_image = pending_reference
             if self.reference is None:
                 return
-            if self.estimator.cfg.verify_candidates and self._reference_image is not None:
-                z_ref, z_cur = self.estimator.encode_pair([self._reference_image], [cur_img], tm, readout)
+            if est.cfg.verify_candidates and self._reference_image is not None:
+                z_ref, z_cur = est.encode_pair([self._reference_image], [cur_img], tm, readout)
             else:
-                z_ref, z_cur = self.reference, self.estimator.encode([cur_img], tm)
+                z_ref, z_cur = self.reference, est.encode([cur_img], tm)
         elif self.matcher is not None:
             return self._process_scan(header, cur_img, t_rx)
         else:
@@ -583,6 +621,7 @@ class CirclatNode(LifecycleNode):
                 return
             z_ref = self.library.default_latent(oid)[None]
             z_cur = self.estimator.encode([cur_img], tm)
+        self.policy.record(path, time.monotonic() - t_enc)
         if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
             self._count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
             return
@@ -694,7 +733,7 @@ class CirclatNode(LifecycleNode):
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> dict:
         """The key/values /diagnostics publishes (:meth:`NodeStats.snapshot`)."""
-        return self.stats.snapshot(self.pairer)
+        return {**self.stats.snapshot(self.pairer), **self.policy.summary()}
 
     def status(self, c: dict) -> tuple[str, str]:
         needs = ("current",) if self.p["mode"] != "pair" else ("reference", "current")

@@ -154,17 +154,33 @@ PARAMS: tuple[Param, ...] = (
         runtime=True,
     ),
     Param(
+        "min_level_range",
+        12,
+        "a view (after its crop) whose levels span less than this (of 255) is blank: counted as blank_views, "
+        "never estimated (it shows nothing to turn: a lens cap, the light off, a dark object on black); 0 = off",
+        range=(0, 255),
+        runtime=True,
+    ),
+    Param(
         "crop_scale",
         2.0,
         "crop mode: side of the square crop in units of the ROI's or mask's longer side",
         range=(1.0, 8.0),
     ),
     Param(
+        "accuracy",
+        "auto",
+        "object-centred models, pair and reference modes: auto runs the accurate path (mask_rotations 4, "
+        "verify_candidates 6) on every pair whose cost fits 0.8 of the period between pairs and one pass "
+        "otherwise (both costs measured as it runs; /diagnostics counts each path); fast: one pass always; "
+        "accurate: the accurate path always (pairs that arrive faster wait or are dropped, as max_pending says)",
+        choices=("auto", "fast", "accurate"),
+    ),
+    Param(
         "mask_rotations",
         0,
-        "object-centred models: average the mask head over each image turned by 0 and 180 degrees (2) or by "
-        "every quarter turn (4), 1 = one pass "
-        "(4: about a third less error on cluttered input at about 2.5x the time a pair); 0 = the checkpoint's setting",
+        "object-centred models, the one-pass path (see accuracy): average the mask head over each image turned by "
+        "0 and 180 degrees (2) or by every quarter turn (4), 1 = once; 0 = the checkpoint's setting",
         choices=(0, 1, 2, 4),
     ),
     Param(
@@ -178,12 +194,9 @@ PARAMS: tuple[Param, ...] = (
     Param(
         "verify_candidates",
         -1,
-        "object-centred models, pairs: check eq. 7's k highest peaks by registering the current view onto the "
-        "reference (turned by each candidate angle) and re-place the current view's polar grid by the best; the "
-        "shipped checkpoint adds a Fourier-Mellin candidate pair and reads the estimate within 12 degrees of the "
-        "winner (6, with mask_rotations 4: a ninth of the one-pass error on cluttered input, tens of ms more a pair "
-        "on 2 cores), "
-        "0 = off; -1 = the checkpoint's setting",
+        "object-centred models, the one-pass path (see accuracy): check eq. 7's k highest peaks by registering "
+        "the current view onto the reference (turned by each candidate angle) and re-place the current view's "
+        "polar grid by the best (the accurate path's 6), 0 = off; -1 = the checkpoint's setting",
         range=(-1, 16),
     ),
     Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),

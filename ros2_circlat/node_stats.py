@@ -39,6 +39,7 @@ PROBLEMS = {  # counter -> (level, what it means), most serious first
     "callback_errors": ("WARN", "messages that could not be handled"),
     "decode_errors": ("WARN", "malformed images"),
     "crop_errors": ("WARN", "crop failures"),
+    "blank_views": ("WARN", "blank views (nothing to estimate: see min_level_range)"),
 }
 COUNTERS = (
     "pairs_processed",
@@ -56,6 +57,7 @@ COUNTERS = (
     "callback_errors",
     "crop_missing",
     "crop_errors",
+    "blank_views",  # views whose levels span less than min_level_range: never estimated
 )
 SIDES = ("reference", "current")
 

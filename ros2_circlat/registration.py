@@ -24,11 +24,13 @@ reference's once its grid sits on the point that corresponds to the reference's 
 
 1. eq. 7's similarity curve of the one-pass latents proposes the ``k`` highest peaks
    (:func:`candidate_shifts`, at least 12 degrees apart) as candidate angles;
-2. for each candidate angle, :func:`register` moves view b's grid centre (by up to 8 px of the 64 px
-   input in 4 px steps, then by up to 2 px in 1 px steps about the best) and scales its radius
-   (0.9-1.1, then 0.95-1.05) to maximise the cosine between view
-   a's features (its masked, normalised image and its mask, at half the input's resolution) and view
-   b's, turned back by that angle about b's centre onto a's (:func:`warp_onto`);
+2. for each candidate angle, :func:`register` moves view b's grid centre (by every whole px of the
+   features, two of the 64 px input, up to 8 px of the input, then up to 2 px about the best, each
+   refined to a fraction of a px) and scales
+   its radius (0.9-1.1, then 0.95-1.05) to maximise the cosine between view a's features (its masked,
+   normalised image and its mask, at half the input's resolution) and view b's, turned back by that
+   angle about b's centre onto a's (:func:`warp_onto`); every move of one radius factor is scored at
+   once by an FFT correlation (:func:`shift_cosines`);
 3. view b's latent is computed again with its grid where each candidate's registration put it, and
    eq. 7's plain-cosine peak within 12 degrees of the candidate read from it; the candidate with the
    highest registration cosine + that peak wins (the images' and the latents' votes: the cosine alone
@@ -48,10 +50,14 @@ import torch.nn.functional as F
 from .angles import TWO_PI
 from .model import CentredPolarEncoder, circular_similarity
 
-# the two rounds of the search: centre offsets in px of the features registered (verified_latents
-# registers at half the model's input resolution: there one is two px of the input), radius factors
-COARSE = ((-4.0, -2.0, 0.0, 2.0, 4.0), (0.9, 1.0, 1.1))
-FINE = ((-1.0, -0.5, 0.0, 0.5, 1.0), (0.95, 1.0, 1.05))
+# the two rounds of the search: view b's grid centre moved by every whole px up to this far (px of the
+# features registered: verified_latents registers at half the model's input resolution, where one is
+# two px of the input), the best refined to a fraction of a px, for each of these radius factors
+COARSE = (4, (0.9, 1.0, 1.1))
+FINE = (1, (0.95, 1.0, 1.05))
+# how many of the best-registered candidates get view b's latent again at their placement (the polar
+# stack, most of the verified path's time): the others cannot win the vote
+RELAID = 4
 
 
 def candidate_shifts(sim: torch.Tensor, k: int, separation: int) -> torch.Tensor:
@@ -103,6 +109,32 @@ def _cosine(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return (a * b).sum(dims) / (a.pow(2).sum(dims).sqrt() * b.pow(2).sum(dims).sqrt() + 1e-6)
 
 
+def shift_cosines(feat_a: torch.Tensor, laid: torch.Tensor, reach: int) -> torch.Tensor:
+    """The cosine of view a's features (n, c, h, w) with each of ``laid`` (n, m, c, h, w) moved by every
+    whole px (dx, dy) up to ``reach``: out[i, j, reach + dy, reach + dx] = cos(a(u), laid[i, j](u + (dx,
+    dy))), zeros beyond the frame. All the moves at once: the products by one FFT correlation, the moved
+    energies by an integral image (where one warp per move did the same work (2 reach + 1)^2 times).
+    -> (n, m, 2 reach + 1, 2 reach + 1)."""
+    n, _, _, h, w = laid.shape
+    k = 2 * reach + 1
+    padded = F.pad(laid, (reach, reach, reach, reach))  # (n, m, c, H, W)
+    H, W = h + 2 * reach, w + 2 * reach
+    fa = torch.fft.rfft2(F.pad(feat_a, (0, W - w, 0, H - h)))[:, None]  # a at the top left, zeros after
+    dot = torch.fft.irfft2((fa.conj() * torch.fft.rfft2(padded)).sum(2), s=(H, W))[..., :k, :k]
+    sq = padded.pow(2).sum(2)  # (n, m, H, W); its integral image gives every window's energy
+    ii = F.pad(sq.cumsum(2).cumsum(3), (1, 0, 1, 0))
+    energy = ii[..., h:, w:] - ii[..., :k, w:] - ii[..., h:, :k] + ii[..., :k, :k]
+    norm_a = feat_a.pow(2).sum((1, 2, 3)).sqrt().view(n, 1, 1, 1)
+    return dot / (norm_a * energy.clamp_min(0).sqrt() + 1e-6)
+
+
+def _vertex(left: torch.Tensor, mid: torch.Tensor, right: torch.Tensor) -> torch.Tensor:
+    """The vertex of the parabola through (-1, left), (0, mid), (1, right), clipped to +-0.5 (0 where flat)."""
+    den = left - 2 * mid + right
+    off = torch.where(den < -1e-9, 0.5 * (left - right) / den.clamp_max(-1e-9), torch.zeros_like(mid))
+    return off.clamp(-0.5, 0.5)
+
+
 def register(
     feat_a: torch.Tensor,
     feat_b: torch.Tensor,
@@ -114,21 +146,37 @@ def register(
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The placement of view b's grid (centre (n, 2), radius factor relative to a's (n,)) that best lays
     b's features, turned back by ``angle`` (n, counter-clockwise: :func:`warp_onto`), onto a's, and its
-    cosine (n,): an exhaustive search over the centre offsets (px of these features) x offsets x
-    factors of each round (:data:`COARSE`, then :data:`FINE` about the coarse winner), from
-    ``centre_b`` and ``scale`` (n,)."""
-    n, _, h, _ = feat_a.shape
-    best = feat_a.new_empty(0)
-    for offsets, factors in rounds:
-        off = torch.tensor([(dx, dy) for dx in offsets for dy in offsets for _ in factors], dtype=feat_a.dtype)
-        fac = torch.tensor([f for _ in offsets for _ in offsets for f in factors], dtype=feat_a.dtype)
-        cands_c = centre_b[:, None, :] + off[None].to(feat_a.device) * (2.0 / h)  # (n, m, 2)
-        cands_s = scale[:, None] * fac[None].to(feat_a.device)  # (n, m)
-        score = _cosine(feat_a[:, None], warp_onto(feat_b, centre_a, cands_c, cands_s, angle))
-        best, j = score.max(1)
-        ar = torch.arange(n, device=feat_a.device)
-        centre_b, scale = cands_c[ar, j], cands_s[ar, j]
-    return centre_b, scale, best
+    cosine (n,). Each round (:data:`COARSE`, then :data:`FINE` about the coarse winner) lays b on a once
+    per radius factor and scores every whole-px move of it up to the round's reach at once
+    (:func:`shift_cosines`); the best move, refined to a fraction of a px by a parabola through its
+    neighbours, becomes b's centre (a move t in a's frame is the centre moved by scale Rot(angle) t).
+    The returned cosine is that of b laid at the final placement."""
+    n, _, h, w = feat_a.shape
+    ar = torch.arange(n, device=feat_a.device)
+    co, si = torch.cos(angle), torch.sin(angle)
+    for reach, factors in rounds:
+        fac = torch.tensor(factors, dtype=feat_a.dtype, device=feat_a.device)
+        cands_s = scale[:, None] * fac[None]  # (n, f)
+        laid = warp_onto(feat_b, centre_a, centre_b[:, None].expand(-1, len(factors), -1), cands_s, angle)
+        cos = shift_cosines(feat_a, laid, reach)  # (n, f, k, k)
+        k = 2 * reach + 1
+        j = cos.reshape(n, -1).argmax(1)
+        fj, iy, ix = j // (k * k), (j // k) % k, j % k
+        best = cos[ar, fj]  # (n, k, k)
+
+        def at(y, x, best=best, k=k):
+            return best[ar, y.clamp(0, k - 1), x.clamp(0, k - 1)]
+
+        sub_x = torch.where((ix > 0) & (ix < k - 1), _vertex(at(iy, ix - 1), at(iy, ix), at(iy, ix + 1)), 0.0)
+        sub_y = torch.where((iy > 0) & (iy < k - 1), _vertex(at(iy - 1, ix), at(iy, ix), at(iy + 1, ix)), 0.0)
+        tx = (ix - reach).to(feat_a.dtype) + sub_x
+        ty = (iy - reach).to(feat_a.dtype) + sub_y
+        scale = cands_s[ar, fj]
+        # in grid units (2 / w per px), turned by Rot(angle) and scaled into b's frame (warp_onto)
+        dx, dy = tx * (2.0 / w), ty * (2.0 / h)
+        centre_b = centre_b + scale[:, None] * torch.stack([co * dx + si * dy, co * dy - si * dx], 1)
+    final = warp_onto(feat_b, centre_a, centre_b[:, None], scale[:, None], angle)
+    return centre_b, scale, _cosine(feat_a[:, None], final)[:, 0]
 
 
 def window_bins(R: int) -> int:
@@ -195,7 +243,9 @@ def verified_latents(
     The estimate is read from the reference's latent and the winner's re-placed one.
     ``info["similarities"]`` (n, m, R): eq. 7's plain-cosine curves of the reference's latent and each
     candidate's re-placed one.
-    ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement.
+    ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement;
+    ``info["half_turn_agreement"]`` (n,) the same with the winner's angle turned by half a turn (a
+    silhouette that fits as well that way cannot tell the answer from its half turn).
     ``info["centres"]`` (n, m, 2) and ``info["scales"]`` (n, m): each candidate's registered placement of
     view b (:func:`register`: centre in grid units, radius factor relative to view a's)."""
     R = encoder.cfg.R
@@ -218,14 +268,23 @@ def verified_latents(
     g_a, g_b, c_a_m, c_b_m, s_m = (v.repeat_interleave(m, 0) for v in (g_a, g_b, c_a, c_b, r_b / r_a))
     c_reg, s_reg, score = register(g_a, g_b, c_a_m, c_b_m, s_m, angle)
     centres, radii, score = c_reg.view(n, m, 2), s_reg.view(n, m) * r_a[:, None], score.view(n, m)
-    # view b's latent at each candidate's registered placement (one batch), and eq. 7's plain-cosine
-    # peak within +-sep bins of that candidate: the latents' own vote beside the images'
-    z_bs = encoder._polar_stack(f_b.repeat_interleave(m, 0), centres.reshape(-1, 2), radii.reshape(-1))
-    z_bs = z_bs.view(n, m, R)
-    sim = circular_similarity(z_a.repeat_interleave(m, 0), z_bs.reshape(n * m, R), centre=False).view(n, m, R)
-    d = (torch.arange(R, device=x_a.device)[None, None] - cand[:, :, None] + R // 2) % R - R // 2
-    inwin = d.abs() <= sep
-    peak = window_peak(sim, inwin)
+    # view b's latent at the registered placement of each of the RELAID best-registered candidates (one
+    # batch), and eq. 7's plain-cosine peak within +-sep bins of that candidate: the latents' own vote
+    # beside the images' (the others' peaks are -inf: they cannot win)
+    kept = score.topk(min(RELAID, m), 1).indices  # (n, q)
+    q = kept.shape[1]
+    rows_q = torch.arange(n, device=x_a.device)[:, None]
+    z_q = encoder._polar_stack(
+        f_b.repeat_interleave(q, 0), centres[rows_q, kept].reshape(-1, 2), radii[rows_q, kept].reshape(-1)
+    ).view(n, q, R)
+    sim_q = circular_similarity(z_a.repeat_interleave(q, 0), z_q.reshape(n * q, R), centre=False).view(n, q, R)
+    d = (torch.arange(R, device=x_a.device)[None, None] - cand[rows_q, kept][:, :, None] + R // 2) % R - R // 2
+    peak = torch.full_like(score, -math.inf)
+    peak[rows_q, kept] = window_peak(sim_q, d.abs() <= sep)
+    sim = torch.full((n, m, R), math.nan, dtype=sim_q.dtype, device=x_a.device)
+    sim[rows_q, kept] = sim_q
+    z_bs = torch.zeros(n, m, R, dtype=z_q.dtype, device=x_a.device)
+    z_bs[rows_q, kept] = z_q
     vote = score + peak
     pf_a, pf_b = pf.split(n)
     chosen = vote.argmax(1)
@@ -240,6 +299,7 @@ def verified_latents(
         "window": cand[rows, chosen],
         "similarities": sim,
         "agreement": mask_agreement(pf_a, pf_b, c_a, c_reg[win], s_reg[win], angle[win]),
+        "half_turn_agreement": mask_agreement(pf_a, pf_b, c_a, c_reg[win], s_reg[win], angle[win] + math.pi),
         "centres": centres,
         "scales": s_reg.view(n, m),
     }

@@ -196,6 +196,24 @@ def test_bag_evaluate_cli(bag, tiny_checkpoint, tmp_path, capsys):
     assert res["n"] == 12 and 0 <= res["E_pi"] <= 1
 
 
+def test_the_sample_bag_at_the_default_settings_is_read_on_the_accurate_path():
+    """`make demo`'s first bag (60 rendered overhead pairs, 5 Hz) offline with the default model and
+    accuracy auto: the accurate path runs (no frame period offline), the 3 pairs whose object is
+    invisible (levels 0-9 of 255) are left out as blank, as the node drops them. Measured: E_pi 0.0011
+    on 57 pairs, 6 half turns of which 1 not flagged ambiguous (a bar whose two ends look alike); one
+    pass on the same pairs: E_pi 0.0285, 3 half turns not flagged."""
+    from ros2_circlat.bag.evaluate import evaluate_bag
+    from ros2_circlat.demo import default_bag_path
+    from ros2_circlat.resources import default_model_path
+
+    acc = evaluate_bag(default_bag_path(), default_model_path())
+    assert acc["path"] == "accurate" and acc["pairs_blank"] == 3 and acc["n"] == 57, acc
+    assert acc["E_pi"] < 3 * 0.0011 and acc["unflagged_flips"] <= 3, acc
+    fast = evaluate_bag(default_bag_path(), default_model_path(), accuracy="fast")
+    assert fast["path"] == "fast" and fast["n"] == 57
+    assert acc["E_pi"] < fast["E_pi"], (acc, fast)
+
+
 def test_bag_make_cli_from_raw_scans(tmp_path, capsys):
     pytest.importorskip("pybullet")
     from ros2_circlat.data.synth import render_scans

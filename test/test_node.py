@@ -131,7 +131,7 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     where the two differ)."""
     from ros2_circlat.resources import default_model_path
 
-    h = harness_factory(model_path=str(default_model_path()), placement_search=9)
+    h = harness_factory(model_path=str(default_model_path()), placement_search=9, accuracy="fast")
     assert h.node.estimator.cfg.placement_search == 9
     ims, shifts = procedural_set.images[0], (3, 9, 20)
     got, conf = published_yaws_and_confidences(h, ims, shifts)
@@ -141,19 +141,35 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     np.testing.assert_allclose(conf, res.confidence, atol=1e-5)
 
 
-def test_verify_candidates_answers_with_the_estimators_verified_estimate(harness_factory, procedural_set):
-    """verify_candidates:=6 on the shipped object-centred default, over DDS: each published yaw and
-    confidence is what the Estimator's verified path (registration, then eq. 7) gives for the same pair."""
+def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, procedural_set):
+    """accuracy:=auto (the default) on the shipped object-centred default, pairs every 0.6 s over DDS: each
+    published yaw and confidence is what the Estimator's accurate path (mask_rotations 4, verify_candidates
+    6: registration, then eq. 7) gives for the same pair, and /diagnostics counts every pair as accurate."""
+    from ros2_circlat.accuracy import ACCURATE_SETTINGS
     from ros2_circlat.resources import default_model_path
 
-    h = harness_factory(model_path=str(default_model_path()), verify_candidates=6)
-    assert h.node.estimator.cfg.verify_candidates == 6
+    h = harness_factory(model_path=str(default_model_path()))
+    assert h.node.accurate is not None and h.node.accurate.cfg.verify_candidates == 6
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
     ims, shifts = procedural_set.images[0], (3, 9, 20)
-    got, conf = published_yaws_and_confidences(h, ims, shifts)
-    est = Estimator(default_model_path(), verify_candidates=6)
+    for i, s in enumerate(shifts):  # a 0.6 s frame period, as a slow camera's
+        t_next = time.monotonic() + 0.6
+        ref.publish(image_msg(ims[0], (i + 1) * 10**9))
+        cur.publish(image_msg(ims[s], (i + 1) * 10**9))
+        assert h.wait_for(lambda i=i: len(h.received["/circlat/rotation"]) >= i + 1)
+        h.wait_for(lambda t_next=t_next: time.monotonic() >= t_next)
+    got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
+    conf = [m.vector.x for m in h.received["/circlat/confidence"]]
+    est = Estimator(default_model_path(), **ACCURATE_SETTINGS)
     res = [est.estimate([ims[0]], [ims[s]]) for s in shifts]  # one pair at a time, as the node does
-    np.testing.assert_allclose(np.asarray(wrap_pi(got - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
+    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
     np.testing.assert_allclose(conf, [r.confidence[0] for r in res], atol=1e-5)
+    d = h.node.diagnostics()
+    assert d["accuracy"] == "auto" and d["accurate_pairs"] == 3 and d["fast_pairs"] == 0, d
+    assert d["accurate_ms"] > 0 and d["pair_period_ms"] >= 500, d
 
 
 def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):
@@ -323,9 +339,14 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
     d = h.node.diagnostics()
     assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n
     ims = procedural_set.images[0]
+    # a blank pair (a lens cap: levels 3..9 of 255, under min_level_range 12) is counted, not estimated
+    dark = np.random.default_rng(0).integers(3, 10, ims[0].shape).astype(np.uint8)
+    ref.publish(image_msg(dark, 9 * 10**9))
+    cur.publish(image_msg(dark, 9 * 10**9))
+    assert h.wait_for(lambda: h.node.diagnostics()["blank_views"] == 2)
     ref.publish(image_msg(ims[0], 10**10))
     cur.publish(image_msg(ims[3], 10**10))
-    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)  # still serving
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)  # still serving; the blank pair got none
     assert h.wait_for(
         lambda: any(
             kv.key == "decode_errors" and int(kv.value) >= 3 * n
@@ -456,7 +477,8 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
         out, _ = proc.communicate(timeout=20)
     assert "mode reference" in out and "Traceback" not in out
     # the effective settings, the checkpoint's where no parameter overrides them
-    assert "effective inference settings: mask_rotations 1, placement_search 1, verify_candidates 0" in out
+    assert "accuracy auto (one pass only: no accurate path for this model or mode)" in out
+    assert "one pass: mask_rotations 1, placement_search 1, verify_candidates 0" in out
 
 
 def wide_frame(img, x0, y0, h=96, w=128):

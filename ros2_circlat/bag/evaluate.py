@@ -18,24 +18,45 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..angles import angle_error_summary
+from ..accuracy import ACCURACIES, ACCURATE_SETTINGS
+from ..angles import angle_error_summary, wrap_pi
 from ..errors import CirclatError
 from ..estimator import Estimator
+from ..imaging import level_range
 from .read import iter_triples
 
 
 def evaluate_bag(
-    bag, checkpoint, batch: int = 32, crop: str = "none", truth_convention: str | None = None, **topics
+    bag,
+    checkpoint,
+    batch: int = 32,
+    crop: str = "none",
+    truth_convention: str | None = None,
+    accuracy: str = "auto",
+    min_level_range: int = 12,
+    **topics,
 ) -> dict:
     """``crop``: none (the frames as they are) or depth (each view cut out by its aligned depth image, as
     the node's ``crop:=depth``; a pair whose depth gives no object is left out, as the node drops it, and
-    counted in ``pairs_without_object``). ``truth_convention``: see :func:`.read.iter_triples`."""
+    counted in ``pairs_without_object``). ``truth_convention``: see :func:`.read.iter_triples`.
+    ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
+    pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a
+    replay whose pairs leave time for it. A pair with a blank view (levels spanning less than
+    ``min_level_range``, the node's parameter) is left out, as the node drops it, and counted in
+    ``pairs_blank``."""
     if crop not in ("none", "depth"):
         raise CirclatError(f"crop={crop!r}; use none or depth.")
+    if accuracy not in ACCURACIES:
+        raise CirclatError(f"accuracy={accuracy!r}; use one of {', '.join(ACCURACIES)}.")
     est = Estimator(checkpoint)
+    path = "fast"
+    if accuracy != "fast" and est.cfg.preset == "centred":
+        est, path = Estimator(checkpoint, **ACCURATE_SETTINGS), "accurate"
+    elif accuracy == "accurate":
+        raise CirclatError(f"accuracy=accurate: {checkpoint} is not an object-centred model, which alone has one.")
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
-    no_object = 0
+    no_object = blank = 0
 
     def views(t):
         if crop == "none":
@@ -59,10 +80,14 @@ def evaluate_bag(
         if tr.yaw is None:
             raise CirclatError(f"bag {bag} has no ground-truth topic; bag evaluate needs one.")
         try:
-            buf.append((tr, views(tr)))
+            v = views(tr)
         except CirclatError:  # DepthError, an empty mask: the node would drop this pair and count it
             no_object += 1
             continue
+        if min(level_range(v[0]), level_range(v[1])) < min_level_range:
+            blank += 1
+            continue
+        buf.append((tr, v))
         if len(buf) == batch:
             flush()
     if buf:
@@ -70,13 +95,18 @@ def evaluate_bag(
     if not truth:
         raise CirclatError(f"bag {bag} holds no complete pairs.")
     s: dict = dict(angle_error_summary(np.array(truth), np.array(yaw)))
+    flipped = np.abs(wrap_pi(np.array(yaw) - np.array(truth))) > np.pi / 2  # angle_error_summary's flips
     s.update(
+        unflagged_flips=int((flipped & ~np.array(amb, bool)).sum()),
         ambiguous_rate=float(np.mean(amb)),
         mean_confidence=float(np.mean(conf)),
         bag=str(bag),
         checkpoint=str(checkpoint),
         crop=crop,
+        accuracy=accuracy,
+        path=path,
         pairs_without_object=no_object,
+        pairs_blank=blank,
     )
     return s
 
@@ -89,8 +119,9 @@ def format_summary(s: dict) -> str:
         ("median_deg", "median deg"),
         ("within_5", "<=5 deg"),
         ("flip_rate", "flip rate"),
+        ("unflagged_flips", "flips not flagged ambiguous"),
         ("ambiguous_rate", "ambiguous"),
     ]
     head = "| " + " | ".join(h for _, h in keys) + " |"
-    row = "| " + " | ".join(str(s[k]) if k == "n" else f"{s[k]:.4f}" for k, _ in keys) + " |"
+    row = "| " + " | ".join(str(s[k]) if isinstance(s[k], int) else f"{s[k]:.4f}" for k, _ in keys) + " |"
     return "\n".join([head, "|" + "---|" * len(keys), row])

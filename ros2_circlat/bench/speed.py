@@ -276,6 +276,8 @@ def node_rows(
                 "answered": r["answered"],
                 "not_answered": r["sent"] - r["answered"],
                 "node_cpu_pct": r["node_cpu_pct"],
+                # accuracy:=auto: how many pairs the accurate path answered (the rest one pass)
+                "accurate_pairs": int(r["diagnostics"].get("accurate_pairs", 0)),
             }
         )
         rows += breakdown_rows(r["diagnostics"], med)

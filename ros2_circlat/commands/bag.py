@@ -108,6 +108,7 @@ def _bag_evaluate(a):
         a.bag,
         a.checkpoint,
         crop=a.crop,
+        accuracy=a.accuracy,
         truth_convention=a.truth_convention,
         reference_topic=a.reference_topic,
         current_topic=a.current_topic,
@@ -202,6 +203,13 @@ def register(sub) -> None:
         choices=("none", "depth"),
         default="none",
         help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does",
+    )
+    e.add_argument(
+        "--accuracy",
+        choices=("auto", "fast", "accurate"),
+        default="auto",
+        help="the node's accuracy parameter; offline there is no frame period, so auto is the accurate path "
+        "(object-centred models; one pass for others)",
     )
     e.add_argument(
         "--truth-convention",

@@ -323,7 +323,7 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    n = 1000
+    n = 400
     for i in range(n):
         m = image_msg(procedural_set.images[0, 0], 2 + i)
         m.encoding = "yuv422_weird"

@@ -104,9 +104,11 @@ def _bag_evaluate(a):
 
     if a.json:
         check_writable(a.json)  # before the evaluation, not after it
+    from ..resources import default_model_path
+
     s = evaluate_bag(
         a.bag,
-        a.checkpoint,
+        a.checkpoint or str(default_model_path()),
         crop=a.crop,
         accuracy=a.accuracy,
         truth_convention=a.truth_convention,
@@ -196,7 +198,7 @@ def register(sub) -> None:
 
     e = bs.add_parser("evaluate", help="estimator over a bag's pairs (no DDS) vs its ground truth")
     e.add_argument("bag")
-    e.add_argument("--checkpoint", required=True)
+    e.add_argument("--checkpoint", help="the model (default: the shipped default model)")
     e.add_argument("--json", metavar="FILE")
     e.add_argument(
         "--crop",

@@ -375,6 +375,46 @@ def test_header_only_mcap_and_storage_file_paths(bag, tmp_path, capsys):
     assert "bag recover" in err and "Traceback" not in err
 
 
+def test_a_bare_mcap_file_is_read_as_its_bag_is(bag, tiny_checkpoint, tmp_path, capsys):
+    """A bag's .mcap alone (no metadata.yaml), as `ros2 bag play` takes one: the same pairs and truth as the
+    bag folder, and `bag evaluate` gives the same numbers; a bare file written by another tool (no
+    rosbag2 record inside: topics from its summary) reads too, its truth convention then given."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    f = next(bag.glob("*.mcap"))
+    lone = tmp_path / "lone.mcap"
+    lone.write_bytes(f.read_bytes())
+    want = [(t.stamp_ns, t.yaw) for t in iter_triples(bag)]
+    assert [(t.stamp_ns, t.yaw) for t in iter_triples(lone)] == want and len(want) == 12
+    with open_bag(lone) as r:
+        assert sum(1 for _ in iter_messages(r)) == bag_info(bag)["messages"]
+    for src, out in ((lone, "l.json"), (bag, "b.json")):
+        args = ["bag", "evaluate", str(src), "--checkpoint", str(tiny_checkpoint), "--json", str(tmp_path / out)]
+        assert main(args) == 0
+    got, ref = (json.loads((tmp_path / n).read_text()) for n in ("l.json", "b.json"))
+    assert got["n"] == ref["n"] == 12 and got["E_pi"] == pytest.approx(ref["E_pi"])
+    # the same messages through the mcap library's own writer: channels and schemas, no rosbag2 record
+    other = tmp_path / "other.mcap"
+    with open(f, "rb") as src, open(other, "wb") as dst:
+        reader, w = make_reader(src), Writer(dst)
+        w.start(profile="ros2", library="another tool")
+        summary = reader.get_summary()
+        schemas = {k: w.register_schema(s.name, s.encoding, s.data) for k, s in summary.schemas.items()}
+        chans = {
+            k: w.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
+            for k, c in summary.channels.items()
+        }
+        for _schema, ch, m in reader.iter_messages():
+            w.add_message(chans[ch.id], m.log_time, m.data, m.publish_time)
+        w.finish()
+    capsys.readouterr()
+    assert main(["bag", "evaluate", str(other), "--checkpoint", str(tiny_checkpoint)]) == 2
+    err = capsys.readouterr().err
+    assert "truth-convention" in err and str(other) in err  # no circlat.info to say how the truth turns
+    assert [(t.stamp_ns, t.yaw) for t in iter_triples(other, convention="rep103")] == want
+
+
 @pytest.mark.parametrize(
     "args",
     [

@@ -138,7 +138,8 @@ def test_speed_bench_runs(tiny_checkpoint, capsys):
         assert float(rows[f"in node: {stage}"]) >= 0.0  # the node's breakdown arrived over /diagnostics
     assert float(rows["in node: receipt to publish (total)"]) > 0.0
     node_row = next(ln for ln in out.splitlines() if "node end to end, 10 Hz" in ln)
-    assert float(node_row.split("node_cpu_pct ")[1].split()[0].rstrip("|")) > 0.0  # the node used some CPU
+    assert float(node_row.split("node_cpu_pct ")[1].split()[0].rstrip("|,")) > 0.0  # the node used some CPU
+    assert "accurate_pairs 0" in node_row  # the tiny model has no accurate path: every pair one pass
 
 
 def test_cpu_seconds_reads_what_the_kernel_charged_the_process():

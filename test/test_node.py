@@ -382,9 +382,11 @@ def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint,
     def accounted(d):  # a pair is processed, dropped for being behind, or (reordered burst) unpaired
         return d["pairs_processed"] + d["pairs_dropped"] + (d["unpaired_dropped"] - 8)
 
-    assert h.wait_for(lambda: accounted(h.node.diagnostics()) >= 61, 30)
+    # every pair accounted for, and the newest of the burst answered (it may still be in the worker
+    # when the others are counted)
+    assert h.wait_for(lambda: accounted(d := h.node.diagnostics()) >= 61 and d["pairs_processed"] >= 2, 30)
     d = h.node.diagnostics()
-    assert d["pairs_processed"] >= 2 and d["pairs_processed"] + d["pairs_dropped"] <= 61
+    assert d["pairs_processed"] + d["pairs_dropped"] <= 61
 
 
 def test_library_mode(harness_factory, tiny_checkpoint, procedural_set, tmp_path):

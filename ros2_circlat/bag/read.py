@@ -21,9 +21,12 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import importlib
 import json
+import shutil
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,9 +45,105 @@ if TYPE_CHECKING:
     from rosbags.rosbag2 import Reader
 
 
-def bag_folder(path) -> Path:
-    """The bag folder for a folder or for one of its storage files (``bag_0.mcap`` -> ``bag/``)."""
+def is_bare_mcap(path) -> bool:
+    """An MCAP file with no metadata.yaml beside it (one file of a bag, or a copy of one)."""
     path = Path(path)
+    return path.is_file() and path.suffix == ".mcap" and not (path.parent / "metadata.yaml").is_file()
+
+
+def mcap_bag_metadata(path) -> dict:
+    """The ``rosbag2_bagfile_information`` of a bare MCAP file, as rosbag2 keeps it inside the file (its
+    ``rosbag2`` metadata record) or, for a file another tool wrote, made from the file's summary; the
+    counts, times and file list are always the summary's. A file that is not MCAP or has no summary
+    (cut short) is one line pointing to ``bag recover``."""
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    recover = f"`circlat bag recover {path} NEW_BAG` rebuilds a bag from its intact chunks"
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            stored: Any = {}
+            for rec in reader.iter_metadata():
+                if rec.name == "rosbag2":
+                    stored = yaml.safe_load(rec.metadata.get("serialized_metadata", "")) or {}
+    except Exception as e:  # not an MCAP file, a summary or record that does not parse
+        why = f"{type(e).__name__}: {str(e)[:120]}"
+        raise CirclatError(f"{path}: not a readable MCAP file ({why}); {recover}.") from None
+    if summary is None or summary.statistics is None:
+        raise CirclatError(f"{path}: an MCAP file without a summary (cut short?); {recover}.")
+    st = summary.statistics
+    n = int(st.message_count)
+    start = int(st.message_start_time) if n else 0
+    duration = {"nanoseconds": int(st.message_end_time) - start if n else 0}
+    meta = dict(stored) if isinstance(stored, dict) else {}
+    counts = {c.topic: int(st.channel_message_counts.get(c.id, 0)) for c in summary.channels.values()}
+    topics = []
+    for c in summary.channels.values():
+        schema = summary.schemas.get(c.schema_id)
+        qos = yaml.safe_load(c.metadata.get("offered_qos_profiles", "") or "[]") or []
+        topics.append(
+            {
+                "message_count": counts[c.topic],
+                "topic_metadata": {
+                    "name": c.topic,
+                    "type": schema.name if schema is not None else "",
+                    "serialization_format": c.message_encoding,
+                    "offered_qos_profiles": qos if isinstance(qos, list) else [],
+                    "type_description_hash": c.metadata.get("topic_type_hash", ""),
+                },
+            }
+        )
+    meta.update(
+        version=min(int(meta.get("version", 9) or 9), 9),
+        storage_identifier="mcap",
+        relative_file_paths=[path.name],
+        files=[
+            {
+                "path": path.name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": duration,
+                "message_count": n,
+            }
+        ],
+        duration=duration,
+        starting_time={"nanoseconds_since_epoch": start},
+        message_count=n,
+        topics_with_message_count=topics,
+    )
+    meta.setdefault("compression_format", "")
+    meta.setdefault("compression_mode", "")
+    meta.setdefault("custom_data", {})
+    meta.setdefault("ros_distro", "")
+    return meta
+
+
+_BARE_FOLDERS: dict[Path, Path] = {}
+
+
+def _bare_mcap_folder(path: Path) -> Path:
+    """A bare MCAP file seen as a bag folder: a temporary folder (removed at exit) holding a link to the
+    file and the metadata.yaml of :func:`mcap_bag_metadata`, once per file and process."""
+    key = path.resolve()
+    folder = _BARE_FOLDERS.get(key)
+    if folder is not None and folder.is_dir():
+        return folder
+    meta = mcap_bag_metadata(path)
+    folder = Path(tempfile.mkdtemp(prefix="circlat-mcap-"))
+    atexit.register(shutil.rmtree, folder, True)
+    (folder / path.name).symlink_to(key)
+    (folder / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": meta}, sort_keys=False))
+    _BARE_FOLDERS[key] = folder
+    return folder
+
+
+def bag_folder(path) -> Path:
+    """The bag folder for a folder or for one of its storage files (``bag_0.mcap`` -> ``bag/``); a bare
+    MCAP file (no metadata.yaml beside it) reads as a bag of its own, as ``ros2 bag`` reads one."""
+    path = Path(path)
+    if is_bare_mcap(path):
+        return _bare_mcap_folder(path)
     if path.is_file() and path.suffix in (".mcap", ".db3"):
         if (path.parent / "metadata.yaml").is_file():
             return path.parent
@@ -61,13 +160,14 @@ def open_bag(path) -> Iterator[Reader]:
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
 
-    path = bag_folder(path)
-    if not path.exists():
+    folder = bag_folder(path)
+    path = Path(path) if is_bare_mcap(path) else folder  # what the messages name
+    if not folder.exists():
         raise CirclatError(f"bag {path} does not exist.")
-    if path.is_dir() and not (path / "metadata.yaml").is_file():
+    if folder.is_dir() and not (folder / "metadata.yaml").is_file():
         raise CirclatError(f"{path} is not a rosbag2 bag: it has no metadata.yaml.")
     try:
-        reader = Reader(path)
+        reader = Reader(folder)
         reader.open()
     except ReaderError as e:
         raise CirclatError(f"bag {path} cannot be read: {e}") from None
@@ -226,7 +326,7 @@ def iter_triples(
     if convention not in (None, *TRUTH_CONVENTIONS):
         raise CirclatError(f"truth convention {convention!r}; use rep103 or image.")
     ts = get_typestore(Stores.ROS2_JAZZY)
-    path = bag_folder(path)
+    path = Path(path) if is_bare_mcap(path) else bag_folder(path)  # the messages name what was given
     said = truth_convention(path)
     rep103 = (convention or said) == "rep103"
     pairs = custom_json(path, T.PAIRS_KEY, [])

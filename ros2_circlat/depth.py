@@ -203,3 +203,20 @@ def height_above_plane(depth: np.ndarray, plane) -> np.ndarray:
     """(h, w) float32: how much closer to the camera than the plane (a, b, c) each pixel is, metres
     (0 where there is no depth or nothing stands out): the object's height map, whatever its colours."""
     return _height(_plane_depth(depth.shape[:2], plane), depth)
+
+
+def object_position(depth: np.ndarray, mask: np.ndarray, k) -> tuple[float, float, float] | None:
+    """The object's place in the camera's optical frame (x right, y down, z forward; metres): the mean
+    of its visible surface points, each pixel (u, v) of ``mask`` with a valid depth Z back-projected by
+    the pinhole intrinsics ``k`` (fx, fy, cx, cy: CameraInfo's K[0], K[4], K[2], K[5]) to
+    ((u - cx) Z / fx, (v - cy) Z / fy, Z). None when no masked pixel has a depth or ``k`` is unusable."""
+    fx, fy, cx, cy = (float(v) for v in k)
+    if not (all(np.isfinite((fx, fy, cx, cy))) and fx > 0 and fy > 0):
+        return None
+    v, u = np.nonzero(mask > 0)
+    z = depth[v, u].astype(np.float64)
+    ok = np.isfinite(z) & (z > 0)
+    if not ok.any():
+        return None
+    u, v, z = u[ok], v[ok], z[ok]
+    return float(((u - cx) * z / fx).mean()), float(((v - cy) * z / fy).mean()), float(z.mean())

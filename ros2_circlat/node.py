@@ -39,13 +39,13 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.service import Service
-from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
 from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
 from .classical import peer_agreement, peers_say_half_turn
-from .depth import DepthError, depth_metres, object_from_depth
+from .depth import DepthError, depth_metres, object_from_depth, object_position
 from .errors import CirclatError
 from .imaging import crop_mask, crop_roi, level_range
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
@@ -60,6 +60,15 @@ from .resources import default_model_path, model_for_elevation
 
 def _stamp_ns(header) -> int:
     return header.stamp.sec * 10**9 + header.stamp.nanosec
+
+
+def camera_info_topic(p: dict) -> str:
+    """The current camera's CameraInfo topic: the parameter, or beside the current image topic
+    (``current/image_raw`` -> ``current/camera_info``, as camera drivers publish them)."""
+    if p["camera_info_topic"]:
+        return p["camera_info_topic"]
+    head, _, _ = p["current_topic"].rpartition("/")
+    return f"{head}/camera_info" if head else "camera_info"
 
 
 def _item_bytes(item) -> int:
@@ -278,6 +287,8 @@ class CirclatNode(LifecycleNode):
         self.stats = NodeStats()
         # crop roi: the latest (x, y, w, h) per side
         self.rois: dict[str, tuple[int, int, int, int] | None] = {"reference": None, "current": None}
+        self.intrinsics: tuple[float, float, float, float] | None = None  # crop depth: the current camera's
+        self.positions: dict[int, tuple[float, float, float]] = {}  # current image stamp -> object's place
         # crop mask: each side pairs its image with its mask by stamp before the two sides pair
         self.mask_pairers = {
             side: StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, _item_bytes)
@@ -346,6 +357,10 @@ class CirclatNode(LifecycleNode):
                         qos_overriding_options=overrides,
                     )
                 )
+        if p["crop"] == "depth":  # the pose's position: the current camera's intrinsics
+            self.subs.append(
+                self.create_subscription(CameraInfo, camera_info_topic(p), self._guarded(self._on_camera_info), qos)
+            )
         self.srv = self.create_service(Trigger, "~/capture_reference", self._on_capture)
 
     def _stop_worker(self) -> None:
@@ -501,21 +516,37 @@ class CirclatNode(LifecycleNode):
         """crop depth: the object's mask from the aligned depth image, then as a mask (:mod:`.depth`)."""
         t_rx = time.monotonic()
         try:
-            mask = object_from_depth(depth_metres(msg), self.p["depth_min_height"])  # (mask, height map)
+            depth = depth_metres(msg)
+            mask, height = object_from_depth(depth, self.p["depth_min_height"])
         except DepthError as e:
             self._count("crop_errors", f"dropping a {side} depth image: {e}", "errors_depth")
             self.get_logger().warning(f"dropping a {side} depth image: {e}", throttle_duration_sec=5.0)
             return
+        k = self.intrinsics if side == "current" else None  # the pose's place: the current view's object
+        position = object_position(depth, mask, k) if k is not None and depth.shape == mask.shape else None
         with self.lock:
-            got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), mask)
+            got = self.mask_pairers[side].add("current", _stamp_ns(msg.header), (mask, height, position))
         if got is not None:
             self._offer_masked(side, got[1], got[2], t_rx)
+
+    def _on_camera_info(self, msg) -> None:
+        """The current camera's intrinsics (fx, fy, cx, cy) for the pose's position (crop depth)."""
+        k = (float(msg.k[0]), float(msg.k[4]), float(msg.k[2]), float(msg.k[5]))
+        if all(math.isfinite(v) for v in k) and k[0] > 0 and k[1] > 0:
+            self.intrinsics = k
+        else:
+            self._count("crop_errors", f"camera_info with unusable intrinsics K={list(msg.k)}", "errors_camera_info")
 
     def _offer_masked(self, side: str, header_img, mask, t_rx):
         """An image and its mask (crop mask) or its (mask, height map) (crop depth) -> the crop, into pairing;
         the height map's crop travels with it for the peer check."""
         header, img = header_img
-        mask, height = mask if isinstance(mask, tuple) else (mask, None)
+        mask, height, position = mask if isinstance(mask, tuple) else (mask, None, None)
+        if position is not None:
+            with self.lock:
+                self.positions[_stamp_ns(header)] = position
+                while len(self.positions) > 64:  # positions of pairs that never formed
+                    self.positions.pop(next(iter(self.positions)))
         try:
             img = crop_mask(img, mask, self.p["crop_scale"])
             if height is not None:
@@ -664,7 +695,9 @@ class CirclatNode(LifecycleNode):
         # frame); axis_sign -1 gives the image convention (counter-clockwise on the display)
         yaw = float(wrap_pi(p["axis_sign"] * float(image_to_rep103(res.yaw[0])) + p["angle_offset"]))
         grasp = float(fold_half_pi(yaw))
-        out.orientation(header, p["axis"], yaw, grasp)
+        with self.lock:
+            position = self.positions.pop(_stamp_ns(header), None)
+        out.orientation(header, p["axis"], yaw, grasp, position)
         if out.wants_debug():
             self._publish_debug(header, mode, ref_img, cur_img, float(res.yaw[0]), confidence, amb, yaw)
         out.angles(yaw, grasp)

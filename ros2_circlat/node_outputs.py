@@ -60,19 +60,21 @@ class Outputs:
         if self._wanted("ambiguous"):
             self.pubs["ambiguous"].publish(Bool(data=ambiguous))
 
-    def orientation(self, header, axis: str, yaw: float, grasp: float) -> None:
-        """The rotation and grasp quaternions about ``axis``, and the RViz pose and arrow."""
+    def orientation(self, header, axis: str, yaw: float, grasp: float, position=None) -> None:
+        """The rotation and grasp quaternions about ``axis``, and the RViz pose and arrow (at ``position``,
+        (x, y, z) metres in the image's frame, where the node knows it: crop depth with camera_info)."""
         for attr, ang in (("rotation", yaw), ("grasp_q", grasp)):
             if self._wanted(attr):
                 q = QuaternionStamped()
                 q.header = header
                 q.quaternion.x, q.quaternion.y, q.quaternion.z, q.quaternion.w = axis_quaternion(axis, ang)
                 self.pubs[attr].publish(q)
-        self.rviz(header, axis, yaw)
+        self.rviz(header, axis, yaw, position)
 
-    def rviz(self, header, axis: str, yaw: float) -> None:
-        """PoseStamped (orientation = the estimate; position zero: without depth the object's
-        distance is unknown) and an arrow Marker along the turned +x axis, both in the image's frame."""
+    def rviz(self, header, axis: str, yaw: float, position=None) -> None:
+        """PoseStamped (orientation = the estimate; position the object's place, or zero where the node
+        does not know it: without depth and camera_info its distance is unknown) and an arrow Marker
+        along the turned +x axis, both in the image's frame."""
         want_pose, want_marker = self._wanted("pose"), self._wanted("marker")
         if not (want_pose or want_marker):
             return
@@ -80,6 +82,8 @@ class Outputs:
         pose = PoseStamped()
         pose.header = header
         pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, pose.pose.orientation.w = x, y, z, w
+        if position is not None:
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in position)
         if want_pose:
             self.pubs["pose"].publish(pose)
         if want_marker:

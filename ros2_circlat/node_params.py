@@ -139,6 +139,13 @@ PARAMS: tuple[Param, ...] = (
         choices=("none", "roi", "mask", "depth"),
     ),
     Param(
+        "camera_info_topic",
+        "",
+        "crop depth: the current camera's sensor_msgs/CameraInfo, whose intrinsics place the object (pose's "
+        "position: the mean of its visible surface points in the image's optical frame, metres); '' = beside "
+        "current_topic (current/image_raw -> current/camera_info); without it the position stays zero",
+    ),
+    Param(
         "depth_min_height",
         0.01,
         "crop depth: metres closer to the camera than the supporting plane that count as the object",

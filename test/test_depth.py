@@ -19,7 +19,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ros2_circlat.depth import DepthError, depth_metres, fit_plane, height_above_plane, mask_from_depth, segment_depth
+from ros2_circlat.depth import (
+    DepthError,
+    depth_metres,
+    fit_plane,
+    height_above_plane,
+    mask_from_depth,
+    object_position,
+    segment_depth,
+)
 
 
 def tilted_table(h=120, w=160, z0=0.6, a=4e-4, b=-9e-4):
@@ -124,3 +132,22 @@ def test_bad_depth_messages_are_refused_with_the_reason():
     m.data = m.data[:100]
     with pytest.raises(DepthError, match="needs more"):
         depth_metres(m)
+
+
+def test_object_position_is_the_back_projected_centre_of_the_visible_surface():
+    """A table 0.8 m away, a block whose top is 0.75 m away on pixels x 20..43, y 30..45, intrinsics fx
+    200, fy 220, cx 63.5, cy 47.5: the top's centre (31.5, 37.5) px back-projects to ((31.5 - 63.5) 0.75
+    / 200, (37.5 - 47.5) 0.75 / 220, 0.75) m; a masked pixel without depth is left out; no depth or
+    unusable intrinsics give None."""
+    depth = np.full((96, 128), 0.8, np.float32)
+    depth[30:46, 20:44] = 0.75
+    mask = segment_depth(depth).mask
+    assert (mask > 0).sum() == 16 * 24
+    k = (200.0, 220.0, 63.5, 47.5)
+    x, y, z = object_position(depth, mask, k)
+    assert (x, y, z) == pytest.approx((-0.12, -10 * 0.75 / 220, 0.75), abs=1e-6)
+    depth[30, 20] = np.nan  # a hole of no return in the object
+    assert object_position(depth, mask, k) == pytest.approx((x, y, z), abs=2e-4)
+    assert object_position(np.full_like(depth, np.nan), mask, k) is None
+    assert object_position(depth, mask, (0.0, 220.0, 63.5, 47.5)) is None
+    assert object_position(depth, mask, (float("nan"), 220.0, 63.5, 47.5)) is None

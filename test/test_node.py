@@ -562,12 +562,26 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
         m.header.stamp.sec = 11
         return m
 
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import CameraInfo
+
     h.collect(Vector3Stamped, "/circlat/confidence")
+    h.collect(PoseStamped, "/circlat/pose")
+    info = h.publisher(CameraInfo, "/circlat/current/camera_info")  # beside current/image_raw
+    h.wait_matched([info])
+    info.publish(CameraInfo(width=128, height=96, k=[150.0, 0.0, 63.5, 0.0, 160.0, 47.5, 0.0, 0.0, 1.0]))
+    assert h.wait_for(lambda: h.node.intrinsics == (150.0, 160.0, 63.5, 47.5))
     dref.publish(depth(70, 20, "32FC1"))
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 11 * 10**9))
     cur.publish(image_msg(wide_frame(ims[9], 5, 50), 11 * 10**9))
     dcur.publish(depth(5, 50, "16UC1"))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
+    # the pose sits at the block's top: the mean of its pixels (x 5..36, y 50..81) back-projected
+    assert h.wait_for(lambda: len(h.received["/circlat/pose"]) == 1)
+    z = np.round((table[50:82, 5:37] - 0.03) * 1000) / 1000  # the 16UC1 depth, in metres
+    want = (((uu[50:82, 5:37] - 63.5) * z / 150).mean(), ((vv[50:82, 5:37] - 47.5) * z / 160).mean(), z.mean())
+    p = h.received["/circlat/pose"][0].pose.position
+    assert (p.x, p.y, p.z) == pytest.approx(want, abs=0.002), ((p.x, p.y, p.z), want)
     res = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]])
     # peer_check (its factor has known-value tests in test_classical.py): the confidence times the
     # agreement with polar correlation on the two crops and on the two height maps' crops

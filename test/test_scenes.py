@@ -70,6 +70,25 @@ def test_the_depth_segmenter_finds_pybullets_own_instance(scenes):
     assert np.median(ious) > 0.9  # measured 0.99 on 400 scenes
 
 
+def test_the_object_position_from_depth_is_that_of_pybullets_own_instance(scenes):
+    """The pose's position (crop:=depth with camera_info): the depth segmenter's object back-projected by
+    the renderer's intrinsics lies within 1 cm of the same for pybullet's own instance mask (the visible
+    surface's centre, in the optical frame), about the camera's height away. Measured on these 32 views:
+    median 0.15 mm, 30 within 1 cm, the worst 12 mm."""
+    from ros2_circlat.depth import object_position
+
+    meta = load_scenes(scenes)
+    off = []
+    for s in meta["scenes"]:
+        for v in "ab":
+            _, depth, inst = read_view(scenes, s["scene"], v)
+            got = object_position(depth, segment_depth(depth).mask, s["intrinsics"])
+            want = object_position(depth, (inst == 1).astype(np.uint8), s["intrinsics"])
+            off.append(float(np.linalg.norm(np.subtract(got, want))))
+            assert 0.5 * s["views"][v]["camera_height_m"] < want[2] < 1.1 * s["views"][v]["camera_height_m"]
+    assert np.median(off) < 0.0005 and np.mean(np.array(off) < 0.01) > 0.8, off
+
+
 def test_the_truth_turn_is_what_the_images_show(scenes):
     """Polar correlation of the instance-mask crops (the renderer's masks) reads the recorded turn:
     its sign and size, with the half turn folded (some objects look alike turned by 180 degrees)."""

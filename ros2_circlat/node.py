@@ -562,10 +562,11 @@ class CirclatNode(LifecycleNode):
     def _offer(self, side: str, header, img, t_rx, height=None):
         """One decoded (and cropped) image into pairing; the newest complete job waits for the worker."""
         stamp = _stamp_ns(header)
-        if level_range(img) < self.p["min_level_range"]:
-            self._count("blank_views", f"{side}: levels span {level_range(img)} < min_level_range")
+        spread = level_range(img)
+        if spread < self.p["min_level_range"]:
+            self._count("blank_views", f"{side}: levels span {spread} < min_level_range")
             self.get_logger().warning(
-                f"dropping a blank {side} view (levels span {level_range(img)} of 255, under min_level_range "
+                f"dropping a blank {side} view (levels span {spread} of 255, under min_level_range "
                 f"{self.p['min_level_range']}): nothing to estimate",
                 throttle_duration_sec=5.0,
             )

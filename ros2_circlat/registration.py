@@ -238,11 +238,12 @@ def verified_latents(
     :func:`~.inverse.inverse_estimate`. ``fourier_mellin``: two more candidates per pair
     (:func:`fourier_mellin_shifts`). ``info``: ``candidates`` (n, m) shifts, ``scores`` (n, m)
     registration cosines, ``peaks`` (n, m) eq. 7's peak within the candidate's window after the
-    re-placement, ``chosen`` (n,) the winning candidate's index (highest score + peak) and ``window``
-    (n,) its shift (``verify_window`` reads eq. 7 within :func:`window_bins` of it).
+    re-placement (-inf for the candidates beyond the :data:`RELAID` best-registered, not re-placed),
+    ``chosen`` (n,) the winning candidate's index (highest score + peak) and ``window`` (n,) its shift
+    (``verify_window`` reads eq. 7 within :func:`window_bins` of it).
     The estimate is read from the reference's latent and the winner's re-placed one.
     ``info["similarities"]`` (n, m, R): eq. 7's plain-cosine curves of the reference's latent and each
-    candidate's re-placed one.
+    candidate's re-placed one (NaN for those not re-placed).
     ``info["agreement"]`` (n,): the two masks' :func:`mask_agreement` at the winner's placement;
     ``info["half_turn_agreement"]`` (n,) the same with the winner's angle turned by half a turn (a
     silhouette that fits as well that way cannot tell the answer from its half turn).

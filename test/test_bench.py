@@ -127,11 +127,14 @@ def test_speed_bench_runs(tiny_checkpoint, capsys):
                 "10",
                 "--duration",
                 "0.5",
+                "--size",
+                "96x64",
             ]
         )
         == 0
     )
     out = capsys.readouterr().out
+    assert "node end to end, 10 Hz for 0 s, 96x64 rgb8" in out  # the node got frames of the asked size
     assert "CPU:" in out and "encoder, batch 1" in out and "R=120" in out and "node end to end, 10 Hz" in out
     rows = {ln.split("|")[1].strip(): ln.split("|")[2].strip() for ln in out.splitlines() if ln.startswith("| ")}
     for stage in ("decode (per image)", "pairing", "queue", "preprocess", "encode", "inverse", "publish"):
@@ -140,6 +143,16 @@ def test_speed_bench_runs(tiny_checkpoint, capsys):
     node_row = next(ln for ln in out.splitlines() if "node end to end, 10 Hz" in ln)
     assert float(node_row.split("node_cpu_pct ")[1].split()[0].rstrip("|,")) > 0.0  # the node used some CPU
     assert "accurate_pairs 0" in node_row  # the tiny model has no accurate path: every pair one pass
+
+
+def test_speed_bench_size_is_width_x_height():
+    from ros2_circlat.bench.speed import parse_size
+    from ros2_circlat.errors import CirclatError
+
+    assert parse_size("640x480") == (640, 480) and parse_size("1280X720") == (1280, 720)
+    for bad in ("640", "640x", "x480", "0x480", "640x480x3", "big"):
+        with pytest.raises(CirclatError, match="use WxH in pixels, e.g. 640x480"):
+            parse_size(bad)
 
 
 def test_cpu_seconds_reads_what_the_kernel_charged_the_process():

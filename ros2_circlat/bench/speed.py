@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from ..errors import CirclatError
+
 
 def cpu_name() -> str:
     try:
@@ -149,7 +151,7 @@ def drive_node(
     checkpoint: str,
     hz: float,
     duration: float,
-    size: int = 128,
+    size: int | tuple[int, int] = 128,
     rss_every: float = 0.0,
     progress: bool = False,
     node_params: list[str] | None = None,
@@ -171,7 +173,8 @@ def drive_node(
     from ..imgcodec import image_fields
     from ..resources import node_command
 
-    img = np.random.default_rng(0).integers(0, 255, (size, size, 3), dtype=np.uint8)
+    w, h = (size, size) if isinstance(size, int) else size
+    img = np.random.default_rng(0).integers(0, 255, (h, w, 3), dtype=np.uint8)
     f = image_fields(img, "rgb8")
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -183,7 +186,7 @@ def drive_node(
     out: dict[str, Any] = {
         "hz": hz,
         "duration_s": duration,
-        "frame_px": size,
+        "frame_px": [w, h],
         "rss": [],
         "node_params": list(node_params or []),
     }
@@ -259,17 +262,33 @@ def drive_node(
     return out
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """``--size`` WxH (e.g. 640x480) -> (w, h); anything else is one line."""
+    w, _, h = text.lower().partition("x")
+    try:
+        size = (int(w), int(h))
+    except ValueError:
+        size = (0, 0)
+    if not (0 < size[0] <= 8192 and 0 < size[1] <= 8192):
+        raise CirclatError(f"--size {text!r}: use WxH in pixels, e.g. 640x480.")
+    return size
+
+
 def node_rows(
-    checkpoint: str, rates=(10, 30, 60), duration: float = 5.0, node_params: list[str] | None = None
+    checkpoint: str,
+    rates=(10, 30, 60),
+    duration: float = 5.0,
+    node_params: list[str] | None = None,
+    size: tuple[int, int] = (128, 128),
 ) -> list[dict]:
     rows = []
     for hz in rates:
-        r = drive_node(checkpoint, hz, duration, node_params=node_params)
+        r = drive_node(checkpoint, hz, duration, size=size, node_params=node_params)
         lat = np.array(r["latency_ms"])
         med = float(np.median(lat)) if lat.size else math.nan
         rows.append(
             {
-                "what": f"node end to end, {hz} Hz for {duration:.0f} s",
+                "what": f"node end to end, {hz} Hz for {duration:.0f} s, {size[0]}x{size[1]} rgb8",
                 "median_ms": med,
                 "p95_ms": float(np.percentile(lat, 95)) if lat.size else math.nan,
                 "sent": r["sent"],
@@ -389,9 +408,11 @@ def main_speed(
     json_path: str | None = None,
     node_params: list[str] | None = None,
     runtime: str = "torch",
+    size: str = "128x128",
 ) -> None:
     """``runtime`` (torch | onnx): what runs the encoder, offline and in the node (its ``runtime``
-    parameter, unless ``node_params`` set it)."""
+    parameter, unless ``node_params`` set it). ``size``: the node's frames, WxH (a camera's: 640x480)."""
+    frame = parse_size(size)
     from ..resources import default_model_path
 
     ck = checkpoint or default_model_path()
@@ -406,7 +427,7 @@ def main_speed(
         params = list(node_params or [])
         if not any(p.startswith("runtime:=") for p in params):
             params.append(f"runtime:={runtime}")
-        rows += node_rows(ck, rates, duration, params)
+        rows += node_rows(ck, rates, duration, params, frame)
     print("| measurement | median ms | p95 ms | extra |")
     print("|---|---|---|---|")
     for r in rows:

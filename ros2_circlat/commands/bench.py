@@ -78,6 +78,7 @@ def _bench_speed(a):
         a.json,
         a.node_param,
         a.runtime,
+        a.size,
     )
 
 
@@ -191,6 +192,7 @@ def register(sub) -> None:
     s.add_argument("--duration", type=float, default=5.0)
     s.add_argument("--threads", type=int)
     s.add_argument("--no-node", action="store_true", help="skip the DDS end-to-end part")
+    s.add_argument("--size", default="128x128", help="the node's frames, WxH (a VGA camera: 640x480)")
     s.add_argument("--node-param", action="append", metavar="NAME:=VALUE", help="a parameter for the node under test")
     s.add_argument("--json", metavar="FILE")
     s.add_argument(

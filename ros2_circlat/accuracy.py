@@ -33,11 +33,27 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from .errors import CirclatError
+
 ACCURACIES = ("auto", "fast", "accurate")
 # the accurate path of the object-centred preset: the mask head over every quarter turn, eq. 7's six
 # best peaks checked by registering the two views (registration.py)
 COST_WINDOW = 5  # pairs per path whose median cost decides
 ACCURATE_SETTINGS: dict[str, Any] = {"mask_rotations": 4, "verify_candidates": 6}
+
+
+def runs_accurate_path(accuracy: str, preset: str | None, model: object) -> bool:
+    """Whether ``accuracy`` (auto, fast, accurate) gives a model of ``preset`` an accurate path: the
+    object-centred preset alone has one (auto is then one pass only); ``accurate`` on another is one
+    line naming ``model``, as is an unknown ``accuracy``."""
+    if accuracy not in ACCURACIES:
+        raise CirclatError(f"accuracy={accuracy!r}; use one of {', '.join(ACCURACIES)}.")
+    if accuracy == "accurate" and preset != "centred":
+        raise CirclatError(
+            f"accuracy=accurate: {model} is not an object-centred model, which alone has the accurate path; "
+            "use accuracy auto or fast."
+        )
+    return accuracy != "fast" and preset == "centred"
 
 
 class AccuracyPolicy:

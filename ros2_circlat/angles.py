@@ -86,11 +86,12 @@ def e_pi(alpha, alpha_hat) -> np.ndarray:
     return np.sin(d) ** 2
 
 
-def angle_error_summary(alpha, alpha_hat) -> dict[str, float]:
+def angle_error_summary(alpha, alpha_hat, ambiguous=None) -> dict[str, float]:
     """E_2pi, E_pi (means) and the robotics-facing numbers beyond the paper.
 
     ``flip_rate`` is the share of estimates closer to the truth plus pi than to the truth
-    (a 180-degree confusion, harmless for a two-finger grasp).
+    (a 180-degree confusion, harmless for a two-finger grasp). With ``ambiguous`` (each estimate's
+    half-turn flag) also ``unflagged_flips``: how many of those flips were not flagged.
     """
     alpha = np.asarray(alpha, dtype=np.float64)
     alpha_hat = np.asarray(alpha_hat, dtype=np.float64)
@@ -118,4 +119,9 @@ def angle_error_summary(alpha, alpha_hat) -> dict[str, float]:
         "within_10": float((deg <= 10.0).mean()),
         "within_15": float((deg <= 15.0).mean()),
         "flip_rate": float((err > math.pi / 2).mean()),
+        **(
+            {}
+            if ambiguous is None
+            else {"unflagged_flips": int(((err > math.pi / 2) & ~np.asarray(ambiguous, bool)).sum())}
+        ),
     }

@@ -181,11 +181,8 @@ def run_demo(
         raise CirclatError("the node published no estimates; check the model and the bag topics.")
     truth = np.array([triples[s].yaw for s in got])
     est = np.array([out[s]["yaw"] for s in got])
-    summ = angle_error_summary(truth, est)
-    flipped = np.abs(wrap_pi(est - truth)) > math.pi / 2  # angle_error_summary's flips
-    flagged = np.array([bool(out[s].get("ambiguous")) for s in got])
+    summ = angle_error_summary(truth, est, [bool(out[s].get("ambiguous")) for s in got])
     summ.update(
-        unflagged_flips=int((flipped & ~flagged).sum()),
         accurate_pairs=int(diag.get("accurate_pairs", 0)),
         fast_pairs=int(diag.get("fast_pairs", 0)),
         pairs_sent=len(triples),

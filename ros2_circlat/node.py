@@ -42,7 +42,7 @@ from rclpy.service import Service
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 from std_srvs.srv import Trigger
 
-from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy
+from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy, runs_accurate_path
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
 from .classical import peer_agreement, peers_say_half_turn
 from .depth import DepthError, depth_metres, object_from_depth, object_position
@@ -253,18 +253,11 @@ class CirclatNode(LifecycleNode):
         self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
         self.policy = AccuracyPolicy(p["accuracy"])
         self.accurate = None  # the accurate path's estimator (accuracy auto or accurate, pair or reference mode)
-        if p["accuracy"] != "fast" and p["mode"] != "library":
-            if self.estimator.cfg.preset != "centred":
-                if p["accuracy"] == "accurate":
-                    raise CirclatError(
-                        f"parameter accuracy=accurate: {p['model_path']} is not an object-centred model, which "
-                        "alone has the accurate path; use accuracy auto or fast."
-                    )
-            else:
-                self.accurate = Estimator(
-                    p["model_path"], device, p["ambiguity_margin"], runtime=p["runtime"], **ACCURATE_SETTINGS
-                )
-                self.accurate.warm_up()
+        if p["mode"] != "library" and runs_accurate_path(p["accuracy"], self.estimator.cfg.preset, p["model_path"]):
+            self.accurate = Estimator(
+                p["model_path"], device, p["ambiguity_margin"], runtime=p["runtime"], **ACCURATE_SETTINGS
+            )
+            self.accurate.warm_up()
         self.library = None
         if p["mode"] == "library":
             from .library import load_library

@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .accuracy import ACCURACIES
+
 
 @dataclass(frozen=True)
 class Param:
@@ -181,7 +183,7 @@ PARAMS: tuple[Param, ...] = (
         "verify_candidates 6) on every pair whose cost fits 0.8 of the period between pairs and one pass "
         "otherwise (both costs measured as it runs; /diagnostics counts each path); fast: one pass always; "
         "accurate: the accurate path always (pairs that arrive faster wait or are dropped, as max_pending says)",
-        choices=("auto", "fast", "accurate"),
+        choices=ACCURACIES,
     ),
     Param(
         "mask_rotations",

@@ -102,6 +102,19 @@ def test_a_single_pair_after_a_long_pause_is_accurate():
     assert policy.choose() == "accurate"
 
 
+def test_only_the_object_centred_preset_has_an_accurate_path():
+    from ros2_circlat.accuracy import runs_accurate_path
+    from ros2_circlat.errors import CirclatError
+
+    assert runs_accurate_path("auto", "centred", "m.pt") and runs_accurate_path("accurate", "centred", "m.pt")
+    assert not runs_accurate_path("fast", "centred", "m.pt") and not runs_accurate_path("auto", "paper", "m.pt")
+    assert not runs_accurate_path("fast", "paper", "m.pt")
+    with pytest.raises(CirclatError, match="accuracy=accurate: m.pt is not an object-centred model"):
+        runs_accurate_path("accurate", "paper", "m.pt")
+    with pytest.raises(CirclatError, match="accuracy='best'; use one of auto, fast, accurate"):
+        runs_accurate_path("best", "centred", "m.pt")
+
+
 def test_an_unknown_mode_is_refused():
     with pytest.raises(ValueError, match="accuracy='best'; use one of auto, fast, accurate"):
         AccuracyPolicy("best")

@@ -136,7 +136,11 @@ def test_metrics_at_known_points():
     assert e_2pi(0, 0) == 0 and e_pi(0, 0) == 0
     assert e_2pi(0.1, 2 * math.pi + 0.1) == pytest.approx(0.0, abs=1e-12)
     s = angle_error_summary([0, 0, 0, 0], [0, math.pi, 0.05, -0.2])
-    assert s["flip_rate"] == 0.25 and s["within_5"] == 0.5
+    assert s["flip_rate"] == 0.25 and s["within_5"] == 0.5 and "unflagged_flips" not in s
+    # with each estimate's half-turn flag: a flip (the second and the fourth) counts unless it was flagged
+    truth, est = [0, 0, 0, 0], [0, math.pi, 0.05, 3.0]
+    assert angle_error_summary(truth, est, [False] * 4)["unflagged_flips"] == 2
+    assert angle_error_summary(truth, est, [True, True, False, False])["unflagged_flips"] == 1
 
 
 def test_angle_wrapping():

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accuracy import ACCURACIES, ACCURATE_SETTINGS
-from ..angles import angle_error_summary, wrap_pi
+from ..accuracy import ACCURATE_SETTINGS, runs_accurate_path
+from ..angles import angle_error_summary
+from ..checkpoint import read_checkpoint
 from ..errors import CirclatError
 from ..estimator import Estimator
 from ..imaging import level_range
@@ -46,14 +47,9 @@ def evaluate_bag(
     ``pairs_blank``."""
     if crop not in ("none", "depth"):
         raise CirclatError(f"crop={crop!r}; use none or depth.")
-    if accuracy not in ACCURACIES:
-        raise CirclatError(f"accuracy={accuracy!r}; use one of {', '.join(ACCURACIES)}.")
-    est = Estimator(checkpoint)
-    path = "fast"
-    if accuracy != "fast" and est.cfg.preset == "centred":
-        est, path = Estimator(checkpoint, **ACCURATE_SETTINGS), "accurate"
-    elif accuracy == "accurate":
-        raise CirclatError(f"accuracy=accurate: {checkpoint} is not an object-centred model, which alone has one.")
+    preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
+    path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
+    est = Estimator(checkpoint, **(ACCURATE_SETTINGS if path == "accurate" else {}))
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
     no_object = blank = 0
@@ -94,10 +90,8 @@ def evaluate_bag(
         flush()
     if not truth:
         raise CirclatError(f"bag {bag} holds no complete pairs.")
-    s: dict = dict(angle_error_summary(np.array(truth), np.array(yaw)))
-    flipped = np.abs(wrap_pi(np.array(yaw) - np.array(truth))) > np.pi / 2  # angle_error_summary's flips
+    s: dict = dict(angle_error_summary(np.array(truth), np.array(yaw), amb))
     s.update(
-        unflagged_flips=int((flipped & ~np.array(amb, bool)).sum()),
         ambiguous_rate=float(np.mean(amb)),
         mean_confidence=float(np.mean(conf)),
         bag=str(bag),

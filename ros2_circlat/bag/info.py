@@ -53,33 +53,11 @@ def mcap_file_info(path, check: bool = False) -> dict:
     """``bag info`` of a bare MCAP file (no metadata.yaml beside it), as ``ros2 bag info`` reads one: from
     the file's own summary (channels, schemas, counts, times, chunk compression) and, for a file rosbag2
     wrote, the custom data of its ``rosbag2`` metadata record. ``check``: every CRC (:func:`check_mcap`)."""
-    import yaml
-    from mcap.reader import make_reader
-
-    from ..errors import CirclatError
     from .mcap_check import check_mcap
+    from .read import mcap_summary
 
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
-                raise CirclatError(
-                    f"{path}: an MCAP file without a summary (cut short?); `circlat bag recover {path} NEW_BAG` "
-                    "rebuilds a bag from its intact chunks."
-                )
-            meta: dict = {}
-            for rec in reader.iter_metadata():
-                if rec.name == "rosbag2":
-                    meta = yaml.safe_load(rec.metadata.get("serialized_metadata", "")) or {}
-    except CirclatError:
-        raise
-    except Exception as e:  # not an MCAP file, or one whose summary does not parse
-        raise CirclatError(
-            f"{path}: not a readable MCAP file ({type(e).__name__}: {str(e)[:120]}); if it was cut short, "
-            f"`circlat bag recover {path} NEW_BAG` rebuilds a bag from its intact chunks."
-        ) from None
+    summary, meta = mcap_summary(path)
     st = summary.statistics
     counts = st.channel_message_counts
     topics = [
@@ -105,7 +83,7 @@ def mcap_file_info(path, check: bool = False) -> dict:
         "storage": "mcap",
         "version": "bare MCAP file (no metadata.yaml)",
         "files": [path.name],
-        "custom_data_keys": sorted((meta.get("custom_data") or {}) if isinstance(meta, dict) else {}),
+        "custom_data_keys": sorted(meta.get("custom_data") or {}),
     }
     if check:
         rep = check_mcap(path)

@@ -51,11 +51,10 @@ def is_bare_mcap(path) -> bool:
     return path.is_file() and path.suffix == ".mcap" and not (path.parent / "metadata.yaml").is_file()
 
 
-def mcap_bag_metadata(path) -> dict:
-    """The ``rosbag2_bagfile_information`` of a bare MCAP file, as rosbag2 keeps it inside the file (its
-    ``rosbag2`` metadata record) or, for a file another tool wrote, made from the file's summary; the
-    counts, times and file list are always the summary's. A file that is not MCAP or has no summary
-    (cut short) is one line pointing to ``bag recover``."""
+def mcap_summary(path) -> tuple[Any, dict]:
+    """An MCAP file's summary and the metadata rosbag2 keeps in it (its ``rosbag2`` record's
+    ``serialized_metadata``: the inner ``rosbag2_bagfile_information``; {} for a file another tool
+    wrote). A file that is not MCAP or has no summary (cut short) is one line pointing to ``bag recover``."""
     from mcap.reader import make_reader
 
     path = Path(path)
@@ -73,11 +72,19 @@ def mcap_bag_metadata(path) -> dict:
         raise CirclatError(f"{path}: not a readable MCAP file ({why}); {recover}.") from None
     if summary is None or summary.statistics is None:
         raise CirclatError(f"{path}: an MCAP file without a summary (cut short?); {recover}.")
+    return summary, (dict(stored) if isinstance(stored, dict) else {})
+
+
+def mcap_bag_metadata(path) -> dict:
+    """The ``rosbag2_bagfile_information`` of a bare MCAP file, as rosbag2 keeps it inside the file or,
+    for a file another tool wrote, made from the file's summary; the counts, times and file list are
+    always the summary's (:func:`mcap_summary`)."""
+    path = Path(path)
+    summary, meta = mcap_summary(path)
     st = summary.statistics
     n = int(st.message_count)
     start = int(st.message_start_time) if n else 0
     duration = {"nanoseconds": int(st.message_end_time) - start if n else 0}
-    meta = dict(stored) if isinstance(stored, dict) else {}
     counts = {c.topic: int(st.channel_message_counts.get(c.id, 0)) for c in summary.channels.values()}
     topics = []
     for c in summary.channels.values():

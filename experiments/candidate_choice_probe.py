@@ -39,7 +39,6 @@ mass, times the mask agreement (the shipped confidence), times the winner's regi
 """
 
 import argparse
-import dataclasses
 
 import numpy as np
 import torch
@@ -65,7 +64,7 @@ torch.set_num_threads(2)
 model, _ = load_checkpoint(a.model)
 model.eval()
 enc = model.encoder
-enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=4)
+enc.cfg.inference = enc.cfg.with_inference(mask_rotations=4).inference
 model.cfg = enc.cfg
 R, sep = enc.cfg.R, window_bins(enc.cfg.R)
 make_pairs = robot_pair_maker(a.coil, a.poseset, a.pairs)

@@ -42,7 +42,7 @@ def pair_confidences(est: Estimator, images: np.ndarray, step: int) -> tuple[np.
         z = est.encode(list(obj[idx]))
         a, b = np.meshgrid(np.arange(len(idx)), np.arange(len(idx)), indexing="ij")
         res = inverse_estimate(
-            z[a.ravel()], z[b.ravel()], temperature=est.temperature, observable_min=est.cfg.observable_min
+            z[a.ravel()], z[b.ravel()], temperature=est.temperature, observable_min=est.cfg.inference.observable_min
         )  # as the node calls it: the checkpoint's observability check included
         conf.append(res.confidence)
         flags.append(res.unobservable)
@@ -77,7 +77,7 @@ def main() -> None:
         print(
             f"| {path} | {np.percentile(ct, 10):.3f} / {np.median(ct):.3f} | {np.median(cr):.3f} / "
             f"{np.percentile(cr, 90):.3f} | {np.mean(ct < 0.5):.3f} | {np.mean(cr < 0.5):.3f} | "
-            f"{area:.3f} | {est.cfg.observable_min:g} | {np.mean(ft):.4f} / {np.mean(fr):.3f} |"
+            f"{area:.3f} | {est.cfg.inference.observable_min:g} | {np.mean(ft):.4f} / {np.mean(fr):.3f} |"
         )
 
 

@@ -37,7 +37,6 @@ Prints E_pi per seed, their median and mean, and the median E_2pi.
 """
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -88,7 +87,7 @@ torch.set_num_threads(2)
 model, _ = load_checkpoint(a.model)
 model.eval()
 R, enc, K = model.cfg.R, model.encoder, a.candidates
-enc.cfg = dataclasses.replace(enc.cfg, mask_rotations=a.mask_rotations, grid_radius=a.grid_radius)
+enc.cfg.inference = enc.cfg.with_inference(mask_rotations=a.mask_rotations, grid_radius=a.grid_radius).inference
 sep = max(1, round(R / 30))
 make_pairs = robot_pair_maker(a.coil, a.poseset, a.pairs)
 

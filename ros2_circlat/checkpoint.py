@@ -16,9 +16,10 @@
 :mod:`.preprocess`, the inference side in :mod:`.estimator`).
 
 A checkpoint is a plain dict (loadable with ``torch.load(weights_only=True)``):
-``format``, ``model_config`` (a :class:`ModelConfig` dict: R, input size, channels,
-normalisation, preset), ``train_config``, ``state_dict``, ``step``, ``optimizer`` (optional) and
-``meta`` (dataset, split, history). The file alone is enough to run the node.
+``format``, ``model_config`` (a :class:`ModelConfig` dict: the architecture, R, input size,
+channels, normalisation, preset, and ``inference``, how it is run; files written before the two were
+apart keep the inference settings flat and still load), ``train_config``, ``state_dict``, ``step``,
+``optimizer`` (optional) and ``meta`` (dataset, split, history). The file alone is enough to run the node.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import torch
 
 from .atomic import atomic_file
 from .errors import CirclatError
-from .model import ForwardNetwork, ModelConfig
+from .model import INFERENCE_FIELDS, ForwardNetwork, ModelConfig
 
 FORMAT = "ros2_circlat/checkpoint-1"
 
@@ -120,17 +121,6 @@ def load_checkpoint(path, device: str = "cpu") -> tuple[ForwardNetwork, dict]:
     return model.to(device).eval(), ckpt
 
 
-# model settings an export may change: the weights stay as trained
-INFERENCE_FIELDS = (
-    "mask_rotations",
-    "placement_search",
-    "grid_radius",
-    "verify_candidates",
-    "verify_fourier_mellin",
-    "verify_window",
-    "verify_agreement",
-    "observable_min",
-)
 _BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
 
 
@@ -141,19 +131,22 @@ def export_checkpoint(
     decoder (``encoder_only``: all the node needs) and inference settings (``INFERENCE_FIELDS``,
     values as text). Returns (bytes written, training step)."""
     model, ck = load_checkpoint(src)
+    values: dict = {}
     for k, v in (settings or {}).items():
         if k not in INFERENCE_FIELDS:
             raise CirclatError(f"export can set {', '.join(INFERENCE_FIELDS)}; got {k!r}.")
+        kind = type(getattr(model.cfg.inference, k))
         try:
-            if isinstance(getattr(model.cfg, k), bool):  # bool("false") is True: read the words
+            if kind is bool:  # bool("false") is True: read the words
                 if str(v).strip().lower() not in _BOOLS:
                     raise ValueError(v)
-                setattr(model.cfg, k, _BOOLS[str(v).strip().lower()])
+                values[k] = _BOOLS[str(v).strip().lower()]
             else:
-                setattr(model.cfg, k, type(getattr(model.cfg, k))(v))
+                values[k] = kind(v)
         except ValueError:
-            raise CirclatError(f"export {k}={v!r}: {k} needs a {type(getattr(model.cfg, k)).__name__}.") from None
-    ModelConfig.from_dict(model.cfg.to_dict())  # the settings' own checks (e.g. mask_rotations in 1, 2, 4)
+            raise CirclatError(f"export {k}={v!r}: {k} needs a {kind.__name__}.") from None
+    # the settings' own checks (e.g. mask_rotations in 1, 2, 4); the encoder shares this config
+    model.cfg.inference = model.cfg.with_inference(**values).inference
     encoder_only = encoder_only or not model.has_decoder
     meta = ck.get("meta")
     save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, meta, half, encoder_only)

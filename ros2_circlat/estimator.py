@@ -30,7 +30,7 @@ import torch
 from .checkpoint import load_checkpoint
 from .errors import CirclatError
 from .inverse import InverseResult, inverse_estimate
-from .model import CentredPolarEncoder, ForwardNetwork, ModelConfig
+from .model import CentredPolarEncoder, ForwardNetwork
 from .preprocess import fit_image, to_tensor
 
 
@@ -62,7 +62,7 @@ class Estimator:
         ``verify_candidates`` (0 = off, 1-16; -1 = the checkpoint's setting): the centred preset's check
         of eq. 7's highest peaks by registering the two views (:mod:`.registration`); it acts on pairs
         (:meth:`encode_pair`, :meth:`estimate`), not on single images. ``verify_fourier_mellin`` and
-        ``verify_window`` (None = the checkpoint's setting): its two options (:class:`~.model.ModelConfig`).
+        ``verify_window`` (None = the checkpoint's setting): its two options (:class:`~.model.InferenceSettings`).
 
         ``trace``: run the encoder as a TorchScript trace (:func:`traced_encoder`; the same numbers to
         float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
@@ -90,10 +90,9 @@ class Estimator:
             ("verify_fourier_mellin", verify_fourier_mellin, verify_fourier_mellin is not None),
             ("verify_window", verify_window, verify_window is not None),
         )
-        for name, value, given in settings:
-            if given:  # an inference setting over the checkpoint's, checked as the config checks it
-                ModelConfig.from_dict({**self.cfg.to_dict(), name: value})
-                setattr(self.cfg, name, value)
+        given = {name: value for name, value, on in settings if on}  # over the checkpoint's inference settings
+        if given:  # checked as the config checks them; the encoder shares this config
+            self.cfg.inference = self.cfg.with_inference(**given).inference
         self.device = device
         self.ambiguity_margin = ambiguity_margin
         # the confidence reads the similarities at the temperature the shift-consistency loss used
@@ -142,7 +141,7 @@ class Estimator:
         latents: with ``verify_window``, ``window`` and ``window_bins``; with ``verify_agreement``,
         ``agreement`` and ``half_turn_agreement`` (else nothing)."""
         ref, cur = list(reference_images), list(current_images)
-        if not self.cfg.verify_candidates:
+        if not self.cfg.inference.verify_candidates:
             z = self.encode(ref + cur, timings)
             return z[: len(ref)], z[len(ref) :]
         from .registration import verified_latents, window_bins
@@ -151,15 +150,15 @@ class Estimator:
         x = self.model.normalise(self._inputs(ref + cur))
         t1 = time.perf_counter()
         enc = self.model.encoder
-        assert isinstance(enc, CentredPolarEncoder)  # ModelConfig refuses verify_candidates otherwise
+        assert isinstance(enc, CentredPolarEncoder)  # InferenceSettings.check refuses verify_candidates otherwise
         n = len(ref)
         parts = [  # VERIFY_BATCH pairs at a time: larger batches are slower a pair on a CPU (memory)
             verified_latents(
                 enc,
                 x[i : min(i + VERIFY_BATCH, n)],
                 x[n + i : n + min(i + VERIFY_BATCH, n)],
-                self.cfg.verify_candidates,
-                self.cfg.verify_fourier_mellin,
+                self.cfg.inference.verify_candidates,
+                self.cfg.inference.verify_fourier_mellin,
             )
             for i in range(0, n, VERIFY_BATCH)
         ]
@@ -167,9 +166,9 @@ class Estimator:
         def joined(key: str) -> np.ndarray:
             return torch.cat([p[2][key] for p in parts]).cpu().numpy()
 
-        if readout is not None and self.cfg.verify_window:
+        if readout is not None and self.cfg.inference.verify_window:
             readout.update(window=joined("window"), window_bins=window_bins(self.cfg.R))
-        if readout is not None and self.cfg.verify_agreement:
+        if readout is not None and self.cfg.inference.verify_agreement:
             readout["agreement"] = joined("agreement").astype(np.float64)
             readout["half_turn_agreement"] = joined("half_turn_agreement").astype(np.float64)
         if timings is not None:
@@ -209,7 +208,7 @@ class Estimator:
         for _ in range(3):
             z = self.encode([blank, blank])
             self.encode([blank])
-            if self.cfg.verify_candidates:
+            if self.cfg.inference.verify_candidates:
                 self.encode_pair([blank], [blank])
         inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
 
@@ -221,7 +220,7 @@ class Estimator:
             z_cur,
             ambiguity_margin=self.ambiguity_margin,
             temperature=self.temperature,
-            observable_min=self.cfg.observable_min,
+            observable_min=self.cfg.inference.observable_min,
             **readout,
         )
 

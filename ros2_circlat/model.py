@@ -26,7 +26,7 @@ A checkpoint stores this module's :class:`ModelConfig` as a plain dict next to t
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 
 import torch
 import torch.nn as nn
@@ -35,8 +35,8 @@ import torch.nn.functional as F
 from .errors import CirclatError
 
 PRESETS = ("fast", "paper", "polar", "centred")
-GRID_RADII = ("rms", "area")  # ModelConfig.grid_radius
-MAX_VERIFY_CANDIDATES = 16  # ModelConfig.verify_candidates
+GRID_RADII = ("rms", "area")  # InferenceSettings.grid_radius
+MAX_VERIFY_CANDIDATES = 16  # InferenceSettings.verify_candidates
 
 
 def _placements(offsets_px: tuple, scales: tuple) -> tuple:
@@ -59,8 +59,90 @@ PLACEMENT_GRIDS: dict[int, tuple] = {
 RETIRED_SETTINGS = {"mask_refine": 0, "zoom": 0.0, "verify_intersect": False}
 
 
-@dataclass
+def _check_kinds(cfg, what: str) -> None:
+    """A value of the wrong kind, named, before any arithmetic trips on it."""
+    for f in fields(cfg):
+        v, kind = getattr(cfg, f.name), type(f.default)
+        ok = {
+            bool: isinstance(v, bool),
+            int: isinstance(v, int) and not isinstance(v, bool),
+            float: isinstance(v, (int, float)) and not isinstance(v, bool),
+            str: isinstance(v, str),
+            tuple: isinstance(v, (tuple, list)),
+        }.get(kind, True)
+        if not ok:
+            raise CirclatError(f"{what} {f.name}={v!r}; use {KINDS[kind]}.")
+
+
+@dataclass(slots=True)
+class InferenceSettings:
+    """How a trained model is run: test-time settings that change no weight (``circlat export --set``
+    and the node's parameters set them; the checkpoint stores them beside the architecture)."""
+
+    mask_rotations: int = 1  # centred preset: average the mask over 1, 2 or 4 exact quarter turns of the
+    # input (test-time augmentation; see CentredPolarEncoder.mask_probability)
+    placement_search: int = 1  # centred preset: candidate polar-grid placements per view (PLACEMENT_GRIDS:
+    # 1 = the mask's own; 9, 27, 75 = also nearby centres and radii); the pair's estimate takes the two
+    # placements whose eq. 7 peak is highest (inverse.inverse_estimate)
+    grid_radius: str = "rms"  # centred preset: the polar grid's radius from the mask: "rms" its RMS radius
+    # (mask_moments; as trained), "area" the RMS radius of a disc of the mask's area (mask_area_radius: a
+    # stray blob far from the object moves it less)
+    verify_candidates: int = 0  # centred preset: 0 = eq. 7 on the one-pass latents; k > 0 = eq. 7's k highest
+    # peaks checked by registering the two views, the current view's grid re-placed by the best
+    # (registration.verified_latents; a pair-level step, so not with placement_search)
+    verify_fourier_mellin: bool = False  # with verify_candidates > 0: two more candidates, the Fourier-Mellin
+    # angle of the two views' masked features and its 180-degree turn (angles eq. 7's curve may lack)
+    verify_window: bool = False  # with verify_candidates > 0: the estimate is eq. 7's peak within 12 degrees of
+    # the chosen candidate instead of anywhere on the curve (a refinement; benches report eq. 7 as written too)
+    verify_agreement: bool = False  # with verify_candidates > 0: the published confidence times the two views'
+    # mask agreement at the winner's placement (registration.mask_agreement): a wrong mask or angle lowers it
+    observable_min: float = 0.0  # a view whose latent's self-similarity at shifts within 10 degrees
+    # (inverse.observability) is below this shows no turn (a body of revolution): its pairs get
+    # confidence 0; 0 = no check. Calibrated per model (docs/experiments.md)
+
+    def __post_init__(self):
+        _check_kinds(self, "inference setting")
+        if self.mask_rotations not in (1, 2, 4):
+            raise CirclatError(f"mask_rotations={self.mask_rotations}; use 1, 2 or 4.")
+        if self.placement_search not in PLACEMENT_GRIDS:
+            raise CirclatError(
+                f"placement_search={self.placement_search}; use one of {', '.join(map(str, PLACEMENT_GRIDS))}."
+            )
+        if not 0 <= self.verify_candidates <= MAX_VERIFY_CANDIDATES:
+            raise CirclatError(f"verify_candidates={self.verify_candidates}; use 0 (off) to {MAX_VERIFY_CANDIDATES}.")
+        if self.verify_candidates and self.placement_search != 1:
+            raise CirclatError(
+                f"verify_candidates={self.verify_candidates} needs placement_search 1 (it is "
+                f"{self.placement_search}): use verify_candidates 0."
+            )
+        if self.grid_radius not in GRID_RADII:
+            raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
+        if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
+            raise CirclatError(f"observable_min={self.observable_min}; use a number in [0, 1) (0 = no check).")
+
+    def check(self, preset: str) -> None:
+        """The settings that need an object-centred model (a mask head, a polar grid to place)."""
+        for name, off in (("mask_rotations", 1), ("placement_search", 1), ("verify_candidates", 0)):
+            if getattr(self, name) != off and preset != "centred":
+                raise CirclatError(
+                    f"{name}={getattr(self, name)} needs an object-centred model (preset centred); "
+                    f"this one is {preset!r}: use {off}."
+                )
+
+    def summary(self) -> str:
+        """``name value`` of every setting, for a start-up line."""
+        return ", ".join(f"{k} {v}" for k, v in asdict(self).items())
+
+
+INFERENCE_FIELDS = tuple(f.name for f in fields(InferenceSettings))
+
+
+@dataclass(slots=True)
 class ModelConfig:
+    """The architecture of a forward network, and how it is run (``inference``). A checkpoint stores
+    both as one dict, ``inference`` nested (:meth:`to_dict`); :meth:`from_dict` also reads the flat
+    dicts of checkpoints written before the two were apart."""
+
     R: int = 120  # latent size = angular bins; the dataset's pose count (72 COIL, 120 APC)
     image_size: int = 64  # square model input in pixels; inputs are cropped/resized to it
     channels: int = 3  # 3 = RGB, 1 = grey; other inputs are converted
@@ -77,39 +159,12 @@ class ModelConfig:
     norm_std: tuple = (0.25, 0.25, 0.25)
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
-    mask_rotations: int = 1  # centred preset, inference: average the mask over 1, 2 or 4 exact quarter
-    # turns of the input (test-time augmentation; see CentredPolarEncoder.mask_probability)
-    placement_search: int = 1  # centred preset, inference: candidate polar-grid placements per view
-    # (PLACEMENT_GRIDS: 1 = the mask's own; 9, 27, 75 = also nearby centres and radii); the pair's
-    # estimate takes the two placements whose eq. 7 peak is highest (inverse.inverse_estimate)
-    grid_radius: str = "rms"  # centred preset: the polar grid's radius from the mask: "rms" its RMS radius
-    # (mask_moments; as trained), "area" the RMS radius of a disc of the mask's area (mask_area_radius: a
-    # stray blob far from the object moves it less); an inference setting (circlat export --set)
-    verify_candidates: int = 0  # centred preset, inference: 0 = eq. 7 on the one-pass latents; k > 0 = eq. 7's
-    # k highest peaks checked by registering the two views, the current view's grid re-placed by the best
-    # (registration.verified_latents; a pair-level step, so not with placement_search)
-    verify_fourier_mellin: bool = False  # with verify_candidates > 0: two more candidates, the Fourier-Mellin
-    # angle of the two views' masked features and its 180-degree turn (angles eq. 7's curve may lack)
-    verify_window: bool = False  # with verify_candidates > 0: the estimate is eq. 7's peak within 12 degrees of
-    # the chosen candidate instead of anywhere on the curve (a refinement; benches report eq. 7 as written too)
-    verify_agreement: bool = False  # with verify_candidates > 0: the published confidence times the two views'
-    # mask agreement at the winner's placement (registration.mask_agreement): a wrong mask or angle lowers it
-    observable_min: float = 0.0  # inference: a view whose latent's self-similarity at shifts within
-    # 10 degrees (inverse.observability) is below this shows no turn (a body of revolution): its
-    # pairs get confidence 0; 0 = no check. Calibrated per model (docs/experiments.md)
+    inference: InferenceSettings = field(default_factory=InferenceSettings)  # how it is run
 
     def __post_init__(self):
-        for f in fields(self):  # a value of the wrong kind, named, before any arithmetic trips on it
-            v, kind = getattr(self, f.name), type(f.default)
-            ok = {
-                bool: isinstance(v, bool),
-                int: isinstance(v, int) and not isinstance(v, bool),
-                float: isinstance(v, (int, float)) and not isinstance(v, bool),
-                str: isinstance(v, str),
-                tuple: isinstance(v, (tuple, list)),
-            }.get(kind, True)
-            if not ok:
-                raise CirclatError(f"model config {f.name}={v!r}; use {KINDS[kind]}.")
+        _check_kinds(self, "model config")
+        if not isinstance(self.inference, InferenceSettings):
+            raise CirclatError(f"model config inference={self.inference!r}; use InferenceSettings.")
         self.paper_dense = tuple(self.paper_dense)
         self.norm_mean = tuple(float(v) for v in self.norm_mean)
         self.norm_std = tuple(float(v) for v in self.norm_std)
@@ -121,35 +176,7 @@ class ModelConfig:
             raise CirclatError(f"polar_sign={self.polar_sign}; use 1 or -1.")
         if self.channels not in (1, 3):
             raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
-        if self.mask_rotations not in (1, 2, 4):
-            raise CirclatError(f"mask_rotations={self.mask_rotations}; use 1, 2 or 4.")
-        if self.mask_rotations > 1 and self.preset != "centred":
-            raise CirclatError(
-                f"mask_rotations={self.mask_rotations} needs an object-centred model (preset centred); "
-                f"this one is {self.preset!r}: use 1."
-            )
-        if self.placement_search not in PLACEMENT_GRIDS:
-            raise CirclatError(
-                f"placement_search={self.placement_search}; use one of {', '.join(map(str, PLACEMENT_GRIDS))}."
-            )
-        if self.placement_search > 1 and self.preset != "centred":
-            raise CirclatError(
-                f"placement_search={self.placement_search} needs an object-centred model (preset centred); "
-                f"this one is {self.preset!r}: use 1."
-            )
-        if not 0 <= self.verify_candidates <= MAX_VERIFY_CANDIDATES:
-            raise CirclatError(f"verify_candidates={self.verify_candidates}; use 0 (off) to {MAX_VERIFY_CANDIDATES}.")
-        if self.verify_candidates and (self.preset != "centred" or self.placement_search != 1):
-            raise CirclatError(
-                f"verify_candidates={self.verify_candidates} needs an object-centred model (preset centred) "
-                f"with placement_search 1; this one is {self.preset!r} with placement_search "
-                f"{self.placement_search}: use verify_candidates 0."
-            )
-        # (inert while verify_candidates is 0)
-        if self.grid_radius not in GRID_RADII:
-            raise CirclatError(f"grid_radius={self.grid_radius!r}; use one of {', '.join(GRID_RADII)}.")
-        if not 0.0 <= self.observable_min < 1.0:  # also refuses nan
-            raise CirclatError(f"observable_min={self.observable_min}; use a number in [0, 1) (0 = no check).")
+        self.inference.check(self.preset)
         if self.input_fit not in ("center_crop", "resize"):
             raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
         div = 16 if self.preset == "paper" else 8
@@ -166,8 +193,14 @@ class ModelConfig:
         d = asdict(self)
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
+    def with_inference(self, **settings) -> ModelConfig:
+        """This architecture run with other inference settings (checked as :meth:`from_dict` checks them)."""
+        return ModelConfig.from_dict({**self.to_dict(), **settings})
+
     @classmethod
     def from_dict(cls, d: object) -> ModelConfig:
+        """A stored config: ``inference`` nested, or (as earlier checkpoints wrote it) its settings flat
+        among the architecture's; a flat setting overrides the nested one."""
         if not isinstance(d, dict):
             raise CirclatError(f"model config is a {type(d).__name__}, not a mapping of settings.")
         d = dict(d)
@@ -177,11 +210,17 @@ class ModelConfig:
                     f"this checkpoint turns on {name}, a setting of an experiment that was not kept and is no "
                     f"longer in ros2_circlat (docs/experiments.md); re-export it with {name} at {off!r}."
                 )
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
+        inference = d.pop("inference", None) or {}
+        if not isinstance(inference, dict):
+            raise CirclatError(f"model config inference is a {type(inference).__name__}, not a mapping of settings.")
+        inference = {**inference, **{k: d.pop(k) for k in INFERENCE_FIELDS if k in d}}
+        known = {f.name for f in fields(cls)} - {"inference"}
+        unknown = (set(d) - known) | (set(inference) - set(INFERENCE_FIELDS))
         if unknown:
-            raise CirclatError(f"model config has unknown keys {sorted(unknown)}; known: {sorted(known)}.")
-        return cls(**d)
+            raise CirclatError(
+                f"model config has unknown keys {sorted(unknown)}; known: {sorted(known | set(INFERENCE_FIELDS))}."
+            )
+        return cls(**d, inference=InferenceSettings(**inference))
 
 
 KINDS = {bool: "true or false", int: "a whole number", float: "a number", str: "a string", tuple: "a list"}
@@ -477,7 +516,7 @@ def mask_area_radius(p: torch.Tensor) -> torch.Tensor:
     sqrt(area / pi) / sqrt(2), in the units of :func:`mask_moments` (so a disc mask gives the same radius
     both ways). Scale-covariant like the RMS radius, but mass far from the centre weighs no more than mass
     near it: a stray blob of area a adds about a / (4 pi r) to it, against a (d^2 - r^2) / (2 r A) to the
-    RMS radius r of a mask of area A when the blob lies at a distance d (``ModelConfig.grid_radius``
+    RMS radius r of a mask of area A when the blob lies at a distance d (``InferenceSettings.grid_radius``
     "area"; what it does to the estimates: docs/experiments.md, "Not the mask's shape")."""
     _b, _, h, w = p.shape
     area = p.sum((1, 2, 3)) * (4.0 / (h * w))
@@ -533,7 +572,7 @@ class CentredPolarEncoder(nn.Module):
         The mask head is trained by its own losses only (mask cross-entropy, centre and radius): the
         polar stack sees its output detached, so the shift loss cannot talk it into a degenerate
         mask (a faint uniform mask is the old image-centred polar grid again)."""
-        if not aux and teacher is None and self.cfg.mask_rotations > 1:
+        if not aux and teacher is None and self.cfg.inference.mask_rotations > 1:
             return self._polar_latent(x, *self.inference_placement(x))
         logits = self.mask(x)
         p = torch.sigmoid(logits)
@@ -556,9 +595,9 @@ class CentredPolarEncoder(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """The polar grid's centre (b, 2) and radius (b,) from a mask probability p (b, 1, h, w): the
         centroid (:func:`mask_moments`, or ``moments`` when the caller has them for this p) and, by
-        ``cfg.grid_radius``, its RMS radius or :func:`mask_area_radius`."""
+        ``cfg.inference.grid_radius``, its RMS radius or :func:`mask_area_radius`."""
         centre, radius = mask_moments(p) if moments is None else moments
-        if self.cfg.grid_radius == "area":
+        if self.cfg.inference.grid_radius == "area":
             radius = mask_area_radius(p)
         return centre, radius
 
@@ -590,13 +629,13 @@ class CentredPolarEncoder(nn.Module):
 
     def placement_latents(self, x: torch.Tensor) -> torch.Tensor:
         """The latents of each image at every candidate placement of its polar grid
-        (``PLACEMENT_GRIDS[cfg.placement_search]``: the mask's centroid moved by a few px, its radius
+        (``PLACEMENT_GRIDS[cfg.inference.placement_search]``: the mask's centroid moved by a few px, its radius
         scaled), the mask's own placement first: (b, c, h, w) -> (b, K, R). Index 0 is ``forward(x)``.
 
         Why: given each view's true mask the polar stack is nearly exact, and its remaining error on
         clutter is where the mask head puts the grid (docs/experiments.md); the pair itself says which
         nearby placements agree best (:func:`~.inverse.inverse_estimate` on (b, K, R) latents)."""
-        grid = PLACEMENT_GRIDS[self.cfg.placement_search]
+        grid = PLACEMENT_GRIDS[self.cfg.inference.placement_search]
         pf, centre, radius = self.inference_placement(x)
         K = len(grid)
         d = torch.tensor([g[:2] for g in grid], dtype=x.dtype, device=x.device) * (2.0 / x.shape[-1])
@@ -610,8 +649,8 @@ class CentredPolarEncoder(nn.Module):
         """The mask at the input's resolution (b, 1, h, w) and the grid's centre (b, 2) and radius (b,)
         as inference places them: the ``mask_rotations`` average and its moments (as
         :meth:`latent_from_mask`), or one pass of the head and the moments of its own output."""
-        if self.cfg.mask_rotations > 1:
-            pf = self.mask_probability(x, self.cfg.mask_rotations)
+        if self.cfg.inference.mask_rotations > 1:
+            pf = self.mask_probability(x, self.cfg.inference.mask_rotations)
             centre, radius = self.placement(F.avg_pool2d(pf, 2))
             return pf, centre, radius
         p = torch.sigmoid(self.mask(x))
@@ -671,7 +710,7 @@ class ForwardNetwork(nn.Module):
         """What the inverse network compares: :meth:`encode`'s (b, R), or with ``placement_search`` > 1
         the (b, K, R) latents of every candidate grid placement
         (:meth:`CentredPolarEncoder.placement_latents`)."""
-        if self.cfg.placement_search > 1 and isinstance(self.encoder, CentredPolarEncoder):
+        if self.cfg.inference.placement_search > 1 and isinstance(self.encoder, CentredPolarEncoder):
             return self.encoder.placement_latents(self.normalise(x01))
         return self.encode(x01)
 

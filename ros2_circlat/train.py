@@ -249,15 +249,16 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
 
 
 def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=print) -> None:
-    """Start from a checkpoint's weights (a later training stage). Its model config must equal this
-    one's; with ``mask_only`` (a mask-head stage) it may differ in ``mask_width``, and then the mask
-    head keeps its fresh initialisation."""
+    """Start from a checkpoint's weights (a later training stage). Its architecture must equal this
+    one's (inference settings may differ: they change no weight); with ``mask_only`` (a mask-head
+    stage) it may differ in ``mask_width``, and then the mask head keeps its fresh initialisation."""
     init = read_checkpoint(path)
     if init.get("encoder_only"):
         raise CirclatError(
             f"init_from {path}: an encoder-only export has no decoder; start from the training checkpoint."
         )
     theirs, ours = ModelConfig.from_dict(init["model_config"]).to_dict(), model.cfg.to_dict()
+    del theirs["inference"], ours["inference"]
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
     if fresh_head:
         theirs["mask_width"] = ours["mask_width"]
@@ -447,17 +448,12 @@ class Objective(torch.nn.Module):
         )
 
 
-def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
-    """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history.
-
-    Under ``torchrun`` (:mod:`.distributed`) every rank runs this: each samples its own pairs
-    (``batch_size`` per rank), gradients are averaged by DistributedDataParallel, rank 0 logs,
-    validates and writes the checkpoints, and at the end all ranks are checked to hold identical
-    weights."""
+def start_ranks(cfg: TrainConfig, log) -> tuple:
+    """The device and the ranks (one process, or every rank under ``torchrun``), and the precision's
+    context: (ranks, device, autocast context)."""
     from contextlib import AbstractContextManager, nullcontext
 
     from . import distributed
-    from .evaluate import quick_inverse_eval
 
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -469,9 +465,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         raise CirclatError(f"precision {cfg.precision!r}: use fp32 or bf16 (mixed precision on CUDA).")
     ranks = distributed.setup(device)
     device = ranks.device
-    if not ranks.main:
-        log, progress = (lambda *a, **k: None), False
-    if ranks.distributed:
+    if ranks.distributed and ranks.main:
         log(
             f"distributed: {ranks.world} ranks ({'NCCL' if device.startswith('cuda') else 'gloo'}), "
             f"batch {cfg.batch_size} per rank = {cfg.batch_size * ranks.world} pairs per step"
@@ -480,12 +474,15 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     if cfg.precision == "bf16":
         if device.startswith("cuda"):
             amp = torch.autocast("cuda", dtype=torch.bfloat16)
-        else:
+        elif ranks.main:
             log("warning: precision bf16 is for CUDA; training in fp32 on the CPU.")
-    torch.manual_seed(cfg.seed)
-    ps = load_data(cfg)
-    mc = build_model_config(cfg, ps)
-    ps = ps.resized(mc.image_size, mc.channels)
+    return ranks, device, amp
+
+
+def split_objects(cfg: TrainConfig, ps: PoseSet, log) -> tuple:
+    """(train, validation, test object indices, the validation's name in the log): the fold's test
+    objects, and ``val_objects`` held out of its training objects (else validation is on the test
+    objects, and the log says so)."""
     train_idx, test_idx = ps.split(cfg.fold)
     val_idx = test_idx
     if cfg.val_objects:
@@ -495,13 +492,19 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
                 "hold out fewer."
             )
         train_idx, val_idx = train_idx[: -cfg.val_objects], train_idx[-cfg.val_objects :]
-    val_name = "val" if cfg.val_objects else "test objects"
-    if not cfg.val_objects and ranks.main:
+    else:
         log(
             "no validation split (val_objects 0): the periodic E_2pi / E_pi are on the test objects, "
             "labelled so; set val_objects: N to hold N training objects out instead"
         )
-    weights = LossWeights(**cfg.loss)
+    return train_idx, val_idx, test_idx, "val" if cfg.val_objects else "test objects"
+
+
+def build_model(
+    cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, resume: bool, device: str, log
+) -> tuple[ForwardNetwork, list]:
+    """The forward network of ``mc`` (the polar preset's sign detected on the training objects), its
+    weights from ``init_from`` for a later stage (``train_only``), and the parameters the stage trains."""
     if mc.preset == "polar" and "polar_sign" not in cfg.model and not resume:
         mc.polar_sign = detect_polar_sign(mc, ps, train_idx, cfg.seed)
         log(
@@ -528,31 +531,34 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         params = [p for n, p in model.named_parameters() if not n.startswith("encoder.mask.")]
     else:
         params = list(model.parameters())
-    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
-    out = Path(cfg.out)
-    step, history, elapsed0 = 0, [], 0.0
-    if resume and out.exists():
-        ck = read_checkpoint(out)
-        model.load_state_dict(ck["state_dict"])
-        if "optimizer" in ck:
-            opt.load_state_dict(ck["optimizer"])
-        step = int(ck["step"])
-        history = list(ck["meta"].get("history", []))
-        elapsed0 = float(ck["meta"].get("train_seconds", 0.0))
-        log(f"resumed {out} at step {step}")
-    stream = ranks.rank * distributed.SEED_STRIDE  # each rank its own pairs; rank 0 = single-process stream
-    sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step + stream)
-    randomised = val_pairs = None
-    if cfg.perturb:
-        randomised, val_pairs = build_randomised(cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream)
-    gen = torch.Generator().manual_seed(cfg.seed + step + stream)
-    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
-    if ranks.distributed:
-        from torch.nn.parallel import DistributedDataParallel
+    return model, params
 
-        objective = DistributedDataParallel(objective, device_ids=[device] if device.startswith("cuda") else None)
+
+def set_train_mode(model: ForwardNetwork, train_only: str) -> None:
+    """Training mode for what the stage trains; the frozen parts keep their BatchNorm statistics."""
+    model.train()
+    if train_only == "mask":
+        model.requires_grad_(False).eval()
+        model.encoder.get_submodule("mask").requires_grad_(True).train()
+    elif train_only == "polar":
+        model.encoder.get_submodule("mask").requires_grad_(False).eval()
+
+
+def resume_from(out: Path, model: ForwardNetwork, opt, log) -> tuple[int, list, float]:
+    """The weights and optimizer state of the checkpoint at ``out``: (step, history, seconds trained)."""
+    ck = read_checkpoint(out)
+    model.load_state_dict(ck["state_dict"])
+    if "optimizer" in ck:
+        opt.load_state_dict(ck["optimizer"])
+    log(f"resumed {out} at step {int(ck['step'])}")
+    return int(ck["step"]), list(ck["meta"].get("history", [])), float(ck["meta"].get("train_seconds", 0.0))
+
+
+def run_meta(cfg: TrainConfig, ps: PoseSet, model: ForwardNetwork, splits: tuple, world: int) -> dict:
+    """What the checkpoint says of the run: data, fold, the objects of each split, size."""
+    train_idx, val_idx, test_idx, _ = splits
     label = cfg.label or (ps.meta.get("camera") or (f"Iter {cfg.fold + 1}" if len(ps.folds) > 1 else ps.name))
-    meta = {
+    return {
         "dataset": ps.name,
         "data": str(cfg.data),
         "fold": cfg.fold,
@@ -564,71 +570,118 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         "val_objects": [ps.objects[i] for i in val_idx],
         "validated_on": "held-out training objects" if cfg.val_objects else "test objects (val_objects 0)",
         "parameters": parameter_count(model),
-        "world_size": ranks.world,
+        "world_size": world,
     }
+
+
+class Schedule:
+    """The share of the run done (steps or wall time, whichever runs out first, so budgeted runs still
+    anneal: rank 0's clock rules), and what follows it: the learning rate and the teacher's weight."""
+
+    def __init__(self, cfg: TrainConfig):
+        self.cfg = cfg
+        self.wall_share = 0.0  # rank 0's share of max_minutes used
+
+    def progress(self, step: int) -> float:
+        frac = step / self.cfg.steps
+        return max(frac, self.wall_share) if self.cfg.max_minutes else frac
+
+    def lr(self, step: int) -> float:
+        if self.cfg.lr_schedule == "constant":
+            return self.cfg.lr
+        return self.cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(self.progress(step), 1.0))))
+
+    def teacher_weight(self, step: int) -> float:
+        """The true mask's weight in placing the polar grid: 1 until ``teacher[0]``, fading to 0 at ``teacher[1]``."""
+        t0, t1 = (float(v) for v in self.cfg.teacher)
+        frac = self.progress(step)
+        return 1.0 if frac < t0 else max(0.0, (t1 - frac) / max(1e-9, t1 - t0))
+
+
+class Batches:
+    """Each step's loss on a fresh batch: randomised pairs (``perturb``: offset, scale, light,
+    backgrounds, with masks) or the pose set's clean pairs with the shared ``augment``."""
+
+    def __init__(self, cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, splits: tuple, step: int, stream: int, log):
+        train_idx, val_idx, _, _ = splits
+        self.cfg = cfg
+        self.sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step + stream)
+        self.randomised = self.val_pairs = None
+        if cfg.perturb:
+            self.randomised, self.val_pairs = build_randomised(
+                cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream
+            )
+        self.gen = torch.Generator().manual_seed(cfg.seed + step + stream)
+
+    def loss(self, objective, device: str, teacher_weight: float, amp) -> dict:
+        cfg = self.cfg
+        if self.randomised is not None:
+            x, y, rr, masks, clean = self.randomised.sample(cfg.batch_size)
+            mv = lambda t: tuple(v.to(device) for v in t)  # noqa: E731
+            with amp:
+                return objective(
+                    x.to(device),
+                    y.to(device),
+                    rr.to(device),
+                    masks=mv(masks),
+                    clean=mv(clean),
+                    teacher_weight=teacher_weight,
+                )
+        xa, xb, r = self.sampler.sample(cfg.batch_size)
+        x, y = augment_pair(to_tensor(xa).to(device), to_tensor(xb).to(device), cfg.augment, self.gen)
+        with amp:
+            return objective(x, y, torch.from_numpy(r).to(device))
+
+
+def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=print) -> Path:
+    """Run training; returns the checkpoint path. Validation numbers go into the checkpoint's history.
+
+    Under ``torchrun`` (:mod:`.distributed`) every rank runs this: each samples its own pairs
+    (``batch_size`` per rank), gradients are averaged by DistributedDataParallel, rank 0 logs,
+    validates and writes the checkpoints, and at the end all ranks are checked to hold identical
+    weights."""
+    from . import distributed
+    from .evaluate import quick_inverse_eval
+
+    ranks, device, amp = start_ranks(cfg, log)
+    if not ranks.main:
+        log, progress = (lambda *a, **k: None), False
+    torch.manual_seed(cfg.seed)
+    ps = load_data(cfg)
+    mc = build_model_config(cfg, ps)
+    ps = ps.resized(mc.image_size, mc.channels)
+    splits = split_objects(cfg, ps, log)
+    train_idx, val_idx, _, val_name = splits
+    weights = LossWeights(**cfg.loss)
+    model, params = build_model(cfg, ps, mc, train_idx, resume, device, log)
+    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    out = Path(cfg.out)
+    step, history, elapsed0 = resume_from(out, model, opt, log) if resume and out.exists() else (0, [], 0.0)
+    stream = ranks.rank * distributed.SEED_STRIDE  # each rank its own pairs; rank 0 = single-process stream
+    batches = Batches(cfg, ps, mc, splits, step, stream, log)
+    objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
+    if ranks.distributed:
+        from torch.nn.parallel import DistributedDataParallel
+
+        objective = DistributedDataParallel(objective, device_ids=[device] if device.startswith("cuda") else None)
+    meta = run_meta(cfg, ps, model, splits, ranks.world)
     tcfg = asdict(cfg)
-
-    def progress_at(s):
-        """Share of the schedule done: steps or wall time, whichever runs out first, so budgeted runs
-        still anneal (the learning rate and the teacher fade both follow it); rank 0's clock rules."""
-        frac = s / cfg.steps
-        if cfg.max_minutes:
-            frac = max(frac, from_main[0])
-        return frac
-
-    def lr_at(s):
-        if cfg.lr_schedule == "constant":
-            return cfg.lr
-        return cfg.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(progress_at(s), 1.0))))
-
-    def checkpoint(s):
-        meta.update(history=history, train_seconds=elapsed0 + time.perf_counter() - t0)
-        save_checkpoint(out, model, tcfg, s, opt, meta)
-
+    schedule = Schedule(cfg)
     t0 = time.perf_counter()
-    bar = tqdm(
-        total=cfg.steps if cfg.steps < 10**6 else None,
-        initial=step,
-        disable=not progress,
-        desc="train",
-        dynamic_ncols=True,
-    )
+    total = cfg.steps if cfg.steps < 10**6 else None
+    bar = tqdm(total=total, initial=step, disable=not progress, desc="train", dynamic_ncols=True)
     running: dict[str, float] = {}
-    from_main = [0.0, 0.0]  # rank 0's (wall-time share of max_minutes, stop now)
-
-    def set_train():
-        model.train()
-        if cfg.train_only == "mask":  # the frozen parts keep their BatchNorm statistics
-            model.requires_grad_(False).eval()
-            model.encoder.mask.requires_grad_(True).train()
-        elif cfg.train_only == "polar":
-            model.encoder.mask.requires_grad_(False).eval()
-
-    set_train()
+    stop_now = 0.0  # rank 0's word: max_minutes are up
+    set_train_mode(model, cfg.train_only)
     while step < cfg.steps:
         if cfg.max_minutes:
             minutes = (time.perf_counter() - t0) / 60
-            from_main = distributed.from_main(
+            schedule.wall_share, stop_now = distributed.from_main(
                 [(elapsed0 / 60 + minutes) / cfg.max_minutes, float(minutes >= cfg.max_minutes)], ranks
             )
         for g in opt.param_groups:
-            g["lr"] = lr_at(step)
-        if randomised is not None:
-            x, y, rr, masks, clean = randomised.sample(cfg.batch_size)
-            mv = lambda t: tuple(v.to(device) for v in t)  # noqa: E731
-            t0s, t1s = (float(v) for v in cfg.teacher)
-            frac = progress_at(step)
-            tw = 1.0 if frac < t0s else max(0.0, (t1s - frac) / max(1e-9, t1s - t0s))
-            with amp:
-                parts = objective(
-                    x.to(device), y.to(device), rr.to(device), masks=mv(masks), clean=mv(clean), teacher_weight=tw
-                )
-        else:
-            xa, xb, r = sampler.sample(cfg.batch_size)
-            x, y = to_tensor(xa).to(device), to_tensor(xb).to(device)
-            x, y = augment_pair(x, y, cfg.augment, gen)
-            with amp:
-                parts = objective(x, y, torch.from_numpy(r).to(device))
+            g["lr"] = schedule.lr(step)
+        parts = batches.loss(objective, device, schedule.teacher_weight(step), amp)
         opt.zero_grad(set_to_none=True)
         parts["loss"].backward()
         opt.step()
@@ -639,17 +692,17 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
         bar.update(1)
         bar.set_postfix({k: f"{v:.4f}" for k, v in running.items()})
         done = step >= cfg.steps
-        timed_out = (cfg.max_minutes is not None and from_main[1] > 0) or (
+        timed_out = (cfg.max_minutes is not None and stop_now > 0) or (
             cfg.stop_after is not None and step >= cfg.stop_after
         )
         if (step % cfg.eval_every == 0 or done or timed_out) and ranks.main:
             model.eval()
             val = (
-                randomised_eval(model, val_pairs)
-                if val_pairs is not None
+                randomised_eval(model, batches.val_pairs)
+                if batches.val_pairs is not None
                 else quick_inverse_eval(model, ps, val_idx, cfg.every_rot)
             )
-            set_train()
+            set_train_mode(model, cfg.train_only)
             history.append(
                 {
                     "step": step,
@@ -663,7 +716,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
                 f"step {step}: loss {running['loss']:.4f}  {val_name} E_2pi {val['E_2pi']:.4f}  E_pi {val['E_pi']:.4f}"
             )
         if (step % cfg.ckpt_every == 0 or done or timed_out) and ranks.main:
-            checkpoint(step)
+            meta.update(history=history, train_seconds=elapsed0 + time.perf_counter() - t0)
+            save_checkpoint(out, model, tcfg, step, opt, meta)
         if timed_out:
             bar.write(f"stopping at step {step} (max_minutes {cfg.max_minutes}, stop_after {cfg.stop_after})")
             break

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The numbers behind the shipped default's tests in test/test_robust.py, for any checkpoints.
+"""The numbers behind the shipped default's tests in test/test_shipped_default.py, for any checkpoints.
 
     python3 scripts/shipped_pairs_probe.py MODEL.pt [MODEL.pt ...] --coil COIL20_DIR
 
@@ -21,7 +21,7 @@ seed 11), unseen texture photographs (100, seed 11), the robot level (100, seed 
 ``mask_rotations:=4``, ``placement_search:=27`` and ``verify_candidates:=6`` with its two options off
 and on (these with their confidence's AUROC for "within 10 deg", the number of answers beyond it and
 eq. 7 as written on the same latents). The sub-bin readout the tests score. Use it to set the tests'
-MEASURED_* constants for a new default (test/test_robust.py, test/test_registration.py).
+MEASURED_* constants for a new default (test/test_shipped_default.py, test/test_registration.py).
 """
 
 import argparse
@@ -46,8 +46,7 @@ def summary(s: dict) -> str:
 
 def with_setting(model, **setting):
     m = copy.deepcopy(model)
-    for k, v in setting.items():
-        setattr(m.cfg, k, v)
+    m.cfg.inference = m.cfg.with_inference(**setting).inference  # the encoder shares the config
     return m
 
 

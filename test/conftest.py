@@ -53,6 +53,34 @@ def tiny_checkpoint(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def tiny_centred(tmp_path_factory):
+    """A tiny centred model trained on procedural shapes with every image offset and scaled on its own
+    (250 steps, ~25 s), shared by the training-stage and bench tests."""
+    from ros2_circlat.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("centred") / "tiny_centred.pt"
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
+        loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
+        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
+        sources={"pad": 1.6},
+        teacher=(0.3, 0.6),
+        batch_size=32,
+        lr=3e-3,
+        steps=250,
+        eval_every=10**6,
+        ckpt_every=10**6,
+        out=str(out),
+        seed=0,
+        threads=2,
+    )
+    train(cfg, progress=False, log=lambda *a: None)
+    return out
+
+
 def pytest_configure(config):
     # each test run gets its own DDS domain and stays on this host, so parallel runs never meet
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
@@ -95,7 +123,7 @@ def harness_factory(tiny_checkpoint):
 def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
     """The shipped default on the robot level's n pairs of unseen COIL-20 objects 11-20 (unseen texture
     photographs, each view perturbed on its own), one pass and with the inference ``settings``
-    (ModelConfig fields): (pairs, the one pass's angle_error_summary of the sub-bin readout, the
+    (InferenceSettings fields): (pairs, the one pass's angle_error_summary of the sub-bin readout, the
     setting's LatentMethod output)."""
     import copy
 
@@ -103,8 +131,7 @@ def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
 
     model, pairs, one = _shipped_one_pass_on_robot_pairs(n, seed)
     tuned = copy.deepcopy(model)
-    for k, v in settings.items():
-        setattr(tuned.cfg, k, v)
+    tuned.cfg.inference = tuned.cfg.with_inference(**settings).inference  # the encoder shares the config
     return pairs, one, LatentMethod(tuned)(pairs)
 
 

@@ -65,11 +65,15 @@ class Harness:
         listeners (an output nobody is known to hear is not published: ``Outputs._wanted``)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if all(p.get_subscription_count() > 0 for p in pubs) and self._outputs_heard():
-                time.sleep(0.3)  # let the reverse discovery settle too
+            if all(p.get_subscription_count() > 0 for p in pubs) and self._outputs_heard() and self._inputs_heard(pubs):
                 return True
             time.sleep(0.05)
         raise TimeoutError("the node's subscriptions, or its outputs' listeners, were not discovered")
+
+    def _inputs_heard(self, pubs) -> bool:
+        """The reverse discovery too: each of the node's subscriptions on a topic of ``pubs`` sees a publisher."""
+        topics = {p.topic_name for p in pubs}
+        return all(s.get_publisher_count() > 0 for s in getattr(self.node, "subs", []) if s.topic_name in topics)
 
     def _outputs_heard(self) -> bool:
         out = getattr(self.node, "out", None)

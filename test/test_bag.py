@@ -479,7 +479,8 @@ def test_sigkill_leaves_no_debris_after_the_rerun(cmd, small_set, tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not list(tmp_path.glob("out/.dest.*.tmp")):  # writing has begun
         time.sleep(0.05)
-    time.sleep(0.5)  # well inside the write
+    while time.monotonic() < deadline and not list(tmp_path.glob("out/.dest.*.tmp/*")):  # well inside the write
+        time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     debris = list((tmp_path / "out").glob(".dest.*"))

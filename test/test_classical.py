@@ -22,7 +22,8 @@ import pytest
 
 skdata = pytest.importorskip("skimage.data")
 
-from ros2_circlat.classical import peer_agreement  # noqa: E402
+from ros2_circlat.angles import wrap_pi  # noqa: E402
+from ros2_circlat.classical import fourier_mellin, peer_agreement  # noqa: E402
 
 
 def turned_pair(deg):
@@ -72,3 +73,24 @@ def test_the_half_turn_is_read_from_a_real_turned_pair():
     _, angles = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
     assert peers_say_half_turn(math.radians(250.0), angles)
     assert not peers_say_half_turn(math.radians(70.0), angles)
+
+
+# --------------------------------------------------------------------------- Fourier-Mellin
+def test_fourier_mellin_known_rotations_with_scale_and_shift():
+    import skimage.data
+
+    obj = cv2.resize(skimage.data.astronaut(), (96, 96), interpolation=cv2.INTER_AREA)
+    canvas = np.zeros((192, 192, 3), np.uint8)
+    canvas[48:144, 48:144] = obj
+    for deg, s, dx in ((10, 1.0, 0), (-40, 1.1, 12), (100, 0.9, -8), (170, 1.0, 5)):
+        M = cv2.getRotationMatrix2D((96, 96), deg, s)
+        M[:, 2] += (dx, 4)
+        cur = cv2.warpAffine(canvas, M, (192, 192))
+        est = math.degrees(fourier_mellin(canvas, cur))
+        assert abs(math.degrees(wrap_pi(math.radians(est - deg)))) < 0.6, (deg, est)  # measured <= 0.2
+
+
+def test_fourier_mellin_survives_flat_and_empty_images():
+    flat = np.full((64, 64, 3), 77, np.uint8)  # nothing to correlate: a spurious scale must not break it
+    assert math.isfinite(fourier_mellin(flat, flat))
+    assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))

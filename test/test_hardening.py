@@ -110,26 +110,6 @@ def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, proc
     assert "slop" in warnings(h, "none pair")[0]
 
 
-def test_input_rate_is_measured_above_40_hz(harness_factory, procedural_set):
-    h = harness_factory()
-    ref = h.publisher(Image, REF)
-    h.wait_matched([ref])
-    h.node.stats.t_start -= 10.0  # as if the node had been up longer than the 5 s window
-    img = procedural_set.images[0, 0]
-    t0 = time.monotonic()
-    for k in range(600):  # 600 images in about a second: 120 Hz over the 5 s window
-        ref.publish(image_msg(img, (k + 1) * SEC))
-    assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] >= 600 - 10, timeout=10)
-    rate = h.node.diagnostics()["reference_rate_hz"]
-    # all 600 arrived within the 5 s window (120 Hz), or, on a slow machine, the window holds the
-    # last 5 s of a run that took longer: at least the mean arrival rate, which stays far above 40 Hz
-    elapsed = time.monotonic() - t0
-    expected = 600 / max(elapsed, 5.0)
-    if expected < 50:  # a loaded machine: a rate this low cannot tell the old 40 Hz cap from the fix
-        pytest.skip(f"the 600 images took {elapsed:.1f} s to arrive ({expected:.0f} Hz); needs over 50 Hz")
-    assert rate >= 0.9 * expected, (rate, expected)  # the old 200-entry buffer over 5 s capped this at 40 Hz
-
-
 # ---------------------------------------------------------------------------- fuzz
 def png(width, height, rows=b"", colour_type=2):
     def chunk(kind, body):
@@ -240,15 +220,16 @@ def test_non_finite_latents_are_counted_and_never_published(harness_factory, pro
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    real_encode = h.node.estimator.encode
-    h.node.estimator.encode = lambda imgs, *a: np.full_like(real_encode(imgs), np.nan)  # as NaN weights would give
+    real_encode = h.node.pipeline.estimator.encode
+    # as NaN weights would give
+    h.node.pipeline.estimator.encode = lambda imgs, *a: np.full_like(real_encode(imgs), np.nan)
     a, b = procedural_set.images[0, 0], procedural_set.images[0, 3]
     ref.publish(image_msg(a, 5 * SEC))
     cur.publish(image_msg(b, 5 * SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["non_finite"] == 1)
     assert h.wait_for(lambda: warnings(h, "non-finite"))
     assert h.received["/circlat/yaw"] == [] and h.received["/circlat/confidence"] == []
-    h.node.estimator.encode = real_encode
+    h.node.pipeline.estimator.encode = real_encode
     assert send_pair(h, ref, cur, a, b, 6 * SEC)  # and it serves again
 
 
@@ -257,15 +238,15 @@ def test_no_exception_escapes_a_subscription_callback(harness_factory, procedura
     h.collect(Float64, "/circlat/yaw")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    real_offer = h.node._offer
+    real_offer = h.node.inputs.offer
 
     def broken(*a):
         raise RuntimeError("a bug in one message's path")
 
-    h.node._offer = broken
+    h.node.inputs.offer = broken
     ref.publish(image_msg(procedural_set.images[0, 0], SEC))
     assert h.wait_for(lambda: h.node.diagnostics()["callback_errors"] == 1)
-    h.node._offer = real_offer
+    h.node.inputs.offer = real_offer
     assert send_pair(h, ref, cur, procedural_set.images[0, 0], procedural_set.images[0, 1], 2 * SEC)
 
 
@@ -462,6 +443,8 @@ def test_two_nodes_with_one_name_are_told_in_diagnostics(tiny_checkpoint):
     tests linger in the graph of this process until their DDS lease ends."""
     from rosharness import Harness
 
+    from ros2_circlat.node_diagnostics import same_name_count
+
     params = {"model_path": str(tiny_checkpoint), "diagnostics_period": 0.2}
     h = Harness(params, namespace="twins")
     twin = None
@@ -470,7 +453,7 @@ def test_two_nodes_with_one_name_are_told_in_diagnostics(tiny_checkpoint):
         assert h.wait_for(lambda: len(h.received["/diagnostics"]) >= 2)
         assert not warnings(h, "nodes are named")  # alone: no word of it
         twin = Harness(params, namespace="twins")
-        assert twin.wait_for(lambda: twin.node._same_name_count() == 2)
+        assert twin.wait_for(lambda: same_name_count(twin.node) == 2)
         assert h.wait_for(lambda: warnings(h, "2 nodes are named /twins/circlat_node"))
     finally:
         for x in (twin, h):

@@ -199,16 +199,16 @@ def test_mask_rotations_4_make_the_centred_encoder_exact_under_quarter_turns():
     rel = {}
     with torch.inference_mode():
         for n in (1, 4):
-            m.cfg.mask_rotations = n
+            m.cfg.inference.mask_rotations = n
             z, zq = m.encode(x), m.encode(torch.rot90(x, 1, (2, 3)))
             # a counter-clockwise quarter turn of the array; the latent turns one way or the other
             rel[n] = min(float((shift(z, s) - zq).norm() / z.norm()) for s in (R // 4, -R // 4))
     assert rel[4] < 5e-7, rel  # measured 6e-8 (float rounding of the polar grid)
     assert rel[1] > 100 * rel[4], rel  # measured 1.6e-4
     with pytest.raises(CirclatError, match="mask_rotations"):
-        ModelConfig(preset="centred", mask_rotations=3)
+        ModelConfig.from_dict(dict(preset="centred", mask_rotations=3))
     with pytest.raises(CirclatError, match="object-centred"):
-        ModelConfig(preset="polar", mask_rotations=4)  # only the centred preset has a mask head
+        ModelConfig.from_dict(dict(preset="polar", mask_rotations=4))  # only the centred preset has a mask head
 
 
 def test_polar_encoder_is_rotation_equivariant_by_construction():
@@ -269,17 +269,17 @@ def test_placement_search_latents_start_with_the_own_placement_and_differ_elsewh
     x = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(1))
     with torch.inference_mode():
         for rotations in (1, 4):
-            m.cfg.mask_rotations, m.cfg.placement_search = rotations, 1
+            m.cfg.inference.mask_rotations, m.cfg.inference.placement_search = rotations, 1
             own = m.encode(x)
-            m.cfg.placement_search = 27
+            m.cfg.inference.placement_search = 27
             z = m.encode_latents(x)
             assert z.shape == (2, 27, 24)
             torch.testing.assert_close(z[:, 0], own, rtol=1e-5, atol=1e-6)
             assert float((z[:, 1:] - own[:, None]).norm(dim=2).min()) > 1e-3  # the other placements move
     with pytest.raises(CirclatError, match="placement_search=5; use one of 1, 9, 27, 75"):
-        ModelConfig(preset="centred", placement_search=5)
+        ModelConfig.from_dict(dict(preset="centred", placement_search=5))
     with pytest.raises(CirclatError, match="object-centred"):
-        ModelConfig(preset="fast", placement_search=9)
+        ModelConfig.from_dict(dict(preset="fast", placement_search=9))
 
 
 def test_placement_search_finds_the_placements_that_agree_and_keeps_the_own_confidence():
@@ -321,3 +321,31 @@ def test_settings_of_retired_experiments_load_when_off_and_are_refused_when_on()
             ModelConfig.from_dict({**shipped, name: on})
     with pytest.raises(CirclatError, match="not a mapping"):
         ModelConfig.from_dict("string")
+
+
+def test_the_config_keeps_the_architecture_and_the_inference_settings_apart():
+    """A checkpoint's config: the architecture, and ``inference`` (how it is run) nested; the flat dict
+    of a checkpoint written before the split (the shipped models') reads as the same config."""
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.errors import CirclatError
+    from ros2_circlat.model import INFERENCE_FIELDS, InferenceSettings, ModelConfig
+    from ros2_circlat.resources import default_model_path
+
+    shipped = read_checkpoint(default_model_path())["model_config"]
+    assert "mask_rotations" in shipped and "inference" not in shipped  # written flat
+    cfg = ModelConfig.from_dict(shipped)
+    assert cfg.inference == InferenceSettings(**{k: shipped[k] for k in INFERENCE_FIELDS if k in shipped})
+    d = cfg.to_dict()
+    assert set(d["inference"]) == set(INFERENCE_FIELDS) and not set(INFERENCE_FIELDS) & set(d)
+    assert ModelConfig.from_dict(d) == cfg  # nested, as checkpoints are written now
+    assert ModelConfig.from_dict({**d, "mask_rotations": 4}).inference.mask_rotations == 4  # flat overrides
+    other = cfg.with_inference(verify_candidates=6)
+    assert other.inference.verify_candidates == 6 and cfg.inference.verify_candidates == 0  # a new config
+    assert {k: v for k, v in other.to_dict().items() if k != "inference"} == {
+        k: v for k, v in d.items() if k != "inference"
+    }
+    with pytest.raises(CirclatError, match=r"unknown keys \['rotations'\]"):
+        ModelConfig.from_dict({**d, "inference": {**d["inference"], "rotations": 4}})
+    with pytest.raises(CirclatError, match="needs an object-centred model"):
+        ModelConfig(preset="fast", inference=InferenceSettings(mask_rotations=4))
+    assert "mask_rotations 1, placement_search 1" in InferenceSettings().summary()

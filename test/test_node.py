@@ -101,7 +101,7 @@ def test_runtime_onnx_answers_with_the_torch_estimate(harness_factory, tiny_chec
     pytest.importorskip("onnxruntime")
     pytest.importorskip("onnx")
     h = harness_factory(runtime="onnx")
-    assert h.node.estimator.runtime == "onnx"
+    assert h.node.pipeline.estimator.runtime == "onnx"
     answers_as_the_torch_estimator(h, tiny_checkpoint, procedural_set)
 
 
@@ -132,7 +132,7 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     from ros2_circlat.resources import default_model_path
 
     h = harness_factory(model_path=str(default_model_path()), placement_search=9, accuracy="fast")
-    assert h.node.estimator.cfg.placement_search == 9
+    assert h.node.pipeline.estimator.cfg.inference.placement_search == 9
     ims, shifts = procedural_set.images[0], (3, 9, 20)
     got, conf = published_yaws_and_confidences(h, ims, shifts)
     res = Estimator(default_model_path(), placement_search=9).estimate([ims[0]] * 3, [ims[s] for s in shifts])
@@ -149,7 +149,7 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
     from ros2_circlat.resources import default_model_path
 
     h = harness_factory(model_path=str(default_model_path()))
-    assert h.node.accurate is not None and h.node.accurate.cfg.verify_candidates == 6
+    assert h.node.pipeline.accurate is not None and h.node.pipeline.accurate.cfg.inference.verify_candidates == 6
     h.collect(QuaternionStamped, "/circlat/rotation")
     h.collect(Vector3Stamped, "/circlat/confidence")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
@@ -175,7 +175,7 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
 def test_camera_elevation_selects_the_shipped_side_model_and_it_answers(harness_factory, procedural_set):
     h = harness_factory(model_path="", camera_elevation_deg=45.0)
     assert h.node.p["model_path"].endswith("models/circlat_n3.pt")  # the 50-degree camera's model
-    assert h.node.estimator.cfg.channels == 1 and h.node.estimator.R == 72  # what that file carries
+    assert h.node.pipeline.estimator.cfg.channels == 1 and h.node.pipeline.estimator.R == 72  # what that file carries
     h.collect(QuaternionStamped, "/circlat/rotation")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
@@ -211,7 +211,8 @@ def test_a_body_of_revolution_gets_confidence_0_and_no_estimate_from_the_70_degr
     conf = {m.header.stamp.nanosec: m.vector.x for m in h.received["/circlat/confidence"]}
     assert conf[0] == 0.0 and conf[50_000_000] > 0.3
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) >= 1)
-    time.sleep(0.3)
+    # both pairs done; one publisher, in order: a rotation of the first would have come before the second's
+    assert h.wait_for(lambda: h.node.diagnostics()["pairs_processed"] == 2)
     assert [m.header.stamp.nanosec for m in h.received["/circlat/rotation"]] == [50_000_000]
     d = h.node.diagnostics()
     assert d["unobservable"] == 1 and d["low_confidence"] == 1 and d["pairs_processed"] == 2
@@ -269,11 +270,10 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     o = int(held_out(tiny_checkpoint, procedural_set)[0])
     ims = procedural_set.images[o]
     ref.publish(image_msg(ims[0], 1))
-    time.sleep(0.3)
+    assert h.wait_for(lambda: h.node.inputs.reference_pending is not None)
     for k, s in enumerate((3, 9, 18)):
         cur.publish(image_msg(ims[s], 10 + k))
-        time.sleep(0.15)
-    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 3)
+        assert h.wait_for(lambda k=k: len(h.received["/circlat/yaw"]) == k + 1)
     est = np.array([m.data for m in h.received["/circlat/yaw"]])
     # the node publishes exactly what the estimator computes offline against the one reference
     expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[3], ims[9], ims[18]]).yaw
@@ -283,7 +283,7 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     fut = cli.call_async(Trigger.Request())
     assert h.wait_for(fut.done, 5.0) and fut.result().success
     cur.publish(image_msg(ims[9], 100))  # becomes the new reference: no output
-    time.sleep(0.3)
+    assert h.wait_for(lambda: h.node.inputs.reference_pending is not None)
     cur.publish(image_msg(ims[18], 101))  # 90 degrees from the new reference
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) >= 4)
     assert len(h.received["/circlat/yaw"]) == 4
@@ -365,7 +365,7 @@ def test_unpaired_late_and_dropped_are_counted(harness_factory, tiny_checkpoint,
     ims = procedural_set.images[0]
     for i in range(8):  # references nobody pairs: the queue of 5 overflows
         ref.publish(image_msg(ims[0], 100 + i))
-    time.sleep(0.3)
+    assert h.wait_for(lambda: h.node.diagnostics()["unpaired_dropped"] == 3)  # all 8 in
     ref.publish(image_msg(ims[0], 1000))
     cur.publish(image_msg(ims[2], 1000))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
@@ -480,7 +480,7 @@ def test_node_subprocess_with_params_file(tiny_checkpoint, tmp_path):
     assert "mode reference" in out and "Traceback" not in out
     # the effective settings, the checkpoint's where no parameter overrides them
     assert "accuracy auto (one pass only: no accurate path for this model or mode)" in out
-    assert "one pass: mask_rotations 1, placement_search 1, verify_candidates 0" in out
+    assert "one pass: mask_rotations 1, placement_search 1, grid_radius rms, verify_candidates 0" in out
 
 
 def wide_frame(img, x0, y0, h=96, w=128):
@@ -511,7 +511,7 @@ def test_crop_roi_mode_cuts_the_object_out_of_wide_frames(harness_factory, tiny_
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
     rref.publish(RegionOfInterest(x_offset=70, y_offset=20, width=32, height=32))
     rcur.publish(RegionOfInterest(x_offset=5, y_offset=50, width=32, height=32))
-    time.sleep(0.3)
+    assert h.wait_for(lambda: None not in h.node.inputs.rois.values())
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 7))
     cur.publish(image_msg(wide_frame(ims[6], 5, 50), 7))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
@@ -533,7 +533,7 @@ def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, p
     mref.publish(image_msg(mask(70, 20), 9, encoding="mono8"))  # mask before its image
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 9))
     cur.publish(image_msg(wide_frame(ims[9], 5, 50), 9))
-    time.sleep(0.2)
+    assert h.wait_for(lambda: "current" in h.node.stats.t_last_image)  # (the node's callbacks run one at a time)
     mcur.publish(image_msg(mask(5, 50), 9, encoding="mono8"))  # mask after its image
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
     expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
@@ -570,7 +570,7 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
     info = h.publisher(CameraInfo, "/circlat/current/camera_info")  # beside current/image_raw
     h.wait_matched([info])
     info.publish(CameraInfo(width=128, height=96, k=[150.0, 0.0, 63.5, 0.0, 160.0, 47.5, 0.0, 0.0, 1.0]))
-    assert h.wait_for(lambda: h.node.intrinsics == (150.0, 160.0, 63.5, 47.5))
+    assert h.wait_for(lambda: h.node.inputs.intrinsics == (150.0, 160.0, 63.5, 47.5))
     dref.publish(depth(70, 20, "32FC1"))
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 11 * 10**9))
     cur.publish(image_msg(wide_frame(ims[9], 5, 50), 11 * 10**9))
@@ -614,7 +614,7 @@ def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoin
     h.wait_matched([ref, cur])
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
     cur.publish(image_msg(ims[3], 2_000_000_000, frame_id="cam_current"))
-    time.sleep(0.2)
+    assert h.wait_for(lambda: "current" in h.node.stats.t_last_image)
     ref.publish(image_msg(ims[0], 2_010_000_000, frame_id="cam_reference"))  # completes the pair, within slop
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
     for m in (h.received["/circlat/rotation"][0], h.received["/circlat/confidence"][0]):
@@ -646,16 +646,15 @@ def test_two_instances_in_two_namespaces_answer_only_their_own_pairs(tiny_checkp
             ),
             timeout=20,
         )
-        time.sleep(0.3)
         ims = procedural_set.images[0]
         for k, ns in enumerate(("left", "left", "right")):
             ref, cur = pubs[ns]
             ref.publish(image_msg(ims[0], (k + 1) * 10**9))
             cur.publish(image_msg(ims[3], (k + 1) * 10**9))
         assert left.wait_for(lambda: len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1)
-        time.sleep(0.5)
-        assert len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1  # no cross-talk
+        # no cross-talk: each node processed its own pairs only (an extra one would be counted here first)
         assert left.node.diagnostics()["pairs_processed"] == 2 and right.node.diagnostics()["pairs_processed"] == 1
+        assert len(left.received["/left/yaw"]) == 2 and len(left.received["/right/yaw"]) == 1
         assert left.node.get_fully_qualified_name() == "/left/circlat_node"
     finally:
         left.close()
@@ -830,7 +829,7 @@ def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, p
         ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
         assert state() == State.PRIMARY_STATE_UNCONFIGURED and ref.get_subscription_count() == 0
         assert transition(Transition.TRANSITION_CONFIGURE) and state() == State.PRIMARY_STATE_INACTIVE
-        assert h.node.estimator is not None and ref.get_subscription_count() == 0  # model loaded, not listening
+        assert h.node.pipeline is not None and ref.get_subscription_count() == 0  # model loaded, not listening
         assert transition(Transition.TRANSITION_ACTIVATE) and state() == State.PRIMARY_STATE_ACTIVE
         h.wait_matched([ref, cur])
         ims = procedural_set.images[0]
@@ -839,12 +838,16 @@ def test_lifecycle_transitions_through_the_lifecycle_services(tiny_checkpoint, p
         assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
         assert transition(Transition.TRANSITION_DEACTIVATE) and state() == State.PRIMARY_STATE_INACTIVE
         assert h.wait_for(lambda: ref.get_subscription_count() == 0, timeout=10)
+        arrived = dict(h.node.stats.counters), h.node.stats.t_last_image.get("current")
+        h.collect(Image, CUR)  # a witness: the pair is out on the graph once it has it
+        assert h.wait_for(lambda: cur.get_subscription_count() == 1, timeout=10)
         ref.publish(image_msg(ims[0], 2 * 10**9))
         cur.publish(image_msg(ims[3], 2 * 10**9))
-        time.sleep(1.0)
+        assert h.wait_for(lambda: len(h.received[CUR]) == 1)
         assert len(h.received["/circlat/yaw"]) == 1  # inactive: nothing received, nothing published
+        assert (dict(h.node.stats.counters), h.node.stats.t_last_image.get("current")) == arrived
         assert transition(Transition.TRANSITION_CLEANUP) and state() == State.PRIMARY_STATE_UNCONFIGURED
-        assert h.node.estimator is None
+        assert h.node.pipeline is None
         assert transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN) and state() == State.PRIMARY_STATE_FINALIZED
     finally:
         h.close()
@@ -948,21 +951,37 @@ def test_the_programs_sigint_handler_raises_only_until_rclpy_has_its_own(monkeyp
 
 
 def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
+    """Ctrl-C once the node is in the graph, while it configures (torch's import, the checkpoint)."""
     import os
     import signal
     import subprocess
     import sys
 
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    probe = rclpy.create_node("sigint_probe", context=ctx)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-p", f"model_path:={tiny_checkpoint}"],
+        [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__node:=sigint_target"]
+        + ["-p", f"model_path:={tiny_checkpoint}"],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
         env=dict(os.environ),
     )
-    time.sleep(0.8)  # rclpy is up, the model (torch import, checkpoint) is loading
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
+    try:
+        deadline = time.monotonic() + 30
+        while "sigint_target" not in probe.get_node_names() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert proc.poll() is None, "the node ended before the signal"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)
     assert proc.returncode == 0, out
     assert "Traceback" not in out and "error" not in out.lower(), out
 
@@ -970,9 +989,9 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
 def test_pairing_queues_count_every_array_an_item_holds():
     """max_queue_mb bounds what waits for pairing: with crop:=depth an item carries the crop and its
     height map, and a mask pairer holds (mask, height map); each array counts."""
-    from ros2_circlat.node import _item_bytes
+    from ros2_circlat.node_inputs import item_bytes
 
     img, h = np.zeros((10, 20, 3), np.uint8), np.zeros((10, 20), np.uint8)
-    assert _item_bytes((None, img, 0.5, None)) == 600
-    assert _item_bytes((None, img, 0.5, h)) == 800
-    assert _item_bytes((h, h)) == 400 and _item_bytes(h) == 200
+    assert item_bytes((None, img, 0.5, None)) == 600
+    assert item_bytes((None, img, 0.5, h)) == 800
+    assert item_bytes((h, h)) == 400 and item_bytes(h) == 200

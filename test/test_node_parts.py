@@ -95,6 +95,19 @@ def test_stats_snapshot_rates_latencies_and_pairer():
     assert (c["unpaired_dropped"], c["late_dropped"], c["queued_mb"]) == (2, 1, 3.0)
 
 
+def test_stats_rate_holds_every_arrival_of_the_window():
+    """600 images in the last 5 s: 120 Hz (a buffer of the last 200 arrivals over the 5 s window once
+    capped the rate at 40 Hz), and the rate follows the window as the stream stops."""
+    clock = Clock()
+    s = NodeStats(clock)
+    clock.t = 110.0
+    for k in range(600):
+        s.arrived("reference", 105.0 + k / 120)
+    assert s.snapshot(Pairer())["reference_rate_hz"] == 120.0
+    clock.t = 112.5  # the first half of the arrivals has left the window
+    assert s.snapshot(Pairer())["reference_rate_hz"] == 60.0
+
+
 def test_stats_status_names_the_cause_of_the_last_window():
     clock = Clock()
     s = NodeStats(clock)

@@ -83,53 +83,37 @@ def test_shipped_node_params_and_readme_follow_the_parameter_table():
     assert "docs/parameters.md" in (ROOT / "README.md").read_text()
 
 
-def _graph_names_while(cmd, timeout=15.0):
-    """Run cmd; meanwhile a probe node watches the ROS graph. -> (completed process, seconds, names seen).
-
-    Probe and command share a DDS domain of their own, so a node another test left in the shared
-    domain (a participant is forgotten only when its lease expires) cannot be mistaken for one."""
-    import os
-    import threading
-    import time
-
-    import rclpy
-
-    domain = (int(os.environ.get("ROS_DOMAIN_ID", "100")) + 77) % 230
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    probe = rclpy.create_node("help_probe", context=ctx)
-    seen, done = set(), threading.Event()
-
-    def watch():
-        while not done.is_set():
-            seen.update(n for n, _ in probe.get_node_names_and_namespaces())
-            time.sleep(0.02)
-
-    t = threading.Thread(target=watch, daemon=True)
-    t.start()
-    t0 = time.monotonic()
-    try:
-        proc = subprocess.run(
-            cmd, capture_output=True, text=True, timeout=timeout, env=dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        )
-    finally:
-        dt = time.monotonic() - t0
-        time.sleep(0.5)  # a participant that had started would still be announced
-        done.set()
-        t.join()
-        probe.destroy_node()
-        rclpy.shutdown(context=ctx)
-    return proc, dt, seen
+# runs a module as `python -m` does, and says on stderr how many ROS contexts it initialised (a DDS
+# participant needs one) and whether it imported torch
+_CONTEXT_PROBE = """
+import runpy, sys
+import rclpy.context
+inits = []
+real_init = rclpy.context.Context.init
+def counted(self, *a, **k):
+    inits.append(1)
+    return real_init(self, *a, **k)
+rclpy.context.Context.init = counted
+try:
+    sys.argv = sys.argv[1:]
+    runpy.run_module(sys.argv[0], run_name="__main__", alter_sys=True)
+finally:
+    print(f"PROBE contexts={len(inits)} torch={'torch' in sys.modules}", file=sys.stderr)
+"""
 
 
 @pytest.mark.parametrize("cmd", [["-m", "ros2_circlat.cli", "node", "--help"], ["-m", "ros2_circlat.node", "-h"]])
 def test_node_help_prints_every_parameter_and_starts_no_node(cmd):
     pytest.importorskip("rclpy")
+    import time
+
     from ros2_circlat.node_params import PARAMS
 
-    proc, dt, seen = _graph_names_while([sys.executable] + cmd)
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE, *cmd[1:]], capture_output=True, text=True, timeout=30)
+    dt = time.monotonic() - t0
     assert proc.returncode == 0, proc.stderr
-    assert dt < 10.0 and "circlat_node" not in seen
+    assert dt < 10.0 and "PROBE contexts=0 torch=False" in proc.stderr, proc.stderr  # no DDS participant, no torch
     for p in PARAMS:
         assert f"  {p.name} (" in proc.stdout
     assert "--ros-args" in proc.stdout and "[runtime]" in proc.stdout and "loaded" not in proc.stdout + proc.stderr

@@ -241,31 +241,33 @@ def test_verify_options_are_booleans_and_export_reads_true_and_false(tmp_path):
     from ros2_circlat.checkpoint import export_checkpoint, load_checkpoint
     from ros2_circlat.resources import default_model_path
 
-    assert ModelConfig(preset="centred", verify_window=True).verify_window  # inert until verify_candidates > 0
+    cfg = ModelConfig.from_dict(dict(preset="centred", verify_window=True))
+    assert cfg.inference.verify_window  # inert until verify_candidates > 0
     with pytest.raises(CirclatError, match="verify_fourier_mellin=1; use true or false"):
-        ModelConfig(preset="centred", verify_candidates=6, verify_fourier_mellin=1)
+        ModelConfig.from_dict(dict(preset="centred", verify_candidates=6, verify_fourier_mellin=1))
     dst = tmp_path / "v.pt"
     export_checkpoint(
         default_model_path(), dst, {"verify_candidates": "6", "verify_fourier_mellin": "true", "verify_window": "false"}
     )
     cfg = load_checkpoint(dst)[0].cfg
-    assert cfg.verify_fourier_mellin is True and cfg.verify_window is False  # bool("false") would be True
+    inf = cfg.inference
+    assert inf.verify_fourier_mellin is True and inf.verify_window is False  # bool("false") would be True
     with pytest.raises(CirclatError, match="verify_window='maybe': verify_window needs a bool"):
         export_checkpoint(default_model_path(), tmp_path / "x.pt", {"verify_candidates": "6", "verify_window": "maybe"})
     with pytest.raises(CirclatError, match="verify_agreement='yes please'"):
         export_checkpoint(default_model_path(), tmp_path / "y.pt", {"verify_agreement": "yes please"})
     with pytest.raises(CirclatError, match="verify_agreement='no'; use true or false"):
-        ModelConfig(preset="centred", verify_agreement="no")
+        ModelConfig.from_dict(dict(preset="centred", verify_agreement="no"))
 
 
 def test_verify_candidates_is_checked_like_the_other_inference_settings():
-    assert ModelConfig(preset="centred", verify_candidates=6).verify_candidates == 6
+    assert ModelConfig.from_dict(dict(preset="centred", verify_candidates=6)).inference.verify_candidates == 6
     with pytest.raises(CirclatError, match="verify_candidates=17; use 0 .off. to 16"):
-        ModelConfig(preset="centred", verify_candidates=17)
+        ModelConfig.from_dict(dict(preset="centred", verify_candidates=17))
     with pytest.raises(CirclatError, match="needs an object-centred model"):
-        ModelConfig(preset="polar", verify_candidates=6)
-    with pytest.raises(CirclatError, match="with placement_search 1"):
-        ModelConfig(preset="centred", verify_candidates=6, placement_search=27)
+        ModelConfig.from_dict(dict(preset="polar", verify_candidates=6))
+    with pytest.raises(CirclatError, match="needs placement_search 1"):
+        ModelConfig.from_dict(dict(preset="centred", verify_candidates=6, placement_search=27))
 
 
 def test_export_sets_verify_candidates_and_the_estimator_reads_it(tmp_path):
@@ -276,9 +278,9 @@ def test_export_sets_verify_candidates_and_the_estimator_reads_it(tmp_path):
     dst = tmp_path / "verify6.pt"
     export_checkpoint(default_model_path(), dst, {"verify_candidates": "6"})
     model, _ = load_checkpoint(dst)
-    assert model.cfg.verify_candidates == 6
-    assert Estimator(dst, trace=False).cfg.verify_candidates == 6
-    assert Estimator(dst, trace=False, verify_candidates=0).cfg.verify_candidates == 0
+    assert model.cfg.inference.verify_candidates == 6
+    assert Estimator(dst, trace=False).cfg.inference.verify_candidates == 6
+    assert Estimator(dst, trace=False, verify_candidates=0).cfg.inference.verify_candidates == 0
     with pytest.raises(CirclatError, match="verify_candidates"):
         Estimator(dst, trace=False, placement_search=27)
 

@@ -52,7 +52,7 @@ def published(est, objects):
     for views in objects:
         z = est.encode(list(views))
         i, j = np.where(~np.eye(len(views), dtype=bool))
-        res = inverse_estimate(z[i], z[j], temperature=est.temperature, observable_min=est.cfg.observable_min)
+        res = inverse_estimate(z[i], z[j], temperature=est.temperature, observable_min=est.cfg.inference.observable_min)
         conf.append(res.confidence)
         flags.append(res.unobservable)
         obs.append(observability(z))
@@ -82,7 +82,7 @@ def test_the_side_models_flag_a_body_of_revolution_and_not_other_objects(side_vi
     m = MEASURED[camera]
     rev, other = side_views[camera]
     est = Estimator(model_for_elevation(m["elevation"])[1])
-    assert est.cfg.observable_min == pytest.approx(m["observable_min"])
+    assert est.cfg.inference.observable_min == pytest.approx(m["observable_min"])
     c_rev, f_rev, o_rev = published(est, rev)
     c_other, f_other, o_other = published(est, other)
     # the medians sit between the measured values and the threshold

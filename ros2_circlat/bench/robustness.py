@@ -239,7 +239,7 @@ class LatentMethod:
             zr, zc, readout = self.encode_pairs(
                 node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
             )
-        elif self.cfg.verify_candidates:
+        elif self.cfg.inference.verify_candidates:
             zr, zc, readout = self.encode_pairs(pairs.ref, pairs.cur)
         else:
             zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
@@ -364,22 +364,23 @@ def run_robustness(
         methods[label] = LatentMethod(model, temp)
         if i == 0 and control:
             methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
-        if i == 0 and mask_rotations > 1 and model.cfg.preset == "centred" and model.cfg.mask_rotations == 1:
+        centred, inf = model.cfg.preset == "centred", model.cfg.inference  # the one-pass model's settings
+        if i == 0 and mask_rotations > 1 and centred and inf.mask_rotations == 1:
             tta = copy.deepcopy(model)
-            tta.cfg.mask_rotations = mask_rotations
+            tta.cfg.inference.mask_rotations = mask_rotations
             methods[f"{label} + mask_rotations:={mask_rotations}"] = LatentMethod(tta, temp)
             rated.add(f"{label} + mask_rotations:={mask_rotations}")
-        if i == 0 and placement_search > 1 and model.cfg.preset == "centred" and model.cfg.placement_search == 1:
+        if i == 0 and placement_search > 1 and centred and inf.placement_search == 1:
             srch = copy.deepcopy(model)
-            srch.cfg.placement_search = placement_search
+            srch.cfg.inference.placement_search = placement_search
             methods[f"{label} + placement_search:={placement_search}"] = LatentMethod(srch, temp)
             rated.add(f"{label} + placement_search:={placement_search}")
-        if i == 0 and verify_candidates > 0 and model.cfg.preset == "centred" and not model.cfg.verify_candidates:
-            rots = [1] + ([mask_rotations] if mask_rotations > 1 and model.cfg.mask_rotations == 1 else [])
+        if i == 0 and verify_candidates > 0 and centred and not inf.verify_candidates:
+            rots = [1] + ([mask_rotations] if mask_rotations > 1 and inf.mask_rotations == 1 else [])
             for rot in rots:
                 ver = copy.deepcopy(model)
-                ver.cfg.verify_candidates = verify_candidates
-                ver.cfg.mask_rotations = max(rot, model.cfg.mask_rotations)
+                ver.cfg.inference.verify_candidates = verify_candidates
+                ver.cfg.inference.mask_rotations = max(rot, inf.mask_rotations)
                 name = f"{label} + " + (f"mask_rotations:={rot} + " if rot > 1 else "")
                 methods[name + f"verify_candidates:={verify_candidates}"] = LatentMethod(ver, temp)
                 rated.add(name + f"verify_candidates:={verify_candidates}")

@@ -53,31 +53,36 @@ def tiny_checkpoint(tmp_path_factory):
     return out
 
 
+def tiny_centred_run(out, mask_width: int = 12, **settings):
+    """The tiny centred model's training run on procedural shapes (12 x 36 poses, 32 px), every image
+    offset, scaled and lit on its own; ``settings``: the rest of its TrainConfig (lr, steps, seed, a
+    later stage's init_from and train_only)."""
+    from ros2_circlat.train import TrainConfig, train
+
+    model = {"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width}
+    cfg = TrainConfig(
+        data="procedural",
+        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
+        model=model,
+        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
+        sources={"pad": 1.6},
+        batch_size=32,
+        eval_every=10**6,
+        ckpt_every=10**6,
+        out=str(out),
+        threads=2,
+        **settings,
+    )
+    train(cfg, progress=False, log=lambda *a: None)
+
+
 @pytest.fixture(scope="session")
 def tiny_centred(tmp_path_factory):
     """A tiny centred model trained on procedural shapes with every image offset and scaled on its own
     (250 steps, ~25 s), shared by the training-stage and bench tests."""
-    from ros2_circlat.train import TrainConfig, train
-
     out = tmp_path_factory.mktemp("centred") / "tiny_centred.pt"
-    cfg = TrainConfig(
-        data="procedural",
-        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model={"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": 12},
-        loss={"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1},
-        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
-        sources={"pad": 1.6},
-        teacher=(0.3, 0.6),
-        batch_size=32,
-        lr=3e-3,
-        steps=250,
-        eval_every=10**6,
-        ckpt_every=10**6,
-        out=str(out),
-        seed=0,
-        threads=2,
-    )
-    train(cfg, progress=False, log=lambda *a: None)
+    loss = {"lambda_shift": 1.0, "lambda_1": 0.1, "lambda_2": 0.1}
+    tiny_centred_run(out, loss=loss, teacher=(0.3, 0.6), lr=3e-3, steps=250, seed=0)
     return out
 
 

@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import subprocess
 import threading
 import time
 
@@ -114,3 +116,22 @@ def image_msg(img, stamp_ns, encoding="rgb8", frame_id="cam"):
     m.header.stamp.sec, m.header.stamp.nanosec = stamp_ns // 10**9, stamp_ns % 10**9
     m.header.frame_id = frame_id
     return m
+
+
+@contextlib.contextmanager
+def node_process(argv: list[str], probe_name: str, env: dict | None = None):
+    """A node program started with ``argv`` (its stdout and stderr together, as text) and a probe node
+    in a context of its own: yields (process, probe). On the way out the process is killed if it is
+    still running, and the probe and its context go."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    probe = rclpy.create_node(probe_name, context=ctx)
+    try:
+        yield proc, probe
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -356,35 +356,17 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, procedural_set):
     """A publisher floods pairs; the signal lands while the worker is estimating."""
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "ros2_circlat.node",
-            "--ros-args",
-            "-r",
-            "__ns:=/circlat",
-            "-p",
-            f"model_path:={tiny_checkpoint}",
-            "-p",
-            "reliable:=true",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env=_env(),
-    )
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    peer = rclpy.create_node("flood", context=ctx)
-    try:
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosharness import node_process
 
+    argv = [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__ns:=/circlat"]
+    argv += ["-p", f"model_path:={tiny_checkpoint}", "-p", "reliable:=true"]
+    with node_process(argv, "flood", _env()) as (proc, peer):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         got = []
         peer.create_subscription(Float64, "/circlat/yaw", got.append, qos)
         ref, cur = peer.create_publisher(Image, REF, qos), peer.create_publisher(Image, CUR, qos)
-        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex = rclpy.executors.SingleThreadedExecutor(context=peer.context)
         ex.add_node(peer)
         # the node's start-up (torch, the trace, its warm-up) is not part of the flood's 30 s: on a busy
         # CI machine it once took them all (no answer at all, the test alone passing)
@@ -405,11 +387,6 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
             cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
         proc.send_signal(sig)
         out, _ = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        peer.destroy_node()
-        rclpy.shutdown(context=ctx)
     assert proc.returncode == 0, out
     assert "estimation failed" not in out and "Traceback" not in out and "RCLError" not in out, out
 

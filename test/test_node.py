@@ -954,34 +954,21 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
     """Ctrl-C once the node is in the graph, while it configures (torch's import, the checkpoint)."""
     import os
     import signal
-    import subprocess
     import sys
 
-    import rclpy
+    from rosharness import node_process
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    probe = rclpy.create_node("sigint_probe", context=ctx)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__node:=sigint_target"]
-        + ["-p", f"model_path:={tiny_checkpoint}"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env=dict(os.environ),
-    )
-    try:
+    argv = [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__node:=sigint_target"]
+    with node_process(argv + ["-p", f"model_path:={tiny_checkpoint}"], "sigint_probe", dict(os.environ)) as (
+        proc,
+        probe,
+    ):
         deadline = time.monotonic() + 30
         while "sigint_target" not in probe.get_node_names() and time.monotonic() < deadline:
             time.sleep(0.02)
         assert proc.poll() is None, "the node ended before the signal"
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        probe.destroy_node()
-        rclpy.shutdown(context=ctx)
     assert proc.returncode == 0, out
     assert "Traceback" not in out and "error" not in out.lower(), out
 

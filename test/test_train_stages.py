@@ -71,28 +71,11 @@ def test_export_sets_inference_settings_and_refuses_other_keys(tiny_centred, tmp
 
 def train_stage(init_from, out, train_only: str, mask_width: int, lr: float, steps: int, **extra) -> None:
     """A later training stage of the tiny centred model (``train_only`` mask or polar), on its data."""
-    from ros2_circlat.train import TrainConfig, train
+    from conftest import tiny_centred_run
 
-    model = {"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width}
-    cfg = TrainConfig(
-        data="procedural",
-        procedural={"n_objects": 12, "poses": 36, "size": 32, "seed": 0},
-        model=model,
-        perturb={"offset": 0.10, "scale": 0.15, "gain": 0.2},
-        sources={"pad": 1.6},
-        init_from=str(init_from),
-        train_only=train_only,
-        batch_size=32,
-        lr=lr,
-        steps=steps,
-        eval_every=10**6,
-        ckpt_every=10**6,
-        out=str(out),
-        seed=1,
-        threads=2,
-        **extra,
+    tiny_centred_run(
+        out, mask_width, init_from=str(init_from), train_only=train_only, lr=lr, steps=steps, seed=1, **extra
     )
-    train(cfg, progress=False, log=lambda *a: None)
 
 
 def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_centred, tmp_path):

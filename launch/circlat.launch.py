@@ -24,13 +24,16 @@ parameters file (default: the installed ``config/circlat_node.yaml``, keyed ``/*
 whatever ``node_name`` is; the arguments below override it. ``autostart:=false`` leaves the node
 unconfigured for a lifecycle manager (``ros2 lifecycle set <ns>/<node_name> configure``); start-up
 parameters can then still be set (``ros2 param set``) before ``configure`` reads them.
+``dds_profile`` (default: the installed ``config/fastdds_large_images.xml``, unless the environment
+already names one) is the Fast DDS profile every process this launch starts uses: whole camera
+frames through shared memory (README "Speed"); launch the camera driver here, or export it for it.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import LifecycleNode
 from launch_ros.parameter_descriptions import ParameterValue
 
@@ -49,6 +52,7 @@ ARGUMENTS = {
     "transport": ("raw", "raw or compressed"),
     "image_transport": ("", "image_transport's own name for transport (raw, compressed); '' = transport"),
     "autostart": ("true", "configure and activate at start; false: wait for a lifecycle manager"),
+    "dds_profile": (None, "Fast DDS profile for what this launch starts (default: config/fastdds_large_images.xml)"),
 }
 NODE_PARAMETERS = (
     "use_sim_time",
@@ -60,16 +64,25 @@ NODE_PARAMETERS = (
     "image_transport",
     "autostart",
 )
+DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 VALUE_TYPES = {"use_sim_time": bool, "camera_elevation_deg": float, "autostart": bool}  # the others: strings
 
 
 def generate_launch_description():
     share = get_package_share_directory("ros2_circlat")
-    default_params = os.path.join(share, "config", "circlat_node.yaml")
+    shipped = {  # the arguments whose default is an installed file
+        "params_file": os.path.join(share, "config", "circlat_node.yaml"),
+        # a profile the environment already names wins over the shipped one
+        "dds_profile": EnvironmentVariable(
+            "FASTRTPS_DEFAULT_PROFILES_FILE", default_value=os.path.join(share, "config", "fastdds_large_images.xml")
+        ),
+    }
     args = [
-        DeclareLaunchArgument(name, default_value=default_params if default is None else default, description=text)
+        DeclareLaunchArgument(name, default_value=shipped[name] if default is None else default, description=text)
         for name, (default, text) in ARGUMENTS.items()
     ]
+    # Fast DDS 2.x (Jazzy) and 3.x read these; the publisher's (camera driver's) setting is the one that counts
+    dds = [SetEnvironmentVariable(v, LaunchConfiguration("dds_profile")) for v in DDS_PROFILE_VARIABLES]
     overrides = {
         name: ParameterValue(LaunchConfiguration(name), value_type=VALUE_TYPES.get(name, str))
         for name in NODE_PARAMETERS
@@ -83,4 +96,4 @@ def generate_launch_description():
         output="screen",
         emulate_tty=True,
     )
-    return LaunchDescription(args + [node])
+    return LaunchDescription(args + dds + [node])

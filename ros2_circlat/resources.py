@@ -69,6 +69,23 @@ def model_for_elevation(elevation_deg: float) -> tuple[float, str]:
     return best, str(shipped_file("models", CAMERA_MODELS[best]))
 
 
+# Fast DDS's environment variable for a profile file (2.x, Jazzy's; 3.x reads FASTDDS_DEFAULT_PROFILES_FILE)
+DDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def dds_profile_path() -> str:
+    """The shipped Fast DDS profile for camera-sized images (config/fastdds_large_images.xml: a
+    shared-memory segment that holds whole frames)."""
+    return str(shipped_file("config", "fastdds_large_images.xml"))
+
+
+def dds_profile_in_effect() -> str:
+    """The Fast DDS profile file this process's environment names, or "" (Fast DDS's defaults)."""
+    import os
+
+    return next((os.environ[v] for v in DDS_PROFILE_VARIABLES if os.environ.get(v)), "")
+
+
 def node_command(model_path: str, *params: str, namespace: str = "/circlat") -> list[str]:
     """The command line that starts the node as its own process (as on a robot) with a reliable
     depth-10 QoS, for the demo and the benchmarks: ``params`` are extra ``name:=value`` settings."""

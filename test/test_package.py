@@ -146,6 +146,7 @@ def test_colcon_build_installs_runnable_executables(tmp_path):
     exe = inst / "lib" / "ros2_circlat" / "circlat_node"
     assert exe.is_file() and (inst / "share" / "ros2_circlat" / "config" / "circlat_node.yaml").is_file()
     assert (inst / "share" / "ros2_circlat" / "launch" / "circlat.launch.py").is_file()
+    assert (inst / "share" / "ros2_circlat" / "config" / "fastdds_large_images.xml").is_file()
     site = inst / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     env = dict(os.environ, PYTHONPATH=str(site))
     r = subprocess.run(
@@ -186,6 +187,55 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
             d = BY_NAME[name].default
             assert (str(d).lower() if isinstance(d, bool) else str(d)) == args[name][0], name  # launch: "true"
     assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()
+    # the DDS profile: set for what the launch starts, under the variables the package reads
+    from ros2_circlat.resources import DDS_PROFILE_VARIABLES
+
+    variables = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == "DDS_PROFILE_VARIABLES")
+    assert ast.literal_eval(variables.value) == DDS_PROFILE_VARIABLES and "dds_profile" in args
+    assert 'SetEnvironmentVariable(v, LaunchConfiguration("dds_profile"))' in src
+
+
+def test_the_dds_profile_is_what_fast_dds_loads_without_an_error(tmp_path):
+    """config/fastdds_large_images.xml: a shared-memory segment that holds whole 1280x720 rgb8 frames
+    (the publisher's, so a frame is never fragmented over UDP) and UDP kept for other hosts, in the
+    default participant profile; a process under it starts its ROS participant with no XML error
+    (a broken profile prints Fast DDS's XMLPARSER errors: the control), and `circlat dds-profile`
+    names the file."""
+    from ros2_circlat.resources import dds_profile_path
+
+    path = dds_profile_path()
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(path).getroot()
+    kinds = {t.findtext("f:transport_id", "", ns): t for t in root.iterfind(".//f:transport_descriptor", ns)}
+    shm = [t for t in kinds.values() if t.findtext("f:type", "", ns) == "SHM"]
+    assert len(shm) == 1 and int(shm[0].findtext("f:segment_size", "0", ns)) >= 4 * 1280 * 720 * 3
+    part = root.find(".//f:participant", ns)
+    assert part is not None and part.get("is_default_profile") == "true"
+    used = [kinds[t.text].findtext("f:type", "", ns) for t in part.iterfind(".//f:userTransports/f:transport_id", ns)]
+    assert sorted(used) == ["SHM", "UDPv4"] and part.findtext(".//f:useBuiltinTransports", "", ns) == "false"
+
+    def start(profile):
+        probe = "import rclpy; rclpy.init(); n = rclpy.create_node('dds_profile_probe'); print('up'); rclpy.shutdown()"
+        env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile), RMW_IMPLEMENTATION="rmw_fastrtps_cpp")
+        r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, env=env)
+        return r.returncode, r.stdout + r.stderr
+
+    rc, out = start(path)
+    assert rc == 0 and "up" in out and "Error" not in out, out
+    bad = tmp_path / "bad.xml"
+    bad.write_text(
+        Path(path)
+        .read_text()
+        .replace(
+            "<transport_id>circlat_udp</transport_id>\n        </user",
+            "<transport_id>nope</transport_id>\n        </user",
+        )
+    )  # a transport it does not define
+    assert "nope" in bad.read_text() and "XMLPARSER" in start(bad)[1]
+    r = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.cli", "dds-profile"], capture_output=True, text=True, timeout=60
+    )
+    assert r.returncode == 0 and Path(r.stdout.strip()).samefile(path)
 
 
 def test_package_xml_declares_every_ros_package_the_code_imports():

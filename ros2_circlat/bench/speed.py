@@ -106,6 +106,22 @@ def encoder_rows(checkpoint: str, repeats: int, runtime: str = "torch") -> list[
     return rows
 
 
+def depth_rows(repeats: int) -> list[dict]:
+    """``crop:=depth``'s segmentation (:func:`~.depth.object_from_depth`: the plane, the blob, the
+    height map) of a tilted table with a block on it, at camera sizes."""
+    from ..depth import object_from_depth
+
+    rows = []
+    for w, h in ((640, 480), (1280, 720), (160, 120)):
+        vv, uu = np.mgrid[0:h, 0:w]
+        depth = 1.0 / (1 / 0.6 + 4e-4 * uu * 160 / w - 9e-4 * vv * 120 / h)  # a table seen tilted, metres
+        box = (slice(h * 2 // 5, h * 3 // 5), slice(w * 2 // 5, w * 3 // 5))
+        depth[box] -= 0.05  # a block 5 cm tall
+        med, p95 = timeit(lambda depth=depth: object_from_depth(depth), repeats)
+        rows.append({"what": f"crop:=depth segmentation, {w}x{h} depth image", "median_ms": med, "p95_ms": p95})
+    return rows
+
+
 def inverse_rows(repeats: int) -> list[dict]:
     from ..inverse import inverse_estimate
 
@@ -413,16 +429,18 @@ def main_speed(
     """``runtime`` (torch | onnx): what runs the encoder, offline and in the node (its ``runtime``
     parameter, unless ``node_params`` set it). ``size``: the node's frames, WxH (a camera's: 640x480)."""
     frame = parse_size(size)
-    from ..resources import default_model_path
+    from ..resources import dds_profile_in_effect, default_model_path
 
     ck = checkpoint or default_model_path()
     if threads:
         torch.set_num_threads(threads)
+    dds = dds_profile_in_effect()  # the node and this process's publisher both run under it
     print(
         f"CPU: {cpu_name()} ({os.cpu_count()} logical cores), torch {torch.__version__}, "
         f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
+        f"DDS profile: {dds or 'none (Fast DDS defaults; see circlat dds-profile)'}\n"
     )
-    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats)
+    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats)
     if not no_node:
         params = list(node_params or [])
         if not any(p.startswith("runtime:=") for p in params):
@@ -442,5 +460,13 @@ def main_speed(
 
         with atomic_file(json_path, "w") as f:
             json.dump(
-                {"cpu": cpu_name(), "threads": torch.get_num_threads(), "runtime": runtime, "rows": rows}, f, indent=2
+                {
+                    "cpu": cpu_name(),
+                    "threads": torch.get_num_threads(),
+                    "runtime": runtime,
+                    "dds_profile": dds,
+                    "rows": rows,
+                },
+                f,
+                indent=2,
             )

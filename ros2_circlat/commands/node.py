@@ -13,10 +13,29 @@
 # limitations under the License.
 
 """``circlat node``: the ROS 2 node. Everything after ``node`` goes to rclpy, so the entry point
-hands it over before argparse runs (:func:`ros2_circlat.cli.main`); this only lists it in the help."""
+hands it over before argparse runs (:func:`ros2_circlat.cli.main`); this only lists it in the help.
+``circlat dds-profile``: the path of the shipped Fast DDS profile for camera-sized images."""
 
 from __future__ import annotations
 
 
 def register(sub) -> None:
     sub.add_parser("node", help="run the ROS 2 node (arguments after `node` go to rclpy: --ros-args -p k:=v)")
+    p = sub.add_parser(
+        "dds-profile",
+        help="print the shipped Fast DDS profile's path: export FASTRTPS_DEFAULT_PROFILES_FILE=$(circlat dds-profile)",
+    )
+    p.set_defaults(func=print_dds_profile)
+
+
+def print_dds_profile(args) -> int:
+    from pathlib import Path
+
+    from ..errors import CirclatError
+    from ..resources import dds_profile_path
+
+    path = dds_profile_path()
+    if not Path(path).is_file():
+        raise CirclatError(f"the Fast DDS profile is not installed (looked for {path}).")
+    print(path)
+    return 0

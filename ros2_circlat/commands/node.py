@@ -14,7 +14,8 @@
 
 """``circlat node``: the ROS 2 node. Everything after ``node`` goes to rclpy, so the entry point
 hands it over before argparse runs (:func:`ros2_circlat.cli.main`); this only lists it in the help.
-``circlat dds-profile``: the path of the shipped Fast DDS profile for camera-sized images."""
+``circlat dds-profile``: the path of the shipped Fast DDS profile for camera-sized images. ``circlat ask``:
+one pair's answer from a running node (:class:`~ros2_circlat.client.PairClient`)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,43 @@ def register(sub) -> None:
         help="print the shipped Fast DDS profile's path: export FASTRTPS_DEFAULT_PROFILES_FILE=$(circlat dds-profile)",
     )
     p.set_defaults(func=print_dds_profile)
+    p = sub.add_parser("ask", help="one pair's yaw, grasp and confidence from a running node (pair mode)")
+    p.add_argument("reference", help="the reference view (an image file)")
+    p.add_argument("current", help="the current view")
+    p.add_argument("--namespace", default="/circlat", help="the node's namespace (its input and output topics)")
+    p.add_argument("--node-name", default="circlat_node")
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node and its answer")
+    p.set_defaults(func=ask)
+
+
+def ask(args) -> int:
+    import math
+
+    import cv2
+
+    from ..client import PairClient
+    from ..errors import CirclatError
+
+    images = []
+    for path in (args.reference, args.current):
+        img = cv2.imread(path, cv2.IMREAD_COLOR)
+        if img is None:
+            raise CirclatError(f"{path} is not an image file OpenCV can read.")
+        images.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+    with PairClient(args.namespace, args.node_name) as client:
+        try:
+            a = client.estimate(images[0], images[1], timeout=args.timeout)
+        except TimeoutError as e:
+            raise CirclatError(str(e)) from None
+    flags = ", ambiguous (half turn)" if a.ambiguous else ""
+    if a.yaw is None or a.grasp is None:
+        print(f"confidence {a.confidence:.3f} is under the node's confidence_threshold: no angle{flags}")
+        return 1
+    print(
+        f"yaw {math.degrees(a.yaw):.2f} deg, grasp {math.degrees(a.grasp):.2f} deg (REP 103), "
+        f"confidence {a.confidence:.3f}, peak {a.peak:.3f}{flags}"
+    )
+    return 0
 
 
 def print_dds_profile(args) -> int:

@@ -111,6 +111,11 @@ class PairClient:
 
         self.executor.shutdown(timeout_sec=2.0)
         self.thread.join(timeout=5.0)
+        for sub in self.subs:
+            self.node.destroy_subscription(sub)
+        for pub in self.pubs:
+            self.node.destroy_publisher(pub)
+        self.subs, self.pubs = [], []  # their callbacks hold this client: no cycle left for a later collection
         self.node.destroy_node()
         if self._own_context:
             rclpy.shutdown(context=self.context)

@@ -215,8 +215,11 @@ class Inputs:
                 # outputs carry the current image's header, whichever image completed the pair
                 heights = (ref_h, cur_h) if ref_h is not None and cur_h is not None else None
                 job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()), heights)
-            elif side == "reference" or self.capture_next:  # encoded by the worker before its next estimate
-                self.capture_next = self.capture_next and side == "reference"
+            elif side == "reference":  # encoded by the worker before its next estimate
+                self.reference_pending = img
+                return
+            elif self.capture_next:  # ~/capture_reference: this current image becomes the reference
+                self.capture_next = False
                 self.reference_pending = img
                 return
             else:

@@ -53,6 +53,12 @@ def axis_quaternion(axis: str, angle: float) -> tuple[float, float, float, float
     return {"x": (s, 0.0, 0.0, c), "y": (0.0, s, 0.0, c), "z": (0.0, 0.0, s, c)}[axis]
 
 
+def axis_angle(q) -> float:
+    """The angle of a quaternion (fields x, y, z, w) that turns about one of x, y, z: the inverse of
+    :func:`axis_quaternion` for any of its axes (the other two components are zero)."""
+    return float(2 * math.atan2(q.x + q.y + q.z, q.w))
+
+
 def quaternion_yaw(q) -> float:
     """The angle about z of a quaternion with fields x, y, z, w (any rotation: its yaw; for a rotation
     about z alone, the inverse of ``axis_quaternion("z", .)``)."""

@@ -32,16 +32,16 @@ streaming on the same topics would compete for its worker.
 from __future__ import annotations
 
 import itertools
-import math
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from .angles import fold_half_pi
+from .angles import axis_angle, fold_half_pi
 from .errors import CirclatError
 from .imgcodec import image_fields
+from .node_inputs import stamp_ns
 
 _STAMPS = itertools.count(1)  # request ids: seconds counted from 2**30 (2004), far from any camera's clock
 
@@ -57,11 +57,6 @@ class Answer:
     confidence: float
     peak: float
     ambiguous: bool
-
-
-def rotation_angle(q) -> float:
-    """The angle of a rotation about one of x, y, z (what the node publishes: one component is its axis)."""
-    return float(2 * math.atan2(q.x + q.y + q.z, q.w))
 
 
 class PairClient:
@@ -122,13 +117,12 @@ class PairClient:
 
     def _on_rotation(self, m) -> None:
         with self.cond:
-            self.rotations[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = rotation_angle(m.quaternion)
+            self.rotations[stamp_ns(m.header)] = axis_angle(m.quaternion)  # about the node's axis
             self.cond.notify_all()
 
     def _on_confidence(self, m) -> None:
         with self.cond:
-            st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-            self.confidences[st] = (float(m.vector.x), float(m.vector.y), m.vector.z > 0.5)
+            self.confidences[stamp_ns(m.header)] = (float(m.vector.x), float(m.vector.y), m.vector.z > 0.5)
             self.cond.notify_all()
 
     def _take(self, store: dict, stamp: int, deadline: float, what: str):

@@ -29,7 +29,7 @@ import torch
 
 from .checkpoint import load_checkpoint
 from .errors import CirclatError
-from .inverse import InverseResult, inverse_estimate
+from .inverse import AMBIGUITY_MARGIN, InverseResult, inverse_estimate
 from .model import CentredPolarEncoder, ForwardNetwork
 from .preprocess import fit_image, to_tensor
 
@@ -41,7 +41,7 @@ class Estimator:
         self,
         checkpoint: str | os.PathLike | None,
         device: str = "cpu",
-        ambiguity_margin: float = 0.05,
+        ambiguity_margin: float = AMBIGUITY_MARGIN,
         model: ForwardNetwork | None = None,
         mask_rotations: int = 0,
         trace: bool = True,

@@ -31,6 +31,8 @@ import torch
 from .angles import fold_half_pi, shift_to_angle, wrap_pi
 from .model import circular_similarity, placement_similarity
 
+AMBIGUITY_MARGIN = 0.05  # a rival peak within this of the best one flags the estimate `ambiguous`
+
 
 @dataclass
 class InverseResult:
@@ -58,7 +60,7 @@ def inverse_estimate(
     z_ref,
     z_cur,
     subbin: bool = True,
-    ambiguity_margin: float = 0.05,
+    ambiguity_margin: float = AMBIGUITY_MARGIN,
     temperature: float = 0.1,
     within_deg: float = 10.0,
     observable_min: float = 0.0,
@@ -173,7 +175,7 @@ def posterior_mass(sim: np.ndarray, k: np.ndarray, temperature: float = 0.1, wit
 def estimate_from_similarity(
     sim: np.ndarray,
     subbin: bool = True,
-    ambiguity_margin: float = 0.05,
+    ambiguity_margin: float = AMBIGUITY_MARGIN,
     temperature: float = 0.1,
     within_deg: float = 10.0,
     window: np.ndarray | None = None,

@@ -46,7 +46,7 @@ import numpy as np
 
 from .atomic import atomic_file
 from .errors import CirclatError
-from .imaging import crop_square, object_mask
+from .imaging import object_mask
 
 VERSION = 2
 CROP = 48  # side of the matcher's normalised crops, pixels
@@ -84,8 +84,9 @@ def grey(img: np.ndarray) -> np.ndarray:
 def normalised_crop(img: np.ndarray, mask: np.ndarray | None = None, size: int = CROP) -> tuple[np.ndarray, np.ndarray]:
     """One view -> (appearance, silhouette), each (size, size) float32 with zero mean and unit norm.
 
-    The crop is a square about the mask's bounding-box centre, ``CROP_SCALE`` times its longer side;
-    the appearance is the grey image inside the mask, minus its mean there, over its spread, zero
+    The crop is a square about the mask's bounding-box centre, ``CROP_SCALE`` times its longer side,
+    resampled at sub-pixel precision (an affine warp of the image blurred to the crop's scale); the
+    appearance is the grey image inside the mask, minus its mean there, over its spread, zero
     outside; the silhouette is the mask minus its mean. ``mask`` None: :func:`dark_background_mask`.
     Raises CirclatError when there is no object."""
     g = grey(img)
@@ -98,13 +99,27 @@ def normalised_crop(img: np.ndarray, mask: np.ndarray | None = None, size: int =
     ys, xs = np.nonzero(m)
     if len(xs) < 4:
         raise CirclatError("no object in the view: its mask is empty.")
-    side = int(math.ceil(CROP_SCALE * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)))
+    side = CROP_SCALE * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
     cx, cy = (xs.min() + xs.max()) / 2, (ys.min() + ys.max()) / 2  # the bounding box's centre
-    # the masked grey and the mask resized together: the first over the second is the object's own
+    k = side / size  # image pixels per crop pixel
+    # the masked grey and the mask resampled together: the first over the second is the object's own
     # mean grey in every crop pixel, whatever the background was
-    interp = cv2.INTER_AREA if side > size else cv2.INTER_LINEAR
-    a = cv2.resize(crop_square(g * m, cx, cy, side), (size, size), interpolation=interp)
-    w = cv2.resize(crop_square(m.astype(np.float32), cx, cy, side), (size, size), interpolation=interp)
+    sigma = 0.5 * (k - 1)  # anti-aliasing before a reduction
+    # only the square (and the blur's reach) is resampled: a large frame costs no more than a small one
+    r = side / 2 + 3 * max(sigma, 0.0) + 2
+    x0, y0 = max(0, int(cx - r)), max(0, int(cy - r))
+    x1, y1 = min(g.shape[1], int(math.ceil(cx + r)) + 1), min(g.shape[0], int(math.ceil(cy + r)) + 1)
+    gm = (g[y0:y1, x0:x1] * m[y0:y1, x0:x1]).astype(np.float32)
+    mf = m[y0:y1, x0:x1].astype(np.float32)
+    cx, cy = cx - x0, cy - y0
+    if sigma > 0.05:
+        gm = cv2.GaussianBlur(gm, (0, 0), sigma)
+        mf = cv2.GaussianBlur(mf, (0, 0), sigma)
+    # crop pixel (u, v) samples the image at (cx + (u + 0.5 - size / 2) k - 0.5, likewise for y)
+    M = np.array([[k, 0, cx + (0.5 - size / 2) * k - 0.5], [0, k, cy + (0.5 - size / 2) * k - 0.5]], np.float32)
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    a = cv2.warpAffine(gm, M, (size, size), flags=flags, borderMode=cv2.BORDER_CONSTANT)
+    w = cv2.warpAffine(mf, M, (size, size), flags=flags, borderMode=cv2.BORDER_CONSTANT)
     inside = w > 0.5
     if inside.sum() < 4:
         raise CirclatError("no object in the view: its mask is too small to compare.")
@@ -402,17 +417,23 @@ class ScanMatcher:
                 own = np.array([t for t in idx if library.camera[t] == cam])
                 self.groups[(k, cam)] = own[np.argsort(library.angle[own])]
 
-    def scores(self, img: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """Every stored view's score against this view: the cosine of their feature rows, (T,) in [-1, 1]."""
+    def query_row(self, img: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """The view's feature row (:func:`normalised_crop`, weighted as the stored rows), unit norm."""
         a, s = normalised_crop(img, mask)
         q = feature_rows(a[None], s[None])[0]
-        return self.F @ (q / (float(np.linalg.norm(q)) + 1e-12))
+        return q / (float(np.linalg.norm(q)) + 1e-12)
+
+    def scores(self, img: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Every stored view's score against this view: the cosine of their feature rows, (T,) in [-1, 1]."""
+        return self.F @ self.query_row(img, mask)
 
     def match(self, img: np.ndarray, mask: np.ndarray | None = None, object_id: str | None = None) -> Match:
         """The view's object (``object_id``, or the best-scoring one), its angle and confidence."""
-        return self.read(self.scores(img, mask), object_id)
+        q = self.query_row(img, mask)
+        return self.read(self.F @ q, q, object_id)
 
-    def read(self, sc: np.ndarray, object_id: str | None = None) -> Match:
+    def read(self, sc: np.ndarray, q: np.ndarray, object_id: str | None = None) -> Match:
+        """The match from the query's row ``q`` and the stored views' scores ``sc`` against it."""
         lib = self.lib
         per_object = np.array([sc[idx].max() for idx in self.views_of])
         if object_id:
@@ -429,7 +450,7 @@ class ScanMatcher:
         idx = self.groups[(k, cam)]
         s = sc[idx]
         i = int(np.flatnonzero(idx == t)[0])
-        angle = self._interpolate(idx, s, i)
+        angle = self._blend(idx, s, i, q)
         # the confidence: how far the peak stands over the best view of this scan 45 degrees or more
         # away (a turn-symmetric object has a rival peak there and a confidence near 0)
         far = np.abs(wrap(lib.angle[idx] - lib.angle[t])) > math.radians(45)
@@ -437,21 +458,36 @@ class ScanMatcher:
         confidence = float(np.clip((s[i] - rival) / CONFIDENCE_SCALE, 0.0, 1.0))
         return Match(lib.names[k], angle, float(s[i]), margin, cam, confidence, float(s[i] - rival))
 
-    def _interpolate(self, idx: np.ndarray, s: np.ndarray, i: int) -> float:
-        """The peak of a parabola through the best view's score and its two neighbours in angle
-        (circular, any spacing), as an angle from pose 0."""
+    def _blend(self, idx: np.ndarray, s: np.ndarray, i: int, q: np.ndarray) -> float:
+        """The query as the best blend of the best stored view and one of its two neighbours in angle:
+        the weight w in [0, 1] that maximises cos(q, (1 - w) f_i + w f_j) (closed form), on the side
+        that fits better, read as the angle w of the way to the neighbour."""
         ang = self.lib.angle[idx]
         n = len(idx)
         if n < 3:
             return float(wrap(ang[i]))
-        x = np.array([wrap(ang[(i - 1) % n] - ang[i]), 0.0, wrap(ang[(i + 1) % n] - ang[i])])
-        y = np.array([s[(i - 1) % n], s[i], s[(i + 1) % n]])
-        if not (x[0] < 0 < x[2]):
-            return float(wrap(ang[i]))
-        c2, c1, _ = np.polyfit(x, y, 2)
-        dx = -c1 / (2 * c2) if c2 < 0 else 0.0
-        dx = float(np.clip(dx, x[0] / 2, x[2] / 2))
-        return float(wrap(ang[i] + dx))
+        best_c, best_d = s[i], 0.0
+        u = self.F[idx[i]]
+        for j in ((i - 1) % n, (i + 1) % n):
+            gap = float(wrap(ang[j] - ang[i]))
+            if abs(gap) > math.radians(90):  # a sparse scan: no neighbour to blend with
+                continue
+            w, c = blend_weight(q, u, self.F[idx[j]])
+            if c > best_c:
+                best_c, best_d = c, w * gap
+        return float(wrap(ang[i] + best_d))
+
+
+def blend_weight(q: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+    """The w in [0, 1] that maximises cos(q, (1 - w) u + w v), and that cosine.
+
+    With d = v - u, the cosine's derivative in w vanishes at w = (q.u u.d - q.d u.u) / (q.d u.d - q.u d.d)."""
+    d = v - u
+    qu, qd, uu, ud, dd = float(q @ u), float(q @ d), float(u @ u), float(u @ d), float(d @ d)
+    den = qd * ud - qu * dd
+    w = float(np.clip((qu * ud - qd * uu) / den, 0.0, 1.0)) if abs(den) > 1e-12 else 0.0
+    b = u + w * d
+    return w, float(q @ b) / (float(np.linalg.norm(b)) + 1e-12)
 
 
 # --------------------------------------------------------------------------- files

@@ -131,6 +131,31 @@ def test_bodies_of_revolution_look_the_same_at_every_pose_and_other_objects_do_n
             assert change > 50, o
 
 
+def test_labelled_bodies_of_revolution_keep_their_silhouette_and_show_the_label_turning(tmp_path):
+    """``--labelled``: lathe meshes with a label on one side: the silhouette is the same at every pose
+    (the mask identical), the pixels are not (the label turns with the body); the label texture itself
+    is plain white outside one band."""
+    pytest.importorskip("pybullet")
+    from ros2_circlat.data.synth import label_texture, render_scans
+
+    tex = label_texture(3)
+    assert tex.shape == (256, 256, 3) and (tex == 255).all(-1).mean() > 0.75 and (tex < 255).any()
+    d = render_scans(
+        tmp_path / "lab", n_objects=0, labelled=4, cameras="2", poses=4, width=160, height=128, seed=4,
+        workers=1, progress=False,
+    )  # fmt: skip
+    spec = yaml.safe_load((d / "synth.yaml").read_text())
+    assert [o["name"] for o in spec["objects"]] == [f"lab_{i:03d}" for i in range(4)]
+    for o in spec["objects"]:
+        name = o["name"]
+        masks = [read_mask(mask_path(d, name, 2, a)) for a in (0, 90, 180, 270)]
+        assert all(np.array_equal(m, masks[0]) for m in masks[1:]), name
+        views = [cv2.imread(str(d / name / f"N2_{a}.jpg")).astype(np.int16) for a in (0, 90, 180, 270)]
+        inside = masks[0]
+        change = max(float(np.abs(v - views[0])[inside].max()) for v in views[1:])
+        assert change > 40, name  # the label in view at some poses, not at others; measured 82-180
+
+
 def test_synth_scans_refuses_nothing_to_render(tmp_path):
     pytest.importorskip("pybullet")
     from ros2_circlat.data.synth import render_scans

@@ -71,18 +71,33 @@ def test_scan_library_holds_every_10_degree_view_and_what_built_it(scan_library,
 def test_views_between_the_scanned_poses_read_to_a_few_degrees(scan_library, scans, tmp_path):
     r = evaluate(scan_library, scans, tmp_path, "--objects", OBJECTS)
     m = r["matcher"]
-    # measured: E_pi 0.0019, median 1.55 degrees, identity 100 % of 144 queries (the 5-degree poses)
+    # measured: E_pi 0.00047, median 0.45 degrees, identity 100 % of 144 queries (the 5-degree poses)
     assert r["queries"] == 144
-    assert m["E_pi"] < 0.006 and m["median_deg"] < 4.5 and m["identity_top1"] >= 0.97
+    assert m["E_pi"] < 0.0015 and m["median_deg"] < 1.5 and m["identity_top1"] >= 0.97
     # interpolation: plain correlation's best template is 5 degrees off each query
     assert abs(r["plain_correlation"]["median_deg"] - 5.0) < 0.5
 
 
 def test_robot_level_queries_hold_where_plain_correlation_breaks(scan_library, scans, tmp_path):
     r = evaluate(scan_library, scans, tmp_path, "--objects", OBJECTS, "--perturb", "robot", "--seed", "3")
-    # measured: the matcher E_pi 0.0018, identity 100 %; plain correlation of the frames E_pi 0.48
-    assert r["matcher"]["E_pi"] < 0.006 and r["matcher"]["identity_top1"] >= 0.97
+    # measured: the matcher E_pi 0.00052, identity 100 %; plain correlation of the frames E_pi 0.55
+    assert r["matcher"]["E_pi"] < 0.0016 and r["matcher"]["identity_top1"] >= 0.97
     assert r["plain_correlation"]["E_pi"] > 0.2
+
+
+def test_a_blend_of_two_stored_views_gives_its_weight_back():
+    """The readout between two scanned poses: a query that is (1 - w) u + w v scores best at w, with a
+    cosine of 1; a query nearer u than any blend gives w 0 (the best view itself)."""
+    from ros2_circlat.library import blend_weight
+
+    rng = np.random.default_rng(0)
+    u, v = rng.normal(size=(2, 200))
+    for w in (0.0, 0.25, 0.5, 0.9, 1.0):
+        q = (1 - w) * u + w * v
+        got, c = blend_weight(q / np.linalg.norm(q), u, v)
+        assert abs(got - w) < 1e-6 and abs(c - 1.0) < 1e-9
+    got, _ = blend_weight(u - 0.5 * v, u, v)
+    assert got == 0.0
 
 
 def test_a_library_of_another_model_or_version_is_refused_in_one_line(scan_library, tmp_path):
@@ -179,5 +194,7 @@ def test_coil20_turntable_every_object_from_its_10_degree_scan():
 
     lib = build_scan_library(None, read_scan_views(COIL20, 10.0), progress=False)
     r = evaluate_library(lib, read_scan_views(COIL20, 10.0, queries=True), progress=False)["matcher"]
-    # measured: E_pi 0.0044, median 1.08 degrees, identity 100 %
-    assert r["E_pi"] < 0.013 and r["median_deg"] < 3.0 and r["identity_top1"] >= 0.99
+    # measured: E_pi 0.0024, median 0.54 degrees, identity 100 %; the queries not flagged ambiguous
+    # (77 %) E_pi 0.0002, none beyond 10 degrees
+    assert r["E_pi"] < 0.0075 and r["median_deg"] < 1.6 and r["identity_top1"] >= 0.99
+    assert r["E_pi_unflagged"] < 0.001 and r["beyond_10deg_unflagged"] <= 3

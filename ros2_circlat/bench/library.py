@@ -30,7 +30,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..angles import angle_error_summary
+from ..angles import angle_error_summary, e_pi
+from ..inverse import AMBIGUITY_MARGIN
 from ..library import CROP, Library, ScanMatcher, ScanView, grey, wrap
 
 
@@ -95,7 +96,8 @@ def evaluate_library(
     from .robustness import auroc, coverage_errors
 
     m = ScanMatcher(library)
-    named, conf, unnamed, ms = [], [], [], []
+    margin = estimator.ambiguity_margin if estimator is not None else AMBIGUITY_MARGIN
+    named, conf, unnamed, ms, flagged = [], [], [], [], []
     for q in tqdm(queries, desc="queries", disable=not progress):
         t0 = time.perf_counter()
         hit = m.match(q.image, q.mask)
@@ -105,8 +107,12 @@ def evaluate_library(
             hit = m.match(q.image, q.mask, q.object)
         named.append(hit.angle)
         conf.append(hit.confidence)
+        flagged.append(hit.gap < margin)  # the node's `ambiguous`: another pose matches about as well
     truth = np.array([q.angle for q in queries])
     err = np.degrees(np.abs(wrap(np.array(named) - truth)))
+    amb = np.array(flagged, bool)
+    objs = np.array([q.object for q in queries])
+    per_object = {o: float(e_pi(truth[objs == o], np.array(named)[objs == o]).mean()) for o in sorted(set(objs))}
     res = {
         "queries": len(queries),
         "library_views": len(library),
@@ -117,6 +123,10 @@ def evaluate_library(
             "ms_per_query_median": float(np.median(ms)),
             "confidence_auroc_10deg": auroc(np.array(conf), err <= 10.0),
             "E_pi_most_confident_90": coverage_errors(truth, np.array(named), np.array(conf), 0.9)["E_pi"],
+            "flagged_ambiguous": float(amb.mean()),
+            "E_pi_unflagged": float(e_pi(truth[~amb], np.array(named)[~amb]).mean()) if (~amb).any() else float("nan"),
+            "beyond_10deg_unflagged": int(np.sum((err > 10.0) & ~amb)),
+            "per_object_E_pi": per_object,
         },
     }
     if plain_templates is not None:
@@ -180,4 +190,11 @@ def print_results(res: dict) -> None:
                 print(
                     f"  {'':18s} confidence AUROC (within 10 deg) {r['confidence_auroc_10deg']:.3f}, "
                     f"the most confident 90 %: E_pi {r['E_pi_most_confident_90']:.4f}"
+                )
+            if "flagged_ambiguous" in r:
+                worst = sorted(r["per_object_E_pi"].items(), key=lambda kv: -kv[1])[:3]
+                print(
+                    f"  {'':18s} flagged ambiguous {100 * r['flagged_ambiguous']:.1f} %, unflagged: E_pi "
+                    f"{r['E_pi_unflagged']:.4f}, {r['beyond_10deg_unflagged']} beyond 10 deg; worst objects "
+                    + ", ".join(f"{k} {v:.3f}" for k, v in worst)
                 )

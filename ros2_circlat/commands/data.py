@@ -70,7 +70,17 @@ def _data_synth(a):
     from ..data.synth import render_scans
 
     render_scans(
-        a.dst, a.objects, a.cameras, a.poses, a.width, a.height, a.seed, a.workers, a.overwrite, revolution=a.revolution
+        a.dst,
+        a.objects,
+        a.cameras,
+        a.poses,
+        a.width,
+        a.height,
+        a.seed,
+        a.workers,
+        a.overwrite,
+        revolution=a.revolution,
+        labelled=a.labelled,
     )
     print(f"wrote {a.dst}")
 
@@ -160,6 +170,12 @@ def register(sub) -> None:
         type=nonnegative_int,
         default=0,
         help="bodies of revolution (rev_NNN) after them: upright, centred, plain; every pose the same view",
+    )
+    s.add_argument(
+        "--labelled",
+        type=nonnegative_int,
+        default=0,
+        help="labelled bodies of revolution (lab_NNN) after those: only a label on one side tells the pose",
     )
     s.add_argument("--cameras", default="1-5")
     s.add_argument("--poses", type=int, default=120)

@@ -76,6 +76,7 @@ class ObjectSpec:
     ambient: float
     diffuse: float
     profile: tuple | None = None  # a body of revolution: ((radius, height), ...) of its lathe profile
+    label: int | None = None  # a labelled body of revolution: the seed of its label (:func:`label_texture`)
 
 
 def mesh_catalogue() -> list[str]:
@@ -122,16 +123,21 @@ def make_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
 PROFILES = ("cylinder", "frustum", "vase", "bottle", "bowl", "ball")
 
 
-def revolution_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
+def revolution_specs(n_objects: int, seed: int, labelled: bool = False) -> list[ObjectSpec]:
     """``n_objects`` bodies of revolution about the vertical (cylinders, frusta, vases, bottles, bowls,
     balls: random lathe profiles), plain-coloured, upright and centred on the turntable, so that every
     turntable pose gives the same view: their yaw is unobservable. Trained on, they teach the
     shift-consistency loss (whose targets are then random shifts of one latent) that such a view has a
-    flat latent, so that eq. 7's confidence is low on them (issue 15, item 4)."""
-    rng = np.random.default_rng(seed)
+    flat latent, so that eq. 7's confidence is low on them (issue 15, item 4).
+
+    ``labelled``: each carries a label instead (:func:`label_texture`; named ``lab_NNN``): a can, a
+    bottle, a cup whose silhouette never changes, so that only the label tells its pose, the hard case
+    of a scan library (COIL-20's cup, bottle and pot). Balls and bowls are left out there."""
+    rng = np.random.default_rng(seed + (7919 if labelled else 0))
+    kinds = PROFILES[:4] if labelled else PROFILES
     specs = []
     for i in range(n_objects):
-        kind = PROFILES[i % len(PROFILES)]
+        kind = kinds[i % len(kinds)]
         t = np.linspace(0.0, 1.0, 17)
         r0, r1 = rng.uniform(0.25, 0.6), rng.uniform(0.15, 0.6)
         if kind == "cylinder":
@@ -152,7 +158,7 @@ def revolution_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
         ld[2] = abs(ld[2]) + 1.0
         specs.append(
             ObjectSpec(
-                name=f"rev_{i:03d}",
+                name=f"{'lab' if labelled else 'rev'}_{i:03d}",
                 urdf=f"lathe:{kind}:{seed}:{i}",
                 size_m=float(rng.uniform(0.09, 0.15)),
                 offset=(0.0, 0.0),
@@ -164,36 +170,68 @@ def revolution_specs(n_objects: int, seed: int) -> list[ObjectSpec]:
                 ambient=float(rng.uniform(0.3, 0.7)),
                 diffuse=float(rng.uniform(0.4, 0.9)),
                 profile=tuple((float(a), float(b * height)) for a, b in zip(r, t)),
+                label=int(rng.integers(1 << 30)) if labelled else None,
             )
         )
+    if labelled:  # a label shows on a light body
+        specs = [replace(sp, rgba=tuple(float(v) for v in (*rng.uniform(0.7, 1.0, 3), 1.0))) for sp in specs]
     return specs
 
 
+def label_texture(seed: int, size: int = 256) -> np.ndarray:
+    """A label's texture (size x size RGB uint8; u round the body, v up it): plain white but for one
+    band 15-40 % of the way round and 25-60 % of the height, holding a few darker shapes (a logo,
+    lines of text) at 30-70 % contrast."""
+    rng = np.random.default_rng(seed)
+    tex = np.full((size, size, 3), 255, np.uint8)
+    w, h = int(size * rng.uniform(0.15, 0.4)), int(size * rng.uniform(0.25, 0.6))
+    x0, y0 = int(rng.integers(0, size - w)), int(rng.integers(0, size - h))
+    band = rng.uniform(0.6, 1.0, 3) * 255
+    tex[y0 : y0 + h, x0 : x0 + w] = band.astype(np.uint8)
+    for _ in range(int(rng.integers(3, 8))):
+        col = tuple(int(c) for c in band * (1 - rng.uniform(0.3, 0.7)))
+        cx, cy = int(x0 + rng.uniform(0.1, 0.9) * w), int(y0 + rng.uniform(0.1, 0.9) * h)
+        if rng.random() < 0.4:
+            ax = (max(2, int(rng.uniform(0.1, 0.3) * w)), max(2, int(rng.uniform(0.1, 0.3) * h)))
+            cv2.ellipse(tex, (cx, cy), ax, 0, 0, 360, col, -1)
+        else:  # a line of text
+            lw = int(rng.uniform(0.3, 0.8) * w)
+            cv2.rectangle(tex, (cx - lw // 2, cy), (cx + lw // 2, cy + max(2, h // 12)), col, -1)
+    return tex
+
+
 def write_lathe_urdf(profile, dst_dir, segments: int = 48) -> str:
-    """A closed triangle mesh (OBJ, smooth normals) of the surface of revolution of ``profile``
-    ((radius, height), ...) about +z, capped at both ends, and a URDF that shows it -> the URDF's path."""
+    """A closed triangle mesh (OBJ, smooth normals, texture coordinates: u round the axis, v up it) of
+    the surface of revolution of ``profile`` ((radius, height), ...) about +z, capped at both ends, and
+    a URDF that shows it -> the URDF's path."""
     rh = np.asarray(profile, np.float64)
-    n, m = len(rh), segments
-    th = 2 * math.pi * np.arange(m) / m
+    n, m = len(rh), segments + 1  # the seam's column twice (u 0 and 1)
+    th = 2 * math.pi * np.arange(m) / segments
     ring = np.stack([rh[:, :1] * np.cos(th)[None], rh[:, :1] * np.sin(th)[None], np.repeat(rh[:, 1:], m, 1)], -1)
     verts = np.concatenate([ring.reshape(-1, 3), [[0, 0, rh[0, 1]], [0, 0, rh[-1, 1]]]])
     bottom, top = n * m, n * m + 1
     faces = []
     for i in range(n - 1):
-        for j in range(m):
-            a, b, c, e = i * m + j, i * m + (j + 1) % m, (i + 1) * m + (j + 1) % m, (i + 1) * m + j
+        for j in range(m - 1):
+            a, b, c, e = i * m + j, i * m + j + 1, (i + 1) * m + j + 1, (i + 1) * m + j
             faces += [(a, b, c), (a, c, e)]
-    for j in range(m):
-        faces += [(bottom, (j + 1) % m, j), (top, (n - 1) * m + j, (n - 1) * m + (j + 1) % m)]
+    for j in range(m - 1):
+        faces += [(bottom, j + 1, j), (top, (n - 1) * m + j, (n - 1) * m + j + 1)]
     f = np.asarray(faces)
     fn = np.cross(verts[f[:, 1]] - verts[f[:, 0]], verts[f[:, 2]] - verts[f[:, 0]])
     vn = np.zeros_like(verts)
     for k in range(3):
         np.add.at(vn, f[:, k], fn)
-    vn /= np.linalg.norm(vn, axis=1, keepdims=True) + 1e-12
     d = Path(dst_dir)
+    # smooth normals across the seam: its two columns share theirs
+    seam = vn[: n * m].reshape(n, m, 3)
+    seam[:, 0] = seam[:, -1] = seam[:, 0] + seam[:, -1]
+    vn /= np.linalg.norm(vn, axis=1, keepdims=True) + 1e-12
+    uv = np.stack(np.meshgrid(np.arange(m) / (m - 1), np.arange(n) / (n - 1)), -1).reshape(-1, 2)
+    uv = np.concatenate([uv, [[0.5, 0.0], [0.5, 1.0]]])  # the caps' centres
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts] + [f"vn {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vn]
-    lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in f]
+    lines += [f"vt {u:.6f} {v:.6f}" for u, v in uv]
+    lines += [f"f {a + 1}/{a + 1}/{a + 1} {b + 1}/{b + 1}/{b + 1} {c + 1}/{c + 1}/{c + 1}" for a, b, c in f]
     (d / "lathe.obj").write_text("\n".join(lines) + "\n")
     geom = f'<geometry><mesh filename="{d / "lathe.obj"}" scale="1 1 1"/></geometry>'
     inertia = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
@@ -213,7 +251,11 @@ def _render_object(args) -> str:
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="circlat_lathe_") as tmp:
-        return _render_one(replace(spec, urdf=write_lathe_urdf(spec.profile, tmp)), *args[1:])
+        texture = spec.texture
+        if spec.label is not None:
+            texture = str(Path(tmp) / "label.png")
+            cv2.imwrite(texture, label_texture(spec.label))
+        return _render_one(replace(spec, urdf=write_lathe_urdf(spec.profile, tmp), texture=texture), *args[1:])
 
 
 def _render_one(spec, out_dir, cameras, poses, width, height) -> str:
@@ -292,17 +334,22 @@ def render_scans(
     overwrite: bool = False,
     progress: bool = True,
     revolution: int = 0,
+    labelled: int = 0,
 ) -> Path:
-    """Render ``n_objects`` turntable scans, then ``revolution`` bodies of revolution
-    (:func:`revolution_specs`, named ``rev_NNN``), into dst/ (atomic: dst appears only when complete)."""
+    """Render ``n_objects`` turntable scans, then ``revolution`` bodies of revolution and ``labelled``
+    labelled ones (:func:`revolution_specs`, named ``rev_NNN``, ``lab_NNN``), into dst/ (atomic: dst
+    appears only when complete)."""
     from .apc import parse_cameras
 
     cams = parse_cameras(cameras)
     if poses < 2:
         raise CirclatError(f"--poses {poses}: a turntable scan needs at least 2 poses.")
-    if n_objects < 0 or revolution < 0 or n_objects + revolution < 1:
-        raise CirclatError(f"--objects {n_objects} --revolution {revolution}: both at least 0, together at least 1.")
-    specs = make_specs(n_objects, seed) + revolution_specs(revolution, seed)
+    if min(n_objects, revolution, labelled) < 0 or n_objects + revolution + labelled < 1:
+        raise CirclatError(
+            f"--objects {n_objects} --revolution {revolution} --labelled {labelled}: "
+            "each at least 0, together at least 1."
+        )
+    specs = make_specs(n_objects, seed) + revolution_specs(revolution, seed) + revolution_specs(labelled, seed, True)
     workers = workers or min(len(specs), os.cpu_count() or 1)
     with atomic_dir(dst, overwrite=overwrite) as tmp:
         jobs = [(s, str(tmp), cams, poses, width, height) for s in specs]

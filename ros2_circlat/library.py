@@ -109,12 +109,12 @@ def normalised_crop(img: np.ndarray, mask: np.ndarray | None = None, size: int =
     r = side / 2 + 3 * max(sigma, 0.0) + 2
     x0, y0 = max(0, int(cx - r)), max(0, int(cy - r))
     x1, y1 = min(g.shape[1], int(math.ceil(cx + r)) + 1), min(g.shape[0], int(math.ceil(cy + r)) + 1)
-    gm = (g[y0:y1, x0:x1] * m[y0:y1, x0:x1]).astype(np.float32)
-    mf = m[y0:y1, x0:x1].astype(np.float32)
+    gm: np.ndarray = (g[y0:y1, x0:x1] * m[y0:y1, x0:x1]).astype(np.float32)
+    mf: np.ndarray = m[y0:y1, x0:x1].astype(np.float32)
     cx, cy = cx - x0, cy - y0
     if sigma > 0.05:
-        gm = cv2.GaussianBlur(gm, (0, 0), sigma)
-        mf = cv2.GaussianBlur(mf, (0, 0), sigma)
+        gm = np.asarray(cv2.GaussianBlur(gm, (0, 0), sigma))
+        mf = np.asarray(cv2.GaussianBlur(mf, (0, 0), sigma))
     # crop pixel (u, v) samples the image at (cx + (u + 0.5 - size / 2) k - 0.5, likewise for y)
     M = np.array([[k, 0, cx + (0.5 - size / 2) * k - 0.5], [0, k, cy + (0.5 - size / 2) * k - 0.5]], np.float32)
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP

@@ -36,6 +36,7 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 
 from .depth import DepthError, depth_metres, object_from_depth, object_position
 from .errors import CirclatError
+from .grabcut import object_from_box
 from .imaging import crop_mask, crop_roi, level_range
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_stats import NodeStats
@@ -129,7 +130,24 @@ class Inputs:
                     img = crop_roi(img, *roi, scale=self.p["crop_scale"])
                 except CirclatError as e:
                     return self.crop_error(f"dropping a {side} image: {e}")
+        if crop == "grabcut":
+            return self.offer_grabcut(side, msg.header, img, t_rx)
         self.offer(side, msg.header, img, t_rx)
+
+    def offer_grabcut(self, side: str, header, img, t_rx) -> None:
+        """crop grabcut: the object by GrabCut in the side's latest ROI (or the frame's centre), then as
+        a mask; its share of the frame travels with it for the peer check (:mod:`.grabcut`)."""
+        t0 = time.monotonic()
+        try:
+            mask = object_from_box(img, self.rois[side])
+            share = float((mask > 0).mean())
+            img = crop_mask(img, mask, self.p["crop_scale"])
+        except CirclatError as e:
+            self.count("crop_errors", f"dropping a {side} image: {e}", "errors_grabcut")
+            self.log.warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
+            return
+        self.stats.stage("crop", (time.monotonic() - t0) * 1e3)
+        self.offer(side, header, img, t_rx, share)
 
     def on_roi(self, side: str, msg) -> None:
         self.rois[side] = (int(msg.x_offset), int(msg.y_offset), int(msg.width), int(msg.height))
@@ -192,9 +210,11 @@ class Inputs:
         self.count("crop_errors", what)
         self.log.warning(what, throttle_duration_sec=5.0)
 
-    def offer(self, side: str, header, img, t_rx, height=None) -> None:
+    def offer(self, side: str, header, img, t_rx, aux=None) -> None:
         """One decoded (and cropped) image into pairing; the newest complete job goes to ``submit``:
-        (mode, header, reference image, current image, (t_rx, t_queued), height maps or None)."""
+        (mode, header, reference image, current image, (t_rx, t_queued), the two sides' ``aux`` or
+        None). ``aux``: what the peer check needs of this view beside its crop: its height map's crop
+        (crop depth) or its mask's share of the frame (crop grabcut)."""
         spread = level_range(img)
         if spread < self.p["min_level_range"]:
             self.count("blank_views", f"{side}: levels span {spread} < min_level_range")
@@ -207,14 +227,14 @@ class Inputs:
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
-                pair = self.pairer.add(side, stamp_ns(header), (header, img, t_rx, height))
+                pair = self.pairer.add(side, stamp_ns(header), (header, img, t_rx, aux))
                 if pair is None:
                     return
                 (_, ref_img, t_ref, ref_h), (cur_header, cur_img, t_cur, cur_h) = pair[1], pair[2]
                 self.stats.stage("pairing", abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
-                heights = (ref_h, cur_h) if ref_h is not None and cur_h is not None else None
-                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()), heights)
+                both = (ref_h, cur_h) if ref_h is not None and cur_h is not None else None
+                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()), both)
             elif side == "reference":  # encoded by the worker before its next estimate
                 self.reference_pending = img
                 return
@@ -257,7 +277,7 @@ def subscribe(node, p: dict, inputs: Inputs, guarded: Callable) -> list:
         on_image = guarded(lambda m, s=side: inputs.on_image(s, m))
         subs.append(node.create_subscription(msg_type, topic + suffix, on_image, qos, qos_overriding_options=overrides))
     for side, topic in sides.items():
-        if p["crop"] == "roi":
+        if p["crop"] in ("roi", "grabcut"):  # grabcut: its box, where one is published
             on_roi = guarded(lambda m, s=side: inputs.on_roi(s, m))
             subs.append(node.create_subscription(RegionOfInterest, topic + "/roi", on_roi, qos))
         elif p["crop"] in ("mask", "depth"):

@@ -137,8 +137,10 @@ PARAMS: tuple[Param, ...] = (
         "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
         "<image topic>/mask, paired by stamp; also erases the background), depth (an aligned depth Image, "
         "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
-        "its supporting plane nearest the image centre, then as mask)",
-        choices=("none", "roi", "mask", "depth"),
+        "its supporting plane nearest the image centre, then as mask), grabcut (no extra input: GrabCut on the "
+        "colours in the latest <image topic>/roi or, without one, the frame less 20 % on each edge; the piece "
+        "nearest the box's centre, then as mask; slower, about 30 ms a view)",
+        choices=("none", "roi", "mask", "depth", "grabcut"),
     ),
     Param(
         "camera_info_topic",
@@ -156,10 +158,11 @@ PARAMS: tuple[Param, ...] = (
     Param(
         "peer_check",
         True,
-        "crop mask or depth, pair mode: the published confidence times exp(-d / 5 degrees), d the estimate's "
-        "disagreement (modulo a half turn) with polar correlation on the same two crops and, with depth, on the "
-        "object's two height maps; with depth, where both peers see the object turned by half a turn from the "
-        "estimate, the estimate is turned by half a turn (counted as peer_half_turns)",
+        "crop mask, depth or grabcut, pair mode: the published confidence times exp(-d / 5 degrees), d the "
+        "estimate's disagreement (modulo a half turn) with polar correlation on the same two crops and, with "
+        "depth, on the object's two height maps; with grabcut also times (smaller mask / larger mask)^2; with "
+        "depth, where both peers see the object turned by half a turn from the estimate, the estimate is turned "
+        "by half a turn (counted as peer_half_turns)",
         runtime=True,
     ),
     Param(

@@ -35,8 +35,11 @@ from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy, runs_accurate_path
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
 from .classical import peer_agreement, peers_say_half_turn
 from .errors import CirclatError
+from .grabcut import area_agreement
 from .node_main import default_threads
 from .node_stats import NodeStats
+
+PEER_CROPS = ("mask", "depth", "grabcut")  # the crops whose views the peer check correlates
 
 
 class Pipeline:
@@ -117,7 +120,7 @@ class Pipeline:
         if est.runtime != "onnx" and est.traced:
             runtime = f"traced ({est.trace_variant.removeprefix('trace').lstrip(', ') or 'plain'})"
         runtime += ", a pair's two images on two threads" if p["parallel_pair"] else ""
-        peer = " with peer_check" if p["crop"] in ("mask", "depth") and p["peer_check"] else ""
+        peer = " with peer_check" if p["crop"] in PEER_CROPS and p["peer_check"] else ""
         accurate = (
             f" (accurate path: {ACCURATE_SETTINGS})"
             if self.accurate is not None
@@ -133,7 +136,7 @@ class Pipeline:
         """One job of :meth:`~.node_inputs.Inputs.offer` -> the messages on ``out`` (None: deactivated).
         ``pending_reference``: a new reference image (reference mode); ``pop_position(header)``: the
         object's place in the current view (crop depth), or None."""
-        mode, header, ref_img, cur_img, (t_rx, t_queued), heights = job
+        mode, header, ref_img, cur_img, (t_rx, t_queued), aux = job
         from .inverse import inverse_estimate
 
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
@@ -185,11 +188,13 @@ class Pipeline:
             return
         with self.lock:
             p = dict(self.p)
-        if mode == "pair" and p["peer_check"] and p["crop"] in ("mask", "depth"):
+        if mode == "pair" and p["peer_check"] and p["crop"] in PEER_CROPS:
             # the classical peers on the same crops (and the height maps): a turn they do not share is
             # the kind that is wrong (docs/experiments.md, "The peer check")
-            views = [(ref_img, cur_img)] + ([heights] if heights is not None else [])
+            views = [(ref_img, cur_img)] + ([aux] if p["crop"] == "depth" and aux is not None else [])
             factor, angles = peer_agreement(float(res.yaw[0]), views)
+            if p["crop"] == "grabcut" and aux is not None:  # an object that grew or shrank: a bad cut
+                factor *= area_agreement(*aux)
             confidence *= factor  # folded: the same whichever half turn
             if peers_say_half_turn(float(res.yaw[0]), angles):  # colour and height both see it turned back
                 res.yaw[0] = wrap_pi(res.yaw[0] + math.pi)
@@ -230,8 +235,8 @@ class Pipeline:
         with self.lock:
             p = dict(self.p)
         t0 = time.monotonic()
-        # crop mask/depth hand over the object on an erased background (exactly 0): every other pixel is it
-        mask = dark_background_mask(img, 0 if p["crop"] in ("mask", "depth") else BLACK_THRESHOLD)
+        # crop mask/depth/grabcut hand over the object on an erased background (exactly 0): all else is it
+        mask = dark_background_mask(img, 0 if p["crop"] in ("mask", "depth", "grabcut") else BLACK_THRESHOLD)
         try:
             hit = self.matcher.match(img, mask, p["object_id"] or None)
         except CirclatError as e:  # no object in the view

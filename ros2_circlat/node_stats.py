@@ -32,7 +32,7 @@ RATE_WINDOW = 5.0  # seconds over which rates and recent problems are judged
 # where a pair's time goes inside the node: decode (per image, in its callback), pairing (the first
 # image's wait for its partner), queue (complete pair -> worker), preprocess (crop, resize),
 # encode (the encoder), inverse (eq. 7 and confidence), publish (all outputs)
-STAGES = ("decode", "pairing", "queue", "preprocess", "encode", "inverse", "publish")
+STAGES = ("decode", "crop", "pairing", "queue", "preprocess", "encode", "inverse", "publish")
 PROBLEMS = {  # counter -> (level, what it means), most serious first
     "estimator_errors": ("ERROR", "estimation failing"),
     "non_finite": ("WARN", "non-finite latents or scores (not published)"),
@@ -52,6 +52,7 @@ COUNTERS = (
     "errors_size",
     "errors_truncated",
     "errors_depth",
+    "errors_grabcut",  # crop grabcut: views in which GrabCut found no object
     "estimator_errors",
     "non_finite",
     "callback_errors",

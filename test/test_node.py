@@ -606,6 +606,39 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
     assert h.node.diagnostics()["crop_errors"] == 1 and len(h.received["/circlat/yaw"]) == 1
 
 
+def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(harness_factory, tiny_checkpoint):
+    """crop:=grabcut over DDS: the reference side's object found by GrabCut in its ROI (off-centre), the
+    current side's in the frame's centre (no ROI): the estimate is the model's on those two crops and
+    the confidence times polar correlation's agreement and the masks' size agreement; a frame of one
+    colour is counted under errors_grabcut, never published."""
+    from sensor_msgs.msg import RegionOfInterest
+    from test_grabcut import scene
+
+    from ros2_circlat.grabcut import area_agreement, object_from_box
+    from ros2_circlat.imaging import crop_mask
+
+    h, ref, cur, rref, _ = crop_setup(harness_factory, "grabcut", RegionOfInterest, "/roi")
+    h.collect(Vector3Stamped, "/circlat/confidence")
+    a, _ = scene(96, 128, 30, 30, 14, deg=20)
+    b, _ = scene(96, 128, 64, 48, 14, deg=55)
+    rref.publish(RegionOfInterest(x_offset=5, y_offset=5, width=50, height=50))
+    assert h.wait_for(lambda: h.node.inputs.rois["reference"] is not None)
+    ref.publish(image_msg(a, 12))
+    cur.publish(image_msg(b, 12))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1 and len(h.received["/circlat/confidence"]) == 1)
+    ma, mb = object_from_box(a, (5, 5, 50, 50)), object_from_box(b)
+    ca, cb = crop_mask(a, ma, 1.0), crop_mask(b, mb, 1.0)
+    res = Estimator(tiny_checkpoint).estimate([ca], [cb])
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - res.yaw[0])) < 1e-5
+    factor = peer_agreement(float(res.yaw[0]), [(ca, cb)])[0] * area_agreement((ma > 0).mean(), (mb > 0).mean())
+    assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
+        res.confidence[0] * factor, rel=1e-4, abs=1e-9
+    )
+    cur.publish(image_msg(np.full((96, 128, 3), 90, np.uint8), 13))
+    assert h.wait_for(lambda: h.node.diagnostics()["errors_grabcut"] == 1, 5.0)
+    assert h.node.diagnostics()["crop_errors"] == 1 and len(h.received["/circlat/yaw"]) == 1
+
+
 def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoint, procedural_set):
     h = harness_factory(slop=0.05)
     h.collect(QuaternionStamped, "/circlat/rotation")

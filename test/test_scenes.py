@@ -134,10 +134,12 @@ def test_bench_scenes_scores_every_method_on_every_input(scenes, tiny_checkpoint
     )
     res = json.loads((out / "scenes.json").read_text())
     assert res["pairs"] == 12 and res["depth_mask_iou_median"] > 0.9
-    for crop in ("none", "depth", "mask"):
+    for crop in ("none", "depth", "mask", "grabcut"):
         for m in ("model, one pass", "polar correlation", "Fourier-Mellin"):
             r = res["rows"][f"{m} | {crop}"]
             assert r["n"] == 12 and 0 <= r["E_pi"] <= 1
+    assert "auroc_grasp_within_10" in res["rows"]["model, one pass + peer check | grabcut"]
+    assert res["grabcut_ms_median"] > 0 and 0 <= res["grabcut_failures"] <= 24
     # on the true masks' crops polar correlation reads the turn (the test above); on the whole frame it cannot
     assert res["rows"]["polar correlation | mask"]["median_deg"] < 3.0
     assert res["rows"]["polar correlation | none"]["median_deg"] > 10.0

@@ -15,9 +15,10 @@
 """``circlat bench scenes``: rendered RGB-D table-top pairs (:mod:`..data.scenes`), every method on the
 same input.
 
-Three inputs per pair, as a robot would have them: the whole frame (``crop:=none``), the crop the
-depth segmenter gives (``crop:=depth``, :mod:`..depth`) and the crop of the renderer's own instance
-mask (``crop:=mask`` with a perfect mask: the ceiling). On each, the model (one pass, and the
+Four inputs per pair, as a robot would have them: the whole frame (``crop:=none``), the crop the
+depth segmenter gives (``crop:=depth``, :mod:`..depth`), the crop GrabCut gives in the frame's
+centre (``crop:=grabcut``, :mod:`..grabcut`, colour only) and the crop of the renderer's own
+instance mask (``crop:=mask`` with a perfect mask: the ceiling). On each, the model (one pass, and the
 accurate path ``mask_rotations 4, verify_candidates 6``) beside the classical peers (polar
 correlation, Fourier-Mellin), and on the depth crop polar correlation of the object's height above
 its plane. Per method: E_pi (eq. 9), E_2pi (eq. 8), the median error in degrees, the share of
@@ -43,6 +44,8 @@ from ..atomic import atomic_file
 from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, peers_say_half_turn, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, segment_depth
+from ..errors import CirclatError
+from ..grabcut import area_agreement, object_from_box
 from ..imaging import crop_mask
 from .robustness import confidence_summary
 
@@ -79,6 +82,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
     centred = fast.cfg.preset == "centred"
     slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
+    grabcut_ms: list[float] = []
+    grabcut_failures = 0
     shown: list[tuple] = []  # the first pairs, for the picture
     est: dict[str, list] = {}
     conf: dict[str, list] = {}
@@ -90,6 +95,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
 
     for s in tqdm(scenes, desc="scenes", unit="pair", disable=not progress):
         views = {}
+        shares: dict[str, float] = {}  # each view's GrabCut mask's share of the frame
         try:
             for v in "ab":
                 rgb, depth, inst = read_view(src, s["scene"], v)
@@ -100,24 +106,36 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 on, tm = seg.mask > 0, truth_mask > 0
                 ious.append(float((on & tm).sum() / max(1, (on | tm).sum())))
                 h8 = seg.height_image()
+                t0 = time.perf_counter()
+                try:  # crop:=grabcut, no ROI: GrabCut in the frame's centre
+                    gc = object_from_box(rgb)
+                    gc_crop, gc_share = crop_mask(rgb, gc), float((gc > 0).mean())
+                except CirclatError:  # the node drops such a view; here it gives confidence 0
+                    gc_crop, gc_share = rgb, 0.0
+                    grabcut_failures += 1
+                grabcut_ms.append((time.perf_counter() - t0) * 1e3)
                 views[v] = {
                     "none": rgb,
                     "depth": crop_mask(rgb, seg.mask),
                     "mask": crop_mask(rgb, truth_mask),
+                    "grabcut": gc_crop,
                     "height": crop_mask(h8, seg.mask),
                 }
+                shares[v] = gc_share
         except DepthError as e:
             skipped.append({"scene": s["scene"], "why": str(e)})
             continue
         truth.append(float(s["yaw"]))
         fam.append(s["family"])
         a, b = views["a"], views["b"]
-        for crop in ("none", "depth", "mask"):
+        for crop in ("none", "depth", "mask", "grabcut"):
             r = fast.estimate([a[crop]], [b[crop]])
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
-            if crop in ("depth", "mask"):  # the node's peer check on the same crops: the estimate, reweighed
+            if crop != "none":  # the node's peer check on the same crops: the estimate, reweighed
                 peers = [(a[crop], b[crop])] + ([(a["height"], b["height"])] if crop == "depth" else [])
                 factor, angles = peer_agreement(float(r.yaw[0]), peers)
+                if crop == "grabcut":
+                    factor *= area_agreement(shares["a"], shares["b"])
                 flipped = float(r.yaw[0]) + (math.pi if peers_say_half_turn(float(r.yaw[0]), angles) else 0.0)
                 put(f"model, one pass + peer check | {crop}", wrap_pi(flipped), r.confidence[0] * factor)
             if crop == "depth" and len(shown) < 4:
@@ -147,6 +165,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
         "depth_mask_iou_median": float(np.median(ious)),
         "depth_mask_iou_p10": float(np.percentile(ious, 10)),
         "depth_segment_ms_median": float(np.median(seg_ms)),
+        "grabcut_ms_median": float(np.median(grabcut_ms)),
+        "grabcut_failures": grabcut_failures,
         "rows": rows,
         "by_family": by_family,
         "per_pair": {"yaw": truth, "family": fam, "estimates": est, "confidence": conf},
@@ -178,7 +198,8 @@ def table(res: dict) -> str:
     lines = [
         f"{res['pairs']} rendered pairs ({res['src']}), {len(res['skipped'])} without a depth segmentation; "
         f"depth mask IoU median {res['depth_mask_iou_median']:.3f}, p10 {res['depth_mask_iou_p10']:.3f}, "
-        f"{res['depth_segment_ms_median']:.1f} ms a view",
+        f"{res['depth_segment_ms_median']:.1f} ms a view; GrabCut {res['grabcut_ms_median']:.1f} ms a view, "
+        f"{res['grabcut_failures']} views without an object",
         "",
         "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | E_pi kept 90 % / 50 % |",
         "|---|---|---|---|---|---|---|---|",

@@ -122,6 +122,24 @@ def depth_rows(repeats: int) -> list[dict]:
     return rows
 
 
+def grabcut_rows(repeats: int) -> list[dict]:
+    """``crop:=grabcut``'s segmentation (:func:`~.grabcut.object_from_box` in the frame's centre) of a
+    red block on a noisy two-tone checkered table, at camera sizes."""
+    from ..grabcut import object_from_box
+
+    rows = []
+    rng = np.random.default_rng(0)
+    for w, h in ((640, 480), (160, 160)):
+        yy, xx = np.mgrid[0:h, 0:w]
+        t = (((xx * 10) // w + (yy * 10) // w) % 2).astype(np.float32)
+        img = np.stack([60 + 40 * t, 120 + 50 * t, 70 + 20 * t], -1) + rng.normal(0, 6, (h, w, 3))
+        img = img.clip(0, 255).astype(np.uint8)
+        img[h * 2 // 5 : h * 3 // 5, w * 2 // 5 : w * 3 // 5] = (200, 60, 50)
+        med, p95 = timeit(lambda img=img: object_from_box(img), repeats)
+        rows.append({"what": f"crop:=grabcut segmentation, {w}x{h} frame", "median_ms": med, "p95_ms": p95})
+    return rows
+
+
 def inverse_rows(repeats: int) -> list[dict]:
     from ..inverse import inverse_estimate
 
@@ -394,7 +412,7 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
 
     rows = [
         {
-            "what": f"  in node: {s}" + (" (per image)" if s == "decode" else ""),
+            "what": f"  in node: {s}" + (" (per image)" if s in ("decode", "crop") else ""),
             "median_ms": val(f"{s}_p50_ms"),
             "p95_ms": math.nan,
         }
@@ -440,7 +458,7 @@ def main_speed(
         f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
         f"DDS profile: {dds or 'none (Fast DDS defaults; see circlat dds-profile)'}\n"
     )
-    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats)
+    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats) + grabcut_rows(repeats)
     if not no_node:
         params = list(node_params or [])
         if not any(p.startswith("runtime:=") for p in params):

@@ -246,7 +246,8 @@ def test_bag_replayed_with_loop_is_answered_in_every_loop(harness_factory, proce
     from ros2_circlat.bag.write import make_bag
 
     bag = make_bag(procedural_set, tmp_path / "loop", pairs=6, rate=10.0, progress=False)
-    h = harness_factory()
+    # a replay lets pairs wait and loses none (README): reliable inputs, a queue for the encoder's slow first calls
+    h = harness_factory(max_pending=64, reliable=True)
     h.collect(QuaternionStamped, "/circlat/rotation")
     sent = {"n": 0}
     counted = h.peer  # play publishes on the harness's peer node
@@ -256,10 +257,18 @@ def test_bag_replayed_with_loop_is_answered_in_every_loop(harness_factory, proce
         return sent["n"] > 2 * 18  # two loops of 18 messages (6 pairs x reference, current, truth)
 
     play(bag, rate=0.5, node=counted, wait_subscribers=10.0, loop=True, stop=stop)
-    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) + h.node.diagnostics()["pairs_dropped"] >= 12)
+
+    def accounted():  # every pair answered, or its two images counted as unpaired or late
+        d = h.node.diagnostics()
+        lost = (d["unpaired_dropped"] + d["late_dropped"]) / 2
+        return len(h.received["/circlat/rotation"]) + d["pairs_dropped"] + lost >= 12
+
+    assert h.wait_for(accounted)
     d = h.node.diagnostics()
-    assert d["stamp_resets"] == 1 and d["pairs_processed"] + d["pairs_dropped"] == 12, d
-    assert len(h.received["/circlat/rotation"]) >= 10  # the second loop answered too (was 6 of 12 before)
+    assert d["stamp_resets"] == 1 and d["pairs_dropped"] == 0, d
+    # the second loop answered too (6 of 12 before the reset existed); at the loop's seam the two image
+    # topics can cross in DDS and cost the pairs there (seen: 1 or 2, unpaired_dropped + late_dropped 2-4)
+    assert len(h.received["/circlat/rotation"]) >= 10, d
 
 
 def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural_set):

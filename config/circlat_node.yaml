@@ -25,7 +25,7 @@
     crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp) | grabcut (colour only: in the ROI or the centre)
     camera_info_topic: ""        # crop depth: CameraInfo placing the object (pose position); '' = beside current_topic
     depth_min_height: 0.01       # crop depth: metres above the supporting plane that count as the object
-    peer_check: true             # crop mask/depth/grabcut: confidence times the agreement with polar correlation on the same crops
+    peer_check: true             # crop mask/depth/grabcut: confidence times the agreement with polar correlation on the same crops; depth: the peers outvote
     min_level_range: 12          # [runtime] a view whose levels span less than this (of 255) is blank: counted, not estimated
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     accuracy: auto               # auto: the accurate path (mask_rotations 4, verify_candidates 6) when it fits the pairs' period | fast | accurate

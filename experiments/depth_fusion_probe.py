@@ -65,3 +65,36 @@ show("model, half turn if both polars say so", np.where(votes == 2, m + np.pi, m
 mm, pm = E["model, one pass | mask"], E["polar correlation | mask"]
 show("crop:=mask: model", mm)
 show("crop:=mask: model, half turn if the colour polar says so", np.where(d(mm + np.pi, pm) < d(mm, pm), mm + np.pi, mm))
+# the medoid's angle with the half turn of the rule above (both polars), and with the height polar's
+votes_p = (d(pick + np.pi, ph) < d(pick, ph)).astype(int) + (d(pick + np.pi, pr) < d(pick, pr)).astype(int)
+show("medoid, half turn if both polars say so", np.where(votes_p == 2, pick + np.pi, pick))
+show("medoid, half turn from the height polar", np.where(d(pick + np.pi, ph) < d(pick, ph), pick + np.pi, pick))
+# the confidence of the published medoid: the model's, times exp(-d / 5 deg), d the summed folded
+# disagreement with the two others of (a) the model's estimate (the node's peer check), (b) the medoid
+from ros2_circlat.bench.robustness import auroc  # noqa: E402
+
+fused = np.where(votes_p == 2, pick + np.pi, pick)
+err = np.degrees(fold(fused, t))
+ok = err <= 10
+fa = np.exp(-np.degrees(fold(m, pr) + fold(m, ph)) / 5)
+others = np.degrees(score[np.argmin(score, 0), np.arange(len(t))])
+fb = np.exp(-others / 5)
+for name, c in (("model's agreement", conf * fa), ("medoid's agreement", conf * fb)):
+    o = np.argsort(-c)
+    ep = e_pi(t, fused)[o]
+    print(f"medoid, confidence x {name:20s} AUROC {auroc(c, ok):.3f}  kept 90 % {ep[: int(0.9 * len(o))].mean():.4f}")
+# the node's rule: the height polar where the two polars agree (within 5 degrees, folded) and the model
+# does not, else the model; then its half turn where both polars see it so
+chosen = np.where(agree & (fold(m, pr) > np.radians(5)), ph, m)
+votes_c = (d(chosen + np.pi, ph) < d(chosen, ph)).astype(int) + (d(chosen + np.pi, pr) < d(chosen, pr)).astype(int)
+show("polars-agree rule, half turn if both say so", np.where(votes_c == 2, chosen + np.pi, chosen))
+show("polars-agree rule, half turn from the height polar", np.where(d(chosen + np.pi, ph) < d(chosen, ph), chosen + np.pi, chosen))
+pub = np.where(d(chosen + np.pi, ph) < d(chosen, ph), chosen + np.pi, chosen)
+ok = np.degrees(fold(pub, t)) <= 10
+for name, c in (
+    ("model's agreement", conf * np.exp(-np.degrees(fold(m, pr) + fold(m, ph)) / 5)),
+    ("published's agreement", conf * np.exp(-np.degrees(fold(pub, pr) + fold(pub, ph)) / 5)),
+):
+    o = np.argsort(-c)
+    ep = e_pi(t, pub)[o]
+    print(f"rule, confidence x {name:22s} AUROC {auroc(c, ok):.3f}  kept 90 % {ep[: int(0.9 * len(o))].mean():.4f}")

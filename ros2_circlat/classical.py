@@ -174,10 +174,24 @@ def peer_agreement(
     return math.exp(-total / scale_deg), angles
 
 
-def peers_say_half_turn(yaw: float, angles: list[float]) -> bool:
-    """True where two or more peer angles all lie nearer ``yaw`` + pi than ``yaw``: ``crop:=depth``'s peer
-    check then turns the estimate by half a turn (the colour crops' and the height maps' polar
-    correlation both seeing the object the other way round; docs/experiments.md, "The peer check")."""
-    if len(angles) < 2:
-        return False
-    return all(abs(float(wrap_pi(a - yaw - math.pi))) < abs(float(wrap_pi(a - yaw))) for a in angles)
+FUSE_DEG = 5.0  # crop:=depth: peers this close (modulo a half turn) outvote a model that is not
+
+
+def fuse_depth_peers(yaw: float, colour: float, height: float) -> tuple[float, bool, bool]:
+    """``crop:=depth``'s published turn from the model's ``yaw`` and its two peers' angles, polar
+    correlation on the colour crops and on the height maps (radians, counter-clockwise on the
+    display): where the two peers agree within :data:`FUSE_DEG` modulo a half turn and the model does
+    not, the height map's angle (two independent methods agreeing outvote the third); then the half
+    turn that the height map's polar correlation sees (of the three it tells half turns apart best).
+    -> (turn, replaced by the height map's, turned by half a turn). docs/experiments.md, "The depth
+    peers' vote"."""
+
+    def folded(a: float, b: float) -> float:
+        d = abs(float(wrap_pi(a - b)))
+        return min(d, math.pi - d)
+
+    tol = math.radians(FUSE_DEG)
+    replaced = folded(colour, height) < tol and folded(yaw, colour) > tol
+    out = height if replaced else yaw
+    turned = abs(float(wrap_pi(out + math.pi - height))) < abs(float(wrap_pi(out - height)))
+    return float(wrap_pi(out + math.pi if turned else out)), replaced, turned

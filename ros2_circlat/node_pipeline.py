@@ -33,7 +33,7 @@ import numpy as np
 
 from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy, runs_accurate_path
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
-from .classical import peer_agreement, peers_say_half_turn
+from .classical import fuse_depth_peers, peer_agreement
 from .errors import CirclatError
 from .grabcut import area_agreement
 from .node_main import default_threads
@@ -196,9 +196,12 @@ class Pipeline:
             if p["crop"] == "grabcut" and aux is not None:  # an object that grew or shrank: a bad cut
                 factor *= area_agreement(*aux)
             confidence *= factor  # folded: the same whichever half turn
-            if peers_say_half_turn(float(res.yaw[0]), angles):  # colour and height both see it turned back
-                res.yaw[0] = wrap_pi(res.yaw[0] + math.pi)
-                self.stats.count("peer_half_turns")
+            if len(angles) == 2:  # crop depth: the two peers agreeing outvote the model; the height's half turn
+                res.yaw[0], replaced, turned = fuse_depth_peers(float(res.yaw[0]), *angles)
+                if replaced:
+                    self.stats.count("peer_replaced")
+                if turned:
+                    self.stats.count("peer_half_turns")
         if out is None:  # deactivated while this pair was in flight
             return
         out.confidence(header, confidence, peak, amb)

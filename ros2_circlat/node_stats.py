@@ -46,7 +46,8 @@ COUNTERS = (
     "pairs_dropped",
     "decode_errors",
     "low_confidence",
-    "peer_half_turns",  # crop depth, peer_check: estimates turned by half a turn because both peers saw it so
+    "peer_replaced",  # crop depth, peer_check: estimates the two peers outvoted (the height map's angle published)
+    "peer_half_turns",  # crop depth, peer_check: estimates turned by half a turn because the height map saw it so
     "unobservable",  # pairs with a view that shows no turn (the model's observable_min check): confidence 0
     "errors_encoding",
     "errors_size",

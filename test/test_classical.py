@@ -54,25 +54,34 @@ def test_every_peer_view_counts():
     assert len(angles) == 2 and two == pytest.approx(one * one, rel=1e-6)
 
 
-def test_a_half_turn_needs_every_peer_and_at_least_two():
-    from ros2_circlat.classical import peers_say_half_turn
+def test_two_agreeing_peers_outvote_the_model_and_the_height_map_sets_the_half_turn():
+    from ros2_circlat.classical import fuse_depth_peers
 
-    yaw = math.radians(30.0)
-    back = [math.radians(212.0), math.radians(205.0)]  # both near yaw + 180 degrees
-    assert peers_say_half_turn(yaw, back)
-    assert not peers_say_half_turn(yaw, back[:1])  # one peer alone never turns the estimate
-    assert not peers_say_half_turn(yaw, [back[0], math.radians(33.0)])  # the peers disagree
-    assert not peers_say_half_turn(yaw, [math.radians(31.0), math.radians(28.0)])
+    r = math.radians
+    # all three agree: the model's turn stands
+    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(31.0), r(29.0))
+    assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
+    # the peers agree (within 5 degrees, modulo a half turn) and the model does not: the height map's
+    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(61.0), r(58.0))
+    assert yaw == pytest.approx(r(58.0)) and replaced and not turned
+    yaw, replaced, _ = fuse_depth_peers(r(30.0), r(241.0), r(58.0))  # the colour peer flipped: still agreeing
+    assert yaw == pytest.approx(r(58.0)) and replaced
+    # the peers disagree with each other: the model's, turned to the half the height map sees
+    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(90.0), r(212.0))
+    assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
+    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(90.0), r(40.0))
+    assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
 
 
 def test_the_half_turn_is_read_from_a_real_turned_pair():
-    """The estimate off by half a turn on a real photograph: both views agree it is the other way round."""
-    from ros2_circlat.classical import peers_say_half_turn
+    """The estimate off by half a turn on a real photograph: the peer sees it the other way round."""
+    from ros2_circlat.classical import fuse_depth_peers
 
     ref, cur = turned_pair(70.0)
-    _, angles = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
-    assert peers_say_half_turn(math.radians(250.0), angles)
-    assert not peers_say_half_turn(math.radians(70.0), angles)
+    _, (colour, height) = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
+    yaw, replaced, turned = fuse_depth_peers(math.radians(250.0), colour, height)
+    assert turned and not replaced and abs(math.degrees(yaw) - 70.0) < 3.0
+    assert not fuse_depth_peers(math.radians(70.0), colour, height)[2]
 
 
 # --------------------------------------------------------------------------- Fourier-Mellin

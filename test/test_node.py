@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
-from ros2_circlat.classical import peer_agreement, peers_say_half_turn  # noqa: E402
+from ros2_circlat.classical import fuse_depth_peers, peer_agreement  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -602,8 +602,8 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
         mask, height = object_from_depth(depth_metres(depth(x0, y0, enc)))
         hs.append(crop_mask(height, mask, 1.0))
     factor, angles = peer_agreement(float(res.yaw[0]), [(ims[0], ims[9]), tuple(hs)])
-    # the estimate of the bare images, turned by half a turn only where both peers see it so
-    want = res.yaw[0] + (math.pi if peers_say_half_turn(float(res.yaw[0]), angles) else 0.0)
+    # the estimate of the bare images, outvoted by the two peers or turned by half a turn as they say
+    want = fuse_depth_peers(float(res.yaw[0]), *angles)[0]
     assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
     assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
         res.confidence[0] * factor, rel=1e-4, abs=1e-9

@@ -31,7 +31,6 @@ mask's IoU.
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 
@@ -41,7 +40,7 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import PEER_SIZE, fourier_mellin, peer_agreement, peers_say_half_turn, polar_phase_correlation
+from ..classical import PEER_SIZE, fourier_mellin, fuse_depth_peers, peer_agreement, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
@@ -122,7 +121,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                     "height": crop_mask(h8, seg.mask),
                 }
                 shares[v] = gc_share
-        except DepthError as e:
+        except CirclatError as e:  # no depth segmentation, or the target out of sight (an empty mask)
             skipped.append({"scene": s["scene"], "why": str(e)})
             continue
         truth.append(float(s["yaw"]))
@@ -136,8 +135,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 factor, angles = peer_agreement(float(r.yaw[0]), peers)
                 if crop == "grabcut":
                     factor *= area_agreement(shares["a"], shares["b"])
-                flipped = float(r.yaw[0]) + (math.pi if peers_say_half_turn(float(r.yaw[0]), angles) else 0.0)
-                put(f"model, one pass + peer check | {crop}", wrap_pi(flipped), r.confidence[0] * factor)
+                published = fuse_depth_peers(float(r.yaw[0]), *angles)[0] if crop == "depth" else float(r.yaw[0])
+                put(f"model, one pass + peer check | {crop}", published, r.confidence[0] * factor)
             if crop == "depth" and len(shown) < 4:
                 shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
             if slow is not None:

@@ -139,7 +139,7 @@ PARAMS: tuple[Param, ...] = (
         "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
         "its supporting plane nearest the image centre, then as mask), grabcut (no extra input: GrabCut on the "
         "colours in the latest <image topic>/roi or, without one, the frame less 20 % on each edge; the piece "
-        "nearest the box's centre, then as mask; slower, about 30 ms a view)",
+        "nearest the box's centre, then as mask; slower, about 20 ms a view)",
         choices=("none", "roi", "mask", "depth", "grabcut"),
     ),
     Param(

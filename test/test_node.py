@@ -225,7 +225,8 @@ def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, 
 
     bag = make_bag(procedural_set, tmp_path / "pairs", pairs=15, rate=20.0, progress=False)
     truth = {t.stamp_ns: t.yaw for t in iter_triples(bag)}
-    h = harness_factory()
+    # a replay lets pairs wait and loses none (README): reliable inputs, a queue for the encoder's slow first calls
+    h = harness_factory(max_pending=64, reliable=True)
     h.collect(QuaternionStamped, "/circlat/rotation")
     sent = play(bag, rate=0.25, node=h.peer, wait_subscribers=10.0)  # 5 pairs/s
     assert sent == 45
@@ -235,7 +236,7 @@ def test_bag_played_over_dds_reaches_the_node(harness_factory, tiny_checkpoint, 
         m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: rep103_to_image(quat_yaw(m.quaternion))
         for m in h.received["/circlat/rotation"]
     }
-    assert set(got) <= set(truth) and len(got) >= 10
+    assert set(got) <= set(truth) and len(got) == 15, h.node.diagnostics()
     err = np.degrees(np.abs([wrap_pi(got[t] - truth[t]) for t in got]))
     assert np.median(err) < 10
 

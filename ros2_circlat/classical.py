@@ -27,6 +27,7 @@ Angles follow the datasets' convention: positive = counter-clockwise in the imag
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -195,3 +196,32 @@ def fuse_depth_peers(yaw: float, colour: float, height: float) -> tuple[float, b
     out = height if replaced else yaw
     turned = abs(float(wrap_pi(out + math.pi - height))) < abs(float(wrap_pi(out - height)))
     return float(wrap_pi(out + math.pi if turned else out)), replaced, turned
+
+
+@dataclass
+class PeerCheck:
+    """What the peer check made of one estimate: the turn to publish, the confidence's factor, and
+    whether the depth peers outvoted the model or turned it by half a turn."""
+
+    yaw: float
+    factor: float
+    replaced: bool = False
+    turned: bool = False
+
+
+def peer_check(yaw: float, crop: str, ref: np.ndarray, cur: np.ndarray, aux=None) -> PeerCheck:
+    """The node's ``peer_check`` (pair mode) on one pair, also run by ``bag evaluate`` and the scenes
+    bench: the estimate ``yaw`` of the two crops ``ref``, ``cur`` of crop ``crop`` (mask, depth or
+    grabcut) against polar correlation on the same crops (:func:`peer_agreement`); ``aux``: with
+    depth the two height maps' crops (a second peer, then :func:`fuse_depth_peers`), with grabcut the
+    two masks' shares of their frames (the factor also times :func:`~.grabcut.area_agreement`)."""
+    from .grabcut import area_agreement
+
+    views = [(ref, cur)] + ([tuple(aux)] if crop == "depth" and aux is not None else [])
+    factor, angles = peer_agreement(yaw, views)
+    if crop == "grabcut" and aux is not None:  # an object that grew or shrank between the views: a bad cut
+        factor *= area_agreement(*aux)
+    if len(angles) == 2:  # depth: the two peers agreeing outvote the model; the height map's half turn
+        out, replaced, turned = fuse_depth_peers(yaw, *angles)
+        return PeerCheck(out, factor, replaced, turned)
+    return PeerCheck(float(yaw), factor)

@@ -33,9 +33,8 @@ import numpy as np
 
 from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy, runs_accurate_path
 from .angles import fold_half_pi, image_to_rep103, wrap_pi
-from .classical import fuse_depth_peers, peer_agreement
+from .classical import peer_check
 from .errors import CirclatError
-from .grabcut import area_agreement
 from .node_main import default_threads
 from .node_stats import NodeStats
 
@@ -191,17 +190,13 @@ class Pipeline:
         if mode == "pair" and p["peer_check"] and p["crop"] in PEER_CROPS:
             # the classical peers on the same crops (and the height maps): a turn they do not share is
             # the kind that is wrong (docs/experiments.md, "The peer check")
-            views = [(ref_img, cur_img)] + ([aux] if p["crop"] == "depth" and aux is not None else [])
-            factor, angles = peer_agreement(float(res.yaw[0]), views)
-            if p["crop"] == "grabcut" and aux is not None:  # an object that grew or shrank: a bad cut
-                factor *= area_agreement(*aux)
-            confidence *= factor  # folded: the same whichever half turn
-            if len(angles) == 2:  # crop depth: the two peers agreeing outvote the model; the height's half turn
-                res.yaw[0], replaced, turned = fuse_depth_peers(float(res.yaw[0]), *angles)
-                if replaced:
-                    self.stats.count("peer_replaced")
-                if turned:
-                    self.stats.count("peer_half_turns")
+            pc = peer_check(float(res.yaw[0]), p["crop"], ref_img, cur_img, aux)
+            confidence *= pc.factor  # folded: the same whichever half turn
+            res.yaw[0] = pc.yaw
+            if pc.replaced:
+                self.stats.count("peer_replaced")
+            if pc.turned:
+                self.stats.count("peer_half_turns")
         if out is None:  # deactivated while this pair was in flight
             return
         out.confidence(header, confidence, peak, amb)

@@ -103,3 +103,23 @@ def test_fourier_mellin_survives_flat_and_empty_images():
     flat = np.full((64, 64, 3), 77, np.uint8)  # nothing to correlate: a spurious scale must not break it
     assert math.isfinite(fourier_mellin(flat, flat))
     assert math.isfinite(fourier_mellin(np.zeros((64, 64, 3), np.uint8), flat))
+
+
+def test_the_peer_check_is_one_function_for_every_crop():
+    """peer_check: mask = polar correlation's agreement alone; grabcut = that times the masks' size
+    agreement; depth = the colour and height peers, then their vote (what the node, bag evaluate and
+    the scenes bench all publish)."""
+    from ros2_circlat.classical import fuse_depth_peers, peer_check
+
+    ref, cur = turned_pair(-25.0)
+    yaw = math.radians(-40.0)
+    alone, angles = peer_agreement(yaw, [(ref, cur)])
+    got = peer_check(yaw, "mask", ref, cur)
+    assert got.factor == pytest.approx(alone) and got.yaw == yaw and not (got.replaced or got.turned)
+    got = peer_check(yaw, "grabcut", ref, cur, (0.1, 0.2))
+    assert got.factor == pytest.approx(alone * 0.25) and got.yaw == yaw
+    got = peer_check(yaw, "depth", ref, cur, (ref, cur))
+    two, both = peer_agreement(yaw, [(ref, cur), (ref, cur)])
+    assert got.factor == pytest.approx(two)
+    assert (got.yaw, got.replaced, got.turned) == pytest.approx(fuse_depth_peers(yaw, *both))
+    assert got.replaced and abs(math.degrees(got.yaw) + 25.0) < 3.0  # two peers at -25 outvote -40

@@ -180,7 +180,7 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
         assert np.array_equal(np.isfinite(t.reference_depth), same)
         assert np.abs(t.reference_depth[same] - depth[same]).max() < 1e-6  # whole millimetres both ways
         assert abs(float(wrap_pi(t.yaw - s["yaw"]))) < 1e-9  # REP 103 in the bag, the image sign back out
-    got = evaluate_bag(bag, tiny_checkpoint, crop="depth")
+    got = evaluate_bag(bag, tiny_checkpoint, crop="depth", peer_check=False)
     est = Estimator(tiny_checkpoint)
     crops = [
         [crop_mask(v, mask_from_depth(d)) for v, d in ((t.reference, t.reference_depth), (t.current, t.current_depth))]
@@ -188,8 +188,21 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
     ]
     want = est.estimate([c[0] for c in crops], [c[1] for c in crops]).yaw
     from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.classical import peer_check
+    from ros2_circlat.depth import object_from_depth
 
-    assert got["n"] == 5 and got["pairs_without_object"] == 0
-    assert abs(got["E_pi"] - angle_error_summary(np.array([t.yaw for t in triples]), want)["E_pi"]) < 1e-9
+    truth = np.array([t.yaw for t in triples])
+    assert got["n"] == 5 and got["pairs_without_object"] == 0 and not got["peer_check"]
+    assert abs(got["E_pi"] - angle_error_summary(truth, want)["E_pi"]) < 1e-9
+    # with the node's peer check (the default): the depth peers' vote on the same crops and height maps
+    heights = []
+    for t in triples:
+        pair = [object_from_depth(d) for d in (t.reference_depth, t.current_depth)]
+        heights.append(tuple(crop_mask(h, m) for m, h in pair))
+    voted = [peer_check(float(y), "depth", c[0], c[1], h).yaw for y, c, h in zip(want, crops, heights)]
+    got = evaluate_bag(bag, tiny_checkpoint, crop="depth")
+    assert got["peer_check"] and abs(got["E_pi"] - angle_error_summary(truth, np.array(voted))["E_pi"]) < 1e-9
+    got = evaluate_bag(bag, tiny_checkpoint, crop="grabcut")  # colour alone: each view cut in its centre
+    assert got["n"] + got["pairs_without_object"] == 5 and got["crop"] == "grabcut"
     with pytest.raises(CirclatError, match="no depth topic"):
         next(iter_triples(shipped_file("bags", "synth_n5_pairs"), depth=True))

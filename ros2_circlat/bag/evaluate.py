@@ -21,9 +21,12 @@ import numpy as np
 from ..accuracy import ACCURATE_SETTINGS, runs_accurate_path
 from ..angles import angle_error_summary
 from ..checkpoint import read_checkpoint
+from ..classical import peer_check as check_peers
+from ..depth import object_from_depth
 from ..errors import CirclatError
 from ..estimator import Estimator
-from ..imaging import level_range
+from ..grabcut import object_from_box
+from ..imaging import crop_mask, level_range
 from .read import iter_triples
 
 
@@ -35,18 +38,22 @@ def evaluate_bag(
     truth_convention: str | None = None,
     accuracy: str = "auto",
     min_level_range: int = 12,
+    peer_check: bool = True,
     **topics,
 ) -> dict:
-    """``crop``: none (the frames as they are) or depth (each view cut out by its aligned depth image, as
-    the node's ``crop:=depth``; a pair whose depth gives no object is left out, as the node drops it, and
-    counted in ``pairs_without_object``). ``truth_convention``: see :func:`.read.iter_triples`.
+    """``crop``: none (the frames as they are), depth (each view cut out by its aligned depth image, as
+    the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut in its centre, as the node's
+    ``crop:=grabcut`` without an ROI); a pair in which either gives no object is left out, as the node
+    drops it, and counted in ``pairs_without_object``. ``peer_check``: the node's parameter, with a
+    crop (:func:`..classical.peer_check`: the confidence reweighed, with depth the peers' vote).
+    ``truth_convention``: see :func:`.read.iter_triples`.
     ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
     pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a
     replay whose pairs leave time for it. A pair with a blank view (levels spanning less than
     ``min_level_range``, the node's parameter) is left out, as the node drops it, and counted in
     ``pairs_blank``."""
-    if crop not in ("none", "depth"):
-        raise CirclatError(f"crop={crop!r}; use none or depth.")
+    if crop not in ("none", "depth", "grabcut"):
+        raise CirclatError(f"crop={crop!r}; use none, depth or grabcut.")
     preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
     path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
     est = Estimator(checkpoint, **(ACCURATE_SETTINGS if path == "accurate" else {}))
@@ -54,22 +61,30 @@ def evaluate_bag(
     buf: list = []
     no_object = blank = 0
 
-    def views(t):
+    def view(img, depth):
+        """One view as the node crops it -> (crop, what its peer check needs beside it)."""
         if crop == "none":
-            return t.reference, t.current
-        from ..depth import mask_from_depth
-        from ..imaging import crop_mask
+            return img, None
+        if crop == "depth":
+            mask, height = object_from_depth(depth)
+            return crop_mask(img, mask), crop_mask(height, mask)
+        mask = object_from_box(img)
+        return crop_mask(img, mask), float((mask > 0).mean())
 
-        return crop_mask(t.reference, mask_from_depth(t.reference_depth)), crop_mask(
-            t.current, mask_from_depth(t.current_depth)
-        )
+    def views(t):
+        (ref, ref_aux), (cur, cur_aux) = view(t.reference, t.reference_depth), view(t.current, t.current_depth)
+        return ref, cur, (ref_aux, cur_aux)
 
     def flush():
         res = est.estimate([v[0] for _, v in buf], [v[1] for _, v in buf])
-        truth.extend(t.yaw for t, _ in buf)
-        yaw.extend(res.yaw)
+        for (t, (ref, cur, aux)), y, c in zip(buf, res.yaw, res.confidence):
+            if crop != "none" and peer_check:
+                pc = check_peers(float(y), crop, ref, cur, aux)
+                y, c = pc.yaw, c * pc.factor
+            truth.append(t.yaw)
+            yaw.append(float(y))
+            conf.append(float(c))
         amb.extend(res.ambiguous)
-        conf.extend(res.confidence)
         buf.clear()
 
     for tr in iter_triples(bag, depth=crop == "depth", convention=truth_convention, **topics):
@@ -97,6 +112,7 @@ def evaluate_bag(
         bag=str(bag),
         checkpoint=str(checkpoint),
         crop=crop,
+        peer_check=bool(peer_check and crop != "none"),
         accuracy=accuracy,
         path=path,
         pairs_without_object=no_object,

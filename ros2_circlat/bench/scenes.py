@@ -40,11 +40,11 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import PEER_SIZE, fourier_mellin, fuse_depth_peers, peer_agreement, polar_phase_correlation
+from ..classical import PEER_SIZE, fourier_mellin, peer_check, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
-from ..grabcut import area_agreement, object_from_box
+from ..grabcut import object_from_box
 from ..imaging import crop_mask
 from .robustness import confidence_summary
 
@@ -131,12 +131,9 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
             r = fast.estimate([a[crop]], [b[crop]])
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
             if crop != "none":  # the node's peer check on the same crops: the estimate, reweighed
-                peers = [(a[crop], b[crop])] + ([(a["height"], b["height"])] if crop == "depth" else [])
-                factor, angles = peer_agreement(float(r.yaw[0]), peers)
-                if crop == "grabcut":
-                    factor *= area_agreement(shares["a"], shares["b"])
-                published = fuse_depth_peers(float(r.yaw[0]), *angles)[0] if crop == "depth" else float(r.yaw[0])
-                put(f"model, one pass + peer check | {crop}", published, r.confidence[0] * factor)
+                aux = {"depth": (a["height"], b["height"]), "grabcut": (shares["a"], shares["b"])}.get(crop)
+                pc = peer_check(float(r.yaw[0]), crop, a[crop], b[crop], aux)
+                put(f"model, one pass + peer check | {crop}", pc.yaw, r.confidence[0] * pc.factor)
             if crop == "depth" and len(shown) < 4:
                 shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
             if slow is not None:

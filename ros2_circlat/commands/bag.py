@@ -111,6 +111,7 @@ def _bag_evaluate(a):
         a.checkpoint or str(default_model_path()),
         crop=a.crop,
         accuracy=a.accuracy,
+        peer_check=a.peer_check,
         truth_convention=a.truth_convention,
         reference_topic=a.reference_topic,
         current_topic=a.current_topic,
@@ -202,9 +203,16 @@ def register(sub) -> None:
     e.add_argument("--json", metavar="FILE")
     e.add_argument(
         "--crop",
-        choices=("none", "depth"),
+        choices=("none", "depth", "grabcut"),
         default="none",
-        help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does",
+        help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does; grabcut: by "
+        "GrabCut in its centre as crop:=grabcut does",
+    )
+    e.add_argument(
+        "--no-peer-check",
+        dest="peer_check",
+        action="store_false",
+        help="with a crop: the model's estimate as it is (the node's peer_check false)",
     )
     e.add_argument(
         "--accuracy",

@@ -35,8 +35,8 @@ def register(sub) -> None:
     d.add_argument("--timeout", type=float, default=180.0)
     d.add_argument(
         "--crop",
-        choices=("none", "depth"),
+        choices=("none", "depth", "grabcut"),
         default="none",
-        help="the node's crop: depth for an RGB-D bag such as bags/scenes_rgbd",
+        help="the node's crop: depth for an RGB-D bag such as bags/scenes_rgbd; grabcut for colour alone",
     )
     d.set_defaults(func=_demo)

@@ -328,7 +328,7 @@ def test_runtime_parameters(harness_factory, tiny_checkpoint, procedural_set):
 
 
 def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_checkpoint, procedural_set):
-    h = harness_factory()
+    h = harness_factory(qos_depth=1000)  # a burst waits in the subscription queue: none lost to timing
     h.collect(Float64, "/circlat/yaw")
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
@@ -344,7 +344,7 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
         m = image_msg(procedural_set.images[0, 0], 2 + i)
         m.data = bytes(m.data)[: len(m.data) // 2]
         ref.publish(m)
-        if i % 100 == 99:  # bounded bursts, so no subscription queue overflows before the node reads it
+        if i % 100 == 99:  # bounded bursts (200 reference images), within the subscriptions' queues
             assert h.wait_for(lambda i=i: h.node.diagnostics()["decode_errors"] >= 3 * (i + 1), timeout=30)
     d = h.node.diagnostics()
     assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n

@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from .angles import wrap_pi
+from .grabcut import area_agreement
 
 
 def _grey(img: np.ndarray) -> np.ndarray:
@@ -215,8 +216,6 @@ def peer_check(yaw: float, crop: str, ref: np.ndarray, cur: np.ndarray, aux=None
     grabcut) against polar correlation on the same crops (:func:`peer_agreement`); ``aux``: with
     depth the two height maps' crops (a second peer, then :func:`fuse_depth_peers`), with grabcut the
     two masks' shares of their frames (the factor also times :func:`~.grabcut.area_agreement`)."""
-    from .grabcut import area_agreement
-
     views = [(ref, cur)] + ([tuple(aux)] if crop == "depth" and aux is not None else [])
     factor, angles = peer_agreement(yaw, views)
     if crop == "grabcut" and aux is not None:  # an object that grew or shrank between the views: a bad cut

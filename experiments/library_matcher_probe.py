@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from ros2_circlat.angles import e_pi
-from ros2_circlat.library import CROP_SCALE, dark_background_mask, grey, read_scan_views, wrap
+from ros2_circlat.library import CROP_SCALE, blend_weight, dark_background_mask, grey, read_scan_views, wrap
 
 
 def crop_features(img, mask, size=48, dx=0.0, dy=0.0, ds=1.0, grad=0.0, sil_w=1.0):
@@ -73,16 +73,6 @@ def library_row(img, mask):
 
     a, s = normalised_crop(img, mask)
     return unit(feature_rows(a[None], s[None])[0])
-
-
-def blend_weight(q, u, v):
-    """The w in [0, 1] that maximises cos(q, (1 - w) u + w v) (closed form) and that cosine."""
-    d = v - u
-    qu, qd, uu, ud, dd = q @ u, q @ d, u @ u, u @ d, d @ d
-    den = qd * ud - qu * dd
-    w = float(np.clip((qu * ud - qd * uu) / den, 0.0, 1.0)) if abs(den) > 1e-12 else 0.0
-    b = u + w * d
-    return w, float(q @ b) / (float(np.linalg.norm(b)) + 1e-12)
 
 
 def unit(x):

@@ -423,17 +423,14 @@ class ScanMatcher:
         q = feature_rows(a[None], s[None])[0]
         return q / (float(np.linalg.norm(q)) + 1e-12)
 
-    def scores(self, img: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """Every stored view's score against this view: the cosine of their feature rows, (T,) in [-1, 1]."""
-        return self.F @ self.query_row(img, mask)
-
     def match(self, img: np.ndarray, mask: np.ndarray | None = None, object_id: str | None = None) -> Match:
         """The view's object (``object_id``, or the best-scoring one), its angle and confidence."""
         q = self.query_row(img, mask)
         return self.read(self.F @ q, q, object_id)
 
     def read(self, sc: np.ndarray, q: np.ndarray, object_id: str | None = None) -> Match:
-        """The match from the query's row ``q`` and the stored views' scores ``sc`` against it."""
+        """The match from the query's row ``q`` and every stored view's score against it, ``sc``
+        (T,): the cosine of their feature rows, in [-1, 1]."""
         lib = self.lib
         per_object = np.array([sc[idx].max() for idx in self.views_of])
         if object_id:

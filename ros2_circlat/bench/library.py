@@ -108,23 +108,23 @@ def evaluate_library(
         named.append(hit.angle)
         conf.append(hit.confidence)
         flagged.append(hit.gap < margin)  # the node's `ambiguous`: another pose matches about as well
-    truth = np.array([q.angle for q in queries])
-    err = np.degrees(np.abs(wrap(np.array(named) - truth)))
+    truth, angle = np.array([q.angle for q in queries]), np.array(named)
+    err = np.degrees(np.abs(wrap(angle - truth)))
     amb = np.array(flagged, bool)
     objs = np.array([q.object for q in queries])
-    per_object = {o: float(e_pi(truth[objs == o], np.array(named)[objs == o]).mean()) for o in sorted(set(objs))}
+    per_object = {o: float(e_pi(truth[objs == o], angle[objs == o]).mean()) for o in sorted(set(objs))}
     res = {
         "queries": len(queries),
         "library_views": len(library),
         "objects": len(library.names),
         "matcher": {
-            **angle_error_summary(truth, np.array(named)),
+            **angle_error_summary(truth, angle),
             "identity_top1": float(np.mean([u == q.object for u, q in zip(unnamed, queries)])),
             "ms_per_query_median": float(np.median(ms)),
             "confidence_auroc_10deg": auroc(np.array(conf), err <= 10.0),
-            "E_pi_most_confident_90": coverage_errors(truth, np.array(named), np.array(conf), 0.9)["E_pi"],
+            "E_pi_most_confident_90": coverage_errors(truth, angle, np.array(conf), 0.9)["E_pi"],
             "flagged_ambiguous": float(amb.mean()),
-            "E_pi_unflagged": float(e_pi(truth[~amb], np.array(named)[~amb]).mean()) if (~amb).any() else float("nan"),
+            "E_pi_unflagged": float(e_pi(truth[~amb], angle[~amb]).mean()) if (~amb).any() else float("nan"),
             "beyond_10deg_unflagged": int(np.sum((err > 10.0) & ~amb)),
             "per_object_E_pi": per_object,
         },

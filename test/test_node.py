@@ -333,7 +333,7 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
     h.collect(DiagnosticArray, "/diagnostics")
     ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
     h.wait_matched([ref, cur])
-    n = 400
+    n = 100  # of each kind; this DDS delivers them here at 40-60 ms each: one burst well within its wait
     for i in range(n):
         m = image_msg(procedural_set.images[0, 0], 2 + i)
         m.encoding = "yuv422_weird"
@@ -344,8 +344,7 @@ def test_malformed_messages_are_counted_and_survived(harness_factory, tiny_check
         m = image_msg(procedural_set.images[0, 0], 2 + i)
         m.data = bytes(m.data)[: len(m.data) // 2]
         ref.publish(m)
-        if i % 100 == 99:  # bounded bursts (200 reference images), within the subscriptions' queues
-            assert h.wait_for(lambda i=i: h.node.diagnostics()["decode_errors"] >= 3 * (i + 1), timeout=30)
+    assert h.wait_for(lambda: h.node.diagnostics()["decode_errors"] >= 3 * n, timeout=60)
     d = h.node.diagnostics()
     assert d["errors_encoding"] == n and d["errors_size"] == n and d["errors_truncated"] == n
     ims = procedural_set.images[0]

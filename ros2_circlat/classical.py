@@ -176,16 +176,17 @@ def peer_agreement(
     return math.exp(-total / scale_deg), angles
 
 
-FUSE_DEG = 5.0  # crop:=depth: peers this close (modulo a half turn) outvote a model that is not
+FUSE_DEG = 5.0  # peers this close (modulo a half turn) outvote a model that is not
 
 
-def fuse_depth_peers(yaw: float, colour: float, height: float) -> tuple[float, bool, bool]:
-    """``crop:=depth``'s published turn from the model's ``yaw`` and its two peers' angles, polar
-    correlation on the colour crops and on the height maps (radians, counter-clockwise on the
-    display): where the two peers agree within :data:`FUSE_DEG` modulo a half turn and the model does
-    not, the height map's angle (two independent methods agreeing outvote the third); then the half
-    turn that the height map's polar correlation sees (of the three it tells half turns apart best).
-    -> (turn, replaced by the height map's, turned by half a turn). docs/experiments.md, "The depth
+def fuse_peers(yaw: float, colour: float, second: float) -> tuple[float, bool, bool]:
+    """The peer check's published turn from the model's ``yaw`` and its two peers' angles (radians,
+    counter-clockwise on the display): polar correlation on the colour crops and on the second peer's
+    crops (the height maps with ``crop:=depth``, the silhouettes, the masks themselves, with mask and
+    grabcut). Where the two peers agree within :data:`FUSE_DEG` modulo a half turn and the model does
+    not, the second peer's angle (two independent methods agreeing outvote the third); then the half
+    turn that the second peer sees (the shape, unlike the colours, does not change with the light).
+    -> (turn, replaced by the second peer's, turned by half a turn). docs/experiments.md, "The
     peers' vote"."""
 
     def folded(a: float, b: float) -> float:
@@ -193,16 +194,26 @@ def fuse_depth_peers(yaw: float, colour: float, height: float) -> tuple[float, b
         return min(d, math.pi - d)
 
     tol = math.radians(FUSE_DEG)
-    replaced = folded(colour, height) < tol and folded(yaw, colour) > tol
-    out = height if replaced else yaw
-    turned = abs(float(wrap_pi(out + math.pi - height))) < abs(float(wrap_pi(out - height)))
+    replaced = folded(colour, second) < tol and folded(yaw, colour) > tol
+    out = second if replaced else yaw
+    turned = abs(float(wrap_pi(out + math.pi - second))) < abs(float(wrap_pi(out - second)))
     return float(wrap_pi(out + math.pi if turned else out)), replaced, turned
+
+
+@dataclass
+class PeerView:
+    """What the peer check needs of one view beside its colour crop: the second peer's crop (the
+    height map's with ``crop:=depth``, the mask's own, a silhouette, with mask and grabcut), and with
+    grabcut the mask's share of the frame."""
+
+    second: np.ndarray | None = None
+    share: float | None = None
 
 
 @dataclass
 class PeerCheck:
     """What the peer check made of one estimate: the turn to publish, the confidence's factor, and
-    whether the depth peers outvoted the model or turned it by half a turn."""
+    whether the peers outvoted the model or turned it by half a turn."""
 
     yaw: float
     factor: float
@@ -210,17 +221,22 @@ class PeerCheck:
     turned: bool = False
 
 
-def peer_check(yaw: float, crop: str, ref: np.ndarray, cur: np.ndarray, aux=None) -> PeerCheck:
+def peer_check(
+    yaw: float, crop: str, ref: np.ndarray, cur: np.ndarray, aux: tuple[PeerView, PeerView] | None = None
+) -> PeerCheck:
     """The node's ``peer_check`` (pair mode) on one pair, also run by ``bag evaluate`` and the scenes
     bench: the estimate ``yaw`` of the two crops ``ref``, ``cur`` of crop ``crop`` (mask, depth or
-    grabcut) against polar correlation on the same crops (:func:`peer_agreement`); ``aux``: with
-    depth the two height maps' crops (a second peer, then :func:`fuse_depth_peers`), with grabcut the
-    two masks' shares of their frames (the factor also times :func:`~.grabcut.area_agreement`)."""
-    views = [(ref, cur)] + ([tuple(aux)] if crop == "depth" and aux is not None else [])
+    grabcut) against polar correlation on the same crops (:func:`peer_agreement`); ``aux``: the two
+    views' :class:`PeerView`. With both views' second crops, polar correlation on them is a second
+    peer and the two peers vote (:func:`fuse_peers`); with grabcut's shares the factor also times
+    :func:`~.grabcut.area_agreement` (a cut that took a patch of the table changes size)."""
+    views = [(ref, cur)]
+    if aux is not None and aux[0].second is not None and aux[1].second is not None:
+        views.append((aux[0].second, aux[1].second))
     factor, angles = peer_agreement(yaw, views)
-    if crop == "grabcut" and aux is not None:  # an object that grew or shrank between the views: a bad cut
-        factor *= area_agreement(*aux)
-    if len(angles) == 2:  # depth: the two peers agreeing outvote the model; the height map's half turn
-        out, replaced, turned = fuse_depth_peers(yaw, *angles)
+    if crop == "grabcut" and aux is not None and aux[0].share is not None and aux[1].share is not None:
+        factor *= area_agreement(aux[0].share, aux[1].share)
+    if len(angles) == 2:
+        out, replaced, turned = fuse_peers(yaw, *angles)
         return PeerCheck(out, factor, replaced, turned)
     return PeerCheck(float(yaw), factor)

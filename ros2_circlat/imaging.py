@@ -78,6 +78,14 @@ def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarr
     return crop_square(erased, float(xs.mean()), float(ys.mean()), side)
 
 
+def crop_silhouette(mask: np.ndarray, scale: float = 2.0) -> np.ndarray:
+    """The mask itself as an image (255 on the object, 0 off it), cropped as :func:`crop_mask` crops
+    the image it cuts out: the object's silhouette, what the peer check correlates besides the colours."""
+    m = mask[:, :, 0] if mask.ndim == 3 else mask
+    sil = np.where(m > 0, 255, 0).astype(np.uint8)
+    return crop_mask(sil, sil, scale)
+
+
 def level_range(img: np.ndarray) -> int:
     """max - min of a uint8 image's levels over every channel, on every second pixel each way: how far a
     view is from blank (a lens cap, the light off, a dark object on a dark background)."""

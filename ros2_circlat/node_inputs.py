@@ -34,10 +34,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 
+from .classical import PeerView
 from .depth import DepthError, depth_metres, object_from_depth, object_position
 from .errors import CirclatError
 from .grabcut import object_from_box
-from .imaging import crop_mask, crop_roi, level_range
+from .imaging import crop_mask, crop_roi, crop_silhouette, level_range
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_stats import NodeStats
 from .pairing import StampPairer
@@ -136,18 +137,18 @@ class Inputs:
 
     def offer_grabcut(self, side: str, header, img, t_rx) -> None:
         """crop grabcut: the object by GrabCut in the side's latest ROI (or the frame's centre), then as
-        a mask; its share of the frame travels with it for the peer check (:mod:`.grabcut`)."""
+        a mask; its silhouette and share of the frame travel with it for the peer check (:mod:`.grabcut`)."""
         t0 = time.monotonic()
         try:
             mask = object_from_box(img, self.rois[side])
-            share = float((mask > 0).mean())
+            aux = PeerView(crop_silhouette(mask, self.p["crop_scale"]), float((mask > 0).mean()))
             img = crop_mask(img, mask, self.p["crop_scale"])
         except CirclatError as e:
             self.count("crop_errors", f"dropping a {side} image: {e}", "errors_grabcut")
             self.log.warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
             return
         self.stats.stage("crop", (time.monotonic() - t0) * 1e3)
-        self.offer(side, header, img, t_rx, share)
+        self.offer(side, header, img, t_rx, aux)
 
     def on_roi(self, side: str, msg) -> None:
         self.rois[side] = (int(msg.x_offset), int(msg.y_offset), int(msg.width), int(msg.height))
@@ -190,7 +191,7 @@ class Inputs:
 
     def offer_masked(self, side: str, header_img, mask, t_rx) -> None:
         """An image and its mask (crop mask) or its (mask, height map) (crop depth) -> the crop, into pairing;
-        the height map's crop travels with it for the peer check."""
+        the height map's crop (depth) or the silhouette's (mask) travels with it for the peer check."""
         header, img = header_img
         mask, height, position = mask if isinstance(mask, tuple) else (mask, None, None)
         if position is not None:
@@ -201,10 +202,12 @@ class Inputs:
         try:
             img = crop_mask(img, mask, self.p["crop_scale"])
             if height is not None:
-                height = crop_mask(height, mask, self.p["crop_scale"])
+                second = crop_mask(height, mask, self.p["crop_scale"])
+            else:
+                second = crop_silhouette(mask, self.p["crop_scale"])
         except CirclatError as e:
             return self.crop_error(f"dropping a {side} image: {e}")
-        self.offer(side, header, img, t_rx, height)
+        self.offer(side, header, img, t_rx, PeerView(second))
 
     def crop_error(self, what: str) -> None:
         self.count("crop_errors", what)
@@ -213,8 +216,9 @@ class Inputs:
     def offer(self, side: str, header, img, t_rx, aux=None) -> None:
         """One decoded (and cropped) image into pairing; the newest complete job goes to ``submit``:
         (mode, header, reference image, current image, (t_rx, t_queued), the two sides' ``aux`` or
-        None). ``aux``: what the peer check needs of this view beside its crop: its height map's crop
-        (crop depth) or its mask's share of the frame (crop grabcut)."""
+        None). ``aux``: what the peer check needs of this view beside its crop
+        (:class:`~.classical.PeerView`: its height map's or its silhouette's crop, with grabcut its
+        mask's share of the frame)."""
         spread = level_range(img)
         if spread < self.p["min_level_range"]:
             self.count("blank_views", f"{side}: levels span {spread} < min_level_range")

@@ -159,11 +159,11 @@ PARAMS: tuple[Param, ...] = (
         "peer_check",
         True,
         "crop mask, depth or grabcut, pair mode: the published confidence times exp(-d / 5 degrees), d the "
-        "estimate's disagreement (modulo a half turn) with polar correlation on the same two crops and, with "
-        "depth, on the object's two height maps; with grabcut also times (smaller mask / larger mask)^2; with "
-        "depth, where the two peers agree within 5 degrees and the model does not, the height map's angle is "
-        "published (peer_replaced), turned by half a turn where the height map's polar correlation sees it so "
-        "(peer_half_turns)",
+        "estimate's disagreement (modulo a half turn) with polar correlation on the same two crops and on a "
+        "second pair: the object's two height maps (depth) or its two silhouettes (mask, grabcut); with "
+        "grabcut also times (smaller mask / larger mask)^2; where the two peers agree within 5 degrees and the "
+        "model does not, the second peer's angle is published (peer_replaced), turned by half a turn where "
+        "the second peer's polar correlation sees it so (peer_half_turns)",
         runtime=True,
     ),
     Param(

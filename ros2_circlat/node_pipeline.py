@@ -188,7 +188,7 @@ class Pipeline:
         with self.lock:
             p = dict(self.p)
         if mode == "pair" and p["peer_check"] and p["crop"] in PEER_CROPS:
-            # the classical peers on the same crops (and the height maps): a turn they do not share is
+            # the classical peers on the same crops (and the height maps or silhouettes): a turn they do not share is
             # the kind that is wrong (docs/experiments.md, "The peer check")
             pc = peer_check(float(res.yaw[0]), p["crop"], ref_img, cur_img, aux)
             confidence *= pc.factor  # folded: the same whichever half turn

@@ -54,34 +54,34 @@ def test_every_peer_view_counts():
     assert len(angles) == 2 and two == pytest.approx(one * one, rel=1e-6)
 
 
-def test_two_agreeing_peers_outvote_the_model_and_the_height_map_sets_the_half_turn():
-    from ros2_circlat.classical import fuse_depth_peers
+def test_two_agreeing_peers_outvote_the_model_and_the_second_peer_sets_the_half_turn():
+    from ros2_circlat.classical import fuse_peers
 
     r = math.radians
     # all three agree: the model's turn stands
-    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(31.0), r(29.0))
+    yaw, replaced, turned = fuse_peers(r(30.0), r(31.0), r(29.0))
     assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
     # the peers agree (within 5 degrees, modulo a half turn) and the model does not: the height map's
-    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(61.0), r(58.0))
+    yaw, replaced, turned = fuse_peers(r(30.0), r(61.0), r(58.0))
     assert yaw == pytest.approx(r(58.0)) and replaced and not turned
-    yaw, replaced, _ = fuse_depth_peers(r(30.0), r(241.0), r(58.0))  # the colour peer flipped: still agreeing
+    yaw, replaced, _ = fuse_peers(r(30.0), r(241.0), r(58.0))  # the colour peer flipped: still agreeing
     assert yaw == pytest.approx(r(58.0)) and replaced
     # the peers disagree with each other: the model's, turned to the half the height map sees
-    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(90.0), r(212.0))
+    yaw, replaced, turned = fuse_peers(r(30.0), r(90.0), r(212.0))
     assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
-    yaw, replaced, turned = fuse_depth_peers(r(30.0), r(90.0), r(40.0))
+    yaw, replaced, turned = fuse_peers(r(30.0), r(90.0), r(40.0))
     assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
 
 
 def test_the_half_turn_is_read_from_a_real_turned_pair():
     """The estimate off by half a turn on a real photograph: the peer sees it the other way round."""
-    from ros2_circlat.classical import fuse_depth_peers
+    from ros2_circlat.classical import fuse_peers
 
     ref, cur = turned_pair(70.0)
     _, (colour, height) = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
-    yaw, replaced, turned = fuse_depth_peers(math.radians(250.0), colour, height)
+    yaw, replaced, turned = fuse_peers(math.radians(250.0), colour, height)
     assert turned and not replaced and abs(math.degrees(yaw) - 70.0) < 3.0
-    assert not fuse_depth_peers(math.radians(70.0), colour, height)[2]
+    assert not fuse_peers(math.radians(70.0), colour, height)[2]
 
 
 # --------------------------------------------------------------------------- Fourier-Mellin
@@ -106,20 +106,23 @@ def test_fourier_mellin_survives_flat_and_empty_images():
 
 
 def test_the_peer_check_is_one_function_for_every_crop():
-    """peer_check: mask = polar correlation's agreement alone; grabcut = that times the masks' size
-    agreement; depth = the colour and height peers, then their vote (what the node, bag evaluate and
-    the scenes bench all publish)."""
-    from ros2_circlat.classical import fuse_depth_peers, peer_check
+    """peer_check: the colour crops alone = polar correlation's agreement alone; with the views'
+    second crops (height maps, silhouettes) the two peers, then their vote; grabcut's shares times the
+    masks' size agreement (what the node, bag evaluate and the scenes bench all publish)."""
+    from ros2_circlat.classical import PeerView, fuse_peers, peer_check
 
     ref, cur = turned_pair(-25.0)
     yaw = math.radians(-40.0)
     alone, angles = peer_agreement(yaw, [(ref, cur)])
     got = peer_check(yaw, "mask", ref, cur)
     assert got.factor == pytest.approx(alone) and got.yaw == yaw and not (got.replaced or got.turned)
-    got = peer_check(yaw, "grabcut", ref, cur, (0.1, 0.2))
+    got = peer_check(yaw, "grabcut", ref, cur, (PeerView(share=0.1), PeerView(share=0.2)))
     assert got.factor == pytest.approx(alone * 0.25) and got.yaw == yaw
-    got = peer_check(yaw, "depth", ref, cur, (ref, cur))
     two, both = peer_agreement(yaw, [(ref, cur), (ref, cur)])
-    assert got.factor == pytest.approx(two)
-    assert (got.yaw, got.replaced, got.turned) == pytest.approx(fuse_depth_peers(yaw, *both))
-    assert got.replaced and abs(math.degrees(got.yaw) + 25.0) < 3.0  # two peers at -25 outvote -40
+    for crop in ("depth", "mask"):
+        got = peer_check(yaw, crop, ref, cur, (PeerView(ref), PeerView(cur)))
+        assert got.factor == pytest.approx(two)
+        assert (got.yaw, got.replaced, got.turned) == pytest.approx(fuse_peers(yaw, *both))
+        assert got.replaced and abs(math.degrees(got.yaw) + 25.0) < 3.0  # two peers at -25 outvote -40
+    got = peer_check(yaw, "grabcut", ref, cur, (PeerView(ref, 0.1), PeerView(cur, 0.2)))
+    assert got.factor == pytest.approx(two * 0.25) and got.replaced

@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
-from ros2_circlat.classical import fuse_depth_peers, peer_agreement  # noqa: E402
+from ros2_circlat.classical import fuse_peers, peer_agreement  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
@@ -545,7 +545,13 @@ def test_crop_mask_mode_pairs_masks_by_stamp(harness_factory, tiny_checkpoint, p
     assert h.wait_for(lambda: "current" in h.node.stats.t_last_image)  # (the node's callbacks run one at a time)
     mcur.publish(image_msg(mask(5, 50), 9, encoding="mono8"))  # mask after its image
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    expected = Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0]
+    from ros2_circlat.classical import PeerView, peer_check
+    from ros2_circlat.imaging import crop_silhouette
+
+    # the model on the bare images, then the peer check's vote with the silhouettes as the second peer
+    yaw = float(Estimator(tiny_checkpoint).estimate([ims[0]], [ims[9]]).yaw[0])
+    sil = (PeerView(crop_silhouette(mask(70, 20), 1.0)), PeerView(crop_silhouette(mask(5, 50), 1.0)))
+    expected = peer_check(yaw, "mask", ims[0], ims[9], sil).yaw
     assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - expected)) < 1e-5
     mref.publish(image_msg(np.zeros((96, 128), np.uint8), 10, encoding="mono8"))  # empty mask: counted, no output
     ref.publish(image_msg(wide_frame(ims[0], 70, 20), 10))
@@ -603,7 +609,7 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
         hs.append(crop_mask(height, mask, 1.0))
     factor, angles = peer_agreement(float(res.yaw[0]), [(ims[0], ims[9]), tuple(hs)])
     # the estimate of the bare images, outvoted by the two peers or turned by half a turn as they say
-    want = fuse_depth_peers(float(res.yaw[0]), *angles)[0]
+    want = fuse_peers(float(res.yaw[0]), *angles)[0]
     assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
     assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
         res.confidence[0] * factor, rel=1e-4, abs=1e-9
@@ -618,13 +624,13 @@ def test_crop_depth_mode_finds_the_object_standing_out_of_the_table(harness_fact
 def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(harness_factory, tiny_checkpoint):
     """crop:=grabcut over DDS: the reference side's object found by GrabCut in its ROI (off-centre), the
     current side's in the frame's centre (no ROI): the estimate is the model's on those two crops and
-    the confidence times polar correlation's agreement and the masks' size agreement; a frame of one
+    the peers' vote (colours, silhouettes), the confidence times their agreement and the masks' sizes'; a frame of one
     colour is counted under errors_grabcut, never published."""
     from sensor_msgs.msg import RegionOfInterest
     from test_grabcut import scene
 
     from ros2_circlat.grabcut import area_agreement, object_from_box
-    from ros2_circlat.imaging import crop_mask
+    from ros2_circlat.imaging import crop_mask, crop_silhouette
 
     h, ref, cur, rref, _ = crop_setup(harness_factory, "grabcut", RegionOfInterest, "/roi")
     h.collect(Vector3Stamped, "/circlat/confidence")
@@ -638,8 +644,11 @@ def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(h
     ma, mb = object_from_box(a, (5, 5, 50, 50)), object_from_box(b)
     ca, cb = crop_mask(a, ma, 1.0), crop_mask(b, mb, 1.0)
     res = Estimator(tiny_checkpoint).estimate([ca], [cb])
-    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - res.yaw[0])) < 1e-5
-    factor = peer_agreement(float(res.yaw[0]), [(ca, cb)])[0] * area_agreement((ma > 0).mean(), (mb > 0).mean())
+    # the two peers (colours, silhouettes) vote, the confidence times their agreement and the sizes'
+    factor, angles = peer_agreement(float(res.yaw[0]), [(ca, cb), (crop_silhouette(ma, 1.0), crop_silhouette(mb, 1.0))])
+    want = fuse_peers(float(res.yaw[0]), *angles)[0]
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
+    factor *= area_agreement((ma > 0).mean(), (mb > 0).mean())
     assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(
         res.confidence[0] * factor, rel=1e-4, abs=1e-9
     )

@@ -103,6 +103,23 @@ def test_the_truth_turn_is_what_the_images_show(scenes):
     assert np.median(err) < 3.0  # measured 0.9 degrees (400 scenes: 0.93)
 
 
+def test_the_camera_frames_the_whole_target(scenes):
+    """Each view shows the whole target (no pixel of it on the frame's edge) at a size a camera
+    pointed at it would see: its extent a share of the frame's height (measured over 400 scenes:
+    median 0.30, 1st percentile 0.11)."""
+    extents = []
+    for s in load_scenes(scenes)["scenes"]:
+        for v in "ab":
+            target = read_view(scenes, s["scene"], v)[2] == 1
+            if not target.any():
+                continue
+            assert not (target[0].any() or target[-1].any() or target[:, 0].any() or target[:, -1].any()), s["scene"]
+            ys, xs = np.nonzero(target)
+            extents.append(max(np.ptp(xs), np.ptp(ys)) / target.shape[0])
+    assert len(extents) >= 28
+    assert 0.2 < np.median(extents) < 0.5
+
+
 def test_scenes_are_deterministic_and_refuse_bad_arguments(scenes, tmp_path):
     again = render_scenes(tmp_path / "again", 2, 128, 128, seed=3, workers=1, progress=False)
     for name in ("a_rgb.png", "b_depth.png", "b_instances.png"):
@@ -188,7 +205,7 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
     ]
     want = est.estimate([c[0] for c in crops], [c[1] for c in crops]).yaw
     from ros2_circlat.angles import angle_error_summary
-    from ros2_circlat.classical import peer_check
+    from ros2_circlat.classical import PeerView, peer_check
     from ros2_circlat.depth import object_from_depth
 
     truth = np.array([t.yaw for t in triples])
@@ -199,7 +216,10 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
     for t in triples:
         pair = [object_from_depth(d) for d in (t.reference_depth, t.current_depth)]
         heights.append(tuple(crop_mask(h, m) for m, h in pair))
-    voted = [peer_check(float(y), "depth", c[0], c[1], h).yaw for y, c, h in zip(want, crops, heights)]
+    voted = [
+        peer_check(float(y), "depth", c[0], c[1], (PeerView(h[0]), PeerView(h[1]))).yaw
+        for y, c, h in zip(want, crops, heights)
+    ]
     got = evaluate_bag(bag, tiny_checkpoint, crop="depth")
     assert got["peer_check"] and abs(got["E_pi"] - angle_error_summary(truth, np.array(voted))["E_pi"]) < 1e-9
     got = evaluate_bag(bag, tiny_checkpoint, crop="grabcut")  # colour alone: each view cut in its centre

@@ -21,12 +21,13 @@ import numpy as np
 from ..accuracy import ACCURATE_SETTINGS, runs_accurate_path
 from ..angles import angle_error_summary
 from ..checkpoint import read_checkpoint
+from ..classical import PeerView
 from ..classical import peer_check as check_peers
 from ..depth import object_from_depth
 from ..errors import CirclatError
 from ..estimator import Estimator
 from ..grabcut import object_from_box
-from ..imaging import crop_mask, level_range
+from ..imaging import crop_mask, crop_silhouette, level_range
 from .read import iter_triples
 
 
@@ -45,7 +46,7 @@ def evaluate_bag(
     the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut in its centre, as the node's
     ``crop:=grabcut`` without an ROI); a pair in which either gives no object is left out, as the node
     drops it, and counted in ``pairs_without_object``. ``peer_check``: the node's parameter, with a
-    crop (:func:`..classical.peer_check`: the confidence reweighed, with depth the peers' vote).
+    crop (:func:`..classical.peer_check`: the confidence reweighed, the peers' vote).
     ``truth_convention``: see :func:`.read.iter_triples`.
     ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
     pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a
@@ -67,9 +68,9 @@ def evaluate_bag(
             return img, None
         if crop == "depth":
             mask, height = object_from_depth(depth)
-            return crop_mask(img, mask), crop_mask(height, mask)
+            return crop_mask(img, mask), PeerView(crop_mask(height, mask))
         mask = object_from_box(img)
-        return crop_mask(img, mask), float((mask > 0).mean())
+        return crop_mask(img, mask), PeerView(crop_silhouette(mask), float((mask > 0).mean()))
 
     def views(t):
         (ref, ref_aux), (cur, cur_aux) = view(t.reference, t.reference_depth), view(t.current, t.current_depth)

@@ -20,12 +20,12 @@ depth segmenter gives (``crop:=depth``, :mod:`..depth`), the crop GrabCut gives 
 centre (``crop:=grabcut``, :mod:`..grabcut`, colour only) and the crop of the renderer's own
 instance mask (``crop:=mask`` with a perfect mask: the ceiling). On each, the model (one pass, and the
 accurate path ``mask_rotations 4, verify_candidates 6``) beside the classical peers (polar
-correlation, Fourier-Mellin), and on the depth crop polar correlation of the object's height above
-its plane. Per method: E_pi (eq. 9), E_2pi (eq. 8), the median error in degrees, the share of
-half-turn flips (error over 150 degrees), and for the model the AUROC of its confidence for "grasp
-within 10 degrees" and the error of its most confident 90 % and 50 %, also with the node's
-``peer_check`` (:func:`..classical.peer_agreement`); per texture family the one-pass rows; the depth
-mask's IoU.
+correlation, Fourier-Mellin), and polar correlation on the second peer's crops: the object's height
+above its plane (depth), its silhouette (mask, grabcut). Per method: E_pi (eq. 9), E_2pi (eq. 8), the
+median error in degrees, the share of half-turn flips (error over 150 degrees), and for the model the
+AUROC of its confidence for "grasp within 10 degrees" and the error of its most confident 90 % and
+50 %, also with the node's ``peer_check`` (:func:`..classical.peer_check`: the confidence reweighed,
+the peers' vote); per texture family the one-pass rows; the depth mask's IoU.
 """
 
 from __future__ import annotations
@@ -40,12 +40,12 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import PEER_SIZE, fourier_mellin, peer_check, polar_phase_correlation
+from ..classical import PEER_SIZE, PeerView, fourier_mellin, peer_check, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
 from ..grabcut import object_from_box
-from ..imaging import crop_mask
+from ..imaging import crop_mask, crop_silhouette
 from .robustness import confidence_summary
 
 
@@ -94,7 +94,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
 
     for s in tqdm(scenes, desc="scenes", unit="pair", disable=not progress):
         views = {}
-        shares: dict[str, float] = {}  # each view's GrabCut mask's share of the frame
+        peers: dict[str, dict] = {}  # each view's PeerView per crop
         try:
             for v in "ab":
                 rgb, depth, inst = read_view(src, s["scene"], v)
@@ -108,9 +108,9 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 t0 = time.perf_counter()
                 try:  # crop:=grabcut, no ROI: GrabCut in the frame's centre
                     gc = object_from_box(rgb)
-                    gc_crop, gc_share = crop_mask(rgb, gc), float((gc > 0).mean())
+                    gc_crop, gc_aux = crop_mask(rgb, gc), PeerView(crop_silhouette(gc), float((gc > 0).mean()))
                 except CirclatError:  # the node drops such a view; here it gives confidence 0
-                    gc_crop, gc_share = rgb, 0.0
+                    gc_crop, gc_aux = rgb, PeerView(share=0.0)
                     grabcut_failures += 1
                 grabcut_ms.append((time.perf_counter() - t0) * 1e3)
                 views[v] = {
@@ -118,9 +118,12 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                     "depth": crop_mask(rgb, seg.mask),
                     "mask": crop_mask(rgb, truth_mask),
                     "grabcut": gc_crop,
-                    "height": crop_mask(h8, seg.mask),
                 }
-                shares[v] = gc_share
+                peers[v] = {
+                    "depth": PeerView(crop_mask(h8, seg.mask)),
+                    "mask": PeerView(crop_silhouette(truth_mask)),
+                    "grabcut": gc_aux,
+                }
         except CirclatError as e:  # no depth segmentation, or the target out of sight (an empty mask)
             skipped.append({"scene": s["scene"], "why": str(e)})
             continue
@@ -130,9 +133,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
         for crop in ("none", "depth", "mask", "grabcut"):
             r = fast.estimate([a[crop]], [b[crop]])
             put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
-            if crop != "none":  # the node's peer check on the same crops: the estimate, reweighed
-                aux = {"depth": (a["height"], b["height"]), "grabcut": (shares["a"], shares["b"])}.get(crop)
-                pc = peer_check(float(r.yaw[0]), crop, a[crop], b[crop], aux)
+            if crop != "none":  # the node's peer check on the same crops: the estimate, reweighed, the peers' vote
+                pc = peer_check(float(r.yaw[0]), crop, a[crop], b[crop], (peers["a"][crop], peers["b"][crop]))
                 put(f"model, one pass + peer check | {crop}", pc.yaw, r.confidence[0] * pc.factor)
             if crop == "depth" and len(shown) < 4:
                 shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
@@ -141,7 +143,11 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 put(f"model, accurate | {crop}", r.yaw[0], r.confidence[0])
             put(f"polar correlation | {crop}", polar_phase_correlation(_fit(a[crop]), _fit(b[crop])))
             put(f"Fourier-Mellin | {crop}", fourier_mellin(_fit(a[crop]), _fit(b[crop])))
-        put("polar correlation on height | depth", polar_phase_correlation(_fit(a["height"]), _fit(b["height"])))
+        for crop, name in (("depth", "height"), ("mask", "silhouette"), ("grabcut", "silhouette")):
+            sa, sb = peers["a"][crop].second, peers["b"][crop].second
+            if sa is None or sb is None:  # no GrabCut mask: the colour crops, as the peer check has then
+                sa, sb = a[crop], b[crop]
+            put(f"polar correlation on {name} | {crop}", polar_phase_correlation(_fit(sa), _fit(sb)))
     if not truth:
         raise DepthError(f"{src}: no scene gave a depth segmentation ({skipped[:1]}).")
     t = np.asarray(truth)
@@ -151,7 +157,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
     by_family = {
         k: {f: _summary(t[f_arr == f], np.asarray(est[k])[f_arr == f]) for f in fams}
         for k in est
-        if k.startswith("model, one pass") or k.startswith("polar correlation on height")
+        if k.startswith("model, one pass") or k.startswith("polar correlation on ")
     }
     return {
         "src": str(src),

@@ -16,7 +16,8 @@
 
 Each scene is a textured table (sometimes a bin on it), one target object from ``pybullet_data``'s
 meshes near the middle and 0-``max_distractors`` other meshes beside it (40-70 % of its size), lit
-at random and seen from above by a pinhole camera of random height, tilt and field of view. A scene
+at random and seen from above by a pinhole camera of random tilt and field of view that frames the
+target (its footprint spans 30-60 % of the frame's height, the whole object in view). A scene
 is rendered twice, views ``a`` and ``b``: between them the target turns on the table by a random
 continuous angle about the vertical, the camera moves a little and the light changes; the
 distractors stay where they are. The truth ``yaw`` is the turn from ``a`` to ``b``, counter-clockwise
@@ -70,6 +71,8 @@ def split_catalogue(catalogue: list[str], split: str) -> list[str]:
 
 
 NEAR, FAR = 0.05, 3.0  # the renderer's clip planes, metres
+FRAMING = (0.3, 0.6)  # the target's footprint diameter as a share of the frame's height (drawn per scene)
+MIN_CLEARANCE = 0.06  # metres between the camera and the target's top, at the least
 
 
 def linear_depth(buffer: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
@@ -153,6 +156,11 @@ class _Renderer:
         radius = 0.5 * math.hypot(hi[0] - lo[0], hi[1] - lo[1])
         return body, tilt, centre, radius
 
+    def _top(self, body) -> float:
+        """How tall the body stands (its highest point above its lowest, metres: resting on the table)."""
+        lo, hi = self.p.getAABB(body, physicsClientId=self.cid)
+        return float(hi[2] - lo[2])
+
     def _place(self, body, tilt, centre, xy, yaw):
         """Turn the mesh by ``yaw`` about the vertical through its own centre, that centre on ``xy``."""
         p, c = self.p, self.cid
@@ -219,8 +227,14 @@ class _Renderer:
             distractors.append(d_urdf)
         yaw0 = float(rng.uniform(0, 2 * math.pi))
         turn = float(rng.uniform(-math.pi, math.pi))
-        cam_h = float(rng.uniform(0.22, 0.45))
         fov = float(rng.uniform(40, 60))
+        # the camera frames the target, as a robot's does the object it is about to grasp: its footprint
+        # (the circle about its turning axis, whatever the turn) spans FRAMING of the frame's height at
+        # its top, so that the whole object is in view whatever it is (a flat disc, a tall stick)
+        half_view = math.tan(math.radians(fov) / 2)
+        share = float(rng.uniform(*FRAMING))
+        top = self._top(target[0])
+        cam_h = top + max(MIN_CLEARANCE, target[3] / (share * half_view))
         tilt = math.radians(float(rng.uniform(0, 8)))
         tilt_dir = float(rng.uniform(0, 2 * math.pi))
         roll = float(rng.uniform(0, 2 * math.pi))  # the camera's up vector on the table
@@ -228,7 +242,8 @@ class _Renderer:
         for v, yaw in (("a", yaw0), ("b", yaw0 + turn)):
             self._place(target[0], target[1], target[2], t_xy, yaw)
             h = cam_h * float(rng.uniform(0.95, 1.05))
-            look = np.array([*(t_xy + rng.uniform(-0.015, 0.015, 2)), 0.0])
+            jitter = 0.1 * (cam_h - top) * half_view  # a tenth of the half frame at the target's top
+            look = np.array([*(t_xy + rng.uniform(-jitter, jitter, 2)), 0.0])
             off = h * math.tan(tilt) * np.array([math.cos(tilt_dir), math.sin(tilt_dir), 0.0])
             eye = look + off + np.array([0, 0, h])
             up = [math.cos(roll), math.sin(roll), 0.0]

@@ -176,27 +176,31 @@ def peer_agreement(
     return math.exp(-total / scale_deg), angles
 
 
-FUSE_DEG = 5.0  # peers this close (modulo a half turn) outvote a model that is not
+FUSE_DEG = 5.0  # the model and the colour peer this close (modulo a half turn) outvote the shape peer
 
 
 def fuse_peers(yaw: float, colour: float, second: float) -> tuple[float, bool, bool]:
     """The peer check's published turn from the model's ``yaw`` and its two peers' angles (radians,
     counter-clockwise on the display): polar correlation on the colour crops and on the second peer's
-    crops (the height maps with ``crop:=depth``, the silhouettes, the masks themselves, with mask and
-    grabcut). Where the two peers agree within :data:`FUSE_DEG` modulo a half turn and the model does
-    not, the second peer's angle (two independent methods agreeing outvote the third); then the half
-    turn that the second peer sees (the shape, unlike the colours, does not change with the light).
-    -> (turn, replaced by the second peer's, turned by half a turn). docs/experiments.md, "The
-    peers' vote"."""
+    crops, the object's shape (its height maps with ``crop:=depth``, its silhouettes, the masks
+    themselves, with mask and grabcut). The second peer's angle, unless the model and the colour peer
+    agree within :data:`FUSE_DEG` modulo a half turn and it does not (a shape that shows no turn, a
+    round can with a label); then the half turn that two of the three see. -> (turn, the model
+    outvoted: the second peer's angle published more than FUSE_DEG from the model's, turned by half a
+    turn: away from the angle chosen). docs/experiments.md, "The peers' vote"."""
 
     def folded(a: float, b: float) -> float:
         d = abs(float(wrap_pi(a - b)))
         return min(d, math.pi - d)
 
+    def sees_turned(a: float, b: float) -> bool:  # b is nearer a + pi than a
+        return abs(float(wrap_pi(a + math.pi - b))) < abs(float(wrap_pi(a - b)))
+
     tol = math.radians(FUSE_DEG)
-    replaced = folded(colour, second) < tol and folded(yaw, colour) > tol
-    out = second if replaced else yaw
-    turned = abs(float(wrap_pi(out + math.pi - second))) < abs(float(wrap_pi(out - second)))
+    kept = folded(yaw, colour) < tol and folded(yaw, second) > tol
+    out = yaw if kept else second
+    replaced = not kept and folded(yaw, second) > tol
+    turned = sum(sees_turned(out, v) for v in (yaw, colour, second)) >= 2
     return float(wrap_pi(out + math.pi if turned else out)), replaced, turned
 
 

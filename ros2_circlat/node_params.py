@@ -161,9 +161,10 @@ PARAMS: tuple[Param, ...] = (
         "crop mask, depth or grabcut, pair mode: the published confidence times exp(-d / 5 degrees), d the "
         "estimate's disagreement (modulo a half turn) with polar correlation on the same two crops and on a "
         "second pair: the object's two height maps (depth) or its two silhouettes (mask, grabcut); with "
-        "grabcut also times (smaller mask / larger mask)^2; where the two peers agree within 5 degrees and the "
-        "model does not, the second peer's angle is published (peer_replaced), turned by half a turn where "
-        "the second peer's polar correlation sees it so (peer_half_turns)",
+        "grabcut also times (smaller mask / larger mask)^2; the published angle is the second pair's (the "
+        "object's shape) unless the model and the colour peer agree within 5 degrees against it (then the "
+        "model's; the model outvoted: peer_replaced), turned by half a turn where two of the three see it so "
+        "(peer_half_turns)",
         runtime=True,
     ),
     Param(

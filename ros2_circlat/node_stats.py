@@ -46,8 +46,8 @@ COUNTERS = (
     "pairs_dropped",
     "decode_errors",
     "low_confidence",
-    "peer_replaced",  # peer_check: estimates the two peers outvoted (the second peer's angle published)
-    "peer_half_turns",  # peer_check: estimates turned by half a turn because the second peer saw it so
+    "peer_replaced",  # peer_check: estimates outvoted (the shape peer's angle published, over 5 degrees off)
+    "peer_half_turns",  # peer_check: estimates turned by half a turn because two of the three saw it so
     "unobservable",  # pairs with a view that shows no turn (the model's observable_min check): confidence 0
     "errors_encoding",
     "errors_size",

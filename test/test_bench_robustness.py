@@ -171,7 +171,9 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
         "tiny untrained",
         "tiny + crop:=roi (true box)",
         "tiny + crop:=mask (true mask)",
+        "tiny + crop:=mask (true mask) + peer check",
         "tiny + crop:=mask (mask +-4 px)",
+        "tiny + crop:=mask (mask +-4 px) + peer check",
         "tiny untrained + crop:=mask (mask +-4 px)",
         "polar correlation",
         "Fourier-Mellin",
@@ -182,6 +184,9 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     # the classical polar correlation on clean in-plane pairs about the object: exact to its 1-degree bins
     assert rows[0]["methods"]["polar correlation"]["eq7"]["median_deg"] < 0.6
     assert "confidence" in rows[-1]["methods"]["tiny"] and res["coil_objects"] == [2, 3, 4]
+    # as the node publishes with peer_check: the vote of the model, polar correlation on the crops and on
+    # the silhouettes, and the confidence reweighed (rated like the model's)
+    assert "confidence" in rows[-1]["methods"]["tiny + crop:=mask (mask +-4 px) + peer check"]
     for f in ("robustness.md", "sensitivity_coil20.png", "confidence_roc.png"):
         assert (out / f).is_file()
     md = (out / "robustness.md").read_text()
@@ -189,3 +194,36 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     assert set(rows[-1]["methods"]["tiny"]["confidence"]) >= {"auroc_within_10", "auroc_grasp_within_10"}
     assert main(["bench", "robustness", "--coil", str(coil), "--model", "bad", "--out", str(out)]) == 2
     assert "LABEL=CHECKPOINT" in capsys.readouterr().err
+
+
+def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, procedural_set):
+    """LatentMethod(peer_check=True): the model's sub-bin estimate on each mask crop, then the node's
+    peer_check on the same colour crops and the silhouettes of the same masks, built here with the
+    imaging functions the node's inputs call."""
+    from ros2_circlat.bench.robustness import LatentMethod, PairSet
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.classical import PeerView, peer_check
+    from ros2_circlat.imaging import crop_mask, crop_silhouette
+
+    rng = np.random.default_rng(3)
+    ref, cur, rm, cm, alpha = [], [], [], [], []
+    for k in range(6):
+        a, b = rng.integers(0, 36, 2)
+        for imgs, masks, pose in ((ref, rm, a), (cur, cm, b)):
+            img = np.zeros((96, 96, 3), np.uint8)
+            x, y = (int(v) for v in rng.integers(10, 54, 2))
+            img[y : y + 32, x : x + 32] = procedural_set.images[k, pose]
+            imgs.append(img)
+            masks.append(img.max(2) > 0)
+        alpha.append(float((b - a) * 2 * math.pi / 36))  # any truth: the test compares estimates
+    pairs = PairSet(np.stack(ref), np.stack(cur), np.array(alpha), np.stack(rm), np.stack(cm))
+    model, _ = load_checkpoint(tiny_checkpoint)
+    plain = LatentMethod(model, crop="mask")(pairs)
+    voted = LatentMethod(model, crop="mask", peer_check=True)(pairs)
+    for i in range(len(alpha)):
+        m = [(v[i].astype(np.uint8) * 255) for v in (pairs.ref_mask, pairs.cur_mask)]
+        crops = [crop_mask(v[i], mm) for v, mm in zip((pairs.ref, pairs.cur), m)]
+        aux = (PeerView(crop_silhouette(m[0])), PeerView(crop_silhouette(m[1])))
+        want = peer_check(float(plain["subbin"][i]), "mask", crops[0], crops[1], aux)
+        assert voted["subbin"][i] == pytest.approx(want.yaw, abs=1e-9)
+        assert voted["confidence"][i] == pytest.approx(plain["confidence"][i] * want.factor, rel=1e-6, abs=1e-12)

@@ -54,33 +54,42 @@ def test_every_peer_view_counts():
     assert len(angles) == 2 and two == pytest.approx(one * one, rel=1e-6)
 
 
-def test_two_agreeing_peers_outvote_the_model_and_the_second_peer_sets_the_half_turn():
+def test_the_shape_peer_decides_unless_the_model_and_the_colour_peer_agree_against_it():
+    """fuse_peers on known angles (degrees here): which angle, and which half turn."""
     from ros2_circlat.classical import fuse_peers
 
     r = math.radians
-    # all three agree: the model's turn stands
+    # all three agree: the shape peer's angle (the finest of the three), the model not outvoted
     yaw, replaced, turned = fuse_peers(r(30.0), r(31.0), r(29.0))
-    assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
-    # the peers agree (within 5 degrees, modulo a half turn) and the model does not: the height map's
+    assert yaw == pytest.approx(r(29.0)) and not replaced and not turned
+    # the model alone elsewhere: the shape peer's angle, the model outvoted
     yaw, replaced, turned = fuse_peers(r(30.0), r(61.0), r(58.0))
     assert yaw == pytest.approx(r(58.0)) and replaced and not turned
-    yaw, replaced, _ = fuse_peers(r(30.0), r(241.0), r(58.0))  # the colour peer flipped: still agreeing
+    yaw, replaced, _ = fuse_peers(r(30.0), r(241.0), r(58.0))  # the colour peer flipped: the same
     assert yaw == pytest.approx(r(58.0)) and replaced
-    # the peers disagree with each other: the model's, turned to the half the height map sees
+    # no two agree: the shape peer's angle, in the half turn two of the three see (model and colour)
     yaw, replaced, turned = fuse_peers(r(30.0), r(90.0), r(212.0))
-    assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
-    yaw, replaced, turned = fuse_peers(r(30.0), r(90.0), r(40.0))
+    assert yaw == pytest.approx(r(32.0)) and not replaced and turned
+    assert fuse_peers(r(30.0), r(90.0), r(40.0))[:2] == (pytest.approx(r(40.0)), True)
+    # the model and the colour peer agree, the shape peer does not (a round can with a label): the
+    # model's angle; the shape alone seeing the other half turn does not turn it
+    yaw, replaced, turned = fuse_peers(r(30.0), r(31.0), r(80.0))
     assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
+    yaw, replaced, turned = fuse_peers(r(30.0), r(31.0), r(260.0))
+    assert yaw == pytest.approx(r(30.0)) and not replaced and not turned
+    # ... but where the colour peer sees it too, two of the three do: turned
+    yaw, replaced, turned = fuse_peers(r(30.0), r(211.0), r(260.0))
+    assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
 
 
 def test_the_half_turn_is_read_from_a_real_turned_pair():
-    """The estimate off by half a turn on a real photograph: the peer sees it the other way round."""
+    """The estimate off by half a turn on a real photograph: the peers see it the other way round."""
     from ros2_circlat.classical import fuse_peers
 
     ref, cur = turned_pair(70.0)
     _, (colour, height) = peer_agreement(math.radians(70.0 + 180.0), [(ref, cur), (ref, cur)])
-    yaw, replaced, turned = fuse_peers(math.radians(250.0), colour, height)
-    assert turned and not replaced and abs(math.degrees(yaw) - 70.0) < 3.0
+    yaw, replaced, _ = fuse_peers(math.radians(250.0), colour, height)
+    assert not replaced and abs(math.degrees(yaw) - 70.0) < 3.0
     assert not fuse_peers(math.radians(70.0), colour, height)[2]
 
 

@@ -45,6 +45,7 @@ from tqdm import tqdm
 
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
 from ..checkpoint import load_checkpoint
+from ..classical import PeerView, peer_check
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import TEST_TEXTURES, coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
@@ -179,21 +180,34 @@ def node_crop(imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0
     """What the node's ``crop`` parameter does to each view, given the view's object mask: ``roi``
     crops about the mask's bounding box (a detector's box), ``mask`` also erases the background;
     ``mask-noisy`` does the same with :func:`segmenter_error` masks."""
-    from ..imaging import crop_mask, crop_roi
+    return node_crop_and_silhouettes(imgs, masks, crop, scale)[0]
+
+
+def node_crop_and_silhouettes(
+    imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0
+) -> tuple[list[np.ndarray], list[np.ndarray | None]]:
+    """:func:`node_crop` and, with ``mask`` and ``mask-noisy``, each view's silhouette cropped the same
+    way (:func:`~.imaging.crop_silhouette` of the mask the crop used: the peer check's second peer;
+    None where the view has no mask pixel or the crop is not a mask)."""
+    from ..imaging import crop_mask, crop_roi, crop_silhouette
 
     if crop == "mask-noisy":
         masks = segmenter_error(masks, seed=int(masks.sum()) % 2**31)
-    out = []
+    out, sils = [], []
     for img, m in zip(imgs, masks):
         ys, xs = np.nonzero(m)
+        sil = None
         if crop == "none" or len(xs) == 0:  # a fully occluded view: the node gets the whole frame
             out.append(img)
         elif crop == "roi":
             x0, y0 = int(xs.min()), int(ys.min())
             out.append(crop_roi(img, x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1, scale))
         else:
-            out.append(crop_mask(img, m.astype(np.uint8) * 255, scale))
-    return out
+            m8 = m.astype(np.uint8) * 255
+            out.append(crop_mask(img, m8, scale))
+            sil = crop_silhouette(m8, scale)
+        sils.append(sil)
+    return out, sils
 
 
 class LatentMethod:
@@ -201,11 +215,15 @@ class LatentMethod:
     sub-bin readout, plus the peak confidence. ``crop`` (roi | mask) first cuts each view as the
     node's ``crop`` parameter would, from the view's true mask."""
 
-    def __init__(self, model: ForwardNetwork, temperature: float = 0.1, crop: str = "none"):
+    def __init__(self, model: ForwardNetwork, temperature: float = 0.1, crop: str = "none", peer_check: bool = False):
+        """``peer_check`` (with a mask crop): the estimate as the node publishes it with its
+        ``peer_check`` parameter (:func:`~.classical.peer_check` on the colour crops and the
+        silhouettes: the vote and the confidence's factor)."""
         self.est = Estimator(None, model=model)
         self.cfg = model.cfg
         self.temperature = temperature
         self.crop = crop
+        self.peer_check = peer_check
 
     def encode(self, imgs, batch: int = 256) -> torch.Tensor:
         return torch.from_numpy(
@@ -236,9 +254,11 @@ class LatentMethod:
         readout: dict = {}
         if self.crop != "none":
             assert pairs.ref_mask is not None and pairs.cur_mask is not None  # crops come with masks
-            zr, zc, readout = self.encode_pairs(
-                node_crop(pairs.ref, pairs.ref_mask, self.crop), node_crop(pairs.cur, pairs.cur_mask, self.crop)
+            (ref, ref_sil), (cur, cur_sil) = (
+                node_crop_and_silhouettes(pairs.ref, pairs.ref_mask, self.crop),
+                node_crop_and_silhouettes(pairs.cur, pairs.cur_mask, self.crop),
             )
+            zr, zc, readout = self.encode_pairs(ref, cur)
         elif self.cfg.inference.verify_candidates:
             zr, zc, readout = self.encode_pairs(pairs.ref, pairs.cur)
         else:
@@ -251,6 +271,13 @@ class LatentMethod:
         res = estimate_from_similarity(  # the node's readout (with verify_window: within the window)
             circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **readout
         )
+        if self.peer_check and self.crop in ("mask", "mask-noisy"):
+            yaw, conf = res.yaw.copy(), res.confidence.copy()
+            for i, (a, b, sa, sb) in enumerate(zip(ref, cur, ref_sil, cur_sil)):
+                aux = (PeerView(sa), PeerView(sb)) if sa is not None and sb is not None else None
+                pc = peer_check(float(yaw[i]), "mask", a, b, aux)
+                yaw[i], conf[i] = pc.yaw, conf[i] * pc.factor
+            return {"eq7": yaw, "subbin": yaw, "confidence": conf, "peak": res.peak}
         return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
 
     def _searched(self, zr: torch.Tensor, zc: torch.Tensor) -> dict:
@@ -392,6 +419,9 @@ def run_robustness(
             }
             for crop in crops:
                 methods[f"{label} + {names[crop]}"] = LatentMethod(model, temp, crop)
+                if crop in ("mask", "mask-noisy"):  # as the node publishes it (peer_check, its default)
+                    methods[f"{label} + {names[crop]} + peer check"] = LatentMethod(model, temp, crop, True)
+                    rated.add(f"{label} + {names[crop]} + peer check")
             if control and "mask-noisy" in crops:
                 methods[f"{label} untrained + {names['mask-noisy']}"] = LatentMethod(
                     untrained_like(model, seed), temp, "mask-noisy"

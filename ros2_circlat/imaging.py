@@ -63,27 +63,32 @@ def crop_roi(img: np.ndarray, x: int, y: int, w: int, h: int, scale: float = 2.0
     return crop_square(img, x + w / 2 - 0.5, y + h / 2 - 0.5, scale * max(w, h))
 
 
-def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarray:
-    """Erase the background (mask == 0) and crop about the mask's centroid, side ``scale`` times the
-    mask's bounding-box longer side. Raises CirclatError for an empty or mismatched mask."""
-    m = mask[:, :, 0] if mask.ndim == 3 else mask
-    if m.shape != img.shape[:2]:
-        raise CirclatError(f"mask is {m.shape[1]}x{m.shape[0]}, the image {img.shape[1]}x{img.shape[0]}.")
-    on = m > 0
+def _mask_square(mask: np.ndarray, scale: float) -> tuple[np.ndarray, float, float, float]:
+    """(the mask as booleans, its centroid x, y, the crop's side: ``scale`` times the bounding box's
+    longer side). Raises CirclatError for an empty mask."""
+    on = (mask[:, :, 0] if mask.ndim == 3 else mask) > 0
     ys, xs = np.nonzero(on)
     if len(xs) == 0:
         raise CirclatError("mask is empty: no object pixel.")
     side = scale * max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+    return on, float(xs.mean()), float(ys.mean()), float(side)
+
+
+def crop_mask(img: np.ndarray, mask: np.ndarray, scale: float = 2.0) -> np.ndarray:
+    """Erase the background (mask == 0) and crop about the mask's centroid, side ``scale`` times the
+    mask's bounding-box longer side. Raises CirclatError for an empty or mismatched mask."""
+    if mask.shape[:2] != img.shape[:2]:
+        raise CirclatError(f"mask is {mask.shape[1]}x{mask.shape[0]}, the image {img.shape[1]}x{img.shape[0]}.")
+    on, cx, cy, side = _mask_square(mask, scale)
     erased = img * on.reshape(on.shape + (1,) * (img.ndim - 2)).astype(img.dtype)
-    return crop_square(erased, float(xs.mean()), float(ys.mean()), side)
+    return crop_square(erased, cx, cy, side)
 
 
 def crop_silhouette(mask: np.ndarray, scale: float = 2.0) -> np.ndarray:
     """The mask itself as an image (255 on the object, 0 off it), cropped as :func:`crop_mask` crops
     the image it cuts out: the object's silhouette, what the peer check correlates besides the colours."""
-    m = mask[:, :, 0] if mask.ndim == 3 else mask
-    sil = np.where(m > 0, 255, 0).astype(np.uint8)
-    return crop_mask(sil, sil, scale)
+    on, cx, cy, side = _mask_square(mask, scale)
+    return crop_square(on, cx, cy, side).astype(np.uint8) * np.uint8(255)
 
 
 def level_range(img: np.ndarray) -> int:

@@ -39,6 +39,7 @@ from .data.procedural import make_procedural
 from .errors import CirclatError
 from .model import (
     ForwardNetwork,
+    InferenceSettings,
     LossWeights,
     ModelConfig,
     forward_loss,
@@ -78,6 +79,9 @@ class TrainConfig:
     # randomised pairs: extra in-plane sources from real COIL images, e.g. {src: DIR, objects: "1-10",
     # share: 0.5} (share of each batch); the other COIL objects stay unseen for the benchmark
     coil: dict = field(default_factory=dict)
+    # the mask head (train_only: mask) also on rendered table-top scenes (data.scenes.SceneViews):
+    # {src: DIR of `circlat data scenes`, share: 0.5} (share of each batch), the target's mask its truth
+    rendered_scenes: dict = field(default_factory=dict)
     # the training texture bank: how many procedural and structured textures join the photographs,
     # and how many cluttered scenes of training objects laid on bank textures (data.perturb.scene_backgrounds)
     # (extra_photos: two more photographs, data.textures.EXTRA_TRAIN_TEXTURES; recoloured: that many
@@ -217,12 +221,16 @@ def _perturb_defaults() -> dict:
 # the nested sections of TrainConfig and their known keys with typed defaults (augment, sources and
 # textures are also TrainConfig's defaults)
 SECTIONS: dict[str, Callable[[], dict]] = {
-    "model": lambda: _dataclass_defaults(ModelConfig),
+    "model": lambda: {  # the architecture and its inference settings, flat (ModelConfig.from_dict reads both)
+        **{k: v for k, v in _dataclass_defaults(ModelConfig).items() if k != "inference"},
+        **_dataclass_defaults(InferenceSettings),
+    },
     "loss": lambda: _dataclass_defaults(LossWeights),
     "procedural": _procedural_defaults,
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},
     "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
     "coil": lambda: {"src": "", "objects": "", "share": 0.5},
+    "rendered_scenes": lambda: {"src": "", "share": 0.5},
     "textures": lambda: {"procedural": 32, "structured": 0, "scenes": 0, "extra_photos": False, "recoloured": 0},
     "perturb": _perturb_defaults,
 }
@@ -327,7 +335,15 @@ def detect_pose_sign(ps: PoseSet, objects: np.ndarray) -> int:
 
 
 def build_randomised(
-    cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, train_idx, val_idx, seed: int, log=print, stream: int = 0
+    cfg: TrainConfig,
+    ps: PoseSet,
+    mc: ModelConfig,
+    train_idx,
+    val_idx,
+    seed: int,
+    log=print,
+    stream: int = 0,
+    progress: bool = True,
 ) -> tuple:
     """RandomisedPairs over the training objects (drawn from ``seed + stream``: one stream per rank),
     and a fixed validation batch (robot level, training textures) over the validation objects."""
@@ -398,6 +414,21 @@ def build_randomised(
             [(train_pairs, 1 - float(cfg.coil.get("share", 0.5))), (coil_pairs, float(cfg.coil.get("share", 0.5)))]
         )
         log(f"randomised pairs: {len(coil[0])} COIL sources mixed in at share {cfg.coil.get('share', 0.5)}")
+    if cfg.rendered_scenes:
+        from .data.scenes import SceneViews
+
+        rs = {**SECTIONS["rendered_scenes"](), **cfg.rendered_scenes}
+        unknown = sorted(set(rs) - {"src", "share"})
+        if unknown or not rs["src"]:
+            raise CirclatError(
+                f"rendered_scenes needs src (a `circlat data scenes` folder) and share; got {sorted(rs)}."
+            )
+        if cfg.train_only != "mask":
+            raise CirclatError("rendered_scenes trains the mask head only: set train_only: mask.")
+        views = SceneViews(rs["src"], mc.image_size, mc.channels, pert, seed + 2 + stream, progress=progress)
+        share = float(rs["share"])
+        train_pairs = MixedPairs([(train_pairs, 1 - share), (views, share)])  # type: ignore[assignment]
+        log(f"randomised pairs: {len(views)} rendered scene views mixed in at share {share}")
     vi, vm = sources(val_idx)  # validation keeps the bank without scenes: comparable across stages
     val = RandomisedPairs(vi, vm, mc.R, mc.image_size, ROBOT, bank, seed + 12345, int(sign), True, 1)
     x, y, r, _, _ = val.sample(256)
@@ -602,14 +633,24 @@ class Batches:
     """Each step's loss on a fresh batch: randomised pairs (``perturb``: offset, scale, light,
     backgrounds, with masks) or the pose set's clean pairs with the shared ``augment``."""
 
-    def __init__(self, cfg: TrainConfig, ps: PoseSet, mc: ModelConfig, splits: tuple, step: int, stream: int, log):
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        ps: PoseSet,
+        mc: ModelConfig,
+        splits: tuple,
+        step: int,
+        stream: int,
+        log,
+        progress: bool = True,
+    ):
         train_idx, val_idx, _, _ = splits
         self.cfg = cfg
         self.sampler = PairSampler(ps, train_idx, cfg.every_rot, seed=cfg.seed + step + stream)
         self.randomised = self.val_pairs = None
         if cfg.perturb:
             self.randomised, self.val_pairs = build_randomised(
-                cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream
+                cfg, ps, mc, train_idx, val_idx, cfg.seed + step, log, stream, progress
             )
         self.gen = torch.Generator().manual_seed(cfg.seed + step + stream)
 
@@ -658,7 +699,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, log=pri
     out = Path(cfg.out)
     step, history, elapsed0 = resume_from(out, model, opt, log) if resume and out.exists() else (0, [], 0.0)
     stream = ranks.rank * distributed.SEED_STRIDE  # each rank its own pairs; rank 0 = single-process stream
-    batches = Batches(cfg, ps, mc, splits, step, stream, log)
+    batches = Batches(cfg, ps, mc, splits, step, stream, log, progress)
     objective: torch.nn.Module = Objective(model, weights, mask_only=cfg.train_only == "mask")
     if ranks.distributed:
         from torch.nn.parallel import DistributedDataParallel

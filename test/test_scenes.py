@@ -21,6 +21,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+import torch
 
 pytest.importorskip("pybullet")
 
@@ -118,6 +119,35 @@ def test_the_camera_frames_the_whole_target(scenes):
             extents.append(max(np.ptp(xs), np.ptp(ys)) / target.shape[0])
     assert len(extents) >= 28
     assert 0.2 < np.median(extents) < 0.5
+
+
+def test_scene_views_train_the_mask_head_on_the_frame_and_the_targets_mask(scenes):
+    """SceneViews (the ``rendered_scenes`` training source): unturned and unperturbed, a view is the
+    frame and the target's instance mask area-averaged to the model size (cv2, not the sampler's
+    torch path); turned, offset, scaled and relit, the mask keeps the target's area within the
+    scale's range."""
+    from ros2_circlat.data.perturb import TRAIN, Perturbation
+    from ros2_circlat.data.scenes import SceneViews
+
+    plain = SceneViews(scenes, 32, 3, Perturbation(), seed=0, turn=False, progress=False)
+    assert len(plain) == 32
+    x, m = plain.views(4, torch.tensor([0, 1, 6, 7]))
+    for k, (scene, v) in enumerate((("00000", "a"), ("00000", "b"), ("00003", "a"), ("00003", "b"))):
+        rgb, _, inst = read_view(scenes, scene, v)
+        want = cv2.resize(rgb, (32, 32), interpolation=cv2.INTER_AREA) / 255.0
+        want_m = cv2.resize(np.where(inst == 1, 1.0, 0.0), (32, 32), interpolation=cv2.INTER_AREA)
+        assert np.abs(x[k].permute(1, 2, 0).numpy() - want).max() < 3 / 255
+        assert np.abs(m[k, 0].numpy() - want_m).max() < 3 / 255
+    turned = SceneViews(scenes, 32, 3, TRAIN, seed=1, progress=False)
+    j = torch.arange(len(turned))
+    xt, mt = turned.views(len(j), j)
+    _, mp = plain.views(len(j), j)
+    area, area0 = mt.sum((1, 2, 3)), mp.sum((1, 2, 3))
+    seen = area0 > 4
+    ratio = (area[seen] / area0[seen]).numpy()
+    assert 0.5 < np.median(ratio) < 1.5 and seen.sum() >= 28  # scale 1 +- 0.125: area 0.77-1.27
+    a, b, r, (ma, mb), _ = turned.sample(6)
+    assert a.shape == b.shape == (6, 3, 32, 32) and ma.shape == (6, 1, 32, 32) and not r.any()
 
 
 def test_scenes_are_deterministic_and_refuse_bad_arguments(scenes, tmp_path):

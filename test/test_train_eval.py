@@ -211,8 +211,11 @@ def test_shipped_configs_load_and_paper_configs_are_the_papers_model():
     from ros2_circlat.train import TrainConfig
 
     root = Path(__file__).resolve().parents[1]
-    for f in sorted((root / "configs").glob("*.yaml")):
+    files = sorted((root / "configs").glob("**/*.yaml"))
+    assert len(files) >= 20  # the top-level configs and the default's steps in configs/circlat_robust/
+    for f in files:
         cfg = TrainConfig.from_yaml(f)
+        ModelConfig.from_dict(cfg.model)  # architecture and inference settings, as training builds them
         if f.stem.endswith("_paper"):
             assert cfg.model["preset"] == "paper" and cfg.model.get("batchnorm", False) is False, f
             assert cfg.loss.get("lambda_shift", 0.0) == 0.0, f  # eq. 6 alone

@@ -154,6 +154,66 @@ def test_mask_stage_trains_on_cluttered_scenes_and_refuses_unknown_texture_keys(
     assert not (tmp_path / "x.pt").exists()
 
 
+def head_iou_on_scenes(ckpt, scenes) -> tuple[float, float]:
+    """The mask head's IoU with the renderer's target mask on every view of ``scenes`` (at the head's
+    resolution, p > 0.5), and the IoU of a mask that takes the whole frame (the chance level)."""
+    import cv2
+    import numpy as np
+
+    from ros2_circlat.checkpoint import load_checkpoint
+    from ros2_circlat.data.scenes import load_scenes, read_view
+    from ros2_circlat.preprocess import fit_image, to_tensor
+
+    model, _ = load_checkpoint(ckpt)
+    got, chance = [], []
+    for s in load_scenes(scenes)["scenes"]:
+        for v in "ab":
+            rgb, _, inst = read_view(scenes, s["scene"], v)
+            with torch.inference_mode():
+                p = torch.sigmoid(model.encoder.mask(model.normalise(to_tensor(fit_image(rgb, model.cfg)[None]))))
+            p = p[0, 0].numpy()
+            truth = cv2.resize((inst == 1).astype(np.float32), p.shape[::-1], interpolation=cv2.INTER_AREA) > 0.5
+            on = p > 0.5
+            got.append((on & truth).sum() / max(1, (on | truth).sum()))
+            chance.append(truth.mean())
+    return float(np.mean(got)), float(np.mean(chance))
+
+
+MEASURED_SCENES_HEAD_IOU = 0.41  # 100 steps; the first stage's head 0.0, the whole frame's IoU 0.05
+
+
+def test_mask_stage_on_rendered_scenes_finds_the_target_on_an_unseen_family(tiny_centred, tmp_path):
+    """``rendered_scenes``: the mask head trained on table-top scenes of the training meshes on
+    procedural and structured tables finds the target on scenes it never saw (the test meshes on
+    pybullet's own textures) far above chance, where the head trained on shapes on black alone does
+    not; only the head moves; the section is refused outside a mask stage, before any work."""
+    pytest.importorskip("pybullet")
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.data.scenes import render_scenes
+
+    train_scenes = render_scenes(
+        tmp_path / "tr", 24, 64, 64, seed=5, families=("procedural", "structured"), split="train", progress=False
+    )
+    test_scenes = render_scenes(
+        tmp_path / "te", 16, 64, 64, seed=6, families=("pybullet",), split="test", progress=False
+    )
+    out = tmp_path / "scenes_head.pt"
+    rendered = {"src": str(train_scenes), "share": 0.75}
+    train_stage(tiny_centred, out, "mask", mask_width=12, lr=3e-3, steps=100, rendered_scenes=rendered)
+    before, chance = head_iou_on_scenes(tiny_centred, test_scenes)
+    after, _ = head_iou_on_scenes(out, test_scenes)
+    assert after > MEASURED_SCENES_HEAD_IOU / 2 and after > 3 * chance and after > before + 0.15, (
+        before,
+        after,
+        chance,
+    )
+    sd0, sd1 = read_checkpoint(tiny_centred)["state_dict"], read_checkpoint(out)["state_dict"]
+    assert all(torch.equal(sd0[k], sd1[k]) for k in sd1 if not k.startswith("encoder.mask."))
+    with pytest.raises(CirclatError, match="rendered_scenes trains the mask head only"):
+        train_stage(tiny_centred, tmp_path / "x.pt", "polar", 12, 1e-3, 1, rendered_scenes=rendered)
+    assert not (tmp_path / "x.pt").exists()
+
+
 def test_polar_stage_trains_everything_but_the_mask_head(tiny_centred, tmp_path):
     """``train_only: polar``: the mask head (weights and BatchNorm statistics) stays bit-identical,
     the polar stack learns on the masks that head predicts, and the estimates under offset and scale

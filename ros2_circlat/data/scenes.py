@@ -42,6 +42,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import torch
 import yaml
 from tqdm import tqdm
 
@@ -386,3 +387,65 @@ def read_view(src, scene: str, view: str) -> tuple[np.ndarray, np.ndarray, np.nd
     mm = read(f"{view}_depth.png", cv2.IMREAD_UNCHANGED).astype(np.float32)
     depth = np.where(mm > 0, mm / 1000.0, np.nan).astype(np.float32)
     return rgb, depth, read(f"{view}_instances.png", cv2.IMREAD_UNCHANGED)
+
+
+class SceneViews:
+    """Rendered scene views as training batches of the mask head (``train_only: mask``, the
+    ``rendered_scenes`` section of a training config): the whole frame and the target's mask.
+
+    Every view of ``src`` (a :func:`render_scenes` folder) is loaded once at twice the model size
+    (the frame's centred square, as the estimator fits it); each sample turns it about the frame's
+    centre by any angle (``turn``), offsets it by +-``p.offset`` / 2 of the frame and scales it by
+    1 +- ``p.scale`` / 2 (the frame's outside mirrored in), relights it with ``p``'s light and sensor
+    (:func:`.perturb.photometric`) and area-averages it to the model size, as
+    :class:`.perturb.RandomisedPairs` renders its views. :meth:`sample` has RandomisedPairs' interface;
+    the pairs are two unrelated views with shift 0, so they serve the mask loss only."""
+
+    def __init__(self, src, size: int, channels: int, p, seed: int = 0, turn: bool = True, progress: bool = True):
+        from ..preprocess import resize_square, with_channels
+
+        meta = load_scenes(src)
+        self.size, self.p, self.turn = size, p, turn
+        self.gen = torch.Generator().manual_seed(seed)
+        imgs, masks = [], []
+        for s in tqdm(meta["scenes"], desc="scene views", unit="scene", disable=not progress):
+            for v in "ab":
+                rgb, _depth, inst = read_view(src, s["scene"], v)
+                h, w = inst.shape
+                c = min(h, w)
+                y0, x0 = (h - c) // 2, (w - c) // 2
+                rgb, inst = rgb[y0 : y0 + c, x0 : x0 + c], inst[y0 : y0 + c, x0 : x0 + c]
+                imgs.append(resize_square(with_channels(rgb, channels), 2 * size))
+                masks.append(resize_square(np.where(inst == 1, 255, 0).astype(np.uint8)[:, :, None], 2 * size))
+        if not imgs:
+            raise CirclatError(f"{src}: no scene views to train on.")
+        self.images = torch.from_numpy(np.stack(imgs)).permute(0, 3, 1, 2).contiguous()
+        self.masks = torch.from_numpy(np.stack(masks)).permute(0, 3, 1, 2).contiguous()
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def views(self, b: int, j: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """-> b perturbed views (b, c, size, size) in [0, 1] and their target masks (b, 1, size, size):
+        views ``j`` (``b`` at random if None; scene k's views a and b are 2k and 2k + 1)."""
+        from .perturb import as_float, photometric, warp
+
+        g = self.gen
+        if j is None:
+            j = torch.randint(len(self.images), (b,), generator=g)
+        rot = torch.rand(b, generator=g) * 2 * math.pi * self.turn
+        off = (torch.rand(b, 2, generator=g) * 2 - 1) * self.p.offset
+        sc = 1 + (torch.rand(b, generator=g) * 2 - 1) * self.p.scale / 2
+        c = self.images.shape[1]
+        both = warp(
+            torch.cat([as_float(self.images[j]), as_float(self.masks[j])], 1), rot, off, sc, 2 * self.size, "reflection"
+        )
+        img, m = photometric(both[:, :c], self.p, g), both[:, c:].clamp(0, 1)
+        pool = lambda v: torch.nn.functional.avg_pool2d(v, 2)  # noqa: E731
+        return pool(img), pool(m)
+
+    def sample(self, b: int) -> tuple:
+        """RandomisedPairs' tuple: (x, y), r = 0, masks (m_x, m_y), clean = (x, y)."""
+        x, mx = self.views(b)
+        y, my = self.views(b)
+        return x, y, torch.zeros(b, dtype=torch.long), (mx, my), (x, y)

@@ -71,8 +71,21 @@ def save_checkpoint(
         f.write(buf.getvalue())
 
 
-def read_checkpoint(path) -> dict:
+def checkpoint_file(path) -> Path:
+    """``path``, or for a bare file name that is no file here but a shipped model
+    (``circlat_tabletop.pt``, models/README.md) the shipped file."""
     path = Path(path)
+    if not path.exists() and path.parent == Path(".") and path.suffix == ".pt":
+        from .resources import shipped_file
+
+        shipped = shipped_file("models", path.name)
+        return shipped if shipped.is_file() else path
+    return path
+
+
+def read_checkpoint(path) -> dict:
+    """The checkpoint dict of ``path`` (:func:`checkpoint_file`: a shipped model's bare name too)."""
+    path = checkpoint_file(path)
     if path.is_dir():
         raise CirclatError(f"checkpoint {path} is a directory; pass the .pt file itself.")
     if not path.is_file():

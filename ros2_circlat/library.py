@@ -58,8 +58,10 @@ BLACK_THRESHOLD = 12  # grey level above which a pixel of a dark-background view
 
 def model_fingerprint(checkpoint) -> str:
     """The identity of a checkpoint file: the first 16 hex digits of its SHA-256."""
+    from .checkpoint import checkpoint_file
+
     h = hashlib.sha256()
-    with open(checkpoint, "rb") as f:
+    with open(checkpoint_file(checkpoint), "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()[:16]

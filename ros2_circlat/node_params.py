@@ -51,7 +51,8 @@ PARAMS: tuple[Param, ...] = (
     Param(
         "model_path",
         "",
-        "trained checkpoint (.pt); '' = the shipped default model; the file carries R, input size and normalisation",
+        "trained checkpoint (.pt); '' = the shipped default model; a shipped model's bare name (circlat_tabletop.pt) "
+        "reads the shipped file; the file carries R, input size and normalisation",
     ),
     Param(
         "camera_elevation_deg",

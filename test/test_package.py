@@ -50,6 +50,10 @@ def test_every_camera_elevation_has_a_shipped_model_within_the_size_budget():
         assert f"`{name}`" in card.read_text() and f"`{name}`" in (models / "README.md").read_text()
         if elevation < 89.0:  # side and oblique views: trained on that camera's renders, named in the file
             assert ck["meta"]["label"].startswith(f"N{ELEVATIONS_DEG.index(elevation) + 1}-side"), name
+    for f in models.glob("*.pt"):  # the models no camera picks (circlat_tabletop.pt) too
+        card = f.with_suffix(".md")
+        assert f.stat().st_size <= 20 * 2**20 and card.is_file() and len(card.read_text()) <= 8000, f
+        assert f"`{f.name}`" in card.read_text() and f"`{f.name}`" in (models / "README.md").read_text(), f
     assert sum(f.stat().st_size for f in models.glob("*.pt")) <= 25 * 2**20
     # the nearest elevation; a tie goes to the steeper camera
     assert [model_for_elevation(e)[0] for e in (0.0, 19.9, 20.0, 45.0, 60.0, 79.0, 80.0, 90.0)] == [
@@ -269,3 +273,20 @@ def test_package_xml_declares_every_ros_package_the_code_imports():
     assert not shipped - execs, f"package.xml lacks exec_depend {sorted(shipped - execs)}"
     missing = ros_imports("test") - tests
     assert not missing, f"package.xml lacks test_depend {sorted(missing)}"
+
+
+def test_a_shipped_models_bare_name_reads_the_shipped_file(tmp_path, monkeypatch):
+    """``model_path:=circlat_tabletop.pt`` (and ``--checkpoint``) from any working folder: a bare name
+    that is no file there reads the shipped model; any other missing name is still one clear error."""
+    import pytest
+    import torch
+
+    from ros2_circlat.checkpoint import read_checkpoint
+    from ros2_circlat.errors import CirclatError
+
+    want = read_checkpoint(ROOT / "models" / "circlat_tabletop.pt")["state_dict"]
+    monkeypatch.chdir(tmp_path)
+    got = read_checkpoint("circlat_tabletop.pt")["state_dict"]
+    assert got.keys() == want.keys() and all(torch.equal(got[k], want[k]) for k in want)
+    with pytest.raises(CirclatError, match="checkpoint no_such_model.pt does not exist"):
+        read_checkpoint("no_such_model.pt")

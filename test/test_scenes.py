@@ -256,3 +256,21 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
     assert got["n"] + got["pairs_without_object"] == 5 and got["crop"] == "grabcut"
     with pytest.raises(CirclatError, match="no depth topic"):
         next(iter_triples(shipped_file("bags", "synth_n5_pairs"), depth=True))
+
+
+MEASURED_TABLETOP_IOU = (0.72, 0.73)  # two sets of 24 such scenes; the default's head 0.59, 0.64
+
+
+def test_the_shipped_tabletop_model_finds_unseen_targets_on_an_unseen_table_family(tmp_path):
+    """models/circlat_tabletop.pt (the default's mask head trained on rendered scenes of the training
+    meshes on three texture families): on scenes of the test meshes on the fourth family (pybullet's own
+    textures), its head's mask overlaps the renderer's target mask more than the default's does."""
+    from test_train_stages import head_iou_on_scenes
+
+    from ros2_circlat.resources import default_model_path, shipped_file
+
+    scenes = render_scenes(tmp_path / "s", 24, 160, 160, seed=21, families=("pybullet",), split="test", progress=False)
+    tabletop, chance = head_iou_on_scenes(shipped_file("models", "circlat_tabletop.pt"), scenes)
+    default, _ = head_iou_on_scenes(default_model_path(), scenes)
+    assert tabletop > min(MEASURED_TABLETOP_IOU) - 0.15 and tabletop > 10 * chance, (tabletop, chance)
+    assert tabletop > default + 0.03, (tabletop, default)  # measured +0.09 and +0.12

@@ -426,8 +426,8 @@ class SceneViews:
         return len(self.images)
 
     def views(self, b: int, j: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """-> b perturbed views (b, c, size, size) in [0, 1] and their target masks (b, 1, size, size):
-        views ``j`` (``b`` at random if None; scene k's views a and b are 2k and 2k + 1)."""
+        """-> b perturbed frames (b, c, size, size) in [0, 1] and their target masks (b, 1, size, size):
+        the stored views ``j`` (``b`` at random if None; scene k's views a and b are 2k and 2k + 1)."""
         from .perturb import as_float, photometric, warp
 
         g = self.gen

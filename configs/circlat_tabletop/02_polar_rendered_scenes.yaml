@@ -1,12 +1,13 @@
-# Step 14, after step 13 (13_robust_n5_mask_rendered.yaml): the polar stack (and the decoder) on the masks
-# of step 13's head, the head frozen (train_only: polar), as step 12 did for step 11's head: 800 steps of
-# 48 pairs, lr 5e-4 cosine, on the same bank.
-# Train: circlat train --config configs/circlat_robust/14_robust_n5_polar_rendered.yaml --set coil.src=COIL20_DIR
+# models/circlat_tabletop.pt, step 2 of 2, after 01_mask_rendered_scenes.yaml: the polar stack (and the
+# decoder) on the masks of step 1's head, the head frozen (train_only: polar), as the default's step 12
+# did for its head: 800 steps of 48 pairs, lr 5e-4 cosine (6 min on 2 cores), on the default's bank.
+# Then: circlat export --checkpoint runs/tabletop_b/model.pt --out models/circlat_tabletop.pt
+# Train: circlat train --config configs/circlat_tabletop/02_polar_rendered_scenes.yaml --set coil.src=COIL20_DIR
 data: runs/apc80/N5
 fold: 0
 label: N5-robust
 val_objects: 5
-init_from: runs/stage10a/model.pt
+init_from: runs/tabletop_a/model.pt
 train_only: polar
 model: {preset: centred, R: 120, image_size: 64, width: 16, hidden: 256, mask_width: 32, polar_extent: 2.0, batchnorm: true, verify_fourier_mellin: true, verify_window: true}
 loss: {lambda_1: 0.5, lambda_2: 0.5, lambda_shift: 1.0, temperature: 0.1, lambda_mask: 1.0}
@@ -21,6 +22,6 @@ lr_schedule: cosine
 steps: 800
 seed: 18
 threads: 2
-out: runs/stage10b/model.pt
+out: runs/tabletop_b/model.pt
 ckpt_every: 100
 eval_every: 200

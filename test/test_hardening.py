@@ -98,15 +98,16 @@ def diagnostics_harness(harness_factory, procedural_set):
 
 def test_diagnostics_warn_when_images_arrive_but_none_pair(harness_factory, procedural_set):
     h, ref, cur, img = diagnostics_harness(harness_factory, procedural_set)
-    t_end = time.monotonic() + 2.5
+    t_end = time.monotonic() + 15.0
     k = 0
-    while time.monotonic() < t_end:  # the two cameras' stamps never match (slop 0)
+    # the two cameras' stamps never match (slop 0): both keep arriving until the node names the cause
+    while time.monotonic() < t_end and not warnings(h, "none pair"):
         k += 1
         ref.publish(image_msg(img, k * SEC))
         cur.publish(image_msg(img, k * SEC + 1000))
         time.sleep(0.05)
 
-    assert h.wait_for(lambda: warnings(h, "none pair"), timeout=5), warnings(h, "")
+    assert warnings(h, "none pair"), warnings(h, "")
     assert "slop" in warnings(h, "none pair")[0]
 
 

@@ -423,8 +423,6 @@ def build_randomised(
             raise CirclatError(
                 f"rendered_scenes needs src (a `circlat data scenes` folder) and share; got {sorted(rs)}."
             )
-        if cfg.train_only != "mask":
-            raise CirclatError("rendered_scenes trains the mask head only: set train_only: mask.")
         views = SceneViews(rs["src"], mc.image_size, mc.channels, pert, seed + 2 + stream, progress=progress)
         share = float(rs["share"])
         train_pairs = MixedPairs([(train_pairs, 1 - share), (views, share)])  # type: ignore[assignment]
@@ -547,6 +545,8 @@ def build_model(
             f"train_only {cfg.train_only!r}: use '' (train everything), 'mask' (the mask head) or 'polar' "
             "(everything but the mask head)."
         )
+    if cfg.rendered_scenes and cfg.train_only != "mask":
+        raise CirclatError("rendered_scenes trains the mask head only: set train_only: mask.")
     if cfg.train_only and (mc.preset != "centred" or not cfg.perturb or not cfg.init_from):
         frozen = "the frozen rest of the model" if cfg.train_only == "mask" else "the frozen mask head"
         raise CirclatError(

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Rebuild models/circlat_tabletop.pt (about 35 minutes on 2 CPU cores): the default model's mask head on
+# Rebuild models/circlat_tabletop.pt (about 40 minutes on 2 CPU cores): the default model's mask head on
 # rendered table-top scenes, then its polar stack on that head's masks (configs/circlat_tabletop/).
 # Usage: scripts/rebuild_tabletop.sh COIL20_DIR
 set -euo pipefail

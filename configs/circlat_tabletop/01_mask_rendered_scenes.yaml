@@ -1,5 +1,5 @@
 # models/circlat_tabletop.pt, step 1 of 2: the default model's mask head (train_only: mask) trained on,
-# 6000 steps of 48, lr 5e-4 cosine (22 min on 2 cores), 40 % of each batch rendered table-top scenes:
+# 6000 steps of 48, lr 5e-4 cosine (27 min on 2 cores), 40 % of each batch rendered table-top scenes:
 # `circlat data scenes runs/scenes_train8k --scenes 8000 --seed 100 --split train --families
 # procedural,structured,photo` (the training meshes; never pybullet's own textures, which the sealed
 # scenes test holds out), the whole frame and the target's mask; the rest the default's own bank.

@@ -24,14 +24,17 @@ import torch
 from .model import ModelConfig
 
 
+def centre_square(img: np.ndarray) -> np.ndarray:
+    """The image's largest centred square (the image itself when square)."""
+    h, w = img.shape[:2]
+    s = min(h, w)
+    y0, x0 = (h - s) // 2, (w - s) // 2
+    return img[y0 : y0 + s, x0 : x0 + s]
+
+
 def square_crop(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:
     """The part of the image the model sees: the centred square (``center_crop``) or all of it."""
-    h, w = img.shape[:2]
-    if cfg.input_fit == "center_crop" and h != w:
-        s = min(h, w)
-        y0, x0 = (h - s) // 2, (w - s) // 2
-        return img[y0 : y0 + s, x0 : x0 + s]
-    return img
+    return centre_square(img) if cfg.input_fit == "center_crop" else img
 
 
 def fit_image(img: np.ndarray, cfg: ModelConfig) -> np.ndarray:

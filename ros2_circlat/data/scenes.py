@@ -402,7 +402,7 @@ class SceneViews:
     the pairs are two unrelated views with shift 0, so they serve the mask loss only."""
 
     def __init__(self, src, size: int, channels: int, p, seed: int = 0, turn: bool = True, progress: bool = True):
-        from ..preprocess import resize_square, with_channels
+        from ..preprocess import centre_square, resize_square, with_channels
 
         meta = load_scenes(src)
         self.size, self.p, self.turn = size, p, turn
@@ -411,10 +411,7 @@ class SceneViews:
         for s in tqdm(meta["scenes"], desc="scene views", unit="scene", disable=not progress):
             for v in "ab":
                 rgb, _depth, inst = read_view(src, s["scene"], v)
-                h, w = inst.shape
-                c = min(h, w)
-                y0, x0 = (h - c) // 2, (w - c) // 2
-                rgb, inst = rgb[y0 : y0 + c, x0 : x0 + c], inst[y0 : y0 + c, x0 : x0 + c]
+                rgb, inst = centre_square(rgb), centre_square(inst)
                 imgs.append(resize_square(with_channels(rgb, channels), 2 * size))
                 masks.append(resize_square(np.where(inst == 1, 255, 0).astype(np.uint8)[:, :, None], 2 * size))
         if not imgs:

@@ -24,6 +24,7 @@ import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
+import cv2
 import numpy as np
 import torch
 
@@ -32,6 +33,9 @@ from .errors import CirclatError
 from .inverse import AMBIGUITY_MARGIN, InverseResult, inverse_estimate
 from .model import CentredPolarEncoder, ForwardNetwork
 from .preprocess import fit_image, to_tensor
+
+HEAD_ROTATIONS = 4  # object_probability: the mask head over all four quarter turns (docs/experiments.md,
+# "GrabCut seeded by the mask head": one turn left 5 % of table-top views' masks under IoU 0.5, four 3 %)
 
 
 class Estimator:
@@ -198,6 +202,33 @@ class Estimator:
     def _inputs(self, images) -> torch.Tensor:
         """Images (any size, grey/RGB/RGBA uint8) -> the model's input (b, c, size, size) in [0, 1]."""
         return to_tensor(np.stack([fit_image(np.asarray(im), self.cfg) for im in images])).to(self.device)
+
+    @property
+    def has_mask_head(self) -> bool:
+        """Whether the model finds the object itself (the object-centred preset's mask head)."""
+        return isinstance(self.model.encoder, CentredPolarEncoder)
+
+    def object_probability(self, image: np.ndarray, rotations: int = HEAD_ROTATIONS) -> np.ndarray:
+        """The mask head's probability that each pixel is the object, at the image's own resolution:
+        (h, w) float32 in [0, 1]; 0 outside the part of the frame the model sees (``input_fit``).
+        The head sees the frame as the encoder does, over ``rotations`` quarter turns averaged
+        (:meth:`~.model.CentredPolarEncoder.mask_probability`). What ``crop:=grabcut`` seeds GrabCut
+        with where no ROI is given (:func:`~.grabcut.object_from_probability`)."""
+        enc = self.model.encoder
+        if not isinstance(enc, CentredPolarEncoder):
+            raise CirclatError(f"the {self.cfg.preset} model has no mask head to find the object with.")
+        img = np.asarray(image)
+        with torch.inference_mode():
+            x = self.model.normalise(self._inputs([img]))
+            p = enc.mask_probability(x, rotations)[0, 0].float().cpu().numpy()
+        h, w = img.shape[:2]
+        if self.cfg.input_fit != "center_crop":
+            return cv2.resize(p, (w, h), interpolation=cv2.INTER_LINEAR)
+        s = min(h, w)
+        full = np.zeros((h, w), np.float32)
+        y0, x0 = (h - s) // 2, (w - s) // 2
+        full[y0 : y0 + s, x0 : x0 + s] = cv2.resize(p, (s, s), interpolation=cv2.INTER_LINEAR)
+        return full
 
     def warm_up(self) -> None:
         """Run the whole path on blank frames (a pair and a single image, three times each: the

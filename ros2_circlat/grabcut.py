@@ -21,12 +21,19 @@ the box is background. Of the pieces GrabCut keeps, the one at (or nearest to) t
 the object, its holes filled. The work is done at most :data:`WORK_SIDE` pixels a side, so a large
 frame costs what a small one does.
 
+Without a box, where the model has a mask head (the object-centred models), the head's probability
+seeds GrabCut instead (:func:`object_from_probability`): the head knows roughly where the object is
+on any background, GrabCut draws its edge at the frame's resolution (the head's own mask is 32 px a
+side). Without either, the frame's centre is the box.
+
 On colour alone GrabCut sometimes takes a patch of the table with the object, so the node's peer
 check also weighs how alike the two views' masks are in size (:func:`area_agreement`): a pair whose
 object shrank or grew by a third is the kind that is wrong (docs/experiments.md, "GrabCut").
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -37,11 +44,28 @@ MARGIN = 0.2  # without a box: the share of the frame's side left out on each ed
 WORK_SIDE = 160  # GrabCut runs at most this many pixels on the longer side
 ITERATIONS = 4
 MIN_PIECE = 0.005  # pieces smaller than this share of the box are never the object
+SEED_ITERATIONS = 3  # object_from_probability: GrabCut's rounds (5 gave the same masks on validation scenes)
+SEED_PROBABLE, SEED_SURE, SEED_NEAR = 0.5, 0.9, 0.2  # the head's probability: probable, sure object; near it
+SEED_BAND = 15 / 160  # beyond this share of the work image's side from p > SEED_NEAR: sure background
 AREA_POWER = 2  # the peer check's factor: (smaller mask / larger mask) ** AREA_POWER
 
 
 class GrabCutError(CirclatError):
     """No object in the box (GrabCut kept nothing) or a box outside the image."""
+
+
+def find_object(
+    rgb: np.ndarray,
+    box: tuple[int, int, int, int] | None = None,
+    probability: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> np.ndarray:
+    """``crop:=grabcut``'s object in one view, as the node, ``bag evaluate`` and the benches cut it:
+    GrabCut in ``box`` where one is given (:func:`object_from_box`); else, where ``probability`` is
+    given (the model's mask head: :meth:`~.estimator.Estimator.object_probability`), GrabCut seeded
+    by it (:func:`object_from_probability`); else GrabCut in the frame's centre."""
+    if box is None and probability is not None:
+        return object_from_probability(rgb, probability(np.asarray(rgb)))
+    return object_from_box(rgb, box)
 
 
 def object_from_box(
@@ -78,6 +102,7 @@ def object_from_box(
         rect = (1, 1, w - 2, h - 2)
     lab = np.zeros((h, w), np.uint8)
     bg, fg = np.zeros((1, 65)), np.zeros((1, 65))
+    cv2.setRNGSeed(0)  # GrabCut's colour models start from k-means: the same frame, the same mask
     try:
         cv2.grabCut(cv2.cvtColor(small, cv2.COLOR_RGB2BGR), lab, rect, bg, fg, ITERATIONS, cv2.GC_INIT_WITH_RECT)
     except cv2.error as e:  # e.g. a box of one colour: no model to learn
@@ -91,6 +116,55 @@ def object_from_box(
     up = cv2.resize(piece * 255, (rx1 - rx0, ry1 - ry0), interpolation=cv2.INTER_LINEAR) if s < 1 else piece * 255
     full[ry0:ry1, rx0:rx1] = np.where(up > 127, 255, 0).astype(np.uint8)
     return full
+
+
+def object_from_probability(rgb: np.ndarray, prob: np.ndarray, iterations: int = SEED_ITERATIONS) -> np.ndarray:
+    """The object's mask (h, w) uint8 (255 on it): GrabCut over the whole frame seeded by ``prob``
+    (h, w), the mask head's probability (:meth:`~.estimator.Estimator.object_probability`): probable
+    object where p > 0.5, sure object where p > 0.9 (eroded by 2 px), sure background farther than
+    :data:`SEED_BAND` of the side from p > 0.2, probable background elsewhere. The largest piece
+    GrabCut keeps, its holes filled. Deterministic (OpenCV's random state is seeded each call).
+    Raises :class:`GrabCutError` where the head found nothing."""
+    img = np.asarray(rgb)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, 2)
+    img = np.ascontiguousarray(img[:, :, :3])
+    if img.dtype != np.uint8:
+        raise GrabCutError(f"crop grabcut needs an 8-bit colour or grey image, not {img.dtype}.")
+    H, W = img.shape[:2]
+    p = np.asarray(prob, np.float32)
+    if p.shape != (H, W):
+        raise GrabCutError(f"the probability map is {p.shape[1]}x{p.shape[0]}, the image {W}x{H}.")
+    s = min(1.0, WORK_SIDE / max(H, W))
+    if s < 1:
+        img = cv2.resize(img, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+        p = np.asarray(cv2.resize(p, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA), np.float32)
+    h, w = img.shape[:2]
+    lab = np.full((h, w), cv2.GC_PR_BGD, np.uint8)
+    lab[p > SEED_PROBABLE] = cv2.GC_PR_FGD
+    lab[cv2.erode((p > SEED_SURE).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0] = cv2.GC_FGD
+    band = max(3, int(round(SEED_BAND * max(h, w))) | 1)
+    lab[cv2.dilate((p > SEED_NEAR).astype(np.uint8), np.ones((band, band), np.uint8)) == 0] = cv2.GC_BGD
+    if not np.isin(lab, (cv2.GC_FGD, cv2.GC_PR_FGD)).any():
+        raise GrabCutError("the mask head found no object in the frame.")
+    if not np.isin(lab, (cv2.GC_BGD, cv2.GC_PR_BGD)).any():
+        raise GrabCutError("the mask head left no background in the frame to learn.")
+    bg, fg = np.zeros((1, 65)), np.zeros((1, 65))
+    cv2.setRNGSeed(0)  # GrabCut's colour models start from k-means: the same frame, the same mask
+    try:
+        # the rectangle is not read with GC_INIT_WITH_MASK
+        cv2.grabCut(cv2.cvtColor(img, cv2.COLOR_RGB2BGR), lab, (0, 0, w, h), bg, fg, iterations, cv2.GC_INIT_WITH_MASK)
+    except cv2.error as e:  # e.g. a frame of one colour: no model to learn
+        raise GrabCutError(f"GrabCut failed: {str(e).strip().splitlines()[-1]}") from None
+    keep = np.isin(lab, (cv2.GC_FGD, cv2.GC_PR_FGD)).astype(np.uint8)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(keep, connectivity=8)
+    if n < 2:
+        raise GrabCutError("GrabCut kept nothing of the mask head's object.")
+    piece = _fill_holes((comp == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8))
+    if s < 1:
+        up = cv2.resize(piece * 255, (W, H), interpolation=cv2.INTER_LINEAR)
+        return np.where(up > 127, 255, 0).astype(np.uint8)
+    return piece * np.uint8(255)
 
 
 def _piece_nearest(keep: np.ndarray, centre: tuple[float, float], min_px: float) -> np.ndarray | None:

@@ -105,7 +105,9 @@ class CirclatNode(LifecycleNode):
             self.stats = NodeStats()
             self.pipeline = Pipeline(p, self.stats, self.lock, self.get_logger())
             self.policy = self.pipeline.policy
-            self.inputs = Inputs(p, self.stats, self.lock, self.get_logger(), self._submit)
+            est = self.pipeline.estimator
+            head = est.object_probability if est.has_mask_head else None  # crop grabcut's seed
+            self.inputs = Inputs(p, self.stats, self.lock, self.get_logger(), self._submit, head)
         except Exception as e:
             self._drop_model()
             return self._failed("configure", e)

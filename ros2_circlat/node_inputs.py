@@ -37,7 +37,7 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 from .classical import PeerView
 from .depth import DepthError, depth_metres, object_from_depth, object_position
 from .errors import CirclatError
-from .grabcut import object_from_box
+from .grabcut import find_object
 from .imaging import crop_mask, crop_roi, crop_silhouette, level_range
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_stats import NodeStats
@@ -71,8 +71,17 @@ class Inputs:
     through it); ``submit(job)`` queues a job for the worker; ``lock`` guards the pairing state
     against the worker (:meth:`take_reference`, :meth:`pop_position`)."""
 
-    def __init__(self, p: dict, stats: NodeStats, lock: threading.Lock, logger, submit: Callable[[tuple], None]):
+    def __init__(
+        self,
+        p: dict,
+        stats: NodeStats,
+        lock: threading.Lock,
+        logger,
+        submit: Callable[[tuple], None],
+        head: Callable[[np.ndarray], np.ndarray] | None = None,
+    ):
         self.p, self.stats, self.lock, self.log, self.submit = p, stats, lock, logger, submit
+        self.head = head  # crop grabcut without an ROI: the model's mask head seeds GrabCut (None: the centre)
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, item_bytes)
         # crop mask/depth: each side pairs its image with its mask by stamp before the two sides pair
@@ -136,11 +145,12 @@ class Inputs:
         self.offer(side, msg.header, img, t_rx)
 
     def offer_grabcut(self, side: str, header, img, t_rx) -> None:
-        """crop grabcut: the object by GrabCut in the side's latest ROI (or the frame's centre), then as
-        a mask; its silhouette and share of the frame travel with it for the peer check (:mod:`.grabcut`)."""
+        """crop grabcut: the object by GrabCut in the side's latest ROI, or without one seeded by the
+        model's mask head (or in the frame's centre, for a model without one), then as a mask; its
+        silhouette and share of the frame travel with it for the peer check (:mod:`.grabcut`)."""
         t0 = time.monotonic()
         try:
-            mask = object_from_box(img, self.rois[side])
+            mask = find_object(img, self.rois[side], self.head)
             aux = PeerView(crop_silhouette(mask, self.p["crop_scale"]), float((mask > 0).mean()))
             img = crop_mask(img, mask, self.p["crop_scale"])
         except CirclatError as e:

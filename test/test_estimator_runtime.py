@@ -158,3 +158,24 @@ def test_parallel_pair_encodes_the_halves_on_two_threads_with_the_one_batch_late
     seen.clear()
     np.testing.assert_allclose(par.encode(imgs), one.encode(imgs), rtol=1e-5, atol=1e-6)
     assert seen == [("MainThread", 6)]  # closed: one batch on the caller's thread
+
+
+def test_object_probability_is_the_heads_map_at_the_frames_resolution(tiny_checkpoint):
+    """``Estimator.object_probability`` (crop:=grabcut's seed): the frame's shape, zero where the model
+    does not look (beside the centred square), and over four quarter turns exactly equivariant: the
+    map of a frame turned by 90 degrees is the turned map."""
+    from ros2_circlat.estimator import Estimator
+    from ros2_circlat.resources import default_model_path
+
+    est = Estimator(default_model_path())
+    rng = np.random.default_rng(0)
+    frame = rng.integers(0, 255, (120, 200, 3), dtype=np.uint8)
+    frame[40:80, 80:120] = (220, 40, 40)
+    p = est.object_probability(frame)
+    assert p.shape == (120, 200) and p.dtype == np.float32 and p.min() >= 0 and p.max() <= 1
+    assert not p[:, :40].any() and not p[:, 160:].any() and p[:, 40:160].max() > 0.5
+    sq = np.ascontiguousarray(frame[:, 40:160])
+    turned = est.object_probability(np.ascontiguousarray(np.rot90(sq)))
+    assert np.abs(turned - np.rot90(est.object_probability(sq))).max() < 1e-4
+    with pytest.raises(CirclatError, match="no mask head"):
+        Estimator(tiny_checkpoint).object_probability(frame)

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 import pytest
 
-from ros2_circlat.grabcut import GrabCutError, area_agreement, object_from_box
+from ros2_circlat.grabcut import GrabCutError, area_agreement, find_object, object_from_box, object_from_probability
 
 
 def table(h: int, w: int, seed: int = 0) -> np.ndarray:
@@ -77,6 +77,52 @@ def test_a_large_frame_is_cut_at_the_working_size():
 def test_no_object_is_a_clear_error_in_one_line(img, box, says):
     with pytest.raises(GrabCutError, match=says) as e:
         object_from_box(img, box)
+    assert "\n" not in str(e.value)
+
+
+def coarse_head(truth: np.ndarray, cell: int = 5) -> np.ndarray:
+    """What a mask head gives: the object's mask at 1/``cell`` of the resolution, blurred, upsampled
+    (its edge soft and blocky, a few pixels off)."""
+    h, w = truth.shape
+    small = cv2.resize(truth.astype(np.float32), (w // cell, h // cell), interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small, (0, 0), 0.7)
+    return cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def test_the_head_seed_draws_the_objects_edge_at_the_frames_resolution():
+    img, truth = scene(160, 160, 35, 122, 20, deg=35)  # off-centre: the centre box misses it
+    prob = coarse_head(truth)
+    rough = iou(prob > 0.5, truth)
+    mask = object_from_probability(img, prob)
+    assert mask.shape == truth.shape and mask.dtype == np.uint8 and set(np.unique(mask)) <= {0, 255}
+    # measured 1.0 against the head's own 0.86
+    assert iou(mask, truth) > 0.95 and iou(mask, truth) > rough + 0.05, (iou(mask, truth), rough)
+    assert np.array_equal(object_from_probability(img, prob), mask)  # deterministic
+    # find_object, as the node calls it: an ROI wins; without one, the head's seed
+    assert np.array_equal(find_object(img, None, lambda im: prob), mask)
+    with pytest.raises(GrabCutError, match="no object in the box"):
+        find_object(img, None, None)  # the frame's centre holds only table
+    assert iou(find_object(img, (5, 92, 60, 60), lambda im: np.zeros(im.shape[:2], np.float32)), truth) > 0.95
+
+
+def test_a_large_frame_is_seeded_at_the_working_size():
+    img, truth = scene(480, 640, 200, 300, 90)
+    mask = object_from_probability(img, coarse_head(truth, 15))
+    assert mask.shape == (480, 640) and iou(mask, truth) > 0.9  # measured: 0.97
+
+
+@pytest.mark.parametrize(
+    "prob, says",
+    [
+        (np.zeros((160, 160), np.float32), "found no object"),
+        (np.ones((160, 160), np.float32), "no background"),
+        (np.zeros((80, 80), np.float32), "probability map is 80x80"),
+    ],
+)
+def test_a_head_that_found_nothing_is_a_clear_error_in_one_line(prob, says):
+    img, _ = scene(160, 160, 80, 80, 30)
+    with pytest.raises(GrabCutError, match=says) as e:
+        object_from_probability(img, prob)
     assert "\n" not in str(e.value)
 
 

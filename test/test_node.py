@@ -657,6 +657,39 @@ def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(h
     assert h.node.diagnostics()["crop_errors"] == 1 and len(h.received["/circlat/yaw"]) == 1
 
 
+def test_crop_grabcut_without_an_roi_is_seeded_by_the_models_mask_head(harness_factory):
+    """crop:=grabcut over DDS with a model that has a mask head (the default) and no ROI: each view's
+    object is GrabCut seeded by the head, then as with a box: the model on the two crops and the
+    peers' vote."""
+    from test_grabcut import scene
+
+    from ros2_circlat.classical import PeerView, peer_check
+    from ros2_circlat.grabcut import find_object
+    from ros2_circlat.imaging import crop_mask, crop_silhouette
+    from ros2_circlat.resources import default_model_path
+
+    h = harness_factory(crop="grabcut", crop_scale=1.0, model_path=str(default_model_path()))
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    (a, ta), (b, tb) = scene(160, 160, 110, 50, 25, deg=20), scene(160, 160, 106, 54, 25, deg=65)
+    ref.publish(image_msg(a, 12))
+    cur.publish(image_msg(b, 12))
+    assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
+    est = Estimator(default_model_path())
+    ma, mb = (find_object(v, None, est.object_probability) for v in (a, b))
+    for m, t in ((ma, ta), (mb, tb)):
+        assert ((m > 0) & t).sum() / ((m > 0) | t).sum() > 0.95  # the part itself (measured 1.0; in the
+        # frame's centre 0.90 and 0.97)
+    ca, cb = crop_mask(a, ma, 1.0), crop_mask(b, mb, 1.0)
+    y = float(est.estimate([ca], [cb]).yaw[0])
+    aux = tuple(PeerView(crop_silhouette(m, 1.0), float((m > 0).mean())) for m in (ma, mb))
+    want = peer_check(y, "grabcut", ca, cb, aux).yaw
+    assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
+    # and it is the part's turn: 45 degrees clockwise on the display (scene() turns with y down)
+    assert abs(wrap_pi(want + np.radians(45))) < np.radians(5)
+
+
 def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoint, procedural_set):
     h = harness_factory(slop=0.05)
     h.collect(QuaternionStamped, "/circlat/rotation")

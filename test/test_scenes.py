@@ -274,3 +274,21 @@ def test_the_shipped_tabletop_model_finds_unseen_targets_on_an_unseen_table_fami
     default, _ = head_iou_on_scenes(default_model_path(), scenes)
     assert tabletop > min(MEASURED_TABLETOP_IOU) - 0.15 and tabletop > 10 * chance, (tabletop, chance)
     assert tabletop > default + 0.03, (tabletop, default)  # measured +0.09 and +0.12
+    # crop:=grabcut without an ROI: GrabCut seeded by that head draws the target's edge at the frame's
+    # resolution (mean IoU at 160 px measured 0.966 and 0.964, the head's own 0.74 and 0.76)
+    from ros2_circlat.estimator import Estimator
+    from ros2_circlat.grabcut import find_object
+
+    est = Estimator(shipped_file("models", "circlat_tabletop.pt"))
+    head, cut = [], []
+    for s in load_scenes(scenes)["scenes"]:
+        for v in "ab":
+            rgb, _, inst = read_view(scenes, s["scene"], v)
+            truth, on = inst == 1, est.object_probability(rgb) > 0.5
+            try:
+                m = find_object(rgb, probability=est.object_probability) > 0
+            except CirclatError:
+                m = np.zeros_like(truth)
+            head.append((on & truth).sum() / max(1, (on | truth).sum()))
+            cut.append((m & truth).sum() / max(1, (m | truth).sum()))
+    assert np.mean(cut) > 0.9 and np.mean(cut) > np.mean(head) + 0.1, (np.mean(cut), np.mean(head))

@@ -26,7 +26,7 @@ from ..classical import peer_check as check_peers
 from ..depth import object_from_depth
 from ..errors import CirclatError
 from ..estimator import Estimator
-from ..grabcut import object_from_box
+from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette, level_range
 from .read import iter_triples
 
@@ -58,6 +58,7 @@ def evaluate_bag(
     preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
     path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
     est = Estimator(checkpoint, **(ACCURATE_SETTINGS if path == "accurate" else {}))
+    head = est.object_probability if est.has_mask_head else None  # crop grabcut's seed, as the node's
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
     no_object = blank = 0
@@ -69,7 +70,7 @@ def evaluate_bag(
         if crop == "depth":
             mask, height = object_from_depth(depth)
             return crop_mask(img, mask), PeerView(crop_mask(height, mask))
-        mask = object_from_box(img)
+        mask = find_object(img, probability=head)
         return crop_mask(img, mask), PeerView(crop_silhouette(mask), float((mask > 0).mean()))
 
     def views(t):

@@ -44,7 +44,7 @@ from ..classical import PEER_SIZE, PeerView, fourier_mellin, peer_check, polar_p
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
-from ..grabcut import object_from_box
+from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette
 from .robustness import confidence_summary
 
@@ -80,6 +80,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
     # the accurate path is the object-centred preset's (its mask head): other models have one pass only
     centred = fast.cfg.preset == "centred"
     slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
+    head = fast.object_probability if fast.has_mask_head else None  # crop grabcut's seed, as the node's
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
     grabcut_ms: list[float] = []
     grabcut_failures = 0
@@ -106,8 +107,8 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
                 ious.append(float((on & tm).sum() / max(1, (on | tm).sum())))
                 h8 = seg.height_image()
                 t0 = time.perf_counter()
-                try:  # crop:=grabcut, no ROI: GrabCut in the frame's centre
-                    gc = object_from_box(rgb)
+                try:  # crop:=grabcut, no ROI: GrabCut seeded by the model's mask head, as the node's
+                    gc = find_object(rgb, probability=head)
                     gc_crop, gc_aux = crop_mask(rgb, gc), PeerView(crop_silhouette(gc), float((gc > 0).mean()))
                 except CirclatError:  # the node drops such a view; here it gives confidence 0
                     gc_crop, gc_aux = rgb, PeerView(share=0.0)

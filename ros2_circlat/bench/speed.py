@@ -122,10 +122,15 @@ def depth_rows(repeats: int) -> list[dict]:
     return rows
 
 
-def grabcut_rows(repeats: int) -> list[dict]:
-    """``crop:=grabcut``'s segmentation (:func:`~.grabcut.object_from_box` in the frame's centre) of a
-    red block on a noisy two-tone checkered table, at camera sizes."""
-    from ..grabcut import object_from_box
+def grabcut_rows(repeats: int, checkpoint: str | None = None) -> list[dict]:
+    """``crop:=grabcut``'s segmentation of a red block on a noisy two-tone checkered table, at camera
+    sizes: without an ROI, seeded by the mask head of ``checkpoint``'s model (its four quarter turns
+    included, :func:`~.grabcut.find_object`; in the frame's centre for a model without one)."""
+    from ..estimator import Estimator
+    from ..grabcut import find_object
+
+    est = Estimator(checkpoint) if checkpoint else None
+    head = est.object_probability if est is not None and est.has_mask_head else None
 
     rows = []
     rng = np.random.default_rng(0)
@@ -135,7 +140,7 @@ def grabcut_rows(repeats: int) -> list[dict]:
         img = np.stack([60 + 40 * t, 120 + 50 * t, 70 + 20 * t], -1) + rng.normal(0, 6, (h, w, 3))
         img = img.clip(0, 255).astype(np.uint8)
         img[h * 2 // 5 : h * 3 // 5, w * 2 // 5 : w * 3 // 5] = (200, 60, 50)
-        med, p95 = timeit(lambda img=img: object_from_box(img), repeats)
+        med, p95 = timeit(lambda img=img: find_object(img, probability=head), repeats)
         rows.append({"what": f"crop:=grabcut segmentation, {w}x{h} frame", "median_ms": med, "p95_ms": p95})
     return rows
 
@@ -458,7 +463,7 @@ def main_speed(
         f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
         f"DDS profile: {dds or 'none (Fast DDS defaults; see circlat dds-profile)'}\n"
     )
-    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats) + grabcut_rows(repeats)
+    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats) + grabcut_rows(repeats, ck)
     if not no_node:
         params = list(node_params or [])
         if not any(p.startswith("runtime:=") for p in params):

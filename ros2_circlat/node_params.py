@@ -139,8 +139,9 @@ PARAMS: tuple[Param, ...] = (
         "<image topic>/mask, paired by stamp; also erases the background), depth (an aligned depth Image, "
         "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
         "its supporting plane nearest the image centre, then as mask), grabcut (no extra input: GrabCut on the "
-        "colours in the latest <image topic>/roi or, without one, the frame less 20 % on each edge; the piece "
-        "nearest the box's centre, then as mask; slower, about 20 ms a view)",
+        "colours in the latest <image topic>/roi, the piece nearest the box's centre; without one, GrabCut "
+        "seeded by the model's mask head over the whole frame (a model without a head: the frame less 20 % on "
+        "each edge); then as mask; slower, about 20 ms a view)",
         choices=("none", "roi", "mask", "depth", "grabcut"),
     ),
     Param(

@@ -43,10 +43,11 @@ def evaluate_bag(
     **topics,
 ) -> dict:
     """``crop``: none (the frames as they are), depth (each view cut out by its aligned depth image, as
-    the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut in its centre, as the node's
-    ``crop:=grabcut`` without an ROI); a pair in which either gives no object is left out, as the node
-    drops it, and counted in ``pairs_without_object``. ``peer_check``: the node's parameter, with a
-    crop (:func:`..classical.peer_check`: the confidence reweighed, the peers' vote).
+    the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut seeded by the model's mask
+    head, or in its centre for a model without one, as the node's ``crop:=grabcut`` without an ROI);
+    a pair in which either gives no object is left out, as the node drops it, and counted in
+    ``pairs_without_object``. ``peer_check``: the node's parameter, with a crop
+    (:func:`..classical.peer_check`: the confidence reweighed, the peers' vote).
     ``truth_convention``: see :func:`.read.iter_triples`.
     ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
     pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a

@@ -206,7 +206,7 @@ def register(sub) -> None:
         choices=("none", "depth", "grabcut"),
         default="none",
         help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does; grabcut: by "
-        "GrabCut in its centre as crop:=grabcut does",
+        "GrabCut seeded by the model's mask head as crop:=grabcut does without an ROI",
     )
     e.add_argument(
         "--no-peer-check",

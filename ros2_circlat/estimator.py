@@ -256,6 +256,22 @@ class Estimator:
         )
 
 
+def grabcut_seed(seed: str, model: Estimator | None = None) -> Callable[[np.ndarray], np.ndarray] | None:
+    """``crop:=grabcut``'s seed without an ROI (the node's ``grabcut_seed``): the mask head of the
+    checkpoint ``seed`` (a path or a shipped model's bare name), or with ``"model"`` that of
+    ``model`` (the estimating model); None (GrabCut in the frame's centre) where that model has no
+    head. A ``seed`` checkpoint without a head raises :class:`CirclatError`."""
+    if seed == "model":
+        return model.object_probability if model is not None and model.has_mask_head else None
+    try:
+        est = Estimator(seed, trace=False)  # its head only: nothing to trace
+    except CirclatError as e:
+        raise CirclatError(f"grabcut_seed: {e}") from None
+    if not est.has_mask_head:
+        raise CirclatError(f"grabcut_seed {seed}: the {est.cfg.preset} model has no mask head to seed GrabCut with.")
+    return est.object_probability
+
+
 RUNTIMES = ("torch", "onnx")
 VERIFY_BATCH = 8  # pairs per batch of the verified path (4-16 cost the least a pair on 2 cores)
 

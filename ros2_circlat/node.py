@@ -105,8 +105,9 @@ class CirclatNode(LifecycleNode):
             self.stats = NodeStats()
             self.pipeline = Pipeline(p, self.stats, self.lock, self.get_logger())
             self.policy = self.pipeline.policy
-            est = self.pipeline.estimator
-            head = est.object_probability if est.has_mask_head else None  # crop grabcut's seed
+            from .estimator import grabcut_seed
+
+            head = grabcut_seed(p["grabcut_seed"], self.pipeline.estimator) if p["crop"] == "grabcut" else None
             self.inputs = Inputs(p, self.stats, self.lock, self.get_logger(), self._submit, head)
         except Exception as e:
             self._drop_model()

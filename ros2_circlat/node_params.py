@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 from .accuracy import ACCURACIES
+from .resources import GRABCUT_SEED_MODEL
 
 
 @dataclass(frozen=True)
@@ -140,9 +141,15 @@ PARAMS: tuple[Param, ...] = (
         "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
         "its supporting plane nearest the image centre, then as mask), grabcut (no extra input: GrabCut on the "
         "colours in the latest <image topic>/roi, the piece nearest the box's centre; without one, GrabCut "
-        "seeded by the model's mask head over the whole frame (a model without a head: the frame less 20 % on "
-        "each edge); then as mask; slower, about 20 ms a view)",
+        "over the whole frame seeded by a mask head (grabcut_seed); then as mask; slower, about 20 ms a view)",
         choices=("none", "roi", "mask", "depth", "grabcut"),
+    ),
+    Param(
+        "grabcut_seed",
+        GRABCUT_SEED_MODEL,
+        "crop grabcut without an ROI: the checkpoint whose mask head seeds GrabCut (a path, or a shipped "
+        "model's bare name; the default, the table-top model, was trained on rendered tables and bins); "
+        "'model' = model_path's own head; a model without a head: the frame less 20 % on each edge",
     ),
     Param(
         "camera_info_topic",

@@ -23,6 +23,8 @@ import sys
 from pathlib import Path
 
 DEFAULT_MODEL = "circlat_robust.pt"  # see models/circlat_robust.md; circlat_n5.pt is the earlier overhead model
+GRABCUT_SEED_MODEL = "circlat_tabletop.pt"  # crop:=grabcut's seed without an ROI, the node's grabcut_seed
+# (docs/experiments.md, "GrabCut seeded by the mask head": on tables the table-top head seeds better cuts)
 
 
 def shipped_file(*parts: str) -> Path:

@@ -179,3 +179,11 @@ def test_object_probability_is_the_heads_map_at_the_frames_resolution(tiny_check
     assert np.abs(turned - np.rot90(est.object_probability(sq))).max() < 1e-4
     with pytest.raises(CirclatError, match="no mask head"):
         Estimator(tiny_checkpoint).object_probability(frame)
+    # crop:=grabcut's seed (the node's grabcut_seed): "model" is the estimating model's own head, or
+    # none (the frame's centre) for a model without one; a checkpoint without a head is refused
+    from ros2_circlat.estimator import grabcut_seed
+
+    assert grabcut_seed("model", Estimator(tiny_checkpoint)) is None
+    assert np.array_equal(grabcut_seed("model", est)(frame), p)
+    with pytest.raises(CirclatError, match="grabcut_seed .* no mask head"):
+        grabcut_seed(str(tiny_checkpoint))

@@ -331,6 +331,8 @@ STARTUP_MISTAKES = [
     (["-p", "camera_elevation_deg:=-0.5"], "camera_elevation_deg"),
     (["-p", "camera_elevation_deg:=45.0"], "model_path and camera_elevation_deg both set"),
     (["-p", "qos_overrides./current/image_raw.subscription.reliability:=bogus"], "reliability"),
+    (["-p", "crop:=grabcut", "-p", "grabcut_seed:=TINY"], "no mask head"),
+    (["-p", "crop:=grabcut", "-p", "grabcut_seed:=/nonexistent.pt"], "grabcut_seed: checkpoint /nonexistent.pt"),
 ]
 
 
@@ -339,6 +341,7 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
     bad_yaml = tmp_path / "bad.yaml"
     bad_yaml.write_text("circlat_node: [ros__parameters: {\n")
     args = [a.replace("MALFORMED", str(bad_yaml)).replace("DIR", str(tmp_path)) for a in args]
+    args = [a.replace("TINY", str(tiny_checkpoint)) for a in args]
     if not any(a.startswith("model_path") for a in args):
         args = ["-p", f"model_path:={tiny_checkpoint}"] + args
     proc = subprocess.run(

@@ -499,9 +499,9 @@ def wide_frame(img, x0, y0, h=96, w=128):
     return f
 
 
-def crop_setup(harness_factory, crop, side_type, suffix):
+def crop_setup(harness_factory, crop, side_type, suffix, **params):
     """A node in crop mode, yaw collected, publishers of both images and both side inputs, matched."""
-    h = harness_factory(crop=crop, crop_scale=1.0)
+    h = harness_factory(crop=crop, crop_scale=1.0, **params)
     h.collect(Float64, "/circlat/yaw")
     pubs = [
         h.publisher(Image, REF),
@@ -632,7 +632,8 @@ def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(h
     from ros2_circlat.grabcut import area_agreement, object_from_box
     from ros2_circlat.imaging import crop_mask, crop_silhouette
 
-    h, ref, cur, rref, _ = crop_setup(harness_factory, "grabcut", RegionOfInterest, "/roi")
+    # grabcut_seed model: the tiny model's own head, which it has not: the frame's centre
+    h, ref, cur, rref, _ = crop_setup(harness_factory, "grabcut", RegionOfInterest, "/roi", grabcut_seed="model")
     h.collect(Vector3Stamped, "/circlat/confidence")
     a, _ = scene(96, 128, 30, 30, 14, deg=20)
     b, _ = scene(96, 128, 64, 48, 14, deg=55)
@@ -657,16 +658,16 @@ def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(h
     assert h.node.diagnostics()["crop_errors"] == 1 and len(h.received["/circlat/yaw"]) == 1
 
 
-def test_crop_grabcut_without_an_roi_is_seeded_by_the_models_mask_head(harness_factory):
-    """crop:=grabcut over DDS with a model that has a mask head (the default) and no ROI: each view's
-    object is GrabCut seeded by the head, then as with a box: the model on the two crops and the
-    peers' vote."""
+def test_crop_grabcut_without_an_roi_is_seeded_by_the_table_top_models_mask_head(harness_factory):
+    """crop:=grabcut over DDS, the default model, no ROI: each view's object is GrabCut seeded by the
+    mask head of grabcut_seed (by default the table-top model's), then as with a box: the default
+    model on the two crops and the peers' vote."""
     from test_grabcut import scene
 
     from ros2_circlat.classical import PeerView, peer_check
     from ros2_circlat.grabcut import find_object
     from ros2_circlat.imaging import crop_mask, crop_silhouette
-    from ros2_circlat.resources import default_model_path
+    from ros2_circlat.resources import default_model_path, shipped_file
 
     h = harness_factory(crop="grabcut", crop_scale=1.0, model_path=str(default_model_path()))
     h.collect(Float64, "/circlat/yaw")
@@ -676,8 +677,8 @@ def test_crop_grabcut_without_an_roi_is_seeded_by_the_models_mask_head(harness_f
     ref.publish(image_msg(a, 12))
     cur.publish(image_msg(b, 12))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    est = Estimator(default_model_path())
-    ma, mb = (find_object(v, None, est.object_probability) for v in (a, b))
+    est, seed = Estimator(default_model_path()), Estimator(shipped_file("models", "circlat_tabletop.pt"))
+    ma, mb = (find_object(v, None, seed.object_probability) for v in (a, b))
     for m, t in ((ma, ta), (mb, tb)):
         assert ((m > 0) & t).sum() / ((m > 0) | t).sum() > 0.95  # the part itself (measured 1.0; in the
         # frame's centre 0.90 and 0.97)

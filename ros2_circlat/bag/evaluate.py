@@ -26,8 +26,10 @@ from ..classical import peer_check as check_peers
 from ..depth import object_from_depth
 from ..errors import CirclatError
 from ..estimator import Estimator
+from ..estimator import grabcut_seed as grabcut_seed_head
 from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette, level_range
+from ..resources import GRABCUT_SEED_MODEL
 from .read import iter_triples
 
 
@@ -40,15 +42,17 @@ def evaluate_bag(
     accuracy: str = "auto",
     min_level_range: int = 12,
     peer_check: bool = True,
+    grabcut_seed: str = GRABCUT_SEED_MODEL,
     **topics,
 ) -> dict:
     """``crop``: none (the frames as they are), depth (each view cut out by its aligned depth image, as
-    the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut seeded by the model's mask
-    head, or in its centre for a model without one, as the node's ``crop:=grabcut`` without an ROI);
+    the node's ``crop:=depth``) or grabcut (each view cut out by GrabCut seeded by the mask head of
+    ``grabcut_seed``, as the node's ``crop:=grabcut`` without an ROI);
     a pair in which either gives no object is left out, as the node drops it, and counted in
     ``pairs_without_object``. ``peer_check``: the node's parameter, with a crop
     (:func:`..classical.peer_check`: the confidence reweighed, the peers' vote).
-    ``truth_convention``: see :func:`.read.iter_triples`.
+    ``truth_convention``: see :func:`.read.iter_triples`. ``grabcut_seed``: the node's parameter
+    (:func:`~..estimator.grabcut_seed`).
     ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
     pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a
     replay whose pairs leave time for it. A pair with a blank view (levels spanning less than
@@ -59,7 +63,7 @@ def evaluate_bag(
     preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
     path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
     est = Estimator(checkpoint, **(ACCURATE_SETTINGS if path == "accurate" else {}))
-    head = est.object_probability if est.has_mask_head else None  # crop grabcut's seed, as the node's
+    head = grabcut_seed_head(grabcut_seed, est) if crop == "grabcut" else None  # as the node's grabcut_seed
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
     no_object = blank = 0

@@ -46,6 +46,7 @@ from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
 from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette
+from ..resources import GRABCUT_SEED_MODEL
 from .robustness import confidence_summary
 
 
@@ -70,9 +71,18 @@ def _summary(truth: np.ndarray, est: np.ndarray, conf: np.ndarray | None = None)
     return out
 
 
-def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = None, progress: bool = True) -> dict:
-    """Every pair of the scenes folder ``src`` through every method -> the JSON the command writes."""
+def run_scenes(
+    src,
+    checkpoint: str,
+    accurate: bool = True,
+    limit: int | None = None,
+    progress: bool = True,
+    grabcut_seed: str = GRABCUT_SEED_MODEL,
+) -> dict:
+    """Every pair of the scenes folder ``src`` through every method -> the JSON the command writes.
+    ``grabcut_seed``: the node's parameter (:func:`~.estimator.grabcut_seed`)."""
     from ..estimator import Estimator
+    from ..estimator import grabcut_seed as seed_head
 
     meta = load_scenes(src)
     scenes = meta["scenes"][:limit] if limit else meta["scenes"]
@@ -80,7 +90,7 @@ def run_scenes(src, checkpoint: str, accurate: bool = True, limit: int | None = 
     # the accurate path is the object-centred preset's (its mask head): other models have one pass only
     centred = fast.cfg.preset == "centred"
     slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
-    head = fast.object_probability if fast.has_mask_head else None  # crop grabcut's seed, as the node's
+    head = seed_head(grabcut_seed, fast)  # crop grabcut's seed, as the node's
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
     grabcut_ms: list[float] = []
     grabcut_failures = 0
@@ -225,9 +235,15 @@ def table(res: dict) -> str:
 
 
 def main_scenes(
-    src, checkpoint: str, out: str, accurate: bool = True, limit: int | None = None, progress: bool = True
+    src,
+    checkpoint: str,
+    out: str,
+    accurate: bool = True,
+    limit: int | None = None,
+    progress: bool = True,
+    grabcut_seed: str = GRABCUT_SEED_MODEL,
 ) -> dict:
-    res = run_scenes(src, checkpoint, accurate, limit, progress)
+    res = run_scenes(src, checkpoint, accurate, limit, progress, grabcut_seed)
     md = table(res)
     Path(out).mkdir(parents=True, exist_ok=True)
     plot_examples(res.pop("_shown"), Path(out) / "examples.png")

@@ -122,15 +122,15 @@ def depth_rows(repeats: int) -> list[dict]:
     return rows
 
 
-def grabcut_rows(repeats: int, checkpoint: str | None = None) -> list[dict]:
+def grabcut_rows(repeats: int) -> list[dict]:
     """``crop:=grabcut``'s segmentation of a red block on a noisy two-tone checkered table, at camera
-    sizes: without an ROI, seeded by the mask head of ``checkpoint``'s model (its four quarter turns
-    included, :func:`~.grabcut.find_object`; in the frame's centre for a model without one)."""
-    from ..estimator import Estimator
+    sizes: without an ROI, as the node's default cuts it (GrabCut seeded by the mask head of
+    ``grabcut_seed``, its four quarter turns included: :func:`~.grabcut.find_object`)."""
+    from ..estimator import grabcut_seed
     from ..grabcut import find_object
+    from ..resources import GRABCUT_SEED_MODEL
 
-    est = Estimator(checkpoint) if checkpoint else None
-    head = est.object_probability if est is not None and est.has_mask_head else None
+    head = grabcut_seed(GRABCUT_SEED_MODEL)
 
     rows = []
     rng = np.random.default_rng(0)
@@ -463,7 +463,7 @@ def main_speed(
         f"threads {torch.get_num_threads()}, encoder runtime {runtime}\ncheckpoint: {ck}\n"
         f"DDS profile: {dds or 'none (Fast DDS defaults; see circlat dds-profile)'}\n"
     )
-    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats) + grabcut_rows(repeats, ck)
+    rows = encoder_rows(ck, repeats, runtime) + inverse_rows(repeats) + depth_rows(repeats) + grabcut_rows(repeats)
     if not no_node:
         params = list(node_params or [])
         if not any(p.startswith("runtime:=") for p in params):

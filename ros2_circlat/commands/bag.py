@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 
 from ..errors import CirclatError
+from ..resources import GRABCUT_SEED_MODEL
 from .argtypes import nonnegative_float, positive_float, positive_int
 
 
@@ -110,6 +111,7 @@ def _bag_evaluate(a):
         a.bag,
         a.checkpoint or str(default_model_path()),
         crop=a.crop,
+        grabcut_seed=a.grabcut_seed,
         accuracy=a.accuracy,
         peer_check=a.peer_check,
         truth_convention=a.truth_convention,
@@ -206,7 +208,13 @@ def register(sub) -> None:
         choices=("none", "depth", "grabcut"),
         default="none",
         help="depth: crop each view by its <image topic>/depth as the node's crop:=depth does; grabcut: by "
-        "GrabCut seeded by the model's mask head as crop:=grabcut does without an ROI",
+        "GrabCut seeded by a mask head (--grabcut-seed) as crop:=grabcut does without an ROI",
+    )
+    e.add_argument(
+        "--grabcut-seed",
+        default=GRABCUT_SEED_MODEL,
+        help="--crop grabcut: the node's grabcut_seed (a checkpoint whose mask head seeds GrabCut, or 'model': "
+        f"the --checkpoint's own); default {GRABCUT_SEED_MODEL}",
     )
     e.add_argument(
         "--no-peer-check",

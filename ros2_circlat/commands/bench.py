@@ -20,6 +20,7 @@ runs (so ``circlat data ...`` never imports rclpy)."""
 from __future__ import annotations
 
 from ..errors import CirclatError
+from ..resources import GRABCUT_SEED_MODEL
 from .argtypes import positive_float, positive_int
 
 
@@ -119,7 +120,8 @@ def _bench_scenes(a):
     from ..bench.scenes import main_scenes
     from ..resources import default_model_path
 
-    main_scenes(a.scenes, a.checkpoint or str(default_model_path()), a.out, not a.fast_only, a.limit, not a.quiet)
+    ck = a.checkpoint or str(default_model_path())
+    main_scenes(a.scenes, ck, a.out, not a.fast_only, a.limit, not a.quiet, a.grabcut_seed)
 
 
 def register(sub) -> None:
@@ -204,6 +206,12 @@ def register(sub) -> None:
     c.add_argument("--checkpoint", help="default: the shipped model")
     c.add_argument("--limit", type=positive_int, help="the first N pairs only")
     c.add_argument("--fast-only", action="store_true", help="skip the accurate path (mask_rotations 4, verify 6)")
+    c.add_argument(
+        "--grabcut-seed",
+        default=GRABCUT_SEED_MODEL,
+        help="crop:=grabcut's seed, as the node's grabcut_seed: a checkpoint whose mask head seeds GrabCut, or "
+        f"'model' (the --checkpoint's own head); default {GRABCUT_SEED_MODEL}",
+    )
     c.add_argument("--out", default="runs/scenes_bench", help="folder for scenes.md and scenes.json")
     c.add_argument("--quiet", action="store_true")
     c.set_defaults(func=_bench_scenes)

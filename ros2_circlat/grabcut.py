@@ -74,12 +74,7 @@ def object_from_box(
     """The object's mask (h, w) uint8 (255 on it) in an RGB (or grey) image: GrabCut inside ``box``
     (x, y, width, height; a sensor_msgs/RegionOfInterest, clipped to the image), or without one in
     the frame less ``margin`` of its side on every edge. Raises :class:`GrabCutError`."""
-    img = np.asarray(rgb)
-    if img.ndim == 2:
-        img = np.repeat(img[:, :, None], 3, 2)
-    img = np.ascontiguousarray(img[:, :, :3])
-    if img.dtype != np.uint8:
-        raise GrabCutError(f"crop grabcut needs an 8-bit colour or grey image, not {img.dtype}.")
+    img = _colour(rgb)
     H, W = img.shape[:2]
     if box is None or box[2] <= 0 or box[3] <= 0 or (box[2] >= W and box[3] >= H):
         # no box, a zero-size ROI (the whole image) or one that leaves no background: the centre
@@ -125,12 +120,7 @@ def object_from_probability(rgb: np.ndarray, prob: np.ndarray, iterations: int =
     :data:`SEED_BAND` of the side from p > 0.2, probable background elsewhere. The largest piece
     GrabCut keeps, its holes filled. Deterministic (OpenCV's random state is seeded each call).
     Raises :class:`GrabCutError` where the head found nothing."""
-    img = np.asarray(rgb)
-    if img.ndim == 2:
-        img = np.repeat(img[:, :, None], 3, 2)
-    img = np.ascontiguousarray(img[:, :, :3])
-    if img.dtype != np.uint8:
-        raise GrabCutError(f"crop grabcut needs an 8-bit colour or grey image, not {img.dtype}.")
+    img = _colour(rgb)
     H, W = img.shape[:2]
     p = np.asarray(prob, np.float32)
     if p.shape != (H, W):
@@ -165,6 +155,17 @@ def object_from_probability(rgb: np.ndarray, prob: np.ndarray, iterations: int =
         up = cv2.resize(piece * 255, (W, H), interpolation=cv2.INTER_LINEAR)
         return np.where(up > 127, 255, 0).astype(np.uint8)
     return piece * np.uint8(255)
+
+
+def _colour(rgb: np.ndarray) -> np.ndarray:
+    """An 8-bit RGB (or grey, or RGBA) image as contiguous (h, w, 3) uint8 for GrabCut."""
+    img = np.asarray(rgb)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, 2)
+    img = np.ascontiguousarray(img[:, :, :3])
+    if img.dtype != np.uint8:
+        raise GrabCutError(f"crop grabcut needs an 8-bit colour or grey image, not {img.dtype}.")
+    return img
 
 
 def _piece_nearest(keep: np.ndarray, centre: tuple[float, float], min_px: float) -> np.ndarray | None:

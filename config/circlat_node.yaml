@@ -22,7 +22,8 @@
     max_pending: 1               # pairs waiting for the model: 1 = newest only (live); more for bag replay
     max_pixels: 16777216         # largest image (w x h); compressed: checked before decoding
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
-    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp) | grabcut (colour only: in the ROI or the centre)
+    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp) | grabcut (colour only: in the ROI or, without one, seeded by a mask head)
+    grabcut_seed: circlat_tabletop.pt  # crop grabcut without an ROI: the checkpoint whose mask head seeds GrabCut; model = model_path's own
     camera_info_topic: ""        # crop depth: CameraInfo placing the object (pose position); '' = beside current_topic
     depth_min_height: 0.01       # crop depth: metres above the supporting plane that count as the object
     peer_check: true             # crop mask/depth/grabcut: confidence times the agreement with polar correlation on the same crops; depth: the peers outvote

@@ -56,7 +56,7 @@ def run_demo(
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from .bag import topics as T
@@ -111,7 +111,10 @@ def run_demo(
         peer.create_subscription(QuaternionStamped, "/circlat/rotation", on_rot, qos)
         peer.create_subscription(Vector3Stamped, "/circlat/confidence", on_conf, qos)
         peer.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
-        ex = MultiThreadedExecutor(num_threads=2, context=ctx)
+        # one thread: the callbacks run inside spin(), so once the spin thread has left none is still
+        # running when the nodes go (rclpy's MultiThreadedExecutor.shutdown does not wait for its
+        # workers: a message taken as the node went printed "exception was never retrieved")
+        ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
         spin = threading.Thread(target=ex.spin, daemon=True)
         spin.start()

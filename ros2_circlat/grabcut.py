@@ -21,9 +21,9 @@ the box is background. Of the pieces GrabCut keeps, the one at (or nearest to) t
 the object, its holes filled. The work is done at most :data:`WORK_SIDE` pixels a side, so a large
 frame costs what a small one does.
 
-Without a box, where the model has a mask head (the object-centred models), the head's probability
-seeds GrabCut instead (:func:`object_from_probability`): the head knows roughly where the object is
-on any background, GrabCut draws its edge at the frame's resolution (the head's own mask is 32 px a
+Without a box, a mask head's probability seeds GrabCut instead (:func:`object_from_probability`;
+the node's ``grabcut_seed``, by default the table-top model's head): the head knows roughly where
+the object is, GrabCut draws its edge at the frame's resolution (the head's own mask is 32 px a
 side). Without either, the frame's centre is the box.
 
 On colour alone GrabCut sometimes takes a patch of the table with the object, so the node's peer

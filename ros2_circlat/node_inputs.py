@@ -81,7 +81,7 @@ class Inputs:
         head: Callable[[np.ndarray], np.ndarray] | None = None,
     ):
         self.p, self.stats, self.lock, self.log, self.submit = p, stats, lock, logger, submit
-        self.head = head  # crop grabcut without an ROI: the model's mask head seeds GrabCut (None: the centre)
+        self.head = head  # crop grabcut without an ROI: grabcut_seed's mask head seeds GrabCut (None: the centre)
         max_bytes = p["max_queue_mb"] * 2**20
         self.pairer = StampPairer(p["slop"], p["queue_size"], p["jump_tolerance"], max_bytes, item_bytes)
         # crop mask/depth: each side pairs its image with its mask by stamp before the two sides pair
@@ -146,7 +146,7 @@ class Inputs:
 
     def offer_grabcut(self, side: str, header, img, t_rx) -> None:
         """crop grabcut: the object by GrabCut in the side's latest ROI, or without one seeded by the
-        model's mask head (or in the frame's centre, for a model without one), then as a mask; its
+        mask head of ``grabcut_seed`` (or in the frame's centre, without a head), then as a mask; its
         silhouette and share of the frame travel with it for the peer check (:mod:`.grabcut`)."""
         t0 = time.monotonic()
         try:

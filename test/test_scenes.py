@@ -187,6 +187,7 @@ def test_bench_scenes_scores_every_method_on_every_input(scenes, tiny_checkpoint
             assert r["n"] == 12 and 0 <= r["E_pi"] <= 1
     assert "auroc_grasp_within_10" in res["rows"]["model, one pass + peer check | grabcut"]
     assert res["grabcut_ms_median"] > 0 and 0 <= res["grabcut_failures"] <= 24
+    assert res["grabcut_seed"] == "circlat_tabletop.pt"  # the node's default: that model's head seeds GrabCut
     # on the true masks' crops polar correlation reads the turn (the test above); on the whole frame it cannot
     assert res["rows"]["polar correlation | mask"]["median_deg"] < 3.0
     assert res["rows"]["polar correlation | none"]["median_deg"] > 10.0

@@ -173,6 +173,7 @@ def run_scenes(
     return {
         "src": str(src),
         "checkpoint": str(checkpoint),
+        "grabcut_seed": grabcut_seed,
         "pairs": len(truth),
         "skipped": skipped,
         "depth_mask_iou_median": float(np.median(ious)),
@@ -211,8 +212,8 @@ def table(res: dict) -> str:
     lines = [
         f"{res['pairs']} rendered pairs ({res['src']}), {len(res['skipped'])} without a depth segmentation; "
         f"depth mask IoU median {res['depth_mask_iou_median']:.3f}, p10 {res['depth_mask_iou_p10']:.3f}, "
-        f"{res['depth_segment_ms_median']:.1f} ms a view; GrabCut {res['grabcut_ms_median']:.1f} ms a view, "
-        f"{res['grabcut_failures']} views without an object",
+        f"{res['depth_segment_ms_median']:.1f} ms a view; GrabCut (seeded by {res['grabcut_seed']}) "
+        f"{res['grabcut_ms_median']:.1f} ms a view, {res['grabcut_failures']} views without an object",
         "",
         "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | E_pi kept 90 % / 50 % |",
         "|---|---|---|---|---|---|---|---|",

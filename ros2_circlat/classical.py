@@ -179,13 +179,15 @@ def peer_agreement(
 FUSE_DEG = 5.0  # the model and the colour peer this close (modulo a half turn) outvote the shape peer
 
 
-def fuse_peers(yaw: float, colour: float, second: float) -> tuple[float, bool, bool]:
+def fuse_peers(yaw: float, colour: float, second: float, shape_turns: bool = False) -> tuple[float, bool, bool]:
     """The peer check's published turn from the model's ``yaw`` and its two peers' angles (radians,
     counter-clockwise on the display): polar correlation on the colour crops and on the second peer's
     crops, the object's shape (its height maps with ``crop:=depth``, its silhouettes, the masks
     themselves, with mask and grabcut). The second peer's angle, unless the model and the colour peer
     agree within :data:`FUSE_DEG` modulo a half turn and it does not (a shape that shows no turn, a
-    round can with a label); then the half turn that two of the three see. -> (turn, the model
+    round can with a label); then the half turn that two of the three see, or with ``shape_turns``
+    the one nearer the second peer's angle (``crop:=grabcut``: docs/experiments.md, "The silhouette
+    sets GrabCut's half turn"). -> (turn, the model
     outvoted: the second peer's angle published more than FUSE_DEG from the model's, turned by half a
     turn: away from the angle chosen). docs/experiments.md, "The peers' vote"."""
 
@@ -200,7 +202,10 @@ def fuse_peers(yaw: float, colour: float, second: float) -> tuple[float, bool, b
     kept = folded(yaw, colour) < tol and folded(yaw, second) > tol
     out = yaw if kept else second
     replaced = not kept and folded(yaw, second) > tol
-    turned = sum(sees_turned(out, v) for v in (yaw, colour, second)) >= 2
+    if shape_turns:
+        turned = sees_turned(out, second)
+    else:
+        turned = sum(sees_turned(out, v) for v in (yaw, colour, second)) >= 2
     return float(wrap_pi(out + math.pi if turned else out)), replaced, turned
 
 
@@ -232,7 +237,8 @@ def peer_check(
     bench: the estimate ``yaw`` of the two crops ``ref``, ``cur`` of crop ``crop`` (mask, depth or
     grabcut) against polar correlation on the same crops (:func:`peer_agreement`); ``aux``: the two
     views' :class:`PeerView`. With both views' second crops, polar correlation on them is a second
-    peer and the two peers vote (:func:`fuse_peers`); with grabcut's shares the factor also times
+    peer and the two peers vote (:func:`fuse_peers`; with grabcut the silhouettes set the half turn);
+    with grabcut's shares the factor also times
     :func:`~.grabcut.area_agreement` (a cut that took a patch of the table changes size)."""
     views = [(ref, cur)]
     if aux is not None and aux[0].second is not None and aux[1].second is not None:
@@ -241,6 +247,6 @@ def peer_check(
     if crop == "grabcut" and aux is not None and aux[0].share is not None and aux[1].share is not None:
         factor *= area_agreement(aux[0].share, aux[1].share)
     if len(angles) == 2:
-        out, replaced, turned = fuse_peers(yaw, *angles)
+        out, replaced, turned = fuse_peers(yaw, *angles, shape_turns=crop == "grabcut")
         return PeerCheck(out, factor, replaced, turned)
     return PeerCheck(float(yaw), factor)

@@ -80,6 +80,13 @@ def test_the_shape_peer_decides_unless_the_model_and_the_colour_peer_agree_again
     # ... but where the colour peer sees it too, two of the three do: turned
     yaw, replaced, turned = fuse_peers(r(30.0), r(211.0), r(260.0))
     assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
+    # shape_turns (crop:=grabcut): the half turn is the one nearer the shape peer's angle, whatever
+    # the model and the colour peer see
+    yaw, replaced, turned = fuse_peers(r(30.0), r(90.0), r(212.0), shape_turns=True)
+    assert yaw == pytest.approx(r(-148.0)) and not replaced and not turned
+    yaw, replaced, turned = fuse_peers(r(30.0), r(31.0), r(260.0), shape_turns=True)
+    assert yaw == pytest.approx(r(-150.0)) and not replaced and turned
+    assert fuse_peers(r(30.0), r(31.0), r(80.0), shape_turns=True)[0] == pytest.approx(r(30.0))
 
 
 def test_the_half_turn_is_read_from_a_real_turned_pair():

@@ -173,7 +173,7 @@ PARAMS: tuple[Param, ...] = (
         "grabcut also times (smaller mask / larger mask)^2; the published angle is the second pair's (the "
         "object's shape) unless the model and the colour peer agree within 5 degrees against it (then the "
         "model's; the model outvoted: peer_replaced), turned by half a turn where two of the three see it so "
-        "(peer_half_turns)",
+        "(with grabcut: where the silhouettes do; peer_half_turns)",
         runtime=True,
     ),
     Param(

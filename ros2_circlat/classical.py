@@ -247,6 +247,7 @@ def peer_check(
     if crop == "grabcut" and aux is not None and aux[0].share is not None and aux[1].share is not None:
         factor *= area_agreement(aux[0].share, aux[1].share)
     if len(angles) == 2:
-        out, replaced, turned = fuse_peers(yaw, *angles, shape_turns=crop == "grabcut")
+        colour, second = angles
+        out, replaced, turned = fuse_peers(yaw, colour, second, shape_turns=crop == "grabcut")
         return PeerCheck(out, factor, replaced, turned)
     return PeerCheck(float(yaw), factor)

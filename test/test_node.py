@@ -647,7 +647,8 @@ def test_crop_grabcut_mode_cuts_the_object_out_of_its_box_or_the_frames_centre(h
     res = Estimator(tiny_checkpoint).estimate([ca], [cb])
     # the two peers (colours, silhouettes) vote, the confidence times their agreement and the sizes'
     factor, angles = peer_agreement(float(res.yaw[0]), [(ca, cb), (crop_silhouette(ma, 1.0), crop_silhouette(mb, 1.0))])
-    want = fuse_peers(float(res.yaw[0]), *angles, shape_turns=True)[0]  # grabcut: the silhouettes' half turn
+    # with grabcut the silhouettes set the half turn
+    want = fuse_peers(float(res.yaw[0]), angles[0], angles[1], shape_turns=True)[0]
     assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
     factor *= area_agreement((ma > 0).mean(), (mb > 0).mean())
     assert h.received["/circlat/confidence"][0].vector.x == pytest.approx(

@@ -41,6 +41,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from ros2_circlat.errors import CirclatError  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
+YAW = "/circlat/yaw"
 SEC = 10**9
 
 
@@ -368,15 +369,21 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
     with node_process(argv, "flood", _env()) as (proc, peer):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         got = []
-        peer.create_subscription(Float64, "/circlat/yaw", got.append, qos)
+        peer.create_subscription(Float64, YAW, got.append, qos)
         ref, cur = peer.create_publisher(Image, REF, qos), peer.create_publisher(Image, CUR, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=peer.context)
         ex.add_node(peer)
+
         # the node's start-up (torch, the trace, its warm-up) is not part of the flood's 30 s: on a busy
         # CI machine it once took them all (no answer at all, the test alone passing)
+        # matched both ways: the node's subscriptions and its yaw publisher (answers before that are lost)
+        def matched() -> bool:
+            return bool(ref.get_subscription_count() and cur.get_subscription_count() and peer.count_publishers(YAW))
+
         deadline = time.monotonic() + 60
-        while not (ref.get_subscription_count() and cur.get_subscription_count()) and time.monotonic() < deadline:
+        while not matched() and time.monotonic() < deadline and proc.poll() is None:
             ex.spin_once(timeout_sec=0.05)
+        assert matched(), f"never matched (node exit code {proc.poll()})"
         deadline = time.monotonic() + 30
         k = 0
         while len(got) < 20 and time.monotonic() < deadline:  # flooding; answers are flowing
@@ -384,7 +391,10 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
             ref.publish(image_msg(procedural_set.images[0, 0], k * SEC))
             cur.publish(image_msg(procedural_set.images[0, 2], k * SEC))
             ex.spin_once(timeout_sec=0.002)
-        assert len(got) >= 20
+        if len(got) < 20 and proc.poll() is not None:  # the node died: say how
+            tail = proc.communicate()[0][-2000:]
+            raise AssertionError(f"{len(got)} answers; the node exited {proc.returncode}: {tail}")
+        assert len(got) >= 20, f"{len(got)} answers to {k} pairs in 30 s, the node running"
         for _ in range(20):  # keep the worker busy while the signal arrives
             k += 1
             ref.publish(image_msg(procedural_set.images[0, 0], k * SEC))

@@ -289,7 +289,7 @@ def test_reference_mode_and_trigger(harness_factory, tiny_checkpoint, procedural
     expected = Estimator(tiny_checkpoint).estimate([ims[0]] * 3, [ims[3], ims[9], ims[18]]).yaw
     assert np.allclose(wrap_pi(rep103_to_image(est) - expected), 0, atol=1e-5), (np.degrees(est), np.degrees(expected))
     cli = h.peer.create_client(Trigger, "/circlat/circlat_node/capture_reference")
-    assert cli.wait_for_service(timeout_sec=5.0)
+    assert cli.wait_for_service(timeout_sec=30.0)  # discovery on busy cores (a wait, not a sleep)
     fut = cli.call_async(Trigger.Request())
     assert h.wait_for(fut.done, 5.0) and fut.result().success
     cur.publish(image_msg(ims[9], 100))  # becomes the new reference: no output
@@ -887,7 +887,8 @@ def lifecycle_clients(h):
 
     get = h.peer.create_client(GetState, "/circlat/circlat_node/get_state")
     change = h.peer.create_client(ChangeState, "/circlat/circlat_node/change_state")
-    assert get.wait_for_service(timeout_sec=10) and change.wait_for_service(timeout_sec=10)
+    # service discovery took over 10 s once in a clean-clone run on 2 busy cores: a wait, not a sleep
+    assert get.wait_for_service(timeout_sec=30) and change.wait_for_service(timeout_sec=30)
 
     def call(cli, req):
         fut = cli.call_async(req)

@@ -230,7 +230,7 @@ SECTIONS: dict[str, Callable[[], dict]] = {
     "augment": lambda: {"translate": 0.0, "jitter": 0.0},
     "sources": lambda: {"pad": 1.6, "inplane": True, "pose_sign": "auto"},
     "coil": lambda: {"src": "", "objects": "", "share": 0.5},
-    "rendered_scenes": lambda: {"src": "", "share": 0.5, "zoom": None},
+    "rendered_scenes": lambda: {"src": "", "share": 0.5},
     "textures": lambda: {"procedural": 32, "structured": 0, "scenes": 0, "extra_photos": False, "recoloured": 0},
     "perturb": _perturb_defaults,
 }
@@ -418,21 +418,12 @@ def build_randomised(
         from .data.scenes import SceneViews
 
         rs = {**SECTIONS["rendered_scenes"](), **cfg.rendered_scenes}
-        unknown = sorted(set(rs) - {"src", "share", "zoom"})
+        unknown = sorted(set(rs) - {"src", "share"})
         if unknown or not rs["src"]:
             raise CirclatError(
                 f"rendered_scenes needs src (a `circlat data scenes` folder) and share; got {sorted(rs)}."
             )
-        zoom = tuple(float(z) for z in rs["zoom"]) if rs.get("zoom") else None
-        views = SceneViews(
-            rs["src"],
-            mc.image_size,
-            mc.channels,
-            pert,
-            seed + 2 + stream,
-            progress=progress,
-            zoom=zoom,  # type: ignore[arg-type]
-        )
+        views = SceneViews(rs["src"], mc.image_size, mc.channels, pert, seed + 2 + stream, progress=progress)
         share = float(rs["share"])
         train_pairs = MixedPairs([(train_pairs, 1 - share), (views, share)])  # type: ignore[assignment]
         log(f"randomised pairs: {len(views)} rendered scene views mixed in at share {share}")

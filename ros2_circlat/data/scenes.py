@@ -401,45 +401,17 @@ class SceneViews:
     :class:`.perturb.RandomisedPairs` renders its views. :meth:`sample` has RandomisedPairs' interface;
     the pairs are two unrelated views with shift 0, so they serve the mask loss only."""
 
-    def __init__(
-        self,
-        src,
-        size: int,
-        channels: int,
-        p,
-        seed: int = 0,
-        turn: bool = True,
-        progress: bool = True,
-        zoom: tuple[float, float] | None = None,
-    ):
-        """``zoom`` (lo, hi): instead of the whole frame, each view's square about the target's box,
-        its side U(lo, hi) times the box's longer side and its centre moved by up to a sixth of that
-        side (what a crop about a first pass's box shows: the target large, the table and pieces of
-        other objects about it); drawn once per view at load."""
-        from ..imaging import crop_square
+    def __init__(self, src, size: int, channels: int, p, seed: int = 0, turn: bool = True, progress: bool = True):
         from ..preprocess import centre_square, resize_square, with_channels
 
         meta = load_scenes(src)
         self.size, self.p, self.turn = size, p, turn
         self.gen = torch.Generator().manual_seed(seed)
-        rng = np.random.default_rng(seed)
         imgs, masks = [], []
         for s in tqdm(meta["scenes"], desc="scene views", unit="scene", disable=not progress):
             for v in "ab":
                 rgb, _depth, inst = read_view(src, s["scene"], v)
-                if zoom is not None:
-                    ys, xs = np.nonzero(inst == 1)
-                    if len(xs) == 0:
-                        continue
-                    box = max(xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
-                    side = float(rng.uniform(*zoom)) * box
-                    cx, cy = (
-                        (xs.min() + xs.max()) / 2 + rng.uniform(-1, 1) * side / 6,
-                        (ys.min() + ys.max()) / 2 + rng.uniform(-1, 1) * side / 6,
-                    )
-                    rgb, inst = crop_square(rgb, cx, cy, side), crop_square(inst, cx, cy, side)
-                else:
-                    rgb, inst = centre_square(rgb), centre_square(inst)
+                rgb, inst = centre_square(rgb), centre_square(inst)
                 imgs.append(resize_square(with_channels(rgb, channels), 2 * size))
                 masks.append(resize_square(np.where(inst == 1, 255, 0).astype(np.uint8)[:, :, None], 2 * size))
         if not imgs:

@@ -1,6 +1,6 @@
 # experiments/crop_head_probe.py: the default model's mask head on crops about the target of rendered
 # scenes (rendered_scenes.zoom: each view's square of 1.6-3.2 times the box about the target).
-# at commit 9ba13ae (the zoom option was removed after the probe): circlat train --config experiments/crop_head.yaml --set coil.src=COIL20_DIR (21 min on 2 cores)
+# at commit 9ba13ae (the zoom option was removed after the probe): circlat train --config experiments/crop_head.yaml --set coil.src=COIL20_DIR (26 min on 2 cores)
 data: runs/apc80/N5
 fold: 0
 label: N5-robust

@@ -138,21 +138,12 @@ _BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no"
 
 
 def export_checkpoint(
-    src,
-    dst,
-    settings: dict[str, str] | None = None,
-    half: bool = False,
-    encoder_only: bool = False,
-    second_mask_head=None,
+    src, dst, settings: dict[str, str] | None = None, half: bool = False, encoder_only: bool = False
 ) -> tuple[int, int]:
     """A training checkpoint -> a shippable one: no optimizer state, optionally float16 weights, no
     decoder (``encoder_only``: all the node needs) and inference settings (``INFERENCE_FIELDS``,
-    values as text). ``second_mask_head``: another checkpoint of the centred preset whose mask head
-    joins ``src``'s (``mask_heads`` 2: :meth:`~.model.CentredPolarEncoder.mask_logits`). Returns
-    (bytes written, training step)."""
+    values as text). Returns (bytes written, training step)."""
     model, ck = load_checkpoint(src)
-    if second_mask_head is not None:
-        model = with_second_mask_head(model, src, second_mask_head)
     values: dict = {}
     for k, v in (settings or {}).items():
         if k not in INFERENCE_FIELDS:
@@ -173,31 +164,3 @@ def export_checkpoint(
     meta = ck.get("meta")
     save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, meta, half, encoder_only)
     return Path(dst).stat().st_size, int(ck.get("step", 0))
-
-
-def with_second_mask_head(model: ForwardNetwork, src, other) -> ForwardNetwork:
-    """``model`` (read from ``src``) with the mask head of checkpoint ``other`` as its second one: both
-    of the centred preset, one head each, alike in input (size, channels, normalisation, fit) and head
-    width. Raises CirclatError naming the first difference."""
-    from .model import CentredPolarEncoder
-
-    second, _ = load_checkpoint(other)
-    a, b = model.cfg, second.cfg
-    if a.preset != "centred" or b.preset != "centred":
-        raise CirclatError(f"--second-mask-head joins two centred models; {src} is {a.preset!r}, {other} {b.preset!r}.")
-    if a.mask_heads != 1 or b.mask_heads != 1:
-        raise CirclatError(f"--second-mask-head: {src if a.mask_heads != 1 else other} has two mask heads already.")
-    for k in ("image_size", "channels", "norm_mean", "norm_std", "input_fit", "mask_width"):
-        if getattr(a, k) != getattr(b, k):
-            raise CirclatError(
-                f"--second-mask-head: {k} differs ({src}: {getattr(a, k)!r}, {other}: {getattr(b, k)!r})."
-            )
-    joined = ForwardNetwork(ModelConfig.from_dict({**a.to_dict(), "mask_heads": 2}))
-    missing, unexpected = joined.load_state_dict(model.state_dict(), strict=False)
-    assert not unexpected and all(k.startswith("encoder.mask_b.") for k in missing), (missing, unexpected)
-    enc, other_enc = joined.encoder, second.encoder
-    assert isinstance(enc, CentredPolarEncoder) and isinstance(other_enc, CentredPolarEncoder)
-    assert enc.mask_b is not None
-    enc.mask_b.load_state_dict(other_enc.mask.state_dict())
-    joined.has_decoder = model.has_decoder
-    return joined.eval()

@@ -158,9 +158,6 @@ class ModelConfig:
     norm_mean: tuple = (0.5, 0.5, 0.5)  # input normalisation after scaling to [0, 1]
     norm_std: tuple = (0.25, 0.25, 0.25)
     mask_width: int = 16  # centred preset: channels of the fully convolutional mask head
-    # centred preset: 2 = a second mask head (another model's, joined by `circlat export
-    # --second-mask-head`), the object's logits the mean of both heads' (CentredPolarEncoder.mask_logits)
-    mask_heads: int = 1
     polar_extent: float = 2.0  # centred preset: polar grid radius in units of the mask's RMS radius
     inference: InferenceSettings = field(default_factory=InferenceSettings)  # how it is run
 
@@ -179,8 +176,6 @@ class ModelConfig:
             raise CirclatError(f"polar_sign={self.polar_sign}; use 1 or -1.")
         if self.channels not in (1, 3):
             raise CirclatError(f"channels={self.channels}; use 1 (grey) or 3 (RGB).")
-        if self.mask_heads not in (1, 2) or (self.mask_heads == 2 and self.preset != "centred"):
-            raise CirclatError(f"mask_heads={self.mask_heads}; use 1, or 2 with the centred preset.")
         self.inference.check(self.preset)
         if self.input_fit not in ("center_crop", "resize"):
             raise CirclatError(f"input_fit={self.input_fit!r}; use 'center_crop' or 'resize'.")
@@ -556,7 +551,6 @@ class CentredPolarEncoder(nn.Module):
         unit = torch.stack([rad[None, :] * torch.cos(th)[:, None], -rad[None, :] * torch.sin(th)[:, None]], -1)
         self.register_buffer("unit", unit[None], persistent=False)  # (1, A, nr, 2)
         self.mask = mask_head(cfg)
-        self.mask_b: MaskHead | None = mask_head(cfg) if cfg.mask_heads == 2 else None
         self.conv, self.head = _polar_stack(cfg.channels + 1, cfg.width, cfg.hidden)
 
     def forward(
@@ -580,7 +574,7 @@ class CentredPolarEncoder(nn.Module):
         mask (a faint uniform mask is the old image-centred polar grid again)."""
         if not aux and teacher is None and self.cfg.inference.mask_rotations > 1:
             return self._polar_latent(x, *self.inference_placement(x))
-        logits = self.mask_logits(x)
+        logits = self.mask(x)
         p = torch.sigmoid(logits)
         centre_pred, radius_pred = mask_moments(p)
         p = p.detach()
@@ -595,16 +589,6 @@ class CentredPolarEncoder(nn.Module):
         pf = F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False)
         z = self._polar_latent(x, pf, centre, radius)
         return (z, logits, centre_pred, radius_pred) if aux else z
-
-    def mask_logits(self, x: torch.Tensor) -> torch.Tensor:
-        """The object's logits (b, 1, h/2, w/2): the mask head's, or with ``mask_heads`` 2 the mean of
-        both heads' (a geometric mean of their odds: a pixel is the object where both heads lean to it).
-        Why: two heads trained on other backgrounds (the default's on textures, photographs and COIL-20,
-        the table-top model's on rendered tables and bins) fail in different places; validation whole
-        frame one pass, scenes 0.208 / 0.206 -> 0.152 / 0.129, COIL-20 1-10 at the robot level 0.0154 /
-        0.0303 -> 0.0126 / 0.0262 (docs/experiments.md, "Two mask heads")."""
-        logits = self.mask(x)
-        return logits if self.mask_b is None else (logits + self.mask_b(x)) / 2
 
     def placement(
         self, p: torch.Tensor, moments: tuple[torch.Tensor, torch.Tensor] | None = None
@@ -632,7 +616,7 @@ class CentredPolarEncoder(nn.Module):
         each turned back: (b, c, h, w) -> (rotations, b, 1, h, w) in [0, 1]."""
         step = 4 // rotations
         ks = [step * i for i in range(rotations)]
-        logits = self.mask_logits(torch.cat([quarter_turn(x, k) for k in ks], 0))
+        logits = self.mask(torch.cat([quarter_turn(x, k) for k in ks], 0))
         p = torch.sigmoid(F.interpolate(logits, size=x.shape[-2:], mode="bilinear", align_corners=False))
         p = p.view(len(ks), -1, *p.shape[1:])  # (rotations, b, 1, h, w); no batch size read (traceable)
         return torch.stack([quarter_turn(p[i], -k) for i, k in enumerate(ks)])
@@ -669,7 +653,7 @@ class CentredPolarEncoder(nn.Module):
             pf = self.mask_probability(x, self.cfg.inference.mask_rotations)
             centre, radius = self.placement(F.avg_pool2d(pf, 2))
             return pf, centre, radius
-        p = torch.sigmoid(self.mask_logits(x))
+        p = torch.sigmoid(self.mask(x))
         centre, radius = self.placement(p)
         return F.interpolate(p, size=x.shape[-2:], mode="bilinear", align_corners=False), centre, radius
 

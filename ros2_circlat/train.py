@@ -259,8 +259,7 @@ def build_model_config(cfg: TrainConfig, ps: PoseSet) -> ModelConfig:
 def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=print) -> None:
     """Start from a checkpoint's weights (a later training stage). Its architecture must equal this
     one's (inference settings may differ: they change no weight); with ``mask_only`` (a mask-head
-    stage) it may differ in ``mask_width``, and then the mask head keeps its fresh initialisation. A
-    checkpoint with two mask heads (``circlat export --second-mask-head``) gives its first head, its own."""
+    stage) it may differ in ``mask_width``, and then the mask head keeps its fresh initialisation."""
     init = read_checkpoint(path)
     if init.get("encoder_only"):
         raise CirclatError(
@@ -271,16 +270,13 @@ def load_initial(model: ForwardNetwork, path: str, mask_only: bool = False, log=
     fresh_head = mask_only and theirs["mask_width"] != ours["mask_width"]
     if fresh_head:
         theirs["mask_width"] = ours["mask_width"]
-    joined = theirs.get("mask_heads", 1) == 2 and ours.get("mask_heads", 1) == 1
-    if joined:  # two heads joined by export: start from the first, the model's own (the second is another's)
-        theirs["mask_heads"] = 1
     if theirs != ours:
         differ = sorted(k for k in ours if theirs.get(k) != ours[k])
         raise CirclatError(f"init_from {path}: its model config differs from this one's in {', '.join(differ)}.")
     state = {
         k: v.float() if v.is_floating_point() else v
         for k, v in init["state_dict"].items()
-        if not (fresh_head and k.startswith("encoder.mask.")) and not (joined and k.startswith("encoder.mask_b."))
+        if not (fresh_head and k.startswith("encoder.mask."))
     }
     missing, _ = model.load_state_dict(state, strict=not fresh_head)
     if fresh_head and any(not k.startswith("encoder.mask.") for k in missing):
@@ -543,11 +539,6 @@ def build_model(
         log(
             f"polar preset: pose index turns {'counter-' if mc.polar_sign > 0 else ''}clockwise in the image "
             f"(polar_sign={mc.polar_sign}, detected on training objects)"
-        )
-    if int((cfg.model or {}).get("mask_heads", 1)) != 1:
-        raise CirclatError(
-            "model.mask_heads: training takes one mask head; train each model, then join their heads "
-            "with `circlat export --second-mask-head`."
         )
     if cfg.train_only not in ("", "mask", "polar"):
         raise CirclatError(

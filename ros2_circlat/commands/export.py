@@ -31,9 +31,7 @@ def _export(a):
         if not sep:
             raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. mask_rotations=4.")
         settings[k] = v
-    size, step = export_checkpoint(
-        a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only, second_mask_head=a.second_mask_head
-    )
+    size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only)
     print(f"wrote {a.out} ({size / 1e6:.2f} MB, step {step}, no optimizer state)")
 
 
@@ -47,12 +45,6 @@ def register(sub) -> None:
         metavar="KEY=VALUE",
         help="inference setting, e.g. mask_rotations=4, verify_candidates=6 or verify_window=false "
         "(an unknown key lists them)",
-    )
-    e.add_argument(
-        "--second-mask-head",
-        metavar="CKPT",
-        help="join CKPT's mask head to the checkpoint's (both centred models): the object's logits become "
-        "the mean of the two heads' (the shipped default: its own head and circlat_tabletop.pt's)",
     )
     e.add_argument("--half", action="store_true", help="store float16 weights")
     e.add_argument(

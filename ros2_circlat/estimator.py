@@ -18,6 +18,7 @@ to the model's input (:mod:`.preprocess`), encodes and compares the latents."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 import time
 import warnings
@@ -34,6 +35,7 @@ from .inverse import AMBIGUITY_MARGIN, InverseResult, inverse_estimate
 from .model import CentredPolarEncoder, ForwardNetwork
 from .preprocess import fit_image, to_tensor
 
+SECOND_BELOW, SECOND_MARGIN = 0.5, 0.1  # second_opinion: asked below this confidence, taken when surer by this
 HEAD_ROTATIONS = 4  # object_probability: the mask head over all four quarter turns (docs/experiments.md,
 # "GrabCut seeded by the mask head": one turn left 5 % of table-top views' masks under IoU 0.5, four 3 %)
 
@@ -55,6 +57,7 @@ class Estimator:
         parallel_pair: bool = False,
         verify_fourier_mellin: bool | None = None,
         verify_window: bool | None = None,
+        second_opinion: str | os.PathLike | None = None,
     ):
         """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
         augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
@@ -71,6 +74,11 @@ class Estimator:
         ``trace``: run the encoder as a TorchScript trace (:func:`traced_encoder`; the same numbers to
         float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
         by op from Python.
+
+        ``second_opinion``: another checkpoint (a path or a shipped model's bare name, run with the same
+        settings) that :meth:`estimate` asks about the pairs this model is unsure of (confidence under
+        :data:`SECOND_BELOW`); its answer is taken where it is surer by :data:`SECOND_MARGIN`
+        (:func:`second_opinion`). The node's default: the table-top model.
 
         ``runtime``: ``torch`` (the trace, or eager) or ``onnx``: the same encoder exported to ONNX and
         run by ONNX Runtime on the CPU (:func:`onnx_encoder`; an optional dependency).
@@ -98,7 +106,21 @@ class Estimator:
         if given:  # checked as the config checks them; the encoder shares this config
             self.cfg.inference = self.cfg.with_inference(**given).inference
         self.device = device
-        self.ambiguity_margin = ambiguity_margin
+        self._ambiguity_margin = ambiguity_margin
+        self.second: Estimator | None = None
+        self.second_opinion = str(second_opinion or "")  # what was asked for, for the node's start-up line
+        if second_opinion:
+            try:
+                self.second = Estimator(
+                    second_opinion,
+                    device,
+                    ambiguity_margin,
+                    trace=trace,
+                    runtime=runtime,
+                    **{k: getattr(self.cfg.inference, k) for k in given},
+                )
+            except CirclatError as e:
+                raise CirclatError(f"second_opinion: {e}") from None
         # the confidence reads the similarities at the temperature the shift-consistency loss used
         self.temperature = float((self.ckpt.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
         self.runtime = runtime
@@ -117,6 +139,16 @@ class Estimator:
     @property
     def R(self) -> int:
         return self.cfg.R
+
+    @property
+    def ambiguity_margin(self) -> float:
+        return self._ambiguity_margin
+
+    @ambiguity_margin.setter
+    def ambiguity_margin(self, margin: float) -> None:  # the second opinion reads with the same margin
+        self._ambiguity_margin = margin
+        if self.second is not None:
+            self.second.ambiguity_margin = margin
 
     @torch.inference_mode()
     def encode(self, images, timings: dict | None = None) -> np.ndarray:
@@ -198,6 +230,8 @@ class Estimator:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+        if self.second is not None:
+            self.second.close()
 
     def _inputs(self, images) -> torch.Tensor:
         """Images (any size, grey/RGB/RGBA uint8) -> the model's input (b, c, size, size) in [0, 1]."""
@@ -242,11 +276,16 @@ class Estimator:
             if self.cfg.inference.verify_candidates:
                 self.encode_pair([blank], [blank])
         inverse_estimate(z[:1], z[1:], ambiguity_margin=self.ambiguity_margin, temperature=self.temperature)
+        if self.second is not None:
+            self.second.warm_up()
 
     def estimate(self, reference_images, current_images) -> InverseResult:
+        """Eq. 7 on each pair (reference_images[i], current_images[i]); with ``second_opinion`` the
+        pairs this model is unsure of answered by the surer of the two (:func:`second_opinion`)."""
         readout: dict = {}
-        z_ref, z_cur = self.encode_pair(reference_images, current_images, readout=readout)
-        return inverse_estimate(
+        ref, cur = list(reference_images), list(current_images)
+        z_ref, z_cur = self.encode_pair(ref, cur, readout=readout)
+        res = inverse_estimate(
             z_ref,
             z_cur,
             ambiguity_margin=self.ambiguity_margin,
@@ -254,6 +293,40 @@ class Estimator:
             observable_min=self.cfg.inference.observable_min,
             **readout,
         )
+        if self.second is None:
+            return res
+        return second_opinion(self.second, ref, cur, res)
+
+
+def second_opinion(second: Estimator, ref: list, cur: list, res: InverseResult) -> InverseResult:
+    """``res`` (one model's :class:`InverseResult` of the pairs ``ref[i]``, ``cur[i]``) with the pairs
+    whose confidence is under :data:`SECOND_BELOW` asked of ``second`` too, and answered by it where its
+    confidence exceeds this model's by :data:`SECOND_MARGIN` (every field of the pair taken from it;
+    ``second`` marks them). Why: the default's mask head and the table-top model's fail on different
+    backgrounds, and each is sure where it is right; validation, whole frame, accurate path: scenes
+    0.129 / 0.144 -> 0.078 / 0.085, COIL-20 1-10 at the robot level 0.0004 / 0.0025 unchanged (the
+    second asked on 8-10 % of its pairs), one pass scenes 0.213 / 0.197 -> 0.151 / 0.142, COIL
+    0.0238 / 0.0267 -> 0.0150 / 0.0251 (docs/experiments.md, "A second opinion")."""
+    conf = np.asarray(res.confidence)
+    out = copy.copy(res)
+    out.second = np.zeros(len(conf), bool)
+    ask = np.nonzero(conf < SECOND_BELOW)[0]
+    if len(ask) == 0:
+        return out
+    r2 = second.estimate([ref[i] for i in ask], [cur[i] for i in ask])
+    take = np.asarray(r2.confidence) > conf[ask] + SECOND_MARGIN
+    rows = ask[take]
+    if len(rows) == 0:
+        return out
+    for f in dataclasses.fields(InverseResult):
+        mine, theirs = getattr(res, f.name), getattr(r2, f.name)
+        if f.name == "second" or mine is None or theirs is None:
+            continue
+        v = np.array(mine, copy=True)
+        v[rows] = np.asarray(theirs)[take]
+        setattr(out, f.name, v)
+    out.second[rows] = True
+    return out
 
 
 def grabcut_seed(seed: str, model: Estimator | None = None) -> Callable[[np.ndarray], np.ndarray] | None:

@@ -51,6 +51,8 @@ class InverseResult:
     unobservable: np.ndarray | None = None
     # (b, 2) with a placement search (3-D latents): the candidate placement of each view that won
     placement: np.ndarray | None = None
+    # bool: the pair's answer is the second opinion's (Estimator second_opinion), not this model's
+    second: np.ndarray | None = None
 
     def __len__(self):
         return len(self.shift)

@@ -152,6 +152,14 @@ PARAMS: tuple[Param, ...] = (
         "'model' = model_path's own head; a model without a head: the frame less 20 % on each edge",
     ),
     Param(
+        "second_opinion",
+        "auto",
+        "pair and reference modes: a second checkpoint asked about the pairs the model is unsure of "
+        "(confidence under 0.5), whose answer is published where its confidence is higher by 0.1 (counted in "
+        "second_opinions); auto = the table-top model (circlat_tabletop.pt) with the default model, none with "
+        "another; '' = never; a path or a shipped model's bare name",
+    ),
+    Param(
         "camera_info_topic",
         "",
         "crop depth: the current camera's sensor_msgs/CameraInfo, whose intrinsics place the object (pose's "

@@ -58,6 +58,7 @@ class Pipeline:
             logger.warning("CUDA is not available; running the model on the CPU.")
             device = "cpu"
         self.device = device
+        second = p["second_opinion"] if p["mode"] != "library" else ""  # resolved by node_setup.resolve
         self.estimator = Estimator(
             p["model_path"],
             device,
@@ -67,6 +68,7 @@ class Pipeline:
             placement_search=p["placement_search"],
             verify_candidates=p["verify_candidates"],
             parallel_pair=p["parallel_pair"],
+            second_opinion=second or None,
         )
         self.accurate = None  # the accurate path's estimator (accuracy auto or accurate, pair or reference mode)
         self.library: Any = None  # library mode: the Library, and its ScanMatcher for a scan library
@@ -76,7 +78,12 @@ class Pipeline:
             self.policy = AccuracyPolicy(p["accuracy"])
             if p["mode"] != "library" and runs_accurate_path(p["accuracy"], self.estimator.cfg.preset, p["model_path"]):
                 self.accurate = Estimator(
-                    p["model_path"], device, p["ambiguity_margin"], runtime=p["runtime"], **ACCURATE_SETTINGS
+                    p["model_path"],
+                    device,
+                    p["ambiguity_margin"],
+                    runtime=p["runtime"],
+                    second_opinion=second or None,
+                    **ACCURATE_SETTINGS,
                 )
                 self.accurate.warm_up()
             if p["mode"] == "library":
@@ -128,6 +135,7 @@ class Pipeline:
         return (
             f"{p['model_path']} (R={est.R}, {cfg.image_size} px, {cfg.preset}, encoder {runtime}) on {self.device}; "
             f"mode {p['mode']}; crop {p['crop']}{peer}; accuracy {self.policy.mode}{accurate}; "
+            f"second opinion {est.second_opinion or 'none'}; "
             f"one pass: {cfg.inference.summary()}"
         )
 
@@ -136,6 +144,7 @@ class Pipeline:
         ``pending_reference``: a new reference image (reference mode); ``pop_position(header)``: the
         object's place in the current view (crop depth), or None."""
         mode, header, ref_img, cur_img, (t_rx, t_queued), aux = job
+        from .estimator import second_opinion
         from .inverse import inverse_estimate
 
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
@@ -165,7 +174,6 @@ class Pipeline:
                 return
             z_ref = self.library.default_latent(oid)[None]
             z_cur = self.estimator.encode([cur_img], tm)
-        self.policy.record(path, time.monotonic() - t_enc)
         if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
             self.stats.count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
             return
@@ -178,6 +186,12 @@ class Pipeline:
             observable_min=self.estimator.cfg.inference.observable_min,
             **readout,
         )
+        ref_second = ref_img if mode == "pair" else self.reference_image
+        if est.second is not None and ref_second is not None:  # unsure: ask the second opinion
+            res = second_opinion(est.second, [ref_second], [cur_img], res)
+            if res.second is not None and res.second[0]:
+                self.stats.count("second_opinions")
+        self.policy.record(path, time.monotonic() - t_enc)
         if res.unobservable is not None and res.unobservable[0]:
             self.stats.count("unobservable")  # confidence 0: the view shows no turn (a body of revolution)
         t_pub = time.monotonic()

@@ -25,7 +25,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from .errors import CirclatError
 from .node_params import PARAMS, Param
-from .resources import default_model_path, model_for_elevation
+from .resources import default_model_path, model_for_elevation, second_opinion_for
 
 
 def descriptor(prm: Param) -> ParameterDescriptor:
@@ -92,6 +92,7 @@ def resolve(p: dict, log) -> dict:
         log.info(f"camera_elevation_deg {elevation:g}: the model trained at {trained_for:g} degrees")
     if not p["model_path"]:
         p["model_path"] = default_model_path()
+    p["second_opinion"] = second_opinion_for(p["second_opinion"], p["model_path"])  # auto: beside the default only
     if p["mode"] not in ("pair", "reference", "library"):
         raise CirclatError(f"parameter mode={p['mode']!r}: use pair, reference or library.")
     if p["axis"] not in ("x", "y", "z"):

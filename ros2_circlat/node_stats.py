@@ -48,6 +48,7 @@ COUNTERS = (
     "low_confidence",
     "peer_replaced",  # peer_check: estimates outvoted (the shape peer's angle published, over 5 degrees off)
     "peer_half_turns",  # peer_check: estimates turned by half a turn because two of the three saw it so
+    "second_opinions",  # second_opinion: pairs the model was unsure of, answered by the surer second model
     "unobservable",  # pairs with a view that shows no turn (the model's observable_min check): confidence 0
     "errors_encoding",
     "errors_size",

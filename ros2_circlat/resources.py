@@ -19,11 +19,13 @@ No ROS import here: benchmarks and tools find the shipped model without loading 
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 DEFAULT_MODEL = "circlat_robust.pt"  # see models/circlat_robust.md; circlat_n5.pt is the earlier overhead model
 GRABCUT_SEED_MODEL = "circlat_tabletop.pt"  # crop:=grabcut's seed without an ROI, the node's grabcut_seed
+SECOND_OPINION_MODEL = "circlat_tabletop.pt"  # asked where the default model is unsure (second_opinion auto)
 # (docs/experiments.md, "GrabCut seeded by the mask head": on tables the table-top head seeds better cuts)
 
 
@@ -60,6 +62,15 @@ CAMERA_MODELS: dict[float, str] = {
 def default_model_path() -> str:
     """The shipped default model (see models/circlat_robust.md)."""
     return str(shipped_file("models", DEFAULT_MODEL))
+
+
+def second_opinion_for(value: str, checkpoint) -> str:
+    """The node's ``second_opinion`` resolved for model ``checkpoint``: ``auto`` is the table-top model
+    beside the shipped default and nothing beside another model; other values as given ('' = none)."""
+    if value != "auto":
+        return value
+    default = os.path.realpath(str(checkpoint)) == os.path.realpath(default_model_path())
+    return SECOND_OPINION_MODEL if default else ""
 
 
 def model_for_elevation(elevation_deg: float) -> tuple[float, str]:

@@ -163,7 +163,7 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
         h.wait_for(lambda t_next=t_next: time.monotonic() >= t_next)
     got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
     conf = [m.vector.x for m in h.received["/circlat/confidence"]]
-    est = Estimator(default_model_path(), **ACCURATE_SETTINGS)
+    est = Estimator(default_model_path(), second_opinion="circlat_tabletop.pt", **ACCURATE_SETTINGS)  # as the node
     res = [est.estimate([ims[0]], [ims[s]]) for s in shifts]  # one pair at a time, as the node does
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
     np.testing.assert_allclose(conf, [r.confidence[0] for r in res], atol=1e-5)
@@ -678,7 +678,8 @@ def test_crop_grabcut_without_an_roi_is_seeded_by_the_table_top_models_mask_head
     ref.publish(image_msg(a, 12))
     cur.publish(image_msg(b, 12))
     assert h.wait_for(lambda: len(h.received["/circlat/yaw"]) == 1)
-    est, seed = Estimator(default_model_path()), Estimator(shipped_file("models", "circlat_tabletop.pt"))
+    est = Estimator(default_model_path(), second_opinion="circlat_tabletop.pt")  # second_opinion auto, as the node
+    seed = Estimator(shipped_file("models", "circlat_tabletop.pt"))
     ma, mb = (find_object(v, None, seed.object_probability) for v in (a, b))
     for m, t in ((ma, ta), (mb, tb)):
         assert ((m > 0) & t).sum() / ((m > 0) | t).sum() > 0.95  # the part itself (measured 1.0; in the
@@ -690,6 +691,37 @@ def test_crop_grabcut_without_an_roi_is_seeded_by_the_table_top_models_mask_head
     assert abs(wrap_pi(rep103_to_image(h.received["/circlat/yaw"][0].data) - want)) < 1e-5
     # and it is the part's turn: 45 degrees clockwise on the display (scene() turns with y down)
     assert abs(wrap_pi(want + np.radians(45))) < np.radians(5)
+
+
+def test_second_opinion_answers_the_pairs_the_default_is_unsure_of(harness_factory):
+    """second_opinion auto with the default model over DDS, real renders of the shipped RGB-D bag: a
+    pair the default is unsure of (confidence 0.36) is answered by the table-top model (0.82), a sure
+    one by the default; each published yaw is the Estimator's with the same second opinion, and
+    /diagnostics counts the one."""
+    from ros2_circlat.bag.read import iter_triples
+    from ros2_circlat.resources import default_model_path, shipped_file
+
+    T = list(iter_triples(shipped_file("bags", "scenes_rgbd")))
+    h = harness_factory(model_path=str(default_model_path()), accuracy="fast")
+    assert h.node.pipeline.estimator.second is not None and h.node.pipeline.accurate is None
+    h.collect(Float64, "/circlat/yaw")
+    ref, cur = h.publisher(Image, REF), h.publisher(Image, CUR)
+    h.wait_matched([ref, cur])
+    alone = Estimator(default_model_path())
+    both = Estimator(default_model_path(), second_opinion="circlat_tabletop.pt")
+    picks = [39, 0]  # measured: pair 39 the default 0.36, the table-top model 0.82; pair 0 the default sure
+    want = []
+    for k, i in enumerate(picks):
+        r, r0 = both.estimate([T[i].reference], [T[i].current]), alone.estimate([T[i].reference], [T[i].current])
+        assert bool(r.second[0]) == (k == 0)  # the table-top model's answer, then the default's own
+        assert (abs(wrap_pi(r.yaw[0] - r0.yaw[0])) > 1e-6) == (k == 0)
+        want.append(float(r.yaw[0]))
+        ref.publish(image_msg(T[i].reference, (k + 1) * 10**9))
+        cur.publish(image_msg(T[i].current, (k + 1) * 10**9))
+        assert h.wait_for(lambda k=k: len(h.received["/circlat/yaw"]) >= k + 1)
+    got = [rep103_to_image(m.data) for m in h.received["/circlat/yaw"]]
+    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - want), float), 0.0, atol=1e-4)
+    assert h.node.diagnostics()["second_opinions"] == 1
 
 
 def test_outputs_carry_the_current_images_header(harness_factory, tiny_checkpoint, procedural_set):

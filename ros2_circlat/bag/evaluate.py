@@ -29,7 +29,7 @@ from ..estimator import Estimator
 from ..estimator import grabcut_seed as grabcut_seed_head
 from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette, level_range
-from ..resources import GRABCUT_SEED_MODEL
+from ..resources import GRABCUT_SEED_MODEL, second_opinion_for
 from .read import iter_triples
 
 
@@ -43,6 +43,7 @@ def evaluate_bag(
     min_level_range: int = 12,
     peer_check: bool = True,
     grabcut_seed: str = GRABCUT_SEED_MODEL,
+    second_opinion: str = "auto",
     **topics,
 ) -> dict:
     """``crop``: none (the frames as they are), depth (each view cut out by its aligned depth image, as
@@ -52,7 +53,8 @@ def evaluate_bag(
     ``pairs_without_object``. ``peer_check``: the node's parameter, with a crop
     (:func:`..classical.peer_check`: the confidence reweighed, the peers' vote).
     ``truth_convention``: see :func:`.read.iter_triples`. ``grabcut_seed``: the node's parameter
-    (:func:`~..estimator.grabcut_seed`).
+    (:func:`~..estimator.grabcut_seed`); ``second_opinion``: the node's parameter
+    (:func:`~..resources.second_opinion_for`: ``auto`` is the table-top model beside the default).
     ``accuracy``: the node's parameter (:mod:`..accuracy`); offline no frame period limits the time a
     pair may take, so ``auto`` runs the accurate path where the model has one, as the node does for a
     replay whose pairs leave time for it. A pair with a blank view (levels spanning less than
@@ -62,7 +64,8 @@ def evaluate_bag(
         raise CirclatError(f"crop={crop!r}; use none, depth or grabcut.")
     preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
     path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
-    est = Estimator(checkpoint, **(ACCURATE_SETTINGS if path == "accurate" else {}))
+    second = second_opinion_for(second_opinion, checkpoint) or None
+    est = Estimator(checkpoint, second_opinion=second, **(ACCURATE_SETTINGS if path == "accurate" else {}))
     head = grabcut_seed_head(grabcut_seed, est) if crop == "grabcut" else None  # as the node's grabcut_seed
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
@@ -124,6 +127,7 @@ def evaluate_bag(
         path=path,
         pairs_without_object=no_object,
         pairs_blank=blank,
+        second_opinion=second or "",
     )
     return s
 

@@ -49,7 +49,7 @@ from ..classical import PeerView, peer_check
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import TEST_TEXTURES, coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
-from ..estimator import Estimator
+from ..estimator import Estimator, second_opinion
 from ..inverse import estimate_from_similarity, inverse_estimate
 from ..model import ForwardNetwork, circular_similarity, placement_similarity
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
@@ -215,11 +215,20 @@ class LatentMethod:
     sub-bin readout, plus the peak confidence. ``crop`` (roi | mask) first cuts each view as the
     node's ``crop`` parameter would, from the view's true mask."""
 
-    def __init__(self, model: ForwardNetwork, temperature: float = 0.1, crop: str = "none", peer_check: bool = False):
+    def __init__(
+        self,
+        model: ForwardNetwork,
+        temperature: float = 0.1,
+        crop: str = "none",
+        peer_check: bool = False,
+        second: Estimator | None = None,
+    ):
         """``peer_check`` (with a mask crop): the estimate as the node publishes it with its
         ``peer_check`` parameter (:func:`~.classical.peer_check` on the colour crops and the
-        silhouettes: the vote and the confidence's factor)."""
+        silhouettes: the vote and the confidence's factor). ``second``: the node's ``second_opinion``
+        (:func:`~.estimator.second_opinion`), asked about the pairs this model is unsure of."""
         self.est = Estimator(None, model=model)
+        self.second = second
         self.cfg = model.cfg
         self.temperature = temperature
         self.crop = crop
@@ -271,6 +280,9 @@ class LatentMethod:
         res = estimate_from_similarity(  # the node's readout (with verify_window: within the window)
             circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **readout
         )
+        if self.second is not None:  # the pairs as this model saw them (its crops, or the frames)
+            seen = (ref, cur) if self.crop != "none" else (list(pairs.ref), list(pairs.cur))
+            res = second_opinion(self.second, list(seen[0]), list(seen[1]), res)
         if self.peer_check and self.crop in ("mask", "mask-noisy"):
             yaw, conf = res.yaw.copy(), res.confidence.copy()
             for i, (a, b, sa, sb) in enumerate(zip(ref, cur, ref_sil, cur_sil)):
@@ -370,13 +382,16 @@ def run_robustness(
     mask_rotations: int = 4,
     placement_search: int = 0,
     verify_candidates: int = 0,
+    second_opinion: str = "",
 ) -> dict:
     """datasets: {"coil20": COIL folder, "synth-n5": pose-set folder}; models: {label: checkpoint},
     the first is the default model (its untrained control, confidence, and the node's crop modes
     fed with each view's true box or mask are reported; an object-centred one also with the node's
     ``mask_rotations:=N``, N = ``mask_rotations``, 0 = not, and with ``placement_search:=K``, K =
     ``placement_search``, 0 = not; ``verify_candidates:=V``, V = ``verify_candidates``, 0 = not, alone and
-    with the mask_rotations column's setting)."""
+    with the mask_rotations column's setting). ``second_opinion``: a checkpoint every model (not the
+    untrained control) asks about its unsure pairs as the node's ``second_opinion`` does, run with
+    that model's inference settings, in its own row and its crops' ('' = none)."""
     fams = sweep_families()
     if families:
         unknown = sorted(set(families) - set(fams))
@@ -388,7 +403,19 @@ def run_robustness(
     for i, (label, path) in enumerate(models.items()):
         model, ck = load_checkpoint(path)
         temp = float((ck.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
-        methods[label] = LatentMethod(model, temp)
+        inf = model.cfg.inference
+        second = (
+            Estimator(
+                second_opinion,
+                mask_rotations=inf.mask_rotations,
+                verify_candidates=inf.verify_candidates,
+                verify_fourier_mellin=inf.verify_fourier_mellin,
+                verify_window=inf.verify_window,
+            )
+            if second_opinion
+            else None
+        )
+        methods[label] = LatentMethod(model, temp, second=second)
         if i == 0 and control:
             methods[f"{label} untrained"] = LatentMethod(untrained_like(model, seed), temp)
         centred, inf = model.cfg.preset == "centred", model.cfg.inference  # the one-pass model's settings
@@ -418,9 +445,11 @@ def run_robustness(
                 "mask-noisy": "crop:=mask (mask +-4 px)",
             }
             for crop in crops:
-                methods[f"{label} + {names[crop]}"] = LatentMethod(model, temp, crop)
+                methods[f"{label} + {names[crop]}"] = LatentMethod(model, temp, crop, second=second)
                 if crop in ("mask", "mask-noisy"):  # as the node publishes it (peer_check, its default)
-                    methods[f"{label} + {names[crop]} + peer check"] = LatentMethod(model, temp, crop, True)
+                    methods[f"{label} + {names[crop]} + peer check"] = LatentMethod(
+                        model, temp, crop, True, second=second
+                    )
                     rated.add(f"{label} + {names[crop]} + peer check")
             if control and "mask-noisy" in crops:
                 methods[f"{label} untrained + {names['mask-noisy']}"] = LatentMethod(
@@ -440,6 +469,7 @@ def run_robustness(
         "models": dict(models),
         "datasets": {},
         "coil_objects": coil_objects or "all",
+        "second_opinion": second_opinion,
     }
     first = next(iter(models), None)
     for dname, dpath in datasets.items():
@@ -642,6 +672,7 @@ def main_robustness(
     mask_rotations: int = 4,
     placement_search: int = 0,
     verify_candidates: int = 0,
+    second_opinion: str = "",
 ) -> dict:
     datasets = {}
     if coil:
@@ -662,6 +693,7 @@ def main_robustness(
         mask_rotations=mask_rotations,
         placement_search=placement_search,
         verify_candidates=verify_candidates,
+        second_opinion=second_opinion,
     )
     print(markdown(res))
     print(f"wrote {out}/robustness.md, robustness.json, sensitivity_*.png, confidence_roc.png")

@@ -46,7 +46,7 @@ from ..depth import DepthError, segment_depth
 from ..errors import CirclatError
 from ..grabcut import find_object
 from ..imaging import crop_mask, crop_silhouette
-from ..resources import GRABCUT_SEED_MODEL
+from ..resources import GRABCUT_SEED_MODEL, second_opinion_for
 from .robustness import confidence_summary
 
 
@@ -78,18 +78,25 @@ def run_scenes(
     limit: int | None = None,
     progress: bool = True,
     grabcut_seed: str = GRABCUT_SEED_MODEL,
+    second_opinion: str = "auto",
 ) -> dict:
     """Every pair of the scenes folder ``src`` through every method -> the JSON the command writes.
-    ``grabcut_seed``: the node's parameter (:func:`~.estimator.grabcut_seed`)."""
+    ``grabcut_seed``, ``second_opinion``: the node's parameters (:func:`~.estimator.grabcut_seed`,
+    :func:`~.resources.second_opinion_for`)."""
     from ..estimator import Estimator
     from ..estimator import grabcut_seed as seed_head
 
     meta = load_scenes(src)
     scenes = meta["scenes"][:limit] if limit else meta["scenes"]
-    fast = Estimator(checkpoint)
+    second = second_opinion_for(second_opinion, checkpoint) or None
+    fast = Estimator(checkpoint, second_opinion=second)
     # the accurate path is the object-centred preset's (its mask head): other models have one pass only
     centred = fast.cfg.preset == "centred"
-    slow = Estimator(checkpoint, mask_rotations=4, verify_candidates=6) if accurate and centred else None
+    slow = (
+        Estimator(checkpoint, mask_rotations=4, verify_candidates=6, second_opinion=second)
+        if accurate and centred
+        else None
+    )
     head = seed_head(grabcut_seed, fast)  # crop grabcut's seed, as the node's
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
     grabcut_ms: list[float] = []
@@ -174,6 +181,7 @@ def run_scenes(
         "src": str(src),
         "checkpoint": str(checkpoint),
         "grabcut_seed": grabcut_seed,
+        "second_opinion": second or "",
         "pairs": len(truth),
         "skipped": skipped,
         "depth_mask_iou_median": float(np.median(ious)),
@@ -213,7 +221,8 @@ def table(res: dict) -> str:
         f"{res['pairs']} rendered pairs ({res['src']}), {len(res['skipped'])} without a depth segmentation; "
         f"depth mask IoU median {res['depth_mask_iou_median']:.3f}, p10 {res['depth_mask_iou_p10']:.3f}, "
         f"{res['depth_segment_ms_median']:.1f} ms a view; GrabCut (seeded by {res['grabcut_seed']}) "
-        f"{res['grabcut_ms_median']:.1f} ms a view, {res['grabcut_failures']} views without an object",
+        f"{res['grabcut_ms_median']:.1f} ms a view, {res['grabcut_failures']} views without an object; "
+        f"second opinion: {res.get('second_opinion') or 'none'}",
         "",
         "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | E_pi kept 90 % / 50 % |",
         "|---|---|---|---|---|---|---|---|",
@@ -243,8 +252,9 @@ def main_scenes(
     limit: int | None = None,
     progress: bool = True,
     grabcut_seed: str = GRABCUT_SEED_MODEL,
+    second_opinion: str = "auto",
 ) -> dict:
-    res = run_scenes(src, checkpoint, accurate, limit, progress, grabcut_seed)
+    res = run_scenes(src, checkpoint, accurate, limit, progress, grabcut_seed, second_opinion)
     md = table(res)
     Path(out).mkdir(parents=True, exist_ok=True)
     plot_examples(res.pop("_shown"), Path(out) / "examples.png")

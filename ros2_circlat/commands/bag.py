@@ -112,6 +112,7 @@ def _bag_evaluate(a):
         a.checkpoint or str(default_model_path()),
         crop=a.crop,
         grabcut_seed=a.grabcut_seed,
+        second_opinion=a.second_opinion,
         accuracy=a.accuracy,
         peer_check=a.peer_check,
         truth_convention=a.truth_convention,
@@ -215,6 +216,12 @@ def register(sub) -> None:
         default=GRABCUT_SEED_MODEL,
         help="--crop grabcut: the node's grabcut_seed (a checkpoint whose mask head seeds GrabCut, or 'model': "
         f"the --checkpoint's own); default {GRABCUT_SEED_MODEL}",
+    )
+    e.add_argument(
+        "--second-opinion",
+        default="auto",
+        help="the node's second_opinion: a checkpoint asked where the model is unsure; auto (default) = "
+        "circlat_tabletop.pt beside the shipped default, none beside another; '' = none",
     )
     e.add_argument(
         "--no-peer-check",

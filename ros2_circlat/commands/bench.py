@@ -113,6 +113,7 @@ def _bench_robustness(a):
         mask_rotations=a.mask_rotations,
         placement_search=a.placement_search,
         verify_candidates=a.verify_candidates,
+        second_opinion=a.second_opinion,
     )
 
 
@@ -121,7 +122,7 @@ def _bench_scenes(a):
     from ..resources import default_model_path
 
     ck = a.checkpoint or str(default_model_path())
-    main_scenes(a.scenes, ck, a.out, not a.fast_only, a.limit, not a.quiet, a.grabcut_seed)
+    main_scenes(a.scenes, ck, a.out, not a.fast_only, a.limit, not a.quiet, a.grabcut_seed, a.second_opinion)
 
 
 def register(sub) -> None:
@@ -184,6 +185,13 @@ def register(sub) -> None:
         help="also score an object-centred default model with the node's verify_candidates:=V, alone and with "
         "--mask-rotations (0 = not)",
     )
+    r.add_argument(
+        "--second-opinion",
+        default="",
+        metavar="CKPT",
+        help="every --model (its row and its crops) asks CKPT about the pairs it is unsure of, as the node's "
+        "second_opinion does (the node beside the default: circlat_tabletop.pt); default none",
+    )
     r.add_argument("--out", default="runs/robustness", help="folder for robustness.md/.json and PNG plots")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=_bench_robustness)
@@ -211,6 +219,12 @@ def register(sub) -> None:
         default=GRABCUT_SEED_MODEL,
         help="crop:=grabcut's seed, as the node's grabcut_seed: a checkpoint whose mask head seeds GrabCut, or "
         f"'model' (the --checkpoint's own head); default {GRABCUT_SEED_MODEL}",
+    )
+    c.add_argument(
+        "--second-opinion",
+        default="auto",
+        help="the node's second_opinion: a checkpoint asked where the model is unsure; auto (default) = "
+        "circlat_tabletop.pt beside the shipped default, none beside another; '' = none",
     )
     c.add_argument("--out", default="runs/scenes_bench", help="folder for scenes.md and scenes.json")
     c.add_argument("--quiet", action="store_true")

@@ -75,8 +75,9 @@ class Estimator:
         float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
         by op from Python.
 
-        ``second_opinion``: another checkpoint (a path or a shipped model's bare name, run with the same
-        settings) that :meth:`estimate` asks about the pairs this model is unsure of (confidence under
+        ``second_opinion``: another checkpoint (a path or a shipped model's bare name, run with this
+        model's inference settings in effect: an accurate export asks on the accurate path) that
+        :meth:`estimate` asks about the pairs this model is unsure of (confidence under
         :data:`SECOND_BELOW`); its answer is taken where it is surer by :data:`SECOND_MARGIN`
         (:func:`second_opinion`). The node's default: the table-top model.
 
@@ -117,7 +118,7 @@ class Estimator:
                     ambiguity_margin,
                     trace=trace,
                     runtime=runtime,
-                    **{k: getattr(self.cfg.inference, k) for k in given},
+                    **{k: getattr(self.cfg.inference, k) for k, _v, _on in settings},  # this model's, in effect
                 )
             except CirclatError as e:
                 raise CirclatError(f"second_opinion: {e}") from None

@@ -56,7 +56,7 @@ def timeit(fn, repeats: int, warmup: int = 3) -> tuple[float, float]:
 
 
 def encoder_rows(checkpoint: str, repeats: int, runtime: str = "torch") -> list[dict]:
-    from ..estimator import Estimator
+    from ..estimator import SECOND_BELOW, Estimator
 
     est = Estimator(checkpoint, runtime=runtime)
     s, c = est.cfg.image_size, est.cfg.channels
@@ -93,6 +93,25 @@ def encoder_rows(checkpoint: str, repeats: int, runtime: str = "torch") -> list[
             "p95_ms": p95,
         }
     )
+    if est.has_mask_head:  # the node's second_opinion beside the default: asked where it is unsure
+        from ..resources import SECOND_OPINION_MODEL
+
+        torch.set_num_threads(max(1, threads // 2))
+        both = Estimator(checkpoint, runtime=runtime, parallel_pair=True, second_opinion=SECOND_OPINION_MODEL)
+        try:  # noise frames: the model is unsure of every pair, so each pair asks the second model too
+            assert float(both.estimate(frames[:1], frames[1:]).confidence[0]) < SECOND_BELOW
+            med, p95 = timeit(lambda: both.estimate(frames[:1], frames[1:]), repeats)
+        finally:
+            both.close()
+            torch.set_num_threads(threads)
+        rows.append(
+            {
+                "what": f"the same, a pair the model is unsure of: the second opinion ({SECOND_OPINION_MODEL}) "
+                "asked too",
+                "median_ms": med,
+                "p95_ms": p95,
+            }
+        )
     big = list(rng.integers(0, 255, (128, s, s, c), dtype=np.uint8))
     med, _ = timeit(lambda: est.estimate(big[:64], big[64:]), max(3, repeats // 10))
     rows.append(

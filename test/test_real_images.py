@@ -69,7 +69,7 @@ def view(patch, mask, deg, frame=128):
 
 def test_the_default_model_reads_turns_of_real_photographs():
     rng = np.random.default_rng(0)
-    est = Estimator(default_model_path())
+    est = Estimator(default_model_path(), second_opinion="circlat_tabletop.pt")  # the node's default
     truth, yaw, peer = [], [], []
     for name, centre, radius in DISCS:
         patch, mask = disc(name, centre, radius)
@@ -80,8 +80,8 @@ def test_the_default_model_reads_turns_of_real_photographs():
             peer.append(polar_phase_correlation(ref, cur))
             truth.append(math.radians(turn))
     t, y, p = np.asarray(truth), np.asarray(yaw), np.asarray(peer)
-    # measured on these 168 pairs: E_pi 0.0017, E_2pi 0.0053, one pair (a rocket) turned half a turn;
-    # polar correlation 0.00002 / 0.000003
+    # measured on these 168 pairs: E_pi 0.0019, E_2pi 0.0052 (the second opinion answers 4; the default
+    # alone 0.0017 / 0.0053), one pair (a rocket) turned half a turn; polar correlation 0.00002 / 0.000003
     assert e_pi(t, y).mean() < 0.005
     assert e_2pi(t, y).mean() < 0.016
     flips = int((np.degrees(np.abs(np.angle(np.exp(1j * (y - t))))) > 150).sum())

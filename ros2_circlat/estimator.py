@@ -118,6 +118,7 @@ class Estimator:
                     ambiguity_margin,
                     trace=trace,
                     runtime=runtime,
+                    parallel_pair=parallel_pair,
                     **{k: getattr(self.cfg.inference, k) for k, _v, _on in settings},  # this model's, in effect
                 )
             except CirclatError as e:

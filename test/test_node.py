@@ -135,7 +135,8 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     assert h.node.pipeline.estimator.cfg.inference.placement_search == 9
     ims, shifts = procedural_set.images[0], (3, 9, 20)
     got, conf = published_yaws_and_confidences(h, ims, shifts)
-    res = Estimator(default_model_path(), placement_search=9).estimate([ims[0]] * 3, [ims[s] for s in shifts])
+    est = Estimator(default_model_path(), placement_search=9, second_opinion="circlat_tabletop.pt")  # as the node
+    res = est.estimate([ims[0]] * 3, [ims[s] for s in shifts])
     assert res.placement is not None and res.placement.shape == (3, 2)
     np.testing.assert_allclose(np.asarray(wrap_pi(got - res.yaw), float), 0.0, atol=1e-4)
     np.testing.assert_allclose(conf, res.confidence, atol=1e-5)

@@ -13,8 +13,7 @@
     mode: pair                   # pair | reference | library
     reference_topic: reference/image_raw   # relative: /<namespace>/reference/image_raw
     current_topic: current/image_raw
-    image_transport: ""          # raw | compressed; "" = use transport
-    transport: raw               # raw (sensor_msgs/Image) or compressed (<topic>/compressed)
+    image_transport: raw         # raw (sensor_msgs/Image) or compressed (<topic>/compressed)
     reliable: false              # false = SensorData QoS (best effort); true = reliable
     qos_depth: 5
     queue_size: 10               # pairing queue per topic
@@ -31,9 +30,6 @@
     min_level_range: 12          # [runtime] a view whose levels span less than this (of 255) is blank: counted, not estimated
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     accuracy: auto               # auto: the accurate path (mask_rotations 4, verify_candidates 6) when it fits the pairs' period | fast | accurate
-    mask_rotations: 0            # one pass: 0 = the checkpoint's; 4 = mask averaged over quarter turns
-    placement_search: 0          # 0 = the checkpoint's; 27 = each view's polar grid at 27 placements (slower, better on clutter)
-    verify_candidates: -1        # one pass: -1 = the checkpoint's; 0 = off; 6 = eq. 7's 6 best peaks checked by registering the views
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
     confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin

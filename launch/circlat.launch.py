@@ -39,7 +39,7 @@ from launch_ros.parameter_descriptions import ParameterValue
 
 from launch import LaunchDescription
 
-# launch argument -> (default, description); the last eight are node parameters of the same name
+# launch argument -> (default, description); those in NODE_PARAMETERS set the node parameter of the same name
 ARGUMENTS = {
     "namespace": ("circlat", "namespace of the node and of all its topics"),
     "node_name": ("circlat_node", "node name"),
@@ -49,8 +49,7 @@ ARGUMENTS = {
     "camera_elevation_deg": ("-1.0", "camera elevation above the table (0-90): the shipped model for it; -1 = default"),
     "reference_topic": ("reference/image_raw", "reference image topic"),
     "current_topic": ("current/image_raw", "current image topic"),
-    "transport": ("raw", "raw or compressed"),
-    "image_transport": ("", "image_transport's own name for transport (raw, compressed); '' = transport"),
+    "image_transport": ("raw", "raw or compressed (<topic>/compressed)"),
     "autostart": ("true", "configure and activate at start; false: wait for a lifecycle manager"),
     "dds_profile": (None, "Fast DDS profile for what this launch starts (default: config/fastdds_large_images.xml)"),
 }
@@ -60,7 +59,6 @@ NODE_PARAMETERS = (
     "camera_elevation_deg",
     "reference_topic",
     "current_topic",
-    "transport",
     "image_transport",
     "autostart",
 )

@@ -22,7 +22,7 @@ import dataclasses
 import os
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 
 import cv2
@@ -36,6 +36,8 @@ from .model import CentredPolarEncoder, ForwardNetwork
 from .preprocess import fit_image, to_tensor
 
 SECOND_BELOW, SECOND_MARGIN = 0.5, 0.1  # second_opinion: asked below this confidence, taken when surer by this
+# the inference settings a second opinion runs with, the asking model's
+SHARED_INFERENCE = ("mask_rotations", "placement_search", "verify_candidates", "verify_fourier_mellin", "verify_window")
 HEAD_ROTATIONS = 4  # object_probability: the mask head over all four quarter turns (docs/experiments.md,
 # "GrabCut seeded by the mask head": one turn left 5 % of table-top views' masks under IoU 0.5, four 3 %)
 
@@ -46,30 +48,23 @@ class Estimator:
     def __init__(
         self,
         checkpoint: str | os.PathLike | None,
+        *,
         device: str = "cpu",
+        inference: Mapping[str, object] | None = None,
         ambiguity_margin: float = AMBIGUITY_MARGIN,
         model: ForwardNetwork | None = None,
-        mask_rotations: int = 0,
         trace: bool = True,
-        placement_search: int = 0,
         runtime: str = "torch",
-        verify_candidates: int = -1,
         parallel_pair: bool = False,
-        verify_fourier_mellin: bool | None = None,
-        verify_window: bool | None = None,
         second_opinion: str | os.PathLike | None = None,
     ):
-        """``mask_rotations`` (1, 2, 4; 0 = the checkpoint's setting): the centred preset's test-time
-        augmentation of the mask head (:meth:`~.model.CentredPolarEncoder.mask_probability`).
-
-        ``placement_search`` (1, 9, 27, 75; 0 = the checkpoint's setting): the centred preset's
-        candidate grid placements per view, searched by eq. 7 (:func:`~.inverse.inverse_estimate`);
-        :meth:`encode` then returns (b, K, R) latents.
-
-        ``verify_candidates`` (0 = off, 1-16; -1 = the checkpoint's setting): the centred preset's check
-        of eq. 7's highest peaks by registering the two views (:mod:`.registration`); it acts on pairs
-        (:meth:`encode_pair`, :meth:`estimate`), not on single images. ``verify_fourier_mellin`` and
-        ``verify_window`` (None = the checkpoint's setting): its two options (:class:`~.model.InferenceSettings`).
+        """``inference``: inference settings over the checkpoint's (:class:`~.model.InferenceSettings`;
+        a name absent keeps the checkpoint's value), checked as the config checks them: e.g.
+        ``mask_rotations`` (1, 2, 4: the centred preset's test-time augmentation of the mask head),
+        ``placement_search`` (1, 9, 27, 75 candidate grid placements per view, searched by eq. 7; then
+        :meth:`encode` returns (b, K, R) latents), ``verify_candidates`` (0 = off, 1-16: eq. 7's highest
+        peaks checked by registering the two views, :mod:`.registration`; it acts on pairs) and its
+        options ``verify_fourier_mellin``, ``verify_window``.
 
         ``trace``: run the encoder as a TorchScript trace (:func:`traced_encoder`; the same numbers to
         float rounding; :attr:`traced` says whether it took, :attr:`trace_variant` which) instead of op
@@ -79,7 +74,7 @@ class Estimator:
         model's inference settings in effect: an accurate export asks on the accurate path) that
         :meth:`estimate` asks about the pairs this model is unsure of (confidence under
         :data:`SECOND_BELOW`); its answer is taken where it is surer by :data:`SECOND_MARGIN`
-        (:func:`second_opinion`). The node's default: the table-top model.
+        (:func:`second_opinion`).
 
         ``runtime``: ``torch`` (the trace, or eager) or ``onnx``: the same encoder exported to ONNX and
         run by ONNX Runtime on the CPU (:func:`onnx_encoder`; an optional dependency).
@@ -87,23 +82,16 @@ class Estimator:
         ``parallel_pair``: a batch of two or more images is encoded as two halves on two threads at
         once (this one and a helper), each with torch's intra-op threads: both runtimes run their
         graph without the GIL, so on a 2-core machine with one intra-op thread a pair costs about
-        the time of one image instead of two (`circlat bench speed`). The latents are the
-        unsplit ones to float rounding (a batch of one takes other kernels than a batch of two)."""
+        the time of one image instead of two. The latents are the unsplit ones to float rounding (a
+        batch of one takes other kernels than a batch of two)."""
         if runtime not in RUNTIMES:
             raise CirclatError(f"runtime={runtime!r}; use one of {', '.join(RUNTIMES)}.")
         if model is None:
             self.model, self.ckpt = load_checkpoint(checkpoint, device)
         else:  # an in-memory model (benchmarks, the untrained control)
-            self.model, self.ckpt = model.to(device).eval(), {}
+            self.model, self.ckpt = copy.deepcopy(model).to(device).eval() if inference else model.to(device).eval(), {}
         self.cfg = self.model.cfg
-        settings = (
-            ("mask_rotations", mask_rotations, mask_rotations != 0),
-            ("placement_search", placement_search, placement_search != 0),
-            ("verify_candidates", verify_candidates, verify_candidates != -1),
-            ("verify_fourier_mellin", verify_fourier_mellin, verify_fourier_mellin is not None),
-            ("verify_window", verify_window, verify_window is not None),
-        )
-        given = {name: value for name, value, on in settings if on}  # over the checkpoint's inference settings
+        given = dict(inference or {})
         if given:  # checked as the config checks them; the encoder shares this config
             self.cfg.inference = self.cfg.with_inference(**given).inference
         self.device = device
@@ -114,12 +102,12 @@ class Estimator:
             try:
                 self.second = Estimator(
                     second_opinion,
-                    device,
-                    ambiguity_margin,
+                    device=device,
+                    ambiguity_margin=ambiguity_margin,
                     trace=trace,
                     runtime=runtime,
                     parallel_pair=parallel_pair,
-                    **{k: getattr(self.cfg.inference, k) for k, _v, _on in settings},  # this model's, in effect
+                    inference={k: getattr(self.cfg.inference, k) for k in SHARED_INFERENCE},  # this model's
                 )
             except CirclatError as e:
                 raise CirclatError(f"second_opinion: {e}") from None

@@ -41,9 +41,9 @@ from std_srvs.srv import Trigger
 
 from . import node_setup
 from .accuracy import AccuracyPolicy
+from .errors import CirclatError, startup_error
 from .node_diagnostics import status_array, twin_warning
 from .node_inputs import Inputs, subscribe
-from .node_main import startup_error
 from .node_outputs import Outputs
 from .node_params import RUNTIME
 from .node_pipeline import Pipeline
@@ -65,6 +65,9 @@ class CirclatNode(LifecycleNode):
         super().__init__("circlat_node", **kwargs)
         self._names = node_setup.declare(self)
         self.p = {n: self.get_parameter(n).value for n in self._names}
+        moved = node_setup.moved_parameter(self._parameter_overrides)
+        if moved:
+            raise CirclatError(moved)
         for line in node_setup.unknown_parameters(self._parameter_overrides, self._names):
             self.get_logger().warning(line)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -105,9 +108,7 @@ class CirclatNode(LifecycleNode):
             self.stats = NodeStats()
             self.pipeline = Pipeline(p, self.stats, self.lock, self.get_logger())
             self.policy = self.pipeline.policy
-            from .estimator import grabcut_seed
-
-            head = grabcut_seed(p["grabcut_seed"], self.pipeline.estimator) if p["crop"] == "grabcut" else None
+            head = self.pipeline.pairs.head() if p["crop"] == "grabcut" else None
             self.inputs = Inputs(p, self.stats, self.lock, self.get_logger(), self._submit, head)
         except Exception as e:
             self._drop_model()
@@ -239,7 +240,7 @@ class CirclatNode(LifecycleNode):
     def _process_job(self, job) -> None:
         inputs, pipeline = self.inputs, self.pipeline
         if inputs is not None and pipeline is not None:
-            pipeline.process(job, inputs.take_reference(), self.out, inputs.pop_position)
+            pipeline.process(job, inputs.take_reference(), self.out)
 
     def _worker_error(self, e: BaseException) -> bool:
         """The worker's handler: count and log, and keep serving (False: shutting down, stop)."""

@@ -34,14 +34,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, RegionOfInterest
 
-from .classical import PeerView
-from .depth import DepthError, depth_metres, object_from_depth, object_position
-from .errors import CirclatError
-from .grabcut import find_object
-from .imaging import crop_mask, crop_roi, crop_silhouette, level_range
+from .depth import DepthError, depth_metres
 from .imgcodec import ImageDecodeError, decode_compressed, decode_image
 from .node_stats import NodeStats
 from .pairing import StampPairer
+from .pipeline import BlankView, CropError, Segment, View, check_level, cut, segment_depth, segment_grabcut
 
 SIDES = ("reference", "current")
 
@@ -60,10 +57,16 @@ def camera_info_topic(p: dict) -> str:
 
 
 def item_bytes(item) -> int:
-    """Bytes held by a pairing-queue item: a (header, image, ...) tuple, a (mask, height map) tuple
-    (crop depth) or a mask image: every array in it counts."""
-    parts = item if isinstance(item, tuple) else (item,)
-    return int(sum(getattr(p, "nbytes", 0) for p in parts))
+    """Bytes held by a pairing-queue item: a (header, view, t) tuple, a (header, image) tuple or a
+    :class:`~.pipeline.Segment` (crop mask, depth): every array in it counts."""
+    if isinstance(item, tuple):
+        return sum(item_bytes(p) for p in item)
+    if isinstance(item, (View, Segment)):
+        parts = (
+            [item.image, item.aux.second if item.aux else None] if isinstance(item, View) else [item.mask, item.height]
+        )
+        return sum(item_bytes(p) for p in parts)
+    return int(getattr(item, "nbytes", 0))
 
 
 class Inputs:
@@ -90,24 +93,18 @@ class Inputs:
         }
         self.rois: dict[str, tuple[int, int, int, int] | None] = dict.fromkeys(SIDES)  # crop roi: the latest
         self.intrinsics: tuple[float, float, float, float] | None = None  # crop depth: the current camera's
-        self.positions: dict[int, tuple[float, float, float]] = {}  # current image stamp -> object's place
         self.capture_next = False  # reference mode: the next current image becomes the reference
-        self.reference_pending = None  # reference mode: a new reference image, for the worker to encode
+        self.reference_pending: View | None = None  # reference mode: a new reference image, for the worker to encode
 
     def set_slop(self, slop: float) -> None:
         for pairer in (self.pairer, *self.mask_pairers.values()):
             pairer.set_slop(slop)
 
-    def take_reference(self) -> np.ndarray | None:
+    def take_reference(self) -> View | None:
         """The reference image that arrived since the last call (None if none); the worker's."""
         with self.lock:
             pending, self.reference_pending = self.reference_pending, None
         return pending
-
-    def pop_position(self, header) -> tuple[float, float, float] | None:
-        """The object's place in the current image of this stamp (crop depth with CameraInfo)."""
-        with self.lock:
-            return self.positions.pop(stamp_ns(header), None)
 
     def count(self, counter: str, problem: str | None = None, *also: str) -> None:
         self.stats.count(counter, problem, *also)
@@ -131,34 +128,18 @@ class Inputs:
             if got is not None:
                 self.offer_masked(side, got[1], got[2], t_rx)
             return
-        if crop == "roi":
-            roi = self.rois[side]
-            if roi is None:
-                self.stats.count("crop_missing")  # no ROI yet on this side: the whole frame is used
-            else:
-                try:
-                    img = crop_roi(img, *roi, scale=self.p["crop_scale"])
-                except CirclatError as e:
-                    return self.crop_error(f"dropping a {side} image: {e}")
-        if crop == "grabcut":
-            return self.offer_grabcut(side, msg.header, img, t_rx)
-        self.offer(side, msg.header, img, t_rx)
-
-    def offer_grabcut(self, side: str, header, img, t_rx) -> None:
-        """crop grabcut: the object by GrabCut in the side's latest ROI, or without one seeded by the
-        mask head of ``grabcut_seed`` (or in the frame's centre, without a head), then as a mask; its
-        silhouette and share of the frame travel with it for the peer check (:mod:`.grabcut`)."""
-        t0 = time.monotonic()
         try:
-            mask = find_object(img, self.rois[side], self.head)
-            aux = PeerView(crop_silhouette(mask, self.p["crop_scale"]), float((mask > 0).mean()))
-            img = crop_mask(img, mask, self.p["crop_scale"])
-        except CirclatError as e:
-            self.count("crop_errors", f"dropping a {side} image: {e}", "errors_grabcut")
-            self.log.warning(f"dropping a {side} image: {e}", throttle_duration_sec=5.0)
-            return
-        self.stats.stage("crop", (time.monotonic() - t0) * 1e3)
-        self.offer(side, header, img, t_rx, aux)
+            if crop == "grabcut":
+                t0 = time.monotonic()
+                view = cut(img, crop, segment_grabcut(img, self.rois[side], self.head), scale=self.p["crop_scale"])
+                self.stats.stage("crop", (time.monotonic() - t0) * 1e3)
+            else:
+                if crop == "roi" and self.rois[side] is None:
+                    self.stats.count("crop_missing")  # no ROI yet on this side: the whole frame is used
+                view = cut(img, crop, roi=self.rois[side], scale=self.p["crop_scale"])
+        except CropError as e:
+            return self.crop_error(f"dropping a {side} image: {e}", e.counter)
+        self.offer(side, msg.header, view, t_rx)
 
     def on_roi(self, side: str, msg) -> None:
         self.rois[side] = (int(msg.x_offset), int(msg.y_offset), int(msg.width), int(msg.height))
@@ -170,24 +151,21 @@ class Inputs:
         except ImageDecodeError as e:
             return self.crop_error(f"dropping a malformed {side} mask: {e}")
         with self.lock:
-            got = self.mask_pairers[side].add("current", stamp_ns(msg.header), mask)
+            got = self.mask_pairers[side].add("current", stamp_ns(msg.header), Segment(mask))
         if got is not None:
             self.offer_masked(side, got[1], got[2], t_rx)
 
     def on_depth(self, side: str, msg) -> None:
-        """crop depth: the object's mask from the aligned depth image, then as a mask (:mod:`.depth`)."""
+        """crop depth: the object's mask from the aligned depth image (:func:`~.pipeline.segment_depth`),
+        with the current camera's intrinsics its place too."""
         t_rx = time.monotonic()
-        try:
-            depth = depth_metres(msg)
-            mask, height = object_from_depth(depth, self.p["depth_min_height"])
-        except DepthError as e:
-            self.count("crop_errors", f"dropping a {side} depth image: {e}", "errors_depth")
-            self.log.warning(f"dropping a {side} depth image: {e}", throttle_duration_sec=5.0)
-            return
         k = self.intrinsics if side == "current" else None  # the pose's place: the current view's object
-        position = object_position(depth, mask, k) if k is not None and depth.shape == mask.shape else None
+        try:
+            seg = segment_depth(depth_metres(msg), self.p["depth_min_height"], k)
+        except (DepthError, CropError) as e:
+            return self.crop_error(f"dropping a {side} depth image: {e}", "errors_depth")
         with self.lock:
-            got = self.mask_pairers[side].add("current", stamp_ns(msg.header), (mask, height, position))
+            got = self.mask_pairers[side].add("current", stamp_ns(msg.header), seg)
         if got is not None:
             self.offer_masked(side, got[1], got[2], t_rx)
 
@@ -199,65 +177,48 @@ class Inputs:
         else:
             self.count("crop_errors", f"camera_info with unusable intrinsics K={list(msg.k)}", "errors_camera_info")
 
-    def offer_masked(self, side: str, header_img, mask, t_rx) -> None:
-        """An image and its mask (crop mask) or its (mask, height map) (crop depth) -> the crop, into pairing;
-        the height map's crop (depth) or the silhouette's (mask) travels with it for the peer check."""
+    def offer_masked(self, side: str, header_img, seg: Segment, t_rx) -> None:
+        """An image and what its mask or depth image gave (crop mask, depth) -> the crop, into pairing."""
         header, img = header_img
-        mask, height, position = mask if isinstance(mask, tuple) else (mask, None, None)
-        if position is not None:
-            with self.lock:
-                self.positions[stamp_ns(header)] = position
-                while len(self.positions) > 64:  # positions of pairs that never formed
-                    self.positions.pop(next(iter(self.positions)))
         try:
-            img = crop_mask(img, mask, self.p["crop_scale"])
-            if height is not None:
-                second = crop_mask(height, mask, self.p["crop_scale"])
-            else:
-                second = crop_silhouette(mask, self.p["crop_scale"])
-        except CirclatError as e:
+            view = cut(img, self.p["crop"], seg, scale=self.p["crop_scale"])
+        except CropError as e:
             return self.crop_error(f"dropping a {side} image: {e}")
-        self.offer(side, header, img, t_rx, PeerView(second))
+        self.offer(side, header, view, t_rx)
 
-    def crop_error(self, what: str) -> None:
-        self.count("crop_errors", what)
+    def crop_error(self, what: str, kind: str = "crop_errors") -> None:
+        self.count("crop_errors", what, *([kind] if kind != "crop_errors" else []))
         self.log.warning(what, throttle_duration_sec=5.0)
 
-    def offer(self, side: str, header, img, t_rx, aux=None) -> None:
-        """One decoded (and cropped) image into pairing; the newest complete job goes to ``submit``:
-        (mode, header, reference image, current image, (t_rx, t_queued), the two sides' ``aux`` or
-        None). ``aux``: what the peer check needs of this view beside its crop
-        (:class:`~.classical.PeerView`: its height map's or its silhouette's crop, with grabcut its
-        mask's share of the frame)."""
-        spread = level_range(img)
-        if spread < self.p["min_level_range"]:
-            self.count("blank_views", f"{side}: levels span {spread} < min_level_range")
-            self.log.warning(
-                f"dropping a blank {side} view (levels span {spread} of 255, under min_level_range "
-                f"{self.p['min_level_range']}): nothing to estimate",
-                throttle_duration_sec=5.0,
-            )
+    def offer(self, side: str, header, view: View, t_rx) -> None:
+        """One decoded and cropped view (:func:`~.pipeline.cut`) into pairing; the newest complete job
+        goes to ``submit``: (mode, header, reference view, current view, (t_rx, t_queued), crop)."""
+        try:
+            check_level(view, self.p["min_level_range"])
+        except BlankView as e:
+            self.count("blank_views", f"{side}: {e}")
+            self.log.warning(f"dropping a blank {side} view ({e})", throttle_duration_sec=5.0)
             return
+        crop = self.p["crop"]
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
-                pair = self.pairer.add(side, stamp_ns(header), (header, img, t_rx, aux))
+                pair = self.pairer.add(side, stamp_ns(header), (header, view, t_rx))
                 if pair is None:
                     return
-                (_, ref_img, t_ref, ref_h), (cur_header, cur_img, t_cur, cur_h) = pair[1], pair[2]
+                (_, ref, t_ref), (cur_header, cur, t_cur) = pair[1], pair[2]
                 self.stats.stage("pairing", abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
-                both = (ref_h, cur_h) if ref_h is not None and cur_h is not None else None
-                job = ("pair", cur_header, ref_img, cur_img, (t_rx, time.monotonic()), both)
+                job = ("pair", cur_header, ref, cur, (t_rx, time.monotonic()), crop)
             elif side == "reference":  # encoded by the worker before its next estimate
-                self.reference_pending = img
+                self.reference_pending = view
                 return
             elif self.capture_next:  # ~/capture_reference: this current image becomes the reference
                 self.capture_next = False
-                self.reference_pending = img
+                self.reference_pending = view
                 return
             else:
-                job = (mode, header, None, img, (t_rx, time.monotonic()), None)
+                job = (mode, header, None, view, (t_rx, time.monotonic()), crop)
             self.stats.t_last_pair = t_rx
             self.submit(job)
 
@@ -279,7 +240,7 @@ def subscribe(node, p: dict, inputs: Inputs, guarded: Callable) -> list:
     the images (raw or ``/compressed``), and per side its ``/roi``, ``/mask`` or ``/depth`` as
     ``crop`` says; with crop depth the current camera's CameraInfo."""
     qos = input_qos(p)
-    transport = p["image_transport"] or p["transport"]
+    transport = p["image_transport"]
     msg_type = Image if transport == "raw" else CompressedImage
     suffix = "" if transport == "raw" else "/compressed"
     overrides = QoSOverridingOptions.with_default_policies()

@@ -29,58 +29,8 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .errors import CirclatError
+from .errors import startup_error
 from .node_params import help_text
-
-
-def startup_error(e: BaseException) -> str:
-    """One line for a start-up failure: which parameter or argument, and what is allowed."""
-    import re
-
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
-
-    from .node_params import BY_NAME
-
-    text = str(e).replace("\n", " ")
-    if isinstance(e, CirclatError):
-        return text
-    if isinstance(e, ParameterException):
-        name = text.rsplit(": ", 1)[-1].strip()
-        prm = BY_NAME.get(name)
-        allowed = ""
-        if prm:
-            allowed = f"; {name} takes {'an' if prm.type_name == 'int' else 'a'} {prm.type_name}"
-            allowed += f" in {prm.allowed()}" if prm.allowed() else ""
-        if isinstance(e, InvalidParameterTypeException):
-            m = re.search(r"to '(.*)' of type '(\w+)'", text)
-            got = f"{m.group(1)} ({m.group(2).lower()})" if m else "?"
-            return (
-                f"parameter {name}={got}: wrong type{allowed}"
-                + (
-                    f" (write {m.group(1)}.0 for a float)"
-                    if m and prm and prm.type_name == "float" and m.group(2) == "INTEGER"
-                    else ""
-                )
-                + "."
-            )
-        if isinstance(e, InvalidParameterValueException):
-            m = re.search(r"value \((.*?)\) for parameter", text)
-            return f"parameter {name}={m.group(1) if m else '?'}: out of range{allowed}."
-        return f"parameter {name}: {text}"
-    if type(e).__name__ == "UnknownROSArgsError":
-        return f"unknown ROS arguments {text}; see circlat_node --help."
-    if type(e).__name__ == "RCLError":
-        text = re.sub(r",? at /\S+:\d+", "", text).replace("failed to initialize rcl: ", "")
-        text = text.replace(". Error: error not set", "")
-        if "parameter override rule" in text and text.rstrip("'. ").endswith(":="):
-            text += " (an empty string is written NAME:='')"
-        return f"ROS arguments: {text.strip()}"
-    if "QoS override" in text:
-        return (
-            f"{text} (qos_overrides.<topic>.subscription.reliability: reliable | best_effort; "
-            "history: keep_last | keep_all; depth: an integer)"
-        )
-    return f"{type(e).__name__}: {text}"
 
 
 def _init_quietly(argv) -> None:
@@ -210,14 +160,6 @@ def _hang_up_as_interrupt() -> None:
                 os.kill(os.getpid(), signal.SIGINT)
 
     threading.Thread(target=wait, name="circlat-sighup", daemon=True).start()
-
-
-def default_threads() -> int:
-    """torch threads for ``threads:=0``: half the logical CPUs, at least 1. The node shares the
-    machine with its executor, DDS and the camera driver; on 2 cores one torch thread answered 60 Hz
-    pairs with p50 10.0 ms against 12.2 ms for two, and with ``parallel_pair`` (one such thread for
-    each image of the pair) 8.5 ms (docs/experiments.md "Speed")."""
-    return max(1, (os.cpu_count() or 2) // 2)
 
 
 def main(args=None) -> int:

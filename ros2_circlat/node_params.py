@@ -23,7 +23,8 @@ import math
 from dataclasses import dataclass
 
 from .accuracy import ACCURACIES
-from .resources import GRABCUT_SEED_MODEL
+from .errors import CirclatError
+from .resources import GRABCUT_SEED_MODEL, default_model_path, model_for_elevation, second_opinion_for
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,7 @@ class Param:
     range: tuple | None = None  # (low, high) for numbers
     choices: tuple | None = None  # allowed values (strings, or ints)
     runtime: bool = False  # may change while the node runs (`ros2 param set`)
+    group: str = "expert"  # inputs, model, outputs, queues, expert (docs/parameters.md)
 
     @property
     def type_name(self) -> str:
@@ -48,238 +50,233 @@ class Param:
         return ""
 
 
+GROUPS = ("inputs", "model", "outputs", "queues", "expert")
+
 PARAMS: tuple[Param, ...] = (
-    Param(
-        "model_path",
-        "",
-        "trained checkpoint (.pt); '' = the shipped default model; a shipped model's bare name (circlat_tabletop.pt) "
-        "reads the shipped file; the file carries R, input size and normalisation",
-    ),
-    Param(
-        "camera_elevation_deg",
-        -1.0,
-        "the camera's elevation above the table in degrees (0 = level, 90 = straight down): with model_path '', "
-        "the shipped model for the nearest of 10, 30, 50, 70 (side and oblique views) and 89 "
-        "degrees (the default); -1 = the default model",
-        range=(-1.0, 90.0),
-    ),
-    Param("device", "cpu", "torch device: cpu, cuda or cuda:N (falls back to cpu with a warning when CUDA is missing)"),
-    Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256)),
-    Param(
-        "parallel_pair",
-        True,
-        "encode the two images of a pair on two threads at once, each with `threads` torch threads (on 2 cores "
-        "a pair then costs about one image's time); false = one batch on one thread",
-    ),
-    Param(
-        "spin_wait_ms",
-        0.0,
-        "after each pair the inference thread polls for the next one this long (yielding its core) before it "
-        "blocks: lower latency on machines whose idle cores come back slowly (shared virtual machines), at the "
-        "price of a core kept busy between frames; 0 = block at once",
-        range=(0.0, 1000.0),
-    ),
-    Param(
-        "runtime",
-        "torch",
-        "what runs the encoder: torch (a TorchScript trace) or onnx (ONNX Runtime on the CPU, the same latents, "
-        "about 1.6x faster there; needs pip install onnxruntime onnx)",
-        choices=("torch", "onnx"),
-    ),
+    # inputs: what comes in and how it is read
     Param(
         "mode",
         "pair",
-        "pair: both topics; reference: every current image against the last reference; "
-        "library: against a stored object (a scan library: its turntable scan; a pose library: its default pose)",
+        "pair: both topics; reference: each current image against the last reference; library: against a stored object",
         choices=("pair", "reference", "library"),
+        group="inputs",
     ),
-    Param("reference_topic", "reference/image_raw", "reference image topic (relative: in the node's namespace)"),
-    Param("current_topic", "current/image_raw", "current image topic (relative: in the node's namespace)"),
+    Param(
+        "reference_topic",
+        "reference/image_raw",
+        "reference image topic (relative: in the node's namespace)",
+        group="inputs",
+    ),
+    Param(
+        "current_topic", "current/image_raw", "current image topic (relative: in the node's namespace)", group="inputs"
+    ),
     Param(
         "image_transport",
-        "",
-        "raw (sensor_msgs/Image) or compressed (<topic>/compressed, CompressedImage): "
-        "image_transport's own parameter name; '' = use transport",
-        choices=("", "raw", "compressed"),
+        "raw",
+        "raw (sensor_msgs/Image) or compressed (<topic>/compressed)",
+        choices=("raw", "compressed"),
+        group="inputs",
     ),
-    Param("transport", "raw", "the same as image_transport (kept as an alias)", choices=("raw", "compressed")),
-    Param("reliable", False, "subscribe reliable instead of SensorData (best effort)"),
-    Param("qos_depth", 5, "subscription queue depth", range=(1, 1000)),
-    Param("queue_size", 10, "pairing queue per topic", range=(1, 1000)),
-    Param(
-        "max_queue_mb",
-        256,
-        "bound on the decoded images waiting in the pairing queues, in MiB (the oldest go first)",
-        range=(1, 65536),
-    ),
-    Param(
-        "max_pending",
-        1,
-        "complete pairs that may wait for the model; beyond this the oldest waiting pair is dropped "
-        "(1 = only the newest: live cameras, never a stale answer; more: bag replay, every pair answered)",
-        range=(1, 1000),
-    ),
-    Param(
-        "max_pixels",
-        4096 * 4096,
-        "largest image accepted (width x height); a compressed image's declared size is checked before it is decoded",
-        range=(1, 16384 * 16384),
-    ),
-    Param(
-        "jump_tolerance",
-        1.0,
-        "seconds: a stamp this far before the last pair (a looped bag, a restarted "
-        "driver, a reset sim clock) resets pairing instead of being dropped as late",
-        range=(0.0, 3600.0),
-    ),
+    Param("reliable", False, "subscribe reliable instead of SensorData (best effort)", group="inputs"),
     Param(
         "crop",
         "none",
-        "where the object is: none (the model finds it in the frame), roi "
-        "(sensor_msgs/RegionOfInterest on <image topic>/roi, the latest per side), mask (mono8 Image on "
-        "<image topic>/mask, paired by stamp; also erases the background), depth (an aligned depth Image, "
-        "16UC1 mm or 32FC1 m, on <image topic>/depth, paired by stamp: the object is the blob standing out of "
-        "its supporting plane nearest the image centre, then as mask), grabcut (no extra input: GrabCut on the "
-        "colours in the latest <image topic>/roi, the piece nearest the box's centre; without one, GrabCut "
-        "over the whole frame seeded by a mask head (grabcut_seed); then as mask; slower, about 20 ms a view)",
+        "where the object is: none (the whole frame), roi, mask, depth or grabcut (see below)",
         choices=("none", "roi", "mask", "depth", "grabcut"),
-    ),
-    Param(
-        "grabcut_seed",
-        GRABCUT_SEED_MODEL,
-        "crop grabcut without an ROI: the checkpoint whose mask head seeds GrabCut (a path, or a shipped "
-        "model's bare name; the default, the table-top model, was trained on rendered tables and bins); "
-        "'model' = model_path's own head; a model without a head: the frame less 20 % on each edge",
-    ),
-    Param(
-        "second_opinion",
-        "auto",
-        "pair and reference modes: a second checkpoint asked about the pairs the model is unsure of "
-        "(confidence under 0.5), whose answer is published where its confidence is higher by 0.1 (counted in "
-        "second_opinions); auto = the table-top model (circlat_tabletop.pt) with the default model, none with "
-        "another; '' = never; a path or a shipped model's bare name",
-    ),
-    Param(
-        "camera_info_topic",
-        "",
-        "crop depth: the current camera's sensor_msgs/CameraInfo, whose intrinsics place the object (pose's "
-        "position: the mean of its visible surface points in the image's optical frame, metres); '' = beside "
-        "current_topic (current/image_raw -> current/camera_info); without it the position stays zero",
-    ),
-    Param(
-        "depth_min_height",
-        0.01,
-        "crop depth: metres closer to the camera than the supporting plane that count as the object",
-        range=(0.001, 1.0),
-    ),
-    Param(
-        "peer_check",
-        True,
-        "crop mask, depth or grabcut, pair mode: the published confidence times exp(-d / 5 degrees), d the "
-        "estimate's disagreement (modulo a half turn) with polar correlation on the same two crops and on a "
-        "second pair: the object's two height maps (depth) or its two silhouettes (mask, grabcut); with "
-        "grabcut also times (smaller mask / larger mask)^2; the published angle is the second pair's (the "
-        "object's shape) unless the model and the colour peer agree within 5 degrees against it (then the "
-        "model's; the model outvoted: peer_replaced), turned by half a turn where two of the three see it so "
-        "(with grabcut: where the silhouettes do; peer_half_turns)",
-        runtime=True,
-    ),
-    Param(
-        "min_level_range",
-        12,
-        "a view (after its crop) whose levels span less than this (of 255) is blank: counted as blank_views, "
-        "never estimated (it shows nothing to turn: a lens cap, the light off, a dark object on black); 0 = off",
-        range=(0, 255),
-        runtime=True,
+        group="inputs",
     ),
     Param(
         "crop_scale",
         2.0,
-        "crop mode: side of the square crop in units of the ROI's or mask's longer side",
+        "side of the square crop in units of the ROI's or mask's longer side",
         range=(1.0, 8.0),
+        group="inputs",
+    ),
+    Param(
+        "depth_min_height",
+        0.01,
+        "crop depth: metres above the supporting plane that count as the object",
+        range=(0.001, 1.0),
+        group="inputs",
+    ),
+    Param(
+        "camera_info_topic",
+        "",
+        "crop depth: CameraInfo whose intrinsics place the object; '' = beside current_topic",
+        group="inputs",
+    ),
+    Param(
+        "grabcut_seed",
+        GRABCUT_SEED_MODEL,
+        "crop grabcut without an ROI: the checkpoint whose mask head seeds GrabCut; 'model' = model_path's",
+        group="inputs",
+    ),
+    Param(
+        "min_level_range",
+        12,
+        "a cropped view whose levels span less than this (of 255) is blank, never estimated; 0 = off",
+        range=(0, 255),
+        runtime=True,
+        group="inputs",
+    ),
+    Param(
+        "library_path",
+        "",
+        "library mode: object library (.npz) from `circlat library build` with this model",
+        group="inputs",
+    ),
+    Param(
+        "object_id",
+        "",
+        "library mode: the library object the current image shows; '' = recognised",
+        runtime=True,
+        group="inputs",
+    ),
+    # model: what estimates
+    Param(
+        "model_path",
+        "",
+        "trained checkpoint (.pt) or a shipped model's bare name; '' = the shipped default",
+        group="model",
+    ),
+    Param(
+        "camera_elevation_deg",
+        -1.0,
+        "with model_path '': the shipped model for the nearest camera elevation (degrees); -1 = the default",
+        range=(-1.0, 90.0),
+        group="model",
+    ),
+    Param(
+        "device", "cpu", "torch device: cpu, cuda or cuda:N (cpu, with a warning, where CUDA is missing)", group="model"
+    ),
+    Param("threads", 0, "torch CPU threads (0 = half the logical CPUs, at least 1)", range=(0, 256), group="model"),
+    Param(
+        "runtime",
+        "torch",
+        "what runs the encoder: torch (a TorchScript trace) or onnx (ONNX Runtime, CPU)",
+        choices=("torch", "onnx"),
+        group="model",
     ),
     Param(
         "accuracy",
         "auto",
-        "object-centred models, pair and reference modes: auto runs the accurate path (mask_rotations 4, "
-        "verify_candidates 6) on every pair whose cost fits 0.8 of the period between pairs and one pass "
-        "otherwise (both costs measured as it runs; /diagnostics counts each path); fast: one pass always; "
-        "accurate: the accurate path always (pairs that arrive faster wait or are dropped, as max_pending says)",
+        "object-centred models: fast (one pass), accurate (the accurate path), auto (accurate where it fits)",
         choices=ACCURACIES,
+        group="model",
     ),
     Param(
-        "mask_rotations",
-        0,
-        "object-centred models, the one-pass path (see accuracy): average the mask head over each image turned by "
-        "0 and 180 degrees (2) or by every quarter turn (4), 1 = once; 0 = the checkpoint's setting",
-        choices=(0, 1, 2, 4),
+        "second_opinion",
+        "auto",
+        "a second checkpoint asked where the model is unsure; auto = the table-top model beside the default; '' = none",
+        group="model",
     ),
     Param(
-        "placement_search",
-        0,
-        "object-centred models: try each view's polar grid at 9, 27 or 75 placements about its mask's centre and "
-        "radius and keep the pair that agrees best (eq. 7 maximised over shift and placements; 27: about half the "
-        "error on cluttered input, at about 13x the time a pair), 1 = the mask's own; 0 = the checkpoint's setting",
-        choices=(0, 1, 9, 27, 75),
+        "peer_check",
+        True,
+        "crop mask, depth or grabcut: weigh and correct the answer by the classical peers on the same crops",
+        runtime=True,
+        group="model",
     ),
-    Param(
-        "verify_candidates",
-        -1,
-        "object-centred models, the one-pass path (see accuracy): check eq. 7's k highest peaks by registering "
-        "the current view onto the reference (turned by each candidate angle) and re-place the current view's "
-        "polar grid by the best (the accurate path's 6), 0 = off; -1 = the checkpoint's setting",
-        range=(-1, 16),
-    ),
-    Param("slop", 0.0, "approximate pairing window in seconds (0 = exact stamps)", range=(0.0, 10.0), runtime=True),
+    # outputs: what is published
     Param(
         "confidence_threshold",
         -1.0,
-        "estimates with a lower confidence (confidence x, the "
-        "probability of being within 10 degrees) are not published",
+        "a pair under this confidence is published without its angle",
         range=(-1.0, 1.0),
         runtime=True,
+        group="outputs",
     ),
     Param(
         "ambiguity_margin",
         0.05,
-        "flag a 180-degree ambiguity when the opposite shift is this close",
+        "flag a half-turn ambiguity where the opposite shift scores this close",
         range=(0.0, 2.0),
         runtime=True,
-    ),
-    Param("angle_offset", 0.0, "radians added to every yaw", range=(-math.pi, math.pi), runtime=True),
-    Param(
-        "axis_sign",
-        1,
-        "+1: REP 103, a right-hand angle about +axis of the image's frame (clockwise on the "
-        "display for an optical frame); -1: counter-clockwise on the display",
-        range=(-1, 1),
-        runtime=True,
+        group="outputs",
     ),
     Param(
         "axis",
         "z",
-        "the image frame's viewing axis, about which the quaternions turn: z for an optical "
-        "frame (REP 103), x for a camera_link-style frame",
+        "the image frame's viewing axis the quaternions turn about: z (optical frame) or x (camera_link)",
         choices=("x", "y", "z"),
+        group="outputs",
     ),
-    Param("library_path", "", "library mode: object library (.npz) from `circlat library build` with this model"),
     Param(
-        "object_id",
-        "",
-        "library mode: which library object the current image shows; empty with a scan library: recognised, "
-        "published on `object`",
+        "axis_sign",
+        1,
+        "+1: REP 103 about +axis (clockwise on the display for an optical frame); -1: counter-clockwise",
+        range=(-1, 1),
         runtime=True,
+        group="outputs",
     ),
-    Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0)),
+    Param("angle_offset", 0.0, "radians added to every yaw", range=(-math.pi, math.pi), runtime=True, group="outputs"),
+    Param("diagnostics_period", 1.0, "seconds between /diagnostics messages", range=(0.05, 60.0), group="outputs"),
+    # queues: what waits, and for how long
+    Param("qos_depth", 5, "subscription queue depth", range=(1, 1000), group="queues"),
+    Param("queue_size", 10, "pairing queue per topic", range=(1, 1000), group="queues"),
     Param(
-        "autostart",
-        True,
-        "configure and activate at start-up; false = a managed lifecycle node that waits "
-        "for `ros2 lifecycle set <node> configure` / `activate`",
+        "max_queue_mb",
+        256,
+        "bound on the decoded images waiting to be paired, MiB (the oldest go first)",
+        range=(1, 65536),
+        group="queues",
     ),
+    Param(
+        "max_pending",
+        1,
+        "complete pairs that may wait for the model (1 = only the newest; more: bag replay)",
+        range=(1, 1000),
+        group="queues",
+    ),
+    Param(
+        "slop",
+        0.0,
+        "approximate pairing window in seconds (0 = exact stamps)",
+        range=(0.0, 10.0),
+        runtime=True,
+        group="queues",
+    ),
+    Param(
+        "jump_tolerance",
+        1.0,
+        "seconds: a stamp this far before the last pair resets pairing instead of being dropped",
+        range=(0.0, 3600.0),
+        group="queues",
+    ),
+    # expert: how the work runs
+    Param(
+        "parallel_pair",
+        True,
+        "encode a pair's two images on two threads at once; false = one batch on one thread",
+        group="expert",
+    ),
+    Param(
+        "spin_wait_ms",
+        0.0,
+        "after each pair, poll this long for the next before blocking (lower latency, a busy core)",
+        range=(0.0, 1000.0),
+        group="expert",
+    ),
+    Param(
+        "max_pixels",
+        4096 * 4096,
+        "largest image accepted (width x height), checked before a compressed image is decoded",
+        range=(1, 16384 * 16384),
+        group="expert",
+    ),
+    Param("autostart", True, "configure and activate at start-up; false = a managed lifecycle node", group="expert"),
 )
 
 BY_NAME = {p.name: p for p in PARAMS}
+# names the node does not take, and where their job is done
+MOVED = {
+    "transport": "use image_transport (raw or compressed).",
+    **{
+        name: f"a checkpoint's inference setting: circlat export --checkpoint IN --out OUT --set {name}=N, then "
+        "model_path:=OUT (or accuracy:=accurate)."
+        for name in ("mask_rotations", "placement_search", "verify_candidates")
+    },
+}
 RUNTIME = tuple(p.name for p in PARAMS if p.runtime)
 
 USAGE = """\
@@ -309,12 +306,15 @@ def _shown(default) -> str:
 
 def help_text() -> str:
     lines = [USAGE]
-    for p in PARAMS:
-        d = _shown(p.default)
-        allowed = p.allowed()
-        head = f"  {p.name} ({p.type_name}, default {d}{', ' + allowed if allowed else ''})"
-        lines.append(head + ("  [runtime]" if p.runtime else ""))
-        lines.append(f"      {p.description}")
+    for g in GROUPS:
+        lines.append(f"\n {g}:")
+        for p in (p for p in PARAMS if p.group == g):
+            d = _shown(p.default)
+            allowed = p.allowed()
+            head = f"  {p.name} ({p.type_name}, default {d}{', ' + allowed if allowed else ''})"
+            lines.append(head + ("  [runtime]" if p.runtime else ""))
+            lines.append(f"      {p.description}")
+    lines.append("\nThe longer explanations: docs/parameters.md.")
     return "\n".join(lines) + "\n"
 
 
@@ -324,12 +324,80 @@ def yaml_defaults() -> dict:
 
 
 def markdown_table() -> str:
-    """The README's parameter table (the test suite holds the README to this text)."""
-    rows = ["| parameter | type | default | allowed | runtime | description |", "|---|---|---|---|---|---|"]
-    for p in PARAMS:
-        d = _shown(p.default)
-        rows.append(
-            f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
-            f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |"
-        )
-    return "\n".join(rows) + "\n"
+    """docs/parameters.md's tables, one per group (the test suite holds the page to this text)."""
+    rows = []
+    for g in GROUPS:
+        rows += [
+            f"### {g}",
+            "",
+            "| parameter | type | default | allowed | runtime | description |",
+            "|---|---|---|---|---|---|",
+        ]
+        for p in (p for p in PARAMS if p.group == g):
+            d = _shown(p.default)
+            rows.append(
+                f"| `{p.name}` | {p.type_name} | `{d}` | {p.allowed().replace('|', '/')} | "
+                f"{'yes' if p.runtime else ''} | {p.description.replace('|', '/')} |"
+            )
+        rows.append("")
+    return "\n".join(rows)
+
+
+def resolve(p: dict, log) -> dict:
+    """The values configure uses: ``model_path`` filled in (from ``camera_elevation_deg`` or the
+    shipped default) and every choice checked; a mistake raises :class:`CirclatError` (one line)."""
+    p = dict(p)
+    elevation = p["camera_elevation_deg"]
+    if elevation != -1.0:  # -1: not set
+        try:
+            trained_for, shipped = model_for_elevation(elevation)
+        except ValueError:
+            raise CirclatError(
+                f"parameter camera_elevation_deg={elevation!r}: use -1 (not set) or [0, 90] degrees."
+            ) from None
+        if p["model_path"]:
+            raise CirclatError(
+                "parameters model_path and camera_elevation_deg both set: give one (camera_elevation_deg picks "
+                "a shipped model; model_path names any checkpoint)."
+            )
+        p["model_path"] = shipped
+        if log is not None:
+            log.info(f"camera_elevation_deg {elevation:g}: the model trained at {trained_for:g} degrees")
+    if not p["model_path"]:
+        p["model_path"] = default_model_path()
+    p["second_opinion"] = second_opinion_for(p["second_opinion"], p["model_path"])  # auto: beside the default only
+    if p["mode"] not in ("pair", "reference", "library"):
+        raise CirclatError(f"parameter mode={p['mode']!r}: use pair, reference or library.")
+    if p["axis"] not in ("x", "y", "z"):
+        raise CirclatError(f"parameter axis={p['axis']!r}: use x, y or z.")
+    for prm in PARAMS:
+        if prm.choices and p[prm.name] not in prm.choices:
+            allowed = ", ".join(str(c) for c in prm.choices)
+            raise CirclatError(f"parameter {prm.name}={p[prm.name]!r}: use one of {allowed}.")
+    if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
+        raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
+    return p
+
+
+def parse_value(name: str, text: str) -> object:
+    """``NAME=VALUE`` from the command line as the node would take ``-p NAME:=VALUE``: typed as the
+    parameter's default, checked against its range. Raises :class:`CirclatError` (one line)."""
+    prm = BY_NAME.get(name)
+    if prm is None:
+        import difflib
+
+        near = difflib.get_close_matches(name, list(BY_NAME), n=1)
+        raise CirclatError(f"unknown parameter {name!r}" + (f"; did you mean {near[0]!r}?" if near else "") + ".")
+    kind = type(prm.default)
+    try:
+        if kind is bool:
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            value: object = text.lower() in ("true", "1")
+        else:
+            value = {int: int, float: float, str: str}[kind](text)
+    except ValueError:
+        raise CirclatError(f"parameter {name}={text!r}: not a {prm.type_name}.") from None
+    if prm.range and not prm.range[0] <= value <= prm.range[1]:
+        raise CirclatError(f"parameter {name}={text!r}: outside {prm.allowed()}.")
+    return value

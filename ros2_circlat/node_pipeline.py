@@ -13,88 +13,53 @@
 # limitations under the License.
 
 
-"""The node's estimate: the models it loaded and what one job becomes (no subscriptions here).
+"""The node's estimate: the worker's side of one job (no subscriptions here).
 
-:class:`Pipeline` holds the one-pass :class:`~.estimator.Estimator`, the accurate path's (issue
-``accuracy``: :class:`~.accuracy.AccuracyPolicy` picks per pair), the library of library mode and the
-reference latent of reference mode. :meth:`Pipeline.process` runs on the node's worker thread: the
-encoder, eq. 7 (:func:`~.inverse.inverse_estimate`), the peer check, and the messages through
-:class:`~.node_outputs.Outputs`.
+:class:`Pipeline` holds the node's :class:`~.pipeline.PairPipeline` (the one-pass and accurate
+estimators, the second opinion, the peer check, the threshold), the library of library mode and the
+reference latent of reference mode. :meth:`Pipeline.process` runs on the node's worker thread and
+turns the pipeline's :class:`~.pipeline.Answer` into messages through :class:`~.node_outputs.Outputs`.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import threading
 import time
 from typing import Any
 
 import numpy as np
 
-from .accuracy import ACCURATE_SETTINGS, AccuracyPolicy, runs_accurate_path
-from .angles import fold_half_pi, image_to_rep103, wrap_pi
-from .classical import peer_check
+from .angles import fold_half_pi, wrap_pi
 from .errors import CirclatError
-from .node_main import default_threads
 from .node_stats import NodeStats
-
-PEER_CROPS = ("mask", "depth", "grabcut")  # the crops whose views the peer check correlates
+from .pipeline import Answer, PairPipeline, Settings, View
 
 
 class Pipeline:
-    """The models of one configured node (built by :meth:`load`) and the worker's processing.
+    """The models of one configured node (built at configure) and the worker's processing.
 
     ``p`` is the node's parameter dict (runtime changes show through it, read under ``lock``)."""
 
     def __init__(self, p: dict, stats: NodeStats, lock: threading.Lock, logger):
-        import torch
-
-        from .estimator import Estimator
-
         self.p, self.stats, self.lock, self.log = p, stats, lock, logger
-        torch.set_num_threads(p["threads"] or default_threads())
-        device = p["device"]
-        if device.startswith("cuda") and not torch.cuda.is_available():
-            logger.warning("CUDA is not available; running the model on the CPU.")
-            device = "cpu"
-        self.device = device
-        second = p["second_opinion"] if p["mode"] != "library" else ""  # resolved by node_setup.resolve
-        self.estimator = Estimator(
-            p["model_path"],
-            device,
-            p["ambiguity_margin"],
-            mask_rotations=p["mask_rotations"],
-            runtime=p["runtime"],
-            placement_search=p["placement_search"],
-            verify_candidates=p["verify_candidates"],
-            parallel_pair=p["parallel_pair"],
-            second_opinion=second or None,
-        )
-        self.accurate = None  # the accurate path's estimator (accuracy auto or accurate, pair or reference mode)
+        settings = Settings.from_params(p)
+        if p["mode"] == "library":  # library mode: one pass, no second opinion (the scan decides)
+            settings = dataclasses.replace(settings, second_opinion="", accuracy="fast")
+        self.pairs = PairPipeline(settings, logger=logger)
+        self.estimator = self.pairs.fast
+        self.accurate = self.pairs.accurate
+        self.policy = self.pairs.policy
         self.library: Any = None  # library mode: the Library, and its ScanMatcher for a scan library
         self.matcher: Any = None
         try:
-            self.estimator.warm_up()  # the first real pair must not pay torch's lazy start-up
-            self.policy = AccuracyPolicy(p["accuracy"])
-            if p["mode"] != "library" and runs_accurate_path(p["accuracy"], self.estimator.cfg.preset, p["model_path"]):
-                self.accurate = Estimator(
-                    p["model_path"],
-                    device,
-                    p["ambiguity_margin"],
-                    runtime=p["runtime"],
-                    second_opinion=second or None,
-                    **ACCURATE_SETTINGS,
-                )
-                self.accurate.warm_up()
             if p["mode"] == "library":
                 self._load_library()
         except BaseException:
             self.close()
             raise
         self.reference: np.ndarray | None = None  # reference mode: the reference latent
-        self.reference_image: np.ndarray | None = (
-            None  # reference mode: the image behind it (debug image, verified path)
-        )
+        self.reference_view: View | None = None  # reference mode: the view behind it
 
     def _load_library(self) -> None:
         from .library import ScanMatcher, load_library, model_fingerprint
@@ -109,131 +74,103 @@ class Pipeline:
 
     def close(self) -> None:
         """Stop the estimators' helper threads (parallel_pair); the pipeline is not used after."""
-        for est in (self.estimator, self.accurate):
-            if est is not None:
-                est.close()
+        self.pairs.close()
 
     def set_ambiguity_margin(self, margin: float) -> None:
-        for est in (self.estimator, self.accurate):
-            if est is not None:
-                est.ambiguity_margin = margin
+        self.pairs.set_ambiguity_margin(margin)
 
     def describe(self) -> str:
-        """The effective settings, for the start-up line: the model, how its encoder runs, the crop,
-        the accuracy policy and both paths' settings."""
-        est, p, cfg = self.estimator, self.p, self.estimator.cfg
-        runtime = "ONNX Runtime" if est.runtime == "onnx" else "eager"
-        if est.runtime != "onnx" and est.traced:
-            runtime = f"traced ({est.trace_variant.removeprefix('trace').lstrip(', ') or 'plain'})"
-        runtime += ", a pair's two images on two threads" if p["parallel_pair"] else ""
-        peer = " with peer_check" if p["crop"] in PEER_CROPS and p["peer_check"] else ""
-        accurate = (
-            f" (accurate path: {ACCURATE_SETTINGS})"
-            if self.accurate is not None
-            else " (one pass only: no accurate path for this model or mode)"
-        )
-        return (
-            f"{p['model_path']} (R={est.R}, {cfg.image_size} px, {cfg.preset}, encoder {runtime}) on {self.device}; "
-            f"mode {p['mode']}; crop {p['crop']}{peer}; accuracy {self.policy.mode}{accurate}; "
-            f"second opinion {est.second_opinion or 'none'}; "
-            f"one pass: {cfg.inference.summary()}"
-        )
+        """The effective settings, for the start-up line."""
+        return self.pairs.describe(self.p["mode"])
 
-    def process(self, job, pending_reference, out, pop_position) -> None:
+    def _settings(self) -> None:
+        """The runtime parameters into the pipeline's settings (``ros2 param set``)."""
+        with self.lock:
+            p = dict(self.p)
+        s = self.pairs.settings
+        now = dataclasses.replace(
+            s,
+            **{k: p[k] for k in ("confidence_threshold", "axis_sign", "angle_offset", "peer_check") if k in p},
+        )
+        if now != s:
+            self.pairs.settings = now
+
+    def process(self, job, pending_reference, out, pop_position=None) -> None:
         """One job of :meth:`~.node_inputs.Inputs.offer` -> the messages on ``out`` (None: deactivated).
-        ``pending_reference``: a new reference image (reference mode); ``pop_position(header)``: the
-        object's place in the current view (crop depth), or None."""
-        mode, header, ref_img, cur_img, (t_rx, t_queued), aux = job
-        from .estimator import second_opinion
-        from .inverse import inverse_estimate
-
+        ``pending_reference``: a new reference view (reference mode)."""
+        mode, header, ref, cur, (t_rx, t_queued), crop = job
         self.stats.stage("queue", (time.monotonic() - t_queued) * 1e3)
+        self._settings()
         tm: dict = {}
-        readout: dict = {}  # verify_window's window, from encode_pair
-        path = self.policy.choose() if self.accurate is not None else "fast"
-        est = self.accurate if path == "accurate" and self.accurate is not None else self.estimator
         t_enc = time.monotonic()
         if mode == "pair":
-            z_ref, z_cur = est.encode_pair([ref_img], [cur_img], tm, readout)
+            got = self.pairs.estimate([ref], [cur], crop, timings=tm)
         elif mode == "reference":
             if pending_reference is not None:
-                self.reference = self.estimator.encode([pending_reference])
-                self.reference_image = pending_reference
-            if self.reference is None:
+                self.reference = self.estimator.encode([pending_reference.image])
+                self.reference_view = pending_reference
+            if self.reference is None or self.reference_view is None:
                 return
-            if est.cfg.inference.verify_candidates and self.reference_image is not None:
-                z_ref, z_cur = est.encode_pair([self.reference_image], [cur_img], tm, readout)
+            path = self.pairs.choose_path()
+            est = self.pairs.estimator(path)
+            readout: dict = {}
+            if est.cfg.inference.verify_candidates:
+                z_ref, z_cur = est.encode_pair([self.reference_view.image], [cur.image], tm, readout)
             else:
-                z_ref, z_cur = self.reference, est.encode([cur_img], tm)
+                z_ref, z_cur = self.reference, est.encode([cur.image], tm)
+            got = self.pairs.answers(
+                est, z_ref, z_cur, readout, [self.reference_view], [cur], crop, path, peer_check=False
+            )
+            self.pairs.policy.record(path, time.monotonic() - t_enc)
         elif self.matcher is not None:
-            return self.process_scan(header, cur_img, t_rx, out)
+            return self.process_scan(header, cur.image, t_rx, out)
         else:
             oid = self.p["object_id"]
             if not oid:
                 self.log.warning("library mode: set the parameter object_id", throttle_duration_sec=5.0)
                 return
             z_ref = self.library.default_latent(oid)[None]
-            z_cur = self.estimator.encode([cur_img], tm)
-        if not (np.isfinite(z_ref).all() and np.isfinite(z_cur).all()):
-            self.stats.count("non_finite", "the encoder gave a non-finite latent (NaN/inf input or weights)")
-            return
+            z_cur = self.estimator.encode([cur.image], tm)
+            got = self.pairs.answers(self.estimator, z_ref, z_cur, {}, None, [cur], crop, "fast")
         t_inv = time.monotonic()
-        res = inverse_estimate(
-            z_ref,
-            z_cur,
-            ambiguity_margin=self.estimator.ambiguity_margin,
-            temperature=self.estimator.temperature,
-            observable_min=self.estimator.cfg.inference.observable_min,
-            **readout,
-        )
-        ref_second = ref_img if mode == "pair" else self.reference_image
-        if est.second is not None and ref_second is not None:  # unsure: ask the second opinion
-            res = second_opinion(est.second, [ref_second], [cur_img], res)
-            if res.second is not None and res.second[0]:
-                self.stats.count("second_opinions")
-        self.policy.record(path, time.monotonic() - t_enc)
-        if res.unobservable is not None and res.unobservable[0]:
-            self.stats.count("unobservable")  # confidence 0: the view shows no turn (a body of revolution)
-        t_pub = time.monotonic()
-        peak, amb, confidence = float(res.peak[0]), bool(res.ambiguous[0]), float(res.confidence[0])
-        if not all(math.isfinite(v) for v in (peak, confidence, float(res.yaw[0]))):
-            self.stats.count("non_finite", "eq. 7 gave a non-finite score (a constant latent?)")
+        tm["inverse_ms"] = max(0.0, (t_inv - t_enc) * 1e3 - tm.get("preprocess_ms", 0.0) - tm.get("encode_ms", 0.0))
+        self.publish(got[0], header, out, ref, cur, t_rx, tm)
+
+    def publish(self, a: Answer, header, out, ref: View | None, cur: View, t_rx, tm) -> None:
+        """One answer as messages and counters: the confidence always, the angles where published."""
+        if a.error is not None:
+            self.stats.count(a.counter or "estimator_errors", a.error)
             return
-        with self.lock:
-            p = dict(self.p)
-        if mode == "pair" and p["peer_check"] and p["crop"] in PEER_CROPS:
-            # the classical peers on the same crops (and the height maps or silhouettes): a turn they do not share is
-            # the kind that is wrong (docs/experiments.md, "The peer check")
-            pc = peer_check(float(res.yaw[0]), p["crop"], ref_img, cur_img, aux)
-            confidence *= pc.factor  # folded: the same whichever half turn
-            res.yaw[0] = pc.yaw
-            if pc.replaced:
-                self.stats.count("peer_replaced")
-            if pc.turned:
-                self.stats.count("peer_half_turns")
+        for flag, counter in (
+            (a.second, "second_opinions"),
+            (a.unobservable, "unobservable"),  # confidence 0: the view shows no turn (a body of revolution)
+            (a.peer_replaced, "peer_replaced"),
+            (a.peer_turned, "peer_half_turns"),
+        ):
+            if flag:
+                self.stats.count(counter)
         if out is None:  # deactivated while this pair was in flight
             return
-        out.confidence(header, confidence, peak, amb)
-        if not confidence >= p["confidence_threshold"]:
+        t_pub = time.monotonic()
+        out.confidence(header, a.confidence, a.peak, a.ambiguous)
+        if not a.published:
             self.stats.count("low_confidence")
             self.stats.processed()
             return
-        # REP 103: a right-hand angle about +axis of the image's frame (the viewing axis of an optical
-        # frame); axis_sign -1 gives the image convention (counter-clockwise on the display)
-        yaw = float(wrap_pi(p["axis_sign"] * float(image_to_rep103(res.yaw[0])) + p["angle_offset"]))
-        grasp = float(fold_half_pi(yaw))
-        out.orientation(header, p["axis"], yaw, grasp, pop_position(header))
+        assert a.yaw is not None and a.grasp is not None
+        out.orientation(header, self.p["axis"], a.yaw, a.grasp, a.position)
         if out.wants_debug():
-            ref = ref_img if mode == "pair" else self.reference_image if mode == "reference" else None
-            out.debug(header, self.debug_image(ref, cur_img, float(res.yaw[0]), confidence, amb, yaw))
-        out.angles(yaw, grasp)
+            ref_view = ref if ref is not None else self.reference_view
+            ref_img = ref_view.image if ref_view is not None else None
+            out.debug(header, self.debug_image(ref_img, cur.image, a.yaw_image, a.confidence, a.ambiguous, a.yaw))
+        out.angles(a.yaw, a.grasp)
         t_end = time.monotonic()
         self.stats.processed(
             (t_end - t_rx) * 1e3,
             {
                 "preprocess": tm.get("preprocess_ms"),
                 "encode": tm.get("encode_ms"),
-                "inverse": (t_pub - t_inv) * 1e3,
+                "inverse": tm.get("inverse_ms"),
                 "publish": (t_end - t_pub) * 1e3,
             },
         )

@@ -23,9 +23,9 @@ import difflib
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from .errors import CirclatError
-from .node_params import PARAMS, Param
-from .resources import default_model_path, model_for_elevation, second_opinion_for
+from .node_params import MOVED, PARAMS, Param, resolve
+
+__all__ = ["declare", "descriptor", "moved_parameter", "resolve", "unknown_parameters"]
 
 
 def descriptor(prm: Param) -> ParameterDescriptor:
@@ -54,13 +54,22 @@ def declare(node) -> list[str]:
     return [prm.name for prm in PARAMS]
 
 
+def moved_parameter(overrides) -> str | None:
+    """The start-up error for an override of a parameter the node no longer has (:data:`~.node_params.MOVED`),
+    naming where it went; None where there is none."""
+    for name in sorted(overrides):
+        if name in MOVED:
+            return f"parameter {name!r} is not the node's: {MOVED[name]}"
+    return None
+
+
 def unknown_parameters(overrides, names: list[str]) -> list[str]:
     """A line for each start-up override the node does not have (a typo, another node's), which
     would otherwise be ignored without a word, with the nearest name it has."""
     known = set(names) | {"use_sim_time", "start_type_description_service"}
     lines = []
     for name in sorted(overrides):
-        if name in known or name.startswith("qos_overrides."):
+        if name in known or name in MOVED or name.startswith("qos_overrides."):
             continue
         near = difflib.get_close_matches(name, names, n=1)
         lines.append(
@@ -69,38 +78,3 @@ def unknown_parameters(overrides, names: list[str]) -> list[str]:
             + " (circlat_node --help lists them)"
         )
     return lines
-
-
-def resolve(p: dict, log) -> dict:
-    """The values configure uses: ``model_path`` filled in (from ``camera_elevation_deg`` or the
-    shipped default) and every choice checked; a mistake raises :class:`CirclatError` (one line)."""
-    p = dict(p)
-    elevation = p["camera_elevation_deg"]
-    if elevation != -1.0:  # -1: not set
-        try:
-            trained_for, shipped = model_for_elevation(elevation)
-        except ValueError:
-            raise CirclatError(
-                f"parameter camera_elevation_deg={elevation!r}: use -1 (not set) or [0, 90] degrees."
-            ) from None
-        if p["model_path"]:
-            raise CirclatError(
-                "parameters model_path and camera_elevation_deg both set: give one (camera_elevation_deg picks "
-                "a shipped model; model_path names any checkpoint)."
-            )
-        p["model_path"] = shipped
-        log.info(f"camera_elevation_deg {elevation:g}: the model trained at {trained_for:g} degrees")
-    if not p["model_path"]:
-        p["model_path"] = default_model_path()
-    p["second_opinion"] = second_opinion_for(p["second_opinion"], p["model_path"])  # auto: beside the default only
-    if p["mode"] not in ("pair", "reference", "library"):
-        raise CirclatError(f"parameter mode={p['mode']!r}: use pair, reference or library.")
-    if p["axis"] not in ("x", "y", "z"):
-        raise CirclatError(f"parameter axis={p['axis']!r}: use x, y or z.")
-    for prm in PARAMS:
-        if prm.choices and p[prm.name] not in prm.choices:
-            allowed = ", ".join(str(c) for c in prm.choices)
-            raise CirclatError(f"parameter {prm.name}={p[prm.name]!r}: use one of {allowed}.")
-    if not (p["device"] == "cpu" or p["device"] == "cuda" or p["device"].startswith("cuda:")):
-        raise CirclatError(f"parameter device={p['device']!r}: use cpu, cuda or cuda:N.")
-    return p

@@ -162,7 +162,7 @@ def test_fuzz_every_malformed_kind_interleaved_with_valid_pairs(harness_factory,
     import cv2
 
     rng = np.random.default_rng(12)
-    h = harness_factory(transport=transport, max_pixels=4 * 10**6)
+    h = harness_factory(image_transport=transport, max_pixels=4 * 10**6)
     h.collect(Float64, "/circlat/yaw")
     h.collect(Vector3Stamped, "/circlat/confidence")
     msg_type, suffix = (Image, "") if transport == "raw" else (CompressedImage, "/compressed")
@@ -319,13 +319,11 @@ STARTUP_MISTAKES = [
     (["-p", "mode:=x"], "mode"),
     (["-p", "max_pixels:=0"], "max_pixels"),
     (["-p", "crop:=box"], "crop"),
-    (["-p", "mask_rotations:=3"], "mask_rotations"),
+    (["-p", "mask_rotations:=4"], "circlat export --checkpoint IN --out OUT --set mask_rotations=N"),
     (["-p", "runtime:=tensorrt"], "runtime"),
-    (["-p", "mask_rotations:=4"], "object-centred"),
-    (["-p", "placement_search:=5"], "placement_search"),
-    (["-p", "placement_search:=9"], "object-centred"),
-    (["-p", "verify_candidates:=17"], "verify_candidates"),
-    (["-p", "verify_candidates:=6"], "object-centred"),
+    (["-p", "placement_search:=9"], "--set placement_search=N"),
+    (["-p", "verify_candidates:=6"], "--set verify_candidates=N"),
+    (["-p", "transport:=compressed"], "use image_transport"),
     (["-p", "model_path:=DIR"], "is a directory"),
     (["-p", "model_path:=/nonexistent.pt"], "does not exist"),
     (["-p", "camera_elevation_deg:=95.0"], "camera_elevation_deg"),
@@ -421,11 +419,11 @@ def test_diagnostics_warn_when_an_input_goes_stale(harness_factory, procedural_s
 
 
 def test_threads_0_means_half_the_logical_cpus(monkeypatch):
-    from ros2_circlat import node_main
+    from ros2_circlat import pipeline
 
     for cpus, want in ((2, 1), (1, 1), (16, 8), (None, 1)):
-        monkeypatch.setattr(node_main.os, "cpu_count", lambda cpus=cpus: cpus)
-        assert node_main.default_threads() == want
+        monkeypatch.setattr(pipeline.os, "cpu_count", lambda cpus=cpus: cpus)
+        assert pipeline.default_threads() == want
 
 
 def test_two_nodes_with_one_name_are_told_in_diagnostics(tiny_checkpoint):

@@ -125,17 +125,20 @@ def published_yaws_and_confidences(h, ims, shifts) -> tuple[np.ndarray, np.ndarr
     return np.array(got, float), np.array([m.vector.x for m in h.received["/circlat/confidence"]])
 
 
-def test_placement_search_answers_with_the_estimators_searched_estimate(harness_factory, procedural_set):
-    """placement_search:=9 on the shipped object-centred default, over DDS: each published yaw and
-    confidence is what the Estimator's search gives for the same pair (and not the one-pass answer
-    where the two differ)."""
+def test_placement_search_answers_with_the_estimators_searched_estimate(harness_factory, procedural_set, tmp_path):
+    """The shipped object-centred default exported with placement_search 9 (``circlat export --set``: the
+    node takes no inference knob), over DDS: each published yaw and confidence is what the Estimator's
+    search gives for the same pair."""
+    from ros2_circlat.checkpoint import export_checkpoint
     from ros2_circlat.resources import default_model_path
 
-    h = harness_factory(model_path=str(default_model_path()), placement_search=9, accuracy="fast")
+    searched = tmp_path / "searched.pt"
+    export_checkpoint(default_model_path(), searched, {"placement_search": "9"})
+    h = harness_factory(model_path=str(searched), accuracy="fast")
     assert h.node.pipeline.estimator.cfg.inference.placement_search == 9
     ims, shifts = procedural_set.images[0], (3, 9, 20)
     got, conf = published_yaws_and_confidences(h, ims, shifts)
-    est = Estimator(default_model_path(), placement_search=9, second_opinion="circlat_tabletop.pt")  # as the node
+    est = Estimator(searched)  # another checkpoint than the default: no second opinion, as the node runs it
     res = est.estimate([ims[0]] * 3, [ims[s] for s in shifts])
     assert res.placement is not None and res.placement.shape == (3, 2)
     np.testing.assert_allclose(np.asarray(wrap_pi(got - res.yaw), float), 0.0, atol=1e-4)
@@ -164,7 +167,9 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
         h.wait_for(lambda t_next=t_next: time.monotonic() >= t_next)
     got = [rep103_to_image(quat_yaw(m.quaternion)) for m in h.received["/circlat/rotation"]]
     conf = [m.vector.x for m in h.received["/circlat/confidence"]]
-    est = Estimator(default_model_path(), second_opinion="circlat_tabletop.pt", **ACCURATE_SETTINGS)  # as the node
+    est = Estimator(
+        default_model_path(), second_opinion="circlat_tabletop.pt", inference=ACCURATE_SETTINGS
+    )  # as the node
     res = [est.estimate([ims[0]], [ims[s]]) for s in shifts]  # one pair at a time, as the node does
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
     np.testing.assert_allclose(conf, [r.confidence[0] for r in res], atol=1e-5)

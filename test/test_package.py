@@ -180,9 +180,15 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     for n in assigns:
         env[n.targets[0].id] = ast.literal_eval(n.value)
     args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]
-    assert {"namespace", "node_name", "params_file", "use_sim_time", "model_path", "transport", "autostart"} <= set(
-        args
-    )
+    assert {
+        "namespace",
+        "node_name",
+        "params_file",
+        "use_sim_time",
+        "model_path",
+        "image_transport",
+        "autostart",
+    } <= set(args)
     assert "LifecycleNode(" in src  # lifecycle events and `ros2 lifecycle` work on what it starts
     for name in node_params:
         assert name in args

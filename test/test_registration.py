@@ -280,9 +280,9 @@ def test_export_sets_verify_candidates_and_the_estimator_reads_it(tmp_path):
     model, _ = load_checkpoint(dst)
     assert model.cfg.inference.verify_candidates == 6
     assert Estimator(dst, trace=False).cfg.inference.verify_candidates == 6
-    assert Estimator(dst, trace=False, verify_candidates=0).cfg.inference.verify_candidates == 0
+    assert Estimator(dst, trace=False, inference={"verify_candidates": 0}).cfg.inference.verify_candidates == 0
     with pytest.raises(CirclatError, match="verify_candidates"):
-        Estimator(dst, trace=False, placement_search=27)
+        Estimator(dst, trace=False, inference={"placement_search": 27})
 
 
 @needs_coil20

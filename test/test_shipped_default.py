@@ -71,7 +71,7 @@ MEASURED_SHIPPED_TEXTURE_E_PI = 0.0080  # measured (stage 8): E_pi 0.0080, media
 
 @needs_coil20
 def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level():
-    """The node's mask_rotations:=4 on the shipped default, robot level (offset, scale, light, noise,
+    """mask_rotations 4 (circlat export --set) on the shipped default, robot level (offset, scale, light, noise,
     unseen texture photographs), unseen COIL-20 objects 11-20, 200 pairs: measured (stage 8) E_pi
     0.0400 with one pass and 0.0255 with four (the same model, the same pairs; on the bench, median of
     four seeds of 200 pairs, 0.0365 -> 0.0159, better on every seed). Until stage 7 this test drew 100
@@ -103,7 +103,7 @@ MEASURED_ROTATIONS_E_PI = 0.0255  # E_pi 0.0255 (one pass: 0.0400), 200 pairs, s
 
 @needs_coil20
 def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_level():
-    """The node's placement_search:=27 on the shipped default, the robot level's 100 pairs of the
+    """placement_search 27 (circlat export --set) on the shipped default, the robot level's 100 pairs of the
     test above (unseen COIL-20 objects 11-20, unseen texture photographs): eq. 7 maximised over the
     shift and 27 grid placements of each view. Measured (stage 8) E_pi 0.0471 with one pass, 0.0077
     searched, five answers of the 100 beyond 10 degrees. On these pairs the published confidence ranks

@@ -18,18 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accuracy import ACCURATE_SETTINGS, runs_accurate_path
 from ..angles import angle_error_summary
-from ..checkpoint import read_checkpoint
-from ..classical import PeerView
-from ..classical import peer_check as check_peers
-from ..depth import object_from_depth
 from ..errors import CirclatError
-from ..estimator import Estimator
-from ..estimator import grabcut_seed as grabcut_seed_head
-from ..grabcut import find_object
-from ..imaging import crop_mask, crop_silhouette, level_range
-from ..resources import GRABCUT_SEED_MODEL, second_opinion_for
+from ..pipeline import BlankView, CropError, PairPipeline, Settings, ViewInput
+from ..resources import GRABCUT_SEED_MODEL
 from .read import iter_triples
 
 
@@ -62,57 +54,50 @@ def evaluate_bag(
     ``pairs_blank``."""
     if crop not in ("none", "depth", "grabcut"):
         raise CirclatError(f"crop={crop!r}; use none, depth or grabcut.")
-    preset = (read_checkpoint(checkpoint).get("model_config") or {}).get("preset")
-    path = "accurate" if runs_accurate_path(accuracy, preset, checkpoint) else "fast"
-    second = second_opinion_for(second_opinion, checkpoint) or None
-    est = Estimator(checkpoint, second_opinion=second, **(ACCURATE_SETTINGS if path == "accurate" else {}))
-    head = grabcut_seed_head(grabcut_seed, est) if crop == "grabcut" else None  # as the node's grabcut_seed
+    settings = Settings(
+        model_path=str(checkpoint),
+        crop=crop,
+        accuracy=accuracy,
+        min_level_range=min_level_range,
+        peer_check=peer_check,
+        grabcut_seed=grabcut_seed,
+        second_opinion=second_opinion,
+    )
+    pipe = PairPipeline(settings)
+    path = "accurate" if pipe.accurate is not None else "fast"
     truth, yaw, amb, conf = [], [], [], []
     buf: list = []
     no_object = blank = 0
 
-    def view(img, depth):
-        """One view as the node crops it -> (crop, what its peer check needs beside it)."""
-        if crop == "none":
-            return img, None
-        if crop == "depth":
-            mask, height = object_from_depth(depth)
-            return crop_mask(img, mask), PeerView(crop_mask(height, mask))
-        mask = find_object(img, probability=head)
-        return crop_mask(img, mask), PeerView(crop_silhouette(mask), float((mask > 0).mean()))
-
-    def views(t):
-        (ref, ref_aux), (cur, cur_aux) = view(t.reference, t.reference_depth), view(t.current, t.current_depth)
-        return ref, cur, (ref_aux, cur_aux)
-
     def flush():
-        res = est.estimate([v[0] for _, v in buf], [v[1] for _, v in buf])
-        for (t, (ref, cur, aux)), y, c in zip(buf, res.yaw, res.confidence):
-            if crop != "none" and peer_check:
-                pc = check_peers(float(y), crop, ref, cur, aux)
-                y, c = pc.yaw, c * pc.factor
+        got = pipe.estimate([v[0] for _, v in buf], [v[1] for _, v in buf], crop, path=path)
+        for (t, _), a in zip(buf, got):
             truth.append(t.yaw)
-            yaw.append(float(y))
-            conf.append(float(c))
-        amb.extend(res.ambiguous)
+            yaw.append(a.yaw_image)
+            conf.append(a.confidence)
+            amb.append(a.ambiguous)
         buf.clear()
 
     for tr in iter_triples(bag, depth=crop == "depth", convention=truth_convention, **topics):
         if tr.yaw is None:
             raise CirclatError(f"bag {bag} has no ground-truth topic; bag evaluate needs one.")
         try:
-            v = views(tr)
-        except CirclatError:  # DepthError, an empty mask: the node would drop this pair and count it
-            no_object += 1
-            continue
-        if min(level_range(v[0]), level_range(v[1])) < min_level_range:
+            v = (
+                pipe.view(ViewInput(tr.reference, depth=tr.reference_depth), crop),
+                pipe.view(ViewInput(tr.current, depth=tr.current_depth), crop),
+            )
+        except BlankView:
             blank += 1
+            continue
+        except CropError:  # no depth plane, an empty mask: the node drops this pair and counts it
+            no_object += 1
             continue
         buf.append((tr, v))
         if len(buf) == batch:
             flush()
     if buf:
         flush()
+    pipe.close()
     if not truth:
         raise CirclatError(f"bag {bag} holds no complete pairs.")
     s: dict = dict(angle_error_summary(np.array(truth), np.array(yaw), amb))
@@ -127,7 +112,7 @@ def evaluate_bag(
         path=path,
         pairs_without_object=no_object,
         pairs_blank=blank,
-        second_opinion=second or "",
+        second_opinion=pipe.settings.second_opinion,
     )
     return s
 

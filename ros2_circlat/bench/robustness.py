@@ -45,13 +45,13 @@ from tqdm import tqdm
 
 from ..angles import angle_error_summary, shift_to_angle, wrap_pi
 from ..checkpoint import load_checkpoint
-from ..classical import PeerView, peer_check
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import TEST_TEXTURES, coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
-from ..estimator import Estimator, second_opinion
-from ..inverse import estimate_from_similarity, inverse_estimate
+from ..estimator import SHARED_INFERENCE, Estimator
+from ..inverse import inverse_estimate
 from ..model import ForwardNetwork, circular_similarity, placement_similarity
+from ..pipeline import PairPipeline, Segment, Settings, View, cut
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
 
 FRAME = 128  # rendered frame side in pixels (what a camera crop would hand the node)
@@ -180,40 +180,33 @@ def node_crop(imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0
     """What the node's ``crop`` parameter does to each view, given the view's object mask: ``roi``
     crops about the mask's bounding box (a detector's box), ``mask`` also erases the background;
     ``mask-noisy`` does the same with :func:`segmenter_error` masks."""
-    return node_crop_and_silhouettes(imgs, masks, crop, scale)[0]
+    return [v.image for v in node_views(imgs, masks, crop, scale)]
 
 
-def node_crop_and_silhouettes(
-    imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0
-) -> tuple[list[np.ndarray], list[np.ndarray | None]]:
-    """:func:`node_crop` and, with ``mask`` and ``mask-noisy``, each view's silhouette cropped the same
-    way (:func:`~.imaging.crop_silhouette` of the mask the crop used: the peer check's second peer;
-    None where the view has no mask pixel or the crop is not a mask)."""
-    from ..imaging import crop_mask, crop_roi, crop_silhouette
-
+def node_views(imgs: np.ndarray, masks: np.ndarray, crop: str, scale: float = 2.0) -> list[View]:
+    """Each view cut out by the pipeline's crop (:func:`~..pipeline.cut`) from its true mask (or,
+    ``mask-noisy``, its :func:`segmenter_error` mask; ``roi``: the mask's bounding box, as a detector
+    would give it); a view with no mask pixel (fully occluded) is the whole frame."""
     if crop == "mask-noisy":
         masks = segmenter_error(masks, seed=int(masks.sum()) % 2**31)
-    out, sils = [], []
+    out = []
     for img, m in zip(imgs, masks):
         ys, xs = np.nonzero(m)
-        sil = None
-        if crop == "none" or len(xs) == 0:  # a fully occluded view: the node gets the whole frame
-            out.append(img)
+        if crop == "none" or len(xs) == 0:
+            out.append(View(img))
         elif crop == "roi":
             x0, y0 = int(xs.min()), int(ys.min())
-            out.append(crop_roi(img, x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1, scale))
+            out.append(cut(img, "roi", roi=(x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1), scale=scale))
         else:
-            m8 = m.astype(np.uint8) * 255
-            out.append(crop_mask(img, m8, scale))
-            sil = crop_silhouette(m8, scale)
-        sils.append(sil)
-    return out, sils
+            out.append(cut(img, "mask", Segment(m.astype(np.uint8) * 255), scale=scale))
+    return out
 
 
 class LatentMethod:
-    """A circular-latent encoder run as the node runs it (:class:`Estimator`): eq. 7 as written and the
-    sub-bin readout, plus the peak confidence. ``crop`` (roi | mask) first cuts each view as the
-    node's ``crop`` parameter would, from the view's true mask."""
+    """A circular-latent encoder run as the node runs it (:class:`~..pipeline.PairPipeline`, one pass):
+    eq. 7 as written ("eq7") and the published estimate ("subbin", with its confidence). ``crop`` (roi |
+    mask | mask-noisy) first cuts each view as the node's ``crop`` parameter would, from the view's
+    true mask."""
 
     def __init__(
         self,
@@ -224,11 +217,16 @@ class LatentMethod:
         second: Estimator | None = None,
     ):
         """``peer_check`` (with a mask crop): the estimate as the node publishes it with its
-        ``peer_check`` parameter (:func:`~.classical.peer_check` on the colour crops and the
-        silhouettes: the vote and the confidence's factor). ``second``: the node's ``second_opinion``
-        (:func:`~.estimator.second_opinion`), asked about the pairs this model is unsure of."""
-        self.est = Estimator(None, model=model)
-        self.second = second
+        ``peer_check`` parameter (:func:`~..classical.peer_check`). ``second``: the node's
+        ``second_opinion`` (:func:`~..estimator.second_opinion`), asked about the pairs this model is
+        unsure of."""
+        node_crop_name = "mask" if crop == "mask-noisy" else crop
+        self.pipe = PairPipeline(
+            Settings(accuracy="fast", crop=node_crop_name, peer_check=peer_check, second_opinion=""), model=model
+        )
+        self.est = self.pipe.fast
+        self.est.temperature = temperature
+        self.est.second = second
         self.cfg = model.cfg
         self.temperature = temperature
         self.crop = crop
@@ -263,13 +261,12 @@ class LatentMethod:
         readout: dict = {}
         if self.crop != "none":
             assert pairs.ref_mask is not None and pairs.cur_mask is not None  # crops come with masks
-            (ref, ref_sil), (cur, cur_sil) = (
-                node_crop_and_silhouettes(pairs.ref, pairs.ref_mask, self.crop),
-                node_crop_and_silhouettes(pairs.cur, pairs.cur_mask, self.crop),
-            )
-            zr, zc, readout = self.encode_pairs(ref, cur)
-        elif self.cfg.inference.verify_candidates:
-            zr, zc, readout = self.encode_pairs(pairs.ref, pairs.cur)
+            ref = node_views(pairs.ref, pairs.ref_mask, self.crop)
+            cur = node_views(pairs.cur, pairs.cur_mask, self.crop)
+        else:
+            ref, cur = [View(x) for x in pairs.ref], [View(x) for x in pairs.cur]
+        if self.crop != "none" or self.cfg.inference.verify_candidates:
+            zr, zc, readout = self.encode_pairs([v.image for v in ref], [v.image for v in cur])
         else:
             zr, zc = self.encode(pairs.ref), self.encode(pairs.cur)
         R = self.cfg.R
@@ -277,20 +274,12 @@ class LatentMethod:
             return self._searched(zr, zc)
         plain = circular_similarity(zr, zc, centre=False).numpy()  # eq. 7: plain cosine, integer argmax
         eq7 = wrap_pi(shift_to_angle(plain.argmax(1), R))
-        res = estimate_from_similarity(  # the node's readout (with verify_window: within the window)
-            circular_similarity(zr, zc).numpy().astype(np.float64), temperature=self.temperature, **readout
-        )
-        if self.second is not None:  # the pairs as this model saw them (its crops, or the frames)
-            seen = (ref, cur) if self.crop != "none" else (list(pairs.ref), list(pairs.cur))
-            res = second_opinion(self.second, list(seen[0]), list(seen[1]), res)
-        if self.peer_check and self.crop in ("mask", "mask-noisy"):
-            yaw, conf = res.yaw.copy(), res.confidence.copy()
-            for i, (a, b, sa, sb) in enumerate(zip(ref, cur, ref_sil, cur_sil)):
-                aux = (PeerView(sa), PeerView(sb)) if sa is not None and sb is not None else None
-                pc = peer_check(float(yaw[i]), "mask", a, b, aux)
-                yaw[i], conf[i] = pc.yaw, conf[i] * pc.factor
-            return {"eq7": yaw, "subbin": yaw, "confidence": conf, "peak": res.peak}
-        return {"eq7": eq7, "subbin": res.yaw, "confidence": res.confidence, "peak": res.peak}
+        crop = self.pipe.settings.crop
+        got = self.pipe.answers(self.est, zr.numpy(), zc.numpy(), readout, ref, cur, crop, "fast")
+        yaw = np.array([a.yaw_image for a in got])
+        conf = np.array([a.confidence for a in got])
+        peak = np.array([a.peak for a in got])
+        return {"eq7": yaw if self.peer_check else eq7, "subbin": yaw, "confidence": conf, "peak": peak}
 
     def _searched(self, zr: torch.Tensor, zc: torch.Tensor) -> dict:
         """(n, K, R) latents: the "eq7" column is argmax over shift and both views' placements of the
@@ -405,13 +394,7 @@ def run_robustness(
         temp = float((ck.get("train_config") or {}).get("loss", {}).get("temperature", 0.1))
         inf = model.cfg.inference
         second = (
-            Estimator(
-                second_opinion,
-                mask_rotations=inf.mask_rotations,
-                verify_candidates=inf.verify_candidates,
-                verify_fourier_mellin=inf.verify_fourier_mellin,
-                verify_window=inf.verify_window,
-            )
+            Estimator(second_opinion, inference={k: getattr(inf, k) for k in SHARED_INFERENCE})
             if second_opinion
             else None
         )

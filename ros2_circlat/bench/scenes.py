@@ -40,13 +40,12 @@ from tqdm import tqdm
 
 from ..angles import e_2pi, e_pi, wrap_pi
 from ..atomic import atomic_file
-from ..classical import PEER_SIZE, PeerView, fourier_mellin, peer_check, polar_phase_correlation
+from ..classical import PEER_SIZE, PeerView, fourier_mellin, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
-from ..depth import DepthError, segment_depth
+from ..depth import DepthError
 from ..errors import CirclatError
-from ..grabcut import find_object
-from ..imaging import crop_mask, crop_silhouette
-from ..resources import GRABCUT_SEED_MODEL, second_opinion_for
+from ..pipeline import PairPipeline, Settings, View, ViewInput, check_level, cut
+from ..resources import GRABCUT_SEED_MODEL
 from .robustness import confidence_summary
 
 
@@ -83,27 +82,25 @@ def run_scenes(
     """Every pair of the scenes folder ``src`` through every method -> the JSON the command writes.
     ``grabcut_seed``, ``second_opinion``: the node's parameters (:func:`~.estimator.grabcut_seed`,
     :func:`~.resources.second_opinion_for`)."""
-    from ..estimator import Estimator
-    from ..estimator import grabcut_seed as seed_head
-
     meta = load_scenes(src)
     scenes = meta["scenes"][:limit] if limit else meta["scenes"]
-    second = second_opinion_for(second_opinion, checkpoint) or None
-    fast = Estimator(checkpoint, second_opinion=second)
-    # the accurate path is the object-centred preset's (its mask head): other models have one pass only
-    centred = fast.cfg.preset == "centred"
-    slow = (
-        Estimator(checkpoint, mask_rotations=4, verify_candidates=6, second_opinion=second)
-        if accurate and centred
-        else None
+    pipe = PairPipeline(
+        Settings(
+            model_path=str(checkpoint),
+            grabcut_seed=grabcut_seed,
+            second_opinion=second_opinion,
+            accuracy="auto" if accurate else "fast",
+        )
     )
-    head = seed_head(grabcut_seed, fast)  # crop grabcut's seed, as the node's
+    second = pipe.settings.second_opinion
+    fast = pipe.fast
     truth, fam, ious, seg_ms, skipped = [], [], [], [], []
     grabcut_ms: list[float] = []
     grabcut_failures = 0
     shown: list[tuple] = []  # the first pairs, for the picture
     est: dict[str, list] = {}
     conf: dict[str, list] = {}
+    crops = ("none", "depth", "mask", "grabcut")
 
     def put(name, value, c=None):
         est.setdefault(name, []).append(float(value))
@@ -111,61 +108,61 @@ def run_scenes(
             conf.setdefault(name, []).append(float(c))
 
     for s in tqdm(scenes, desc="scenes", unit="pair", disable=not progress):
-        views = {}
-        peers: dict[str, dict] = {}  # each view's PeerView per crop
+        views: dict[str, dict[str, View]] = {}  # each view as each crop cuts it (the pipeline's crop)
         try:
             for v in "ab":
                 rgb, depth, inst = read_view(src, s["scene"], v)
+                given = ViewInput(rgb, mask=np.where(inst == 1, 255, 0).astype(np.uint8), depth=depth)
                 t0 = time.perf_counter()
-                seg = segment_depth(depth)
+                seg = pipe.segment(given, "depth")
+                assert seg is not None and seg.mask is not None and given.mask is not None
                 seg_ms.append((time.perf_counter() - t0) * 1e3)
-                truth_mask = np.where(inst == 1, 255, 0).astype(np.uint8)
-                on, tm = seg.mask > 0, truth_mask > 0
+                on, tm = seg.mask > 0, given.mask > 0
                 ious.append(float((on & tm).sum() / max(1, (on | tm).sum())))
-                h8 = seg.height_image()
                 t0 = time.perf_counter()
-                try:  # crop:=grabcut, no ROI: GrabCut seeded by the model's mask head, as the node's
-                    gc = find_object(rgb, probability=head)
-                    gc_crop, gc_aux = crop_mask(rgb, gc), PeerView(crop_silhouette(gc), float((gc > 0).mean()))
-                except CirclatError:  # the node drops such a view; here it gives confidence 0
-                    gc_crop, gc_aux = rgb, PeerView(share=0.0)
+                try:  # crop:=grabcut, no ROI: GrabCut seeded by grabcut_seed's mask head
+                    gc = pipe.view(given, "grabcut")
+                except CirclatError:  # the node drops such a pair; scored here as the frame at confidence 0
+                    gc = View(rgb, PeerView(share=0.0))
                     grabcut_failures += 1
                 grabcut_ms.append((time.perf_counter() - t0) * 1e3)
                 views[v] = {
-                    "none": rgb,
-                    "depth": crop_mask(rgb, seg.mask),
-                    "mask": crop_mask(rgb, truth_mask),
-                    "grabcut": gc_crop,
+                    "none": View(rgb),
+                    "depth": cut(rgb, "depth", seg, scale=pipe.settings.crop_scale),
+                    "mask": pipe.view(given, "mask"),
+                    "grabcut": gc,
                 }
-                peers[v] = {
-                    "depth": PeerView(crop_mask(h8, seg.mask)),
-                    "mask": PeerView(crop_silhouette(truth_mask)),
-                    "grabcut": gc_aux,
-                }
+                check_level(views[v]["depth"], pipe.settings.min_level_range)
         except CirclatError as e:  # no depth segmentation, or the target out of sight (an empty mask)
             skipped.append({"scene": s["scene"], "why": str(e)})
             continue
         truth.append(float(s["yaw"]))
         fam.append(s["family"])
-        a, b = views["a"], views["b"]
-        for crop in ("none", "depth", "mask", "grabcut"):
-            r = fast.estimate([a[crop]], [b[crop]])
-            put(f"model, one pass | {crop}", r.yaw[0], r.confidence[0])
-            if crop != "none":  # the node's peer check on the same crops: the estimate, reweighed, the peers' vote
-                pc = peer_check(float(r.yaw[0]), crop, a[crop], b[crop], (peers["a"][crop], peers["b"][crop]))
-                put(f"model, one pass + peer check | {crop}", pc.yaw, r.confidence[0] * pc.factor)
+        a, b = [views["a"][c] for c in crops], [views["b"][c] for c in crops]
+        readout: dict = {}
+        z_ref, z_cur = fast.encode_pair([x.image for x in a], [x.image for x in b], readout=readout)
+        plain = pipe.answers(fast, z_ref, z_cur, readout, a, b, crops, "fast", peer_check=False)
+        checked = pipe.answers(fast, z_ref, z_cur, readout, a, b, crops, "fast", peer_check=True)
+        slow = pipe.estimate(a, b, crops, path="accurate") if pipe.accurate is not None else None
+        for i, crop in enumerate(crops):
+            put(f"model, one pass | {crop}", plain[i].yaw_image, plain[i].confidence)
+            if crop != "none":  # as published: the peer check's vote and factor on the same crops
+                put(f"model, one pass + peer check | {crop}", checked[i].yaw_image, checked[i].confidence)
             if crop == "depth" and len(shown) < 4:
-                shown.append((a["none"], b["none"], a["depth"], b["depth"], truth[-1], float(r.yaw[0])))
-            if slow is not None:
-                r = slow.estimate([a[crop]], [b[crop]])
-                put(f"model, accurate | {crop}", r.yaw[0], r.confidence[0])
-            put(f"polar correlation | {crop}", polar_phase_correlation(_fit(a[crop]), _fit(b[crop])))
-            put(f"Fourier-Mellin | {crop}", fourier_mellin(_fit(a[crop]), _fit(b[crop])))
+                shown.append((a[0].image, b[0].image, a[i].image, b[i].image, truth[-1], plain[i].yaw_image))
+            if slow is not None:  # as published (with a crop, the peer check too)
+                put(f"model, accurate | {crop}", slow[i].yaw_image, slow[i].confidence)
+            ca, cb = _fit(a[i].image), _fit(b[i].image)
+            put(f"polar correlation | {crop}", polar_phase_correlation(ca, cb))
+            put(f"Fourier-Mellin | {crop}", fourier_mellin(ca, cb))
         for crop, name in (("depth", "height"), ("mask", "silhouette"), ("grabcut", "silhouette")):
-            sa, sb = peers["a"][crop].second, peers["b"][crop].second
+            pa, pb = views["a"][crop], views["b"][crop]
+            sa = pa.aux.second if pa.aux is not None else None
+            sb = pb.aux.second if pb.aux is not None else None
             if sa is None or sb is None:  # no GrabCut mask: the colour crops, as the peer check has then
-                sa, sb = a[crop], b[crop]
+                sa, sb = pa.image, pb.image
             put(f"polar correlation on {name} | {crop}", polar_phase_correlation(_fit(sa), _fit(sb)))
+    pipe.close()
     if not truth:
         raise DepthError(f"{src}: no scene gave a depth segmentation ({skipped[:1]}).")
     t = np.asarray(truth)

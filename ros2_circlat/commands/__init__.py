@@ -15,7 +15,7 @@
 """The command groups of ``circlat`` (as ros2cli's verbs): one module each, each with a
 ``register(sub)`` adding its subparser; ``ros2_circlat.cli`` is only the entry point."""
 
-from . import bag, bench, data, demo, export, library, node, train
+from . import bag, bench, data, demo, estimate, export, library, node, train
 
-GROUPS = (train, node, data, bag, library, demo, bench, export)
+GROUPS = (node, estimate, train, data, bag, library, demo, bench, export)
 """In the order ``circlat --help`` lists them."""

@@ -35,7 +35,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.xml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
-        ("share/" + package_name + "/configs", glob("configs/*.yaml")),
+        ("share/" + package_name + "/train_configs", glob("train_configs/*.yaml")),
     ]
     + tree("models")
     + tree("bags"),
@@ -84,7 +84,7 @@ setup(
     entry_points={
         "console_scripts": [
             "circlat = ros2_circlat.cli:main",
-            "circlat_node = ros2_circlat.node_main:entry",
+            "circlat_node = ros2_circlat.node.main:entry",
         ],
     },
 )

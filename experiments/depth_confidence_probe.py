@@ -13,7 +13,11 @@
 # limitations under the License.
 
 """Probe: would agreement with the classical peers on the same crop make the crop:=depth confidence
-say when it failed? AUROC for "grasp within 10 degrees" on `circlat bench scenes` per-pair JSON."""
+say when it failed? AUROC for "grasp within 10 degrees" on `circlat bench scenes` per-pair JSON.
+
+    circlat bench scenes SCENES_VAL --out runs/scenes_val
+    python3 experiments/depth_confidence_probe.py runs/scenes_val/scenes.json
+"""
 
 import json
 import sys
@@ -21,9 +25,10 @@ import sys
 import numpy as np
 
 from ros2_circlat.angles import wrap_pi
-from ros2_circlat.bench.robustness import auroc
+from ros2_circlat.metrics import auroc
 
-pp = json.load(open(sys.argv[1]))["per_pair"]
+with open(sys.argv[1]) as f:
+    pp = json.load(f)["per_pair"]
 t = np.asarray(pp["yaw"])
 E = {k: np.asarray(v) for k, v in pp["estimates"].items()}
 for crop in ("depth", "mask"):

@@ -12,16 +12,22 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Probe: fusions of the crop:=depth estimates of `circlat bench scenes` (per-pair JSON) on a validation set."""
+"""Probe: fusions of the crop:=depth estimates of `circlat bench scenes` (per-pair JSON) on a validation set.
+
+circlat bench scenes SCENES_VAL --out runs/scenes_val
+python3 experiments/depth_fusion_probe.py runs/scenes_val/scenes.json
+"""
 
 import json
 import sys
 
 import numpy as np
 
-from ros2_circlat.angles import e_2pi, e_pi, wrap_pi
+from ros2_circlat.angles import wrap_pi
+from ros2_circlat.metrics import auroc, e_2pi, e_pi
 
-res = json.load(open(sys.argv[1]))
+with open(sys.argv[1]) as f:
+    res = json.load(f)
 pp = res["per_pair"]
 t = np.asarray(pp["yaw"])
 E = {k: np.asarray(v) for k, v in pp["estimates"].items()}
@@ -64,14 +70,14 @@ votes = (d(m + np.pi, ph) < d(m, ph)).astype(int) + (d(m + np.pi, pr) < d(m, pr)
 show("model, half turn if both polars say so", np.where(votes == 2, m + np.pi, m))
 mm, pm = E["model, one pass | mask"], E["polar correlation | mask"]
 show("crop:=mask: model", mm)
-show("crop:=mask: model, half turn if the colour polar says so", np.where(d(mm + np.pi, pm) < d(mm, pm), mm + np.pi, mm))
+flip = d(mm + np.pi, pm) < d(mm, pm)
+show("crop:=mask: model, half turn if the colour polar says so", np.where(flip, mm + np.pi, mm))
 # the medoid's angle with the half turn of the rule above (both polars), and with the height polar's
 votes_p = (d(pick + np.pi, ph) < d(pick, ph)).astype(int) + (d(pick + np.pi, pr) < d(pick, pr)).astype(int)
 show("medoid, half turn if both polars say so", np.where(votes_p == 2, pick + np.pi, pick))
 show("medoid, half turn from the height polar", np.where(d(pick + np.pi, ph) < d(pick, ph), pick + np.pi, pick))
 # the confidence of the published medoid: the model's, times exp(-d / 5 deg), d the summed folded
 # disagreement with the two others of (a) the model's estimate (the node's peer check), (b) the medoid
-from ros2_circlat.bench.robustness import auroc  # noqa: E402
 
 fused = np.where(votes_p == 2, pick + np.pi, pick)
 err = np.degrees(fold(fused, t))
@@ -88,7 +94,8 @@ for name, c in (("model's agreement", conf * fa), ("medoid's agreement", conf * 
 chosen = np.where(agree & (fold(m, pr) > np.radians(5)), ph, m)
 votes_c = (d(chosen + np.pi, ph) < d(chosen, ph)).astype(int) + (d(chosen + np.pi, pr) < d(chosen, pr)).astype(int)
 show("polars-agree rule, half turn if both say so", np.where(votes_c == 2, chosen + np.pi, chosen))
-show("polars-agree rule, half turn from the height polar", np.where(d(chosen + np.pi, ph) < d(chosen, ph), chosen + np.pi, chosen))
+flip = d(chosen + np.pi, ph) < d(chosen, ph)
+show("polars-agree rule, half turn from the height polar", np.where(flip, chosen + np.pi, chosen))
 pub = np.where(d(chosen + np.pi, ph) < d(chosen, ph), chosen + np.pi, chosen)
 ok = np.degrees(fold(pub, t)) <= 10
 for name, c in (

@@ -29,14 +29,14 @@ import argparse
 import numpy as np
 import torch
 
-from ros2_circlat.angles import e_pi, wrap_pi
-from ros2_circlat.bench.robustness import auroc
+from ros2_circlat.angles import wrap_pi
 from ros2_circlat.classical import peer_agreement
 from ros2_circlat.data.scenes import load_scenes, read_view
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.estimator import Estimator
 from ros2_circlat.grabcut import object_from_box
 from ros2_circlat.imaging import crop_mask
+from ros2_circlat.metrics import auroc, e_pi
 from ros2_circlat.preprocess import fit_image, to_tensor
 from ros2_circlat.resources import default_model_path
 

@@ -25,7 +25,7 @@ rounds of ``--pairs`` pairs; encode time as the node's diagnostics report it (``
 usual real-time tuning; the kernel then idles its cores by polling instead of halting them, so a
 slow wake that remains is not the guest's idle states).
 
-    python3 scripts/idle_speed_probe.py models/circlat_robust.pt [--gap 12] [--rounds 3] [--pairs 100]
+    python3 experiments/idle_speed_probe.py models/circlat_robust.pt [--gap 12] [--rounds 3] [--pairs 100]
         [--cpu-dma-latency]
 """
 

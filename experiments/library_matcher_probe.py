@@ -31,8 +31,9 @@ from collections import defaultdict
 import cv2
 import numpy as np
 
-from ros2_circlat.angles import e_pi
-from ros2_circlat.library import CROP_SCALE, blend_weight, dark_background_mask, grey, read_scan_views, wrap
+from ros2_circlat.data.scans import read_scan_views
+from ros2_circlat.library import CROP_SCALE, blend_weight, dark_background_mask, grey, wrap
+from ros2_circlat.metrics import e_pi
 
 
 def crop_features(img, mask, size=48, dx=0.0, dy=0.0, ds=1.0, grad=0.0, sil_w=1.0):

@@ -20,7 +20,7 @@ one image (batch 1) with torch's TorchScript trace (the node's default) and with
 and 2 threads, alternating, median of ``--rounds`` rounds of ``--repeats`` calls each.
 
     pip install onnx onnxruntime
-    python3 scripts/onnx_speed_probe.py models/circlat_robust.pt --coil ../shared/data/coil-20
+    python3 experiments/onnx_speed_probe.py models/circlat_robust.pt --coil ../shared/data/coil-20
 
 The export is the node's (``estimator.export_onnx``, which notes the trap of the polar grid buffer);
 the sessions here spin between calls (ONNX Runtime's default), the node's do not.

@@ -35,12 +35,13 @@ import sys
 import cv2
 import numpy as np
 
-from ros2_circlat.angles import e_2pi, e_pi, wrap_pi
+from ros2_circlat.angles import wrap_pi
 from ros2_circlat.bench.robustness import LatentMethod, coil_pairs, level_bank, node_crop_and_silhouettes
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.classical import FUSE_DEG, PEER_SIZE, polar_phase_correlation
 from ros2_circlat.data.perturb import sweep_families
 from ros2_circlat.data.textures import coil_sources, texture_bank
+from ros2_circlat.metrics import e_2pi, e_pi
 
 TOL = math.radians(FUSE_DEG)
 

@@ -14,7 +14,7 @@
 
 """Is a centred-preset model's error its mask's shape or its polar grid's placement? (issue 10.)
 
-    python3 scripts/placement_probe.py MODEL.pt [MODEL.pt ...] --coil COIL20_DIR [--poseset runs/apc80/N5]
+    python3 experiments/placement_probe.py MODEL.pt [MODEL.pt ...] --coil COIL20_DIR [--poseset runs/apc80/N5]
         [--pairs 200] [--seeds 0 1 2]
 
 On the bench's robot-level pairs (unseen COIL-20 objects 11-20, test textures; with ``--poseset`` the
@@ -37,11 +37,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ros2_circlat.angles import e_pi, shift_to_angle, wrap_pi
+from ros2_circlat.angles import shift_to_angle, wrap_pi
 from ros2_circlat.bench.robustness import coil_pairs, poseset_pairs
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT
 from ros2_circlat.data.textures import coil_sources, texture_bank
+from ros2_circlat.metrics import e_pi
 from ros2_circlat.model import circular_similarity, mask_moments
 from ros2_circlat.preprocess import fit_image, to_tensor
 
@@ -59,7 +60,7 @@ torch.set_num_threads(2)
 bank = texture_bank("test")
 if a.poseset:
     from ros2_circlat.data.poseset import load_poseset
-    from ros2_circlat.train import detect_pose_sign
+    from ros2_circlat.training.train import detect_pose_sign
 
     pset = load_poseset(a.poseset)
     _, test_idx = pset.split(0)

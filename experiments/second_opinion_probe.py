@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ros2_circlat.angles import e_pi
 from ros2_circlat.bench.robustness import coil_pairs, level_bank
 from ros2_circlat.data.perturb import sweep_families
 from ros2_circlat.data.scenes import load_scenes, read_view
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.estimator import Estimator
+from ros2_circlat.metrics import e_pi
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from test_real_images import DISCS, disc, view  # noqa: E402

@@ -14,7 +14,7 @@
 
 """How should eq. 7's candidates be verified? The choices behind ``verify_candidates`` (issue 10).
 
-    python3 scripts/verify_probe.py MODEL.pt (--coil COIL20_DIR | --poseset POSESET) [--mask-rotations 4]
+    python3 experiments/verify_probe.py MODEL.pt (--coil COIL20_DIR | --poseset POSESET) [--mask-rotations 4]
         [--grid-radius rms] [--candidates 6] [--flip-pairs] [--full-res] [--seeds 0 1 2 3] [--pairs 200]
 
 Robot-level pairs of unseen COIL-20 objects 11-20 (``coil_pairs`` with the given seeds, test textures),
@@ -47,9 +47,10 @@ import torch.nn.functional as F
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from segmentation_probe import mask_iou  # noqa: E402
 
-from ros2_circlat.angles import TWO_PI, e_2pi, e_pi, shift_to_angle, wrap_pi  # noqa: E402
+from ros2_circlat.angles import TWO_PI, shift_to_angle, wrap_pi  # noqa: E402
 from ros2_circlat.bench.robustness import robot_pair_maker  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
+from ros2_circlat.metrics import e_2pi, e_pi
 from ros2_circlat.model import circular_similarity  # noqa: E402
 from ros2_circlat.preprocess import fit_image, to_tensor  # noqa: E402
 from ros2_circlat.registration import (  # noqa: E402

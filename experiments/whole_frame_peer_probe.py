@@ -27,14 +27,15 @@ import argparse
 import numpy as np
 from scipy import ndimage
 
-from ros2_circlat.angles import e_2pi, e_pi, wrap_pi
-from ros2_circlat.bench.robustness import auroc, coil_pairs, level_bank
+from ros2_circlat.angles import wrap_pi
+from ros2_circlat.bench.robustness import coil_pairs, level_bank
 from ros2_circlat.classical import PeerView, peer_check
 from ros2_circlat.data.perturb import sweep_families
 from ros2_circlat.data.scenes import load_scenes, read_view
 from ros2_circlat.data.textures import coil_sources, texture_bank
 from ros2_circlat.estimator import Estimator
 from ros2_circlat.imaging import crop_mask, crop_silhouette
+from ros2_circlat.metrics import auroc, e_2pi, e_pi
 
 
 def head_mask(est: Estimator, img: np.ndarray, rotations: int) -> np.ndarray | None:

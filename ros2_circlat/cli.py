@@ -42,11 +42,11 @@ def main(argv=None) -> int:
     if argv[:1] == ["node"]:  # everything after `node` belongs to rclpy (--ros-args -p ..., --params-file)
         rest = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
         if "-h" in rest or "--help" in rest:  # help without rclpy, torch or the model
-            from .node_params import help_text
+            from .params import help_text
 
             sys.stdout.write(help_text())
             return 0
-        from . import node_main
+        from .node import main as node_main
 
         return node_main.finish(node_main.main(["circlat_node"] + argv[1:]))
     args = build_parser().parse_args(argv)

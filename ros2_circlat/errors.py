@@ -35,7 +35,7 @@ def startup_error(e: BaseException) -> str:
     except ImportError:  # a ROS-free caller: no rclpy exception to name
         InvalidParameterTypeException = InvalidParameterValueException = ParameterException = ()  # type: ignore
 
-    from .node_params import BY_NAME
+    from .params import BY_NAME
 
     text = str(e).replace("\n", " ")
     if isinstance(e, CirclatError):

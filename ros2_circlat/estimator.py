@@ -293,10 +293,7 @@ def second_opinion(second: Estimator, ref: list, cur: list, res: InverseResult) 
     whose confidence is under :data:`SECOND_BELOW` asked of ``second`` too, and answered by it where its
     confidence exceeds this model's by :data:`SECOND_MARGIN` (every field of the pair taken from it;
     ``second`` marks them). Why: the default's mask head and the table-top model's fail on different
-    backgrounds, and each is sure where it is right; validation, whole frame, accurate path: scenes
-    0.129 / 0.144 -> 0.078 / 0.085, COIL-20 1-10 at the robot level 0.0004 / 0.0025 unchanged (the
-    second asked on 8-10 % of its pairs), one pass scenes 0.213 / 0.197 -> 0.151 / 0.142, COIL
-    0.0238 / 0.0267 -> 0.0150 / 0.0251 (docs/experiments.md, "A second opinion")."""
+    backgrounds, and each is sure where it is right (docs/experiments.md, "A second opinion")."""
     conf = np.asarray(res.confidence)
     out = copy.copy(res)
     out.second = np.zeros(len(conf), bool)

@@ -397,9 +397,8 @@ def _circ_conv(cin, cout, stride=(1, 1)):
     The angle axis wraps by concatenating its last row before the first and its first after the
     last: the same values as ``F.pad(x, (0, 0, 1, 1), mode="circular")`` (and the same gradients),
     but the concatenation keeps a channels-last input channels-last, where the circular pad returns
-    a contiguous tensor that the next convolution converts back: with the node's frozen channels-last
-    trace one image 2.91 -> 2.62 ms, one pair as the node runs it 4.70 -> 4.38 ms (``circlat bench
-    speed``, docs/experiments.md "Speed")."""
+    a contiguous tensor that the next convolution converts back (a cost on every image of the node's
+    frozen channels-last trace; docs/experiments.md "Speed")."""
 
     class CircConv(nn.Module):
         def __init__(self):

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Rebuild the default model, models/circlat_robust.pt, from nothing (about 6 hours on 2 CPU cores):
-# synthetic N5 scans, then the twelve training steps of configs/circlat_robust/ in order (each starts
+# synthetic N5 scans, then the twelve training steps of train_configs/circlat_robust/ in order (each starts
 # from the previous one's weights), then the export. Usage: scripts/rebuild_default.sh COIL20_DIR
 set -euo pipefail
 COIL=${1:?usage: scripts/rebuild_default.sh COIL20_DIR}
-R=configs/circlat_robust
+R=train_configs/circlat_robust
 circlat data synth-scans runs/scans80 --objects 80 --cameras 5 --poses 120 --seed 0          # 2 min
 circlat data apc-proc runs/scans80 runs/apc80 --camera N5 --n-test 20                        # 1 min
 circlat train --config $R/01_robust_n5.yaml                                                   # encoder and decoder, eq. 6

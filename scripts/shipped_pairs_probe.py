@@ -30,11 +30,12 @@ import copy
 import numpy as np
 import torch
 
-from ros2_circlat.angles import angle_error_summary, wrap_pi
-from ros2_circlat.bench.robustness import LatentMethod, auroc, coil_pairs
+from ros2_circlat.angles import wrap_pi
+from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
 from ros2_circlat.checkpoint import load_checkpoint
 from ros2_circlat.data.perturb import ROBOT, Perturbation
 from ros2_circlat.data.textures import coil_sources, texture_bank
+from ros2_circlat.metrics import angle_error_summary, auroc
 
 
 def summary(s: dict) -> str:

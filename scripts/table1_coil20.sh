@@ -6,9 +6,9 @@ set -euo pipefail
 src=${1:?usage: $0 COIL20_DIR}
 [ -d runs/coil20-proc ] || circlat data coil-proc "$src" runs/coil20-proc
 for k in 0 1 2 3; do
-  circlat train --config configs/coil20_proc.yaml --set fold=$k --set label="Iter $((k+1))" --out runs/coil20/ours_fold$k.pt --quiet
-  circlat train --config configs/coil20_proc_paper.yaml --set fold=$k --set label="Iter $((k+1))" --out runs/coil20/paper_fold$k.pt --quiet
-  circlat train --config configs/coil20_proc_paper.yaml --set model.batchnorm=true --set fold=$k \
+  circlat train --config train_configs/coil20_proc.yaml --set fold=$k --set label="Iter $((k+1))" --out runs/coil20/ours_fold$k.pt --quiet
+  circlat train --config train_configs/coil20_proc_paper.yaml --set fold=$k --set label="Iter $((k+1))" --out runs/coil20/paper_fold$k.pt --quiet
+  circlat train --config train_configs/coil20_proc_paper.yaml --set model.batchnorm=true --set fold=$k \
     --set label="Iter $((k+1))" --out runs/coil20/paperbn_fold$k.pt --quiet
 done
 for m in ours paper paperbn; do  # ours | the paper's model | paper architecture + BatchNorm

@@ -33,7 +33,7 @@ needs_real_bags = pytest.mark.skipif(not REAL_BAGS.is_dir() and not IN_CI, reaso
 @pytest.fixture(scope="session")
 def tiny_checkpoint(tmp_path_factory):
     """A tiny model trained for a few hundred steps on procedural shapes (~10 s), shared by tests."""
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     out = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
     cfg = TrainConfig(
@@ -57,7 +57,7 @@ def tiny_centred_run(out, mask_width: int = 12, **settings):
     """The tiny centred model's training run on procedural shapes (12 x 36 poses, 32 px), every image
     offset, scaled and lit on its own; ``settings``: the rest of its TrainConfig (lr, steps, seed, a
     later stage's init_from and train_only)."""
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     model = {"preset": "centred", "image_size": 32, "width": 8, "hidden": 64, "mask_width": mask_width}
     cfg = TrainConfig(
@@ -142,11 +142,11 @@ def shipped_on_robot_pairs(settings: dict, n: int = 100, seed: int = 0):
 
 @functools.cache  # the same pairs and one pass for every setting: about 5 s each
 def _shipped_one_pass_on_robot_pairs(n: int, seed: int):
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.perturb import ROBOT
     from ros2_circlat.data.textures import coil_sources, texture_bank
+    from ros2_circlat.metrics import angle_error_summary
     from ros2_circlat.resources import default_model_path
 
     model, _ = load_checkpoint(default_model_path())

@@ -29,7 +29,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 class Harness:
     def __init__(self, params: dict, namespace: str = "circlat"):
-        from ros2_circlat.node import CirclatNode
+        from ros2_circlat.node.lifecycle import CirclatNode
 
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)

@@ -12,12 +12,12 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""accuracy:=auto (:class:`ros2_circlat.accuracy.AccuracyPolicy`) on streams of known rates and costs, with a
+"""accuracy:=auto (:class:`ros2_circlat.pipeline.AccuracyPolicy`) on streams of known rates and costs, with a
 fake clock: no timing in the tests."""
 
 import pytest
 
-from ros2_circlat.accuracy import AccuracyPolicy
+from ros2_circlat.pipeline import AccuracyPolicy
 
 
 class FakeClock:
@@ -103,8 +103,8 @@ def test_a_single_pair_after_a_long_pause_is_accurate():
 
 
 def test_only_the_object_centred_preset_has_an_accurate_path():
-    from ros2_circlat.accuracy import runs_accurate_path
     from ros2_circlat.errors import CirclatError
+    from ros2_circlat.pipeline import runs_accurate_path
 
     assert runs_accurate_path("auto", "centred", "m.pt") and runs_accurate_path("accurate", "centred", "m.pt")
     assert not runs_accurate_path("fast", "centred", "m.pt") and not runs_accurate_path("auto", "paper", "m.pt")

@@ -203,7 +203,7 @@ def test_the_sample_bag_at_the_default_settings_is_read_on_the_accurate_path():
     on 57 pairs, 6 half turns of which 1 not flagged ambiguous (a bar whose two ends look alike); one
     pass on the same pairs: E_pi 0.0285, 3 half turns not flagged."""
     from ros2_circlat.bag.evaluate import evaluate_bag
-    from ros2_circlat.demo import default_bag_path
+    from ros2_circlat.node.demo import default_bag_path
     from ros2_circlat.resources import default_model_path
 
     acc = evaluate_bag(default_bag_path(), default_model_path())

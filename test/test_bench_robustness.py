@@ -22,10 +22,10 @@ import cv2
 import numpy as np
 import pytest
 
-from ros2_circlat.bench.robustness import auroc, confidence_summary, coverage_errors
 from ros2_circlat.data.perturb import Perturbation
 from ros2_circlat.data.textures import TEST_TEXTURES
 from ros2_circlat.errors import CirclatError
+from ros2_circlat.metrics import auroc, confidence_summary, coverage_errors
 
 
 # --------------------------------------------------------------------------- scoring

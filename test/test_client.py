@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""One pair on demand (:mod:`ros2_circlat.client`, ``circlat ask``) from a node over real DDS: the
+"""One pair on demand (:mod:`ros2_circlat.node.client`, ``circlat ask``) from a node over real DDS: the
 answer is the one the estimator computes offline for the same pair, in the node's convention."""
 
 import math
@@ -27,8 +27,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from ros2_circlat.angles import fold_half_pi, rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
-from ros2_circlat.client import PairClient  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
+from ros2_circlat.node.client import PairClient  # noqa: E402
 
 
 def held_out_views(tiny_checkpoint, procedural_set):

@@ -244,6 +244,29 @@ def test_confidence_threshold_withholds_the_angle_as_the_node_does(tiny_checkpoi
             assert g["yaw"] == pytest.approx(f["yaw"]) and abs(g["grasp"]) <= math.pi / 2
 
 
+def test_a_truth_column_is_scored_with_the_metrics_of_the_records(tiny_checkpoint, procedural_set, tmp_path):
+    """A ``truth`` column: each record carries it and the closing stderr line scores the published
+    angles as metrics.angle_error_summary does on the records (pairs/s beside it)."""
+    from ros2_circlat.metrics import angle_error_summary
+
+    pairs = pairs_of(procedural_set, 4)
+    path = write_csv(tmp_path, pairs, "mask")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for i, r in enumerate(rows):
+        r["truth"] = f"{0.1 * i:.3f}"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    run = circlat("estimate", "--pairs", path, "--set", f"model_path={tiny_checkpoint}", "--json", "-")
+    got = json.loads(run.stdout)
+    assert [r["truth"] for r in got] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    e = angle_error_summary([r["truth"] for r in got], [r["yaw"] for r in got])
+    last = run.stderr.strip().splitlines()[-1]
+    assert "4 pairs in" in last and "pairs/s" in last and f"4 published: E_pi {e['E_pi']:.4f}" in last, last
+
+
 def test_the_pipeline_imports_without_ros():
     """The pipeline and everything under it (the estimate CLI, the benches' product rows) import where
     rclpy cannot be imported."""
@@ -255,7 +278,7 @@ def test_the_pipeline_imports_without_ros():
         "            raise ImportError('blocked: ' + name)\n"
         "sys.meta_path.insert(0, Block())\n"
         "import ros2_circlat.pipeline, ros2_circlat.commands.estimate, ros2_circlat.bag.evaluate\n"
-        "import ros2_circlat.bench.scenes, ros2_circlat.bench.robustness, ros2_circlat.node_params\n"
+        "import ros2_circlat.bench.scenes, ros2_circlat.bench.robustness, ros2_circlat.params\n"
         "from ros2_circlat.errors import startup_error\n"
         "print(startup_error(ValueError('x')))\n"
         "assert not [m for m in sys.modules if m.startswith('rclpy')]\n"

@@ -258,7 +258,7 @@ def test_a_publish_that_loses_the_context_to_a_signal_is_a_quiet_shutdown(tiny_c
     (a clean-clone run once failed test_signal_during_inference_shuts_down_cleanly on this line)."""
     from rclpy.parameter import Parameter
 
-    from ros2_circlat.node import CirclatNode
+    from ros2_circlat.node.lifecycle import CirclatNode
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -432,7 +432,7 @@ def test_two_nodes_with_one_name_are_told_in_diagnostics(tiny_checkpoint):
     tests linger in the graph of this process until their DDS lease ends."""
     from rosharness import Harness
 
-    from ros2_circlat.node_diagnostics import same_name_count
+    from ros2_circlat.node.diagnostics import same_name_count
 
     params = {"model_path": str(tiny_checkpoint), "diagnostics_period": 0.2}
     h = Harness(params, namespace="twins")

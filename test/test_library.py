@@ -169,7 +169,7 @@ def test_node_refuses_a_library_built_with_another_model(scan_library, tiny_chec
 
     from ros2_circlat.errors import CirclatError
     from ros2_circlat.library import load_library, save_library
-    from ros2_circlat.node import CirclatNode
+    from ros2_circlat.node.lifecycle import CirclatNode
 
     lib = load_library(scan_library)
     lib.model = "0123456789abcdef"
@@ -190,7 +190,8 @@ def test_coil20_turntable_every_object_from_its_10_degree_scan():
     """All 20 real objects in one library of their 10-degree scans; the 720 views at the 5-degree
     poses between are read against it."""
     from ros2_circlat.bench.library import evaluate_library
-    from ros2_circlat.library import build_scan_library, read_scan_views
+    from ros2_circlat.data.scans import read_scan_views
+    from ros2_circlat.library import build_scan_library
 
     lib = build_scan_library(None, read_scan_views(COIL20, 10.0), progress=False)
     r = evaluate_library(lib, read_scan_views(COIL20, 10.0, queries=True), progress=False)["matcher"]

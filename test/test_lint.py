@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKED = ["ros2_circlat", "test", "launch", "scripts", "setup.py"]
+CHECKED = ["ros2_circlat", "test", "launch", "scripts", "experiments", "setup.py"]
 
 
 def _tool(name: str) -> list[str]:
@@ -54,3 +54,12 @@ def test_mypy():
         timeout=600,
     )
     assert run.returncode == 0, run.stdout[-3000:]
+
+
+def test_each_probe_says_how_it_runs_and_is_cited():
+    """experiments/: each probe's docstring runs it from its own path, and docs/experiments.md cites it."""
+    history = (ROOT / "docs" / "experiments.md").read_text()
+    for probe in sorted((ROOT / "experiments").glob("*.py")):
+        text = probe.read_text()
+        assert f"python3 experiments/{probe.name}" in text, f"{probe.name}: no usage line from its own path"
+        assert f"experiments/{probe.name}" in history, f"{probe.name}: not cited in docs/experiments.md"

@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 import torch
 
-from ros2_circlat.angles import angle_error_summary, e_2pi, e_pi, fold_half_pi, wrap_pi
+from ros2_circlat.angles import fold_half_pi, wrap_pi
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.inverse import inverse_estimate
+from ros2_circlat.metrics import angle_error_summary, e_2pi, e_pi
 from ros2_circlat.model import (
     ForwardNetwork,
     LossWeights,

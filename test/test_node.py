@@ -149,7 +149,7 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
     """accuracy:=auto (the default) on the shipped object-centred default, pairs every 0.6 s over DDS: each
     published yaw and confidence is what the Estimator's accurate path (mask_rotations 4, verify_candidates
     6: registration, then eq. 7) gives for the same pair, and /diagnostics counts every pair as accurate."""
-    from ros2_circlat.accuracy import ACCURATE_SETTINGS
+    from ros2_circlat.pipeline import ACCURATE_SETTINGS
     from ros2_circlat.resources import default_model_path
 
     h = harness_factory(model_path=str(default_model_path()))
@@ -854,7 +854,7 @@ def test_rep103_sign_rviz_outputs_and_debug_image_for_a_known_rotation(axis):
 
 
 def test_debug_image_is_not_built_without_a_subscriber(harness_factory, procedural_set, monkeypatch):
-    import ros2_circlat.debug_image as D
+    import ros2_circlat.node.debug_image as D
 
     calls = []
     monkeypatch.setattr(D, "annotate", lambda *a, **k: calls.append(1))
@@ -875,7 +875,7 @@ def test_outputs_build_and_publish_only_what_is_subscribed(monkeypatch):
     arrow goes out with that orientation and the pose it is built from stays unsent."""
     from std_msgs.msg import Header
 
-    import ros2_circlat.node_outputs as outputs
+    import ros2_circlat.node.outputs as outputs
 
     built = []
 
@@ -1021,8 +1021,8 @@ def test_a_sigint_surfacing_inside_the_start_up_error_handler_still_exits_0(monk
     signal (rc 0), not a traceback."""
     import rclpy
 
-    from ros2_circlat import node as node_mod
-    from ros2_circlat import node_main
+    from ros2_circlat.node import lifecycle as node_mod
+    from ros2_circlat.node import main as node_main
 
     def constructor_under_a_dead_context():
         raise RuntimeError("Failed to create lifecycle state machine: rcl node's context is invalid")
@@ -1056,8 +1056,8 @@ def test_the_programs_sigint_handler_raises_only_until_rclpy_has_its_own(monkeyp
 
     import rclpy
 
-    from ros2_circlat import node as node_mod
-    from ros2_circlat import node_main
+    from ros2_circlat.node import lifecycle as node_mod
+    from ros2_circlat.node import main as node_main
 
     monkeypatch.setattr(node_main, "_rclpy_handles_signals", False)
     with pytest.raises(KeyboardInterrupt):
@@ -1101,7 +1101,7 @@ def test_sigint_during_start_up_exits_0_without_a_traceback(tiny_checkpoint):
 def test_pairing_queues_count_every_array_an_item_holds():
     """max_queue_mb bounds what waits for pairing: with crop:=depth an item carries the crop and its
     height map, and a mask pairer holds (mask, height map); each array counts."""
-    from ros2_circlat.node_inputs import item_bytes
+    from ros2_circlat.node.inputs import item_bytes
 
     img, h = np.zeros((10, 20, 3), np.uint8), np.zeros((10, 20), np.uint8)
     assert item_bytes((None, img, 0.5, None)) == 600

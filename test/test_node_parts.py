@@ -17,8 +17,8 @@
 import threading
 import time
 
-from ros2_circlat.node_stats import NodeStats
-from ros2_circlat.node_worker import LatestOnlyWorker
+from ros2_circlat.node.stats import NodeStats
+from ros2_circlat.node.worker import LatestOnlyWorker
 
 
 class Clock:

@@ -74,11 +74,11 @@ def test_every_camera_elevation_has_a_shipped_model_within_the_size_budget():
 def test_shipped_node_params_and_readme_follow_the_parameter_table():
     import yaml
 
-    from ros2_circlat.node_params import PARAMS, yaml_defaults
+    from ros2_circlat.params import PARAMS, yaml_defaults
 
     params = yaml.safe_load((ROOT / "config" / "circlat_node.yaml").read_text())["/**"]["ros__parameters"]
     assert params == yaml_defaults()  # same names, same defaults, same types
-    from ros2_circlat.node_params import markdown_table
+    from ros2_circlat.params import markdown_table
 
     page = (ROOT / "docs" / "parameters.md").read_text()
     missing = [p.name for p in PARAMS if f"`{p.name}`" not in page]
@@ -111,7 +111,7 @@ def test_node_help_prints_every_parameter_and_starts_no_node(cmd):
     pytest.importorskip("rclpy")
     import time
 
-    from ros2_circlat.node_params import PARAMS
+    from ros2_circlat.params import PARAMS
 
     t0 = time.monotonic()
     proc = subprocess.run([sys.executable, "-c", _CONTEXT_PROBE, *cmd[1:]], capture_output=True, text=True, timeout=30)
@@ -168,7 +168,7 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     (it parses, declares generate_launch_description, and each node-parameter argument exists)."""
     import ast
 
-    from ros2_circlat.node_params import BY_NAME
+    from ros2_circlat.params import BY_NAME
 
     src = (ROOT / "launch" / "circlat.launch.py").read_text()
     tree = ast.parse(src)

@@ -15,7 +15,7 @@
 """Stamp pairing (``pairing.StampPairer``): exact and approximate stamps, late and future messages,
 backward jumps and loops, zero stamps, bounds in messages and bytes."""
 
-from ros2_circlat.pairing import StampPairer
+from ros2_circlat.node.pairing import StampPairer
 
 
 def test_pairer_exact_approximate_late_and_bounded():

@@ -25,9 +25,9 @@ import pytest
 
 skdata = pytest.importorskip("skimage.data")
 
-from ros2_circlat.angles import e_2pi, e_pi  # noqa: E402
 from ros2_circlat.classical import polar_phase_correlation  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
+from ros2_circlat.metrics import e_2pi, e_pi  # noqa: E402
 from ros2_circlat.resources import default_model_path  # noqa: E402
 
 # (photograph, centre (x, y) of the thing in it, radius): none of them is an object the model trained on

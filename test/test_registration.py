@@ -341,8 +341,8 @@ def verified_on_robot_pairs(options: bool):
     answer is within), the number of answers beyond)."""
     from conftest import shipped_on_robot_pairs
 
-    from ros2_circlat.angles import angle_error_summary, wrap_pi
-    from ros2_circlat.bench.robustness import auroc
+    from ros2_circlat.angles import wrap_pi
+    from ros2_circlat.metrics import angle_error_summary, auroc
 
     pairs, one, out = shipped_on_robot_pairs(
         {

@@ -235,9 +235,9 @@ def test_a_scene_bag_carries_depth_that_bag_evaluate_crops_by(scenes, tiny_check
         for t in triples
     ]
     want = est.estimate([c[0] for c in crops], [c[1] for c in crops]).yaw
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.classical import PeerView, peer_check
     from ros2_circlat.depth import object_from_depth
+    from ros2_circlat.metrics import angle_error_summary
 
     truth = np.array([t.yaw for t in triples])
     assert got["n"] == 5 and got["pairs_without_object"] == 0 and not got["peer_check"]

@@ -29,10 +29,10 @@ from ros2_circlat.data.textures import texture_bank
 def test_shipped_default_holds_under_offset_and_scale_on_unseen_real_objects():
     """models/circlat_robust.pt on COIL-20 objects it never saw (11-20), each image offset by up to
     10 % of the frame and scaled by up to 15 % on its own, test textures never involved."""
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.metrics import angle_error_summary
     from ros2_circlat.resources import default_model_path
 
     model, _ = load_checkpoint(default_model_path())
@@ -49,14 +49,14 @@ MEASURED_SHIPPED_E_PI = 0.00021
 
 @needs_coil20
 def test_shipped_default_finds_unseen_real_objects_on_unseen_textures():
-    """The mask head of stage 5 (configs/robust_n5_mask_scenes.yaml) on real texture photographs it never
+    """The mask head of stage 5 (train_configs/robust_n5_mask_scenes.yaml) on real texture photographs it never
     saw as backgrounds (the bench's test textures), COIL-20 objects 11-20: the stage-2 model scored E_pi
     0.090 on these very pairs, stage 3 0.016, stage 4 0.0145, stage 5 0.0134, stage 6 0.0167, stage 7
     0.0083, the shipped stage 8 0.0080."""
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.metrics import angle_error_summary
     from ros2_circlat.resources import default_model_path
 
     model, _ = load_checkpoint(default_model_path())
@@ -80,11 +80,11 @@ def test_shipped_default_with_mask_rotations_4_beats_one_pass_at_the_robot_level
     four: E_2pi 0.066 -> 0.049)."""
     import copy
 
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, coil_pairs
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.perturb import ROBOT
     from ros2_circlat.data.textures import coil_sources
+    from ros2_circlat.metrics import angle_error_summary
     from ros2_circlat.resources import default_model_path
 
     model, _ = load_checkpoint(default_model_path())
@@ -112,7 +112,7 @@ def test_shipped_default_with_placement_search_27_beats_one_pass_at_the_robot_le
     count of wrong answers is what is checked."""
     from conftest import shipped_on_robot_pairs
 
-    from ros2_circlat.angles import angle_error_summary
+    from ros2_circlat.metrics import angle_error_summary
 
     pairs, one, out = shipped_on_robot_pairs({"placement_search": 27})
     searched = angle_error_summary(pairs.alpha, out["subbin"])

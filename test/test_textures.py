@@ -83,7 +83,7 @@ def test_object_mask_fills_holes_and_drops_specks():
 
 def test_training_does_not_take_a_bench_photograph():
     """``perturb.texture`` names a test photograph: a training config that sets it is refused in one line."""
-    from ros2_circlat.train import TrainConfig
+    from ros2_circlat.training.train import TrainConfig
 
     with pytest.raises(CirclatError, match="unknown key 'texture' in perturb; known: .*offset"):
         TrainConfig().set("perturb.texture", "brick")

@@ -25,7 +25,7 @@ from ros2_circlat.cli import main
 from ros2_circlat.data.procedural import make_procedural
 from ros2_circlat.errors import CirclatError
 from ros2_circlat.estimator import Estimator
-from ros2_circlat.evaluate import evaluate_checkpoint
+from ros2_circlat.training.evaluate import evaluate_checkpoint
 
 
 def test_tiny_model_beats_chance_on_unseen_shapes(tiny_checkpoint):
@@ -50,7 +50,7 @@ def test_checkpoint_round_trip_is_identical(tiny_checkpoint, tmp_path):
 
 def test_encoder_only_export_gives_the_same_latents_and_refuses_the_forward_network(tiny_checkpoint, tmp_path, capsys):
     from ros2_circlat.model import ForwardNetwork
-    from ros2_circlat.train import load_initial
+    from ros2_circlat.training.train import load_initial
 
     out = tmp_path / "enc.pt"
     assert main(["export", "--checkpoint", str(tiny_checkpoint), "--out", str(out), "--encoder-only"]) == 0
@@ -198,7 +198,7 @@ def test_config_mistakes_are_one_line_naming_the_key(override, named, tmp_path, 
     ],
 )
 def test_nested_config_typos_in_the_file_are_refused(body, named, tmp_path):
-    from ros2_circlat.train import TrainConfig
+    from ros2_circlat.training.train import TrainConfig
 
     cfg = tmp_path / "c.yaml"
     cfg.write_text("data: procedural\n" + body)
@@ -208,11 +208,11 @@ def test_nested_config_typos_in_the_file_are_refused(body, named, tmp_path):
 
 def test_shipped_configs_load_and_paper_configs_are_the_papers_model():
     from ros2_circlat.model import ModelConfig
-    from ros2_circlat.train import TrainConfig
+    from ros2_circlat.training.train import TrainConfig
 
     root = Path(__file__).resolve().parents[1]
-    files = sorted((root / "configs").glob("**/*.yaml"))
-    assert len(files) >= 20  # the top-level configs and the default's steps in configs/circlat_robust/
+    files = sorted((root / "train_configs").glob("**/*.yaml"))
+    assert len(files) >= 20  # the top-level configs and the default's steps in train_configs/circlat_robust/
     for f in files:
         cfg = TrainConfig.from_yaml(f)
         ModelConfig.from_dict(cfg.model)  # architecture and inference settings, as training builds them
@@ -235,7 +235,7 @@ def eq7_literal(z_ref: torch.Tensor, z_cur: torch.Tensor) -> float:
 
 def test_evaluate_reports_eq7_as_written_against_a_literal_reference():
     from ros2_circlat.angles import wrap_pi
-    from ros2_circlat.evaluate import inverse_on_pairs
+    from ros2_circlat.training.evaluate import inverse_on_pairs
 
     g = torch.Generator().manual_seed(3)
     R, poses = 24, 24
@@ -257,8 +257,8 @@ def test_evaluate_reports_eq7_as_written_against_a_literal_reference():
 
 def test_evaluate_rows_carry_subbin_and_the_untrained_control(tmp_path):
     from ros2_circlat.checkpoint import save_checkpoint
-    from ros2_circlat.evaluate import COLUMNS, evaluate_checkpoint
     from ros2_circlat.model import ForwardNetwork, ModelConfig
+    from ros2_circlat.training.evaluate import COLUMNS, evaluate_checkpoint
 
     ps = make_procedural(n_objects=4, poses=36, size=32, seed=0, k_folds=2)
     torch.manual_seed(0)
@@ -277,8 +277,8 @@ def test_evaluate_names_objects_that_render_no_shape_and_scores_without_them(tmp
     recomputed here from the per-object rows (equal pair counts per object, so a plain mean)."""
     from ros2_circlat.checkpoint import save_checkpoint
     from ros2_circlat.data.poseset import PoseSet
-    from ros2_circlat.evaluate import evaluate_checkpoint
     from ros2_circlat.model import ForwardNetwork, ModelConfig
+    from ros2_circlat.training.evaluate import evaluate_checkpoint
 
     ps = make_procedural(n_objects=4, poses=36, size=32, seed=0, k_folds=2)
     images = ps.images.copy()
@@ -297,7 +297,7 @@ def test_evaluate_names_objects_that_render_no_shape_and_scores_without_them(tmp
 
 def test_eq6_alone_the_papers_loss_learns():
     """lambda_shift 0: eq. 6 (reconstruction of x and x^alpha) is the only training signal."""
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
     out = Path(__import__("tempfile").mkdtemp()) / "eq6.pt"
@@ -322,8 +322,8 @@ def test_eq6_alone_the_papers_loss_learns():
 
 def test_forward_metrics_of_a_perfect_prediction_are_mse_0_ssim_1():
     from ros2_circlat.data.poseset import PoseSet
-    from ros2_circlat.evaluate import forward_metrics
     from ros2_circlat.model import ModelConfig
+    from ros2_circlat.training.evaluate import forward_metrics
 
     img = make_procedural(n_objects=4, poses=1, size=32, seed=1, k_folds=2).images[0, 0]
     ps = PoseSet(np.repeat(img[None, None], 8, axis=1), ["o"], "same", [], {})  # every pose the same image
@@ -450,7 +450,7 @@ def test_torchrun_two_cpu_ranks_train_one_model(tmp_path):
 def test_per_object_errors_name_the_objects_that_carry_the_mean():
     """Hand-made estimates: object "box" exact, "can" (a body of revolution) answered at random and
     flagged ambiguous half the time, "cup" one 90-degree error; known E_pi, flips and shares."""
-    from ros2_circlat.evaluate import per_object, per_object_table
+    from ros2_circlat.training.evaluate import per_object, per_object_table
 
     oi = np.array([0, 0, 1, 1, 2, 2])
     alpha = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
@@ -480,7 +480,7 @@ def test_estimator_warm_up_changes_nothing(tiny_checkpoint, procedural_set):
 def test_validation_split_is_held_out_of_training_and_named_in_the_log(tmp_path):
     """val_objects N holds N training objects out (never trained on, never test objects) and the log
     says "val"; val_objects 0 evaluates on the test objects and the log and checkpoint say so."""
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     metas, logs = {}, {}
     for n in (0, 2):

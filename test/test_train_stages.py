@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Training under perturbation and its stages (:mod:`ros2_circlat.train`): a tiny centred model beats
+"""Training under perturbation and its stages (:mod:`ros2_circlat.training.train`): a tiny centred model beats
 chance where its untrained control does not; the mask-head and polar stages train what they say and
 keep the estimates; ``circlat export --set`` changes inference settings only."""
 
@@ -27,10 +27,10 @@ MEASURED_TINY_E_PI = 0.0002  # E_pi 2.0e-4, median 0.52 deg (control: 0.358) on 
 
 
 def score_under(ckpt, perturbation, control=False, n=300):
-    from ros2_circlat.angles import angle_error_summary
     from ros2_circlat.bench.robustness import LatentMethod, poseset_pairs, untrained_like
     from ros2_circlat.checkpoint import load_checkpoint
     from ros2_circlat.data.procedural import make_procedural
+    from ros2_circlat.metrics import angle_error_summary
 
     model, ck = load_checkpoint(ckpt)
     ps = make_procedural(n_objects=12, poses=36, size=32, seed=0)
@@ -98,7 +98,7 @@ def test_mask_head_stage_trains_the_head_alone_and_keeps_the_estimates(tiny_cent
 
 def test_mask_head_stage_refuses_other_config_changes(tiny_centred, tmp_path):
     from ros2_circlat.errors import CirclatError
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     cfg = TrainConfig(
         data="procedural",
@@ -122,7 +122,7 @@ def test_mask_stage_trains_on_cluttered_scenes_and_refuses_unknown_texture_keys(
     """``textures: {scenes: N}`` adds N cluttered scenes of the training objects to the bank that the
     training pairs' backgrounds come from; an unknown ``textures`` key is one clear error, before any
     work."""
-    from ros2_circlat.train import TrainConfig, train
+    from ros2_circlat.training.train import TrainConfig, train
 
     def config(textures, out):
         return TrainConfig(

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..angles import angle_error_summary
 from ..errors import CirclatError
+from ..metrics import angle_error_summary
 from ..pipeline import BlankView, CropError, PairPipeline, Settings, ViewInput
 from ..resources import GRABCUT_SEED_MODEL
 from .read import iter_triples

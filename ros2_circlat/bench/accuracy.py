@@ -15,7 +15,7 @@
 """``circlat bench accuracy``: five methods, one dataset and object split, one time budget each.
 
 1. the paper's architecture + BatchNorm (eq. 6 only, ``paper`` encoder preset; without BatchNorm it
-   collapsed under Adam 1e-3 here, see configs/*_paper.yaml)
+   collapsed under Adam 1e-3 here, see train_configs/*_paper.yaml)
 2. our default model (polar encoder + latent shift-consistency term), and the same architecture
    untrained (the polar grid makes an in-plane turn a shift by construction)
 3. siamese CNN regressor (section 4.1), from scratch, comparable parameter count
@@ -37,11 +37,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..angles import angle_error_summary, shift_to_angle
+from ..angles import shift_to_angle
 from ..data.poseset import PairSampler, load_poseset
 from ..errors import CirclatError
+from ..metrics import angle_error_summary
 from ..preprocess import to_tensor
-from ..train import TrainConfig, train
+from ..training.train import TrainConfig, train
 from .baselines import moments_angle, polar_phase_correlation, train_siamese
 
 METHODS = ("paper", "ours", "ours-untrained", "ours-fast", "siamese", "polar-corr", "moments")

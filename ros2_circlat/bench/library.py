@@ -30,9 +30,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..angles import angle_error_summary, e_pi
 from ..inverse import AMBIGUITY_MARGIN
 from ..library import CROP, Library, ScanMatcher, ScanView, grey, wrap
+from ..metrics import angle_error_summary, e_pi
 
 
 def plain_rows(images: list[np.ndarray], size: int = CROP) -> np.ndarray:
@@ -93,7 +93,7 @@ def evaluate_library(
 ) -> dict:
     """The matcher (and, given the library's own views, plain correlation: the best whole-frame template of
     the object, no interpolation) on every query -> results."""
-    from .robustness import auroc, coverage_errors
+    from ..metrics import auroc, coverage_errors
 
     m = ScanMatcher(library)
     margin = estimator.ambiguity_margin if estimator is not None else AMBIGUITY_MARGIN

@@ -43,13 +43,14 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..angles import angle_error_summary, shift_to_angle, wrap_pi
+from ..angles import shift_to_angle, wrap_pi
 from ..checkpoint import load_checkpoint
 from ..data.perturb import render, sweep_families, to_uint8
 from ..data.textures import TEST_TEXTURES, coil_sources, make_sources, parse_objects, texture_bank
 from ..errors import CirclatError
 from ..estimator import SHARED_INFERENCE, Estimator
 from ..inverse import inverse_estimate
+from ..metrics import angle_error_summary, auroc, confidence_summary
 from ..model import ForwardNetwork, circular_similarity, placement_similarity
 from ..pipeline import PairPipeline, Segment, Settings, View, cut
 from .baselines import fourier_mellin, moments_angle, polar_phase_correlation
@@ -96,9 +97,9 @@ def coil_pairs(sources, p, n: int, seed: int, backgrounds, size: int = FRAME) ->
 def poseset_test_objects(ps) -> tuple[np.ndarray, int, dict[str, str]]:
     """A pose set's test objects (fold 0) as the bench scores them: those whose renders carry a shape
     (:func:`~ros2_circlat.data.poseset.degenerate_objects` leaves the others out), their pose sign
-    (:func:`~ros2_circlat.train.detect_pose_sign`), and the left-out test objects with the reason."""
+    (:func:`~ros2_circlat.training.train.detect_pose_sign`), and the left-out test objects with the reason."""
     from ..data.poseset import degenerate_objects
-    from ..train import detect_pose_sign
+    from ..training.train import detect_pose_sign
 
     _, test_idx = ps.split(0)
     bad = {k: v for k, v in degenerate_objects(ps).items() if k in {ps.objects[i] for i in test_idx}}
@@ -316,44 +317,6 @@ def classical(fn, crop: str = "none") -> Callable[[PairSet], dict]:
 def untrained_like(model: ForwardNetwork, seed: int = 0) -> ForwardNetwork:
     torch.manual_seed(seed)
     return ForwardNetwork(model.cfg).eval()
-
-
-# --------------------------------------------------------------------------- scoring
-def auroc(score: np.ndarray, positive: np.ndarray) -> float:
-    """Area under the ROC curve (Mann-Whitney U with ties counted half)."""
-    pos, neg = score[positive], score[~positive]
-    if len(pos) == 0 or len(neg) == 0:
-        return float("nan")
-    order = np.argsort(np.concatenate([pos, neg]), kind="mergesort")
-    ranks = np.empty(len(order))
-    allv = np.concatenate([pos, neg])[order]
-    r = np.arange(1, len(order) + 1, dtype=np.float64)
-    # average ranks over ties
-    _, inv, counts = np.unique(allv, return_inverse=True, return_counts=True)
-    sums = np.bincount(inv, weights=r)
-    ranks[order] = (sums / counts)[inv]
-    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
-
-
-def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
-    k = max(1, int(round(keep * len(conf))))
-    idx = np.argsort(-conf)[:k]
-    return angle_error_summary(alpha[idx], yaw[idx])
-
-
-def confidence_summary(alpha, yaw, confidence, peak, within_deg: float = 10.0) -> dict:
-    """How well a published confidence ranks the estimates ``yaw`` of the true turns ``alpha`` (radians,
-    (n,)): its AUROC for the yaw within ``within_deg`` (``auroc_within_10``), the same for the grasp angle
-    (pi-folded: an estimate off by 180 degrees is a right grasp; ``auroc_grasp_within_10``), the peak
-    cosine's AUROC for the yaw, and the errors of the most confident 90 % and 50 % of the pairs."""
-    deg = np.degrees(np.abs(wrap_pi(np.asarray(yaw) - np.asarray(alpha))))
-    return {
-        "auroc_within_10": auroc(confidence, deg <= within_deg),
-        "auroc_grasp_within_10": auroc(confidence, np.minimum(deg, 180 - deg) <= within_deg),
-        "auroc_peak_within_10": auroc(peak, deg <= within_deg),
-        "keep_90": coverage_errors(alpha, yaw, confidence, 0.9),
-        "keep_50": coverage_errors(alpha, yaw, confidence, 0.5),
-    }
 
 
 def run_robustness(

@@ -38,15 +38,15 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from ..angles import e_2pi, e_pi, wrap_pi
+from ..angles import wrap_pi
 from ..atomic import atomic_file
 from ..classical import PEER_SIZE, PeerView, fourier_mellin, polar_phase_correlation
 from ..data.scenes import load_scenes, read_view
 from ..depth import DepthError
 from ..errors import CirclatError
+from ..metrics import confidence_summary, e_2pi, e_pi
 from ..pipeline import PairPipeline, Settings, View, ViewInput, check_level, cut
 from ..resources import GRABCUT_SEED_MODEL
-from .robustness import confidence_summary
 
 
 def _fit(img: np.ndarray) -> np.ndarray:

@@ -426,7 +426,7 @@ def breakdown_rows(diag: dict, e2e_median_ms: float) -> list[dict]:
     """Where the end-to-end time goes: the node's own stage medians (from its /diagnostics), and the
     rest (DDS transport both ways, the executors, serialisation) as end to end minus the node's part.
     The stage medians are over the node's last 500 pairs, not the same pairs one by one."""
-    from ..node_stats import STAGES
+    from ..node.stats import STAGES
 
     def val(key):
         try:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 
 def _demo(a):
-    from ..demo import main_demo
+    from ..node.demo import main_demo
 
     main_demo(a.model, a.bag, a.rate, a.plots, a.timeout, a.crop)
 

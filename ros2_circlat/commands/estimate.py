@@ -19,7 +19,8 @@ One pair (``REF CUR``, optional ``--ref-mask``/``--cur-mask``, ``--ref-depth``/`
 pairs (``--pairs``: columns ``ref``, ``cur`` and optionally ``ref_mask``, ``cur_mask`` (mono8, 0 =
 background), ``ref_depth``, ``cur_depth`` (16-bit PNG in millimetres or 32-bit float TIFF in metres),
 ``ref_instances``, ``cur_instances`` (8- or 16-bit labels, 0 = background), ``ref_roi``, ``cur_roi``
-("x y w h"); paths relative to the CSV), run through :class:`~..pipeline.PairPipeline` as the node runs
+("x y w h"), ``truth`` (the true yaw in radians, as published: scored on stderr); paths relative to the
+CSV), run through :class:`~..pipeline.PairPipeline` as the node runs
 them. ``--set NAME=VALUE``: the node's parameters, checked as the node checks them; ``crop=auto`` (the
 default here) takes the input each row provides. ``--json OUT``: one record a row, in row order.
 """
@@ -73,8 +74,8 @@ def register(sub) -> None:
 
 def settings_from(assignments: list[str]) -> Settings:
     """``--set`` values over the node's defaults -> :class:`~..pipeline.Settings` (crop auto unless set),
-    checked and resolved as the node's configure does (:func:`~..node_params.resolve`)."""
-    from ..node_params import PARAMS, parse_value, resolve
+    checked and resolved as the node's configure does (:func:`~..params.resolve`)."""
+    from ..params import PARAMS, parse_value, resolve
     from ..pipeline import Settings
 
     p = {prm.name: prm.default for prm in PARAMS}
@@ -207,6 +208,9 @@ def estimate_rows(pipe, rows: list[dict], base: Path, progress: bool = False) ->
         for i in range(len(chunk)):
             rec = answers[i].record()
             rec["row"] = start + i + 1
+            truth = (chunk[i].get("truth") or "").strip()
+            if truth:
+                rec["truth"] = float(truth)
             records.append(rec)
         bar.update(len(chunk))
     bar.close()
@@ -231,17 +235,44 @@ def table(records: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def summary(records: list[dict], seconds: float, load_s: float) -> str:
+    """The run in one line: pairs/s (model loading apart) and, where rows give ``truth``, the scores of
+    the published angles (E_pi, E_2pi, median error) and how many were withheld."""
+    from ..metrics import angle_error_summary
+
+    n = len(records)
+    rate = n / max(seconds, 1e-9)
+    line = f"circlat estimate: {n} pairs in {seconds:.2f} s, {rate:.0f} pairs/s (model loaded in {load_s:.2f} s)"
+    scored = [r for r in records if "truth" in r]
+    if scored:
+        shown = [r for r in scored if r["yaw"] is not None]
+        if shown:
+            e = angle_error_summary([r["truth"] for r in shown], [r["yaw"] for r in shown])
+            line += (
+                f"; of {len(scored)} with truth, {len(shown)} published: E_pi {e['E_pi']:.4f}, "
+                f"E_2pi {e['E_2pi']:.4f}, median {e['median_deg']:.2f} deg"
+            )
+        else:
+            line += f"; of {len(scored)} with truth, none published"
+    return line
+
+
 def main(args) -> int:
+    import time
+
     from ..atomic import atomic_file
     from ..pipeline import PairPipeline
 
     settings = settings_from(args.set)
     rows, base = rows_of(args)
+    t0 = time.perf_counter()
     pipe = PairPipeline(settings)
+    t1 = time.perf_counter()
     try:
         records = estimate_rows(pipe, rows, base, progress=not args.quiet and len(rows) > BATCH)
     finally:
         pipe.close()
+    print(summary(records, time.perf_counter() - t1, t1 - t0), file=sys.stderr)
     for r in records:
         if "error" in r:
             print(f"circlat estimate: row {r['row']}: {r['error']}", file=sys.stderr)

@@ -23,15 +23,9 @@ from .argtypes import positive_float
 
 
 def _library_build(a):
+    from ..data.scans import is_scan_folder, library_from_folder, read_scan_views
     from ..estimator import Estimator
-    from ..library import (
-        build_scan_library,
-        is_scan_folder,
-        library_from_folder,
-        model_fingerprint,
-        read_scan_views,
-        save_library,
-    )
+    from ..library import build_scan_library, model_fingerprint, save_library
 
     est = Estimator(a.checkpoint)
     model = model_fingerprint(a.checkpoint)
@@ -55,8 +49,9 @@ def _library_evaluate(a):
 
     from ..atomic import atomic_file, check_writable
     from ..bench.library import evaluate_library, print_results, robot_queries
+    from ..data.scans import read_scan_views
     from ..errors import CirclatError
-    from ..library import load_library, read_scan_views
+    from ..library import load_library
 
     if a.json:
         check_writable(a.json)  # before the evaluation, not after it

@@ -15,7 +15,7 @@
 """``circlat node``: the ROS 2 node. Everything after ``node`` goes to rclpy, so the entry point
 hands it over before argparse runs (:func:`ros2_circlat.cli.main`); this only lists it in the help.
 ``circlat dds-profile``: the path of the shipped Fast DDS profile for camera-sized images. ``circlat ask``:
-one pair's answer from a running node (:class:`~ros2_circlat.client.PairClient`)."""
+one pair's answer from a running node (:class:`~ros2_circlat.node.client.PairClient`)."""
 
 from __future__ import annotations
 
@@ -41,8 +41,8 @@ def ask(args) -> int:
 
     import cv2
 
-    from ..client import PairClient
     from ..errors import CirclatError
+    from ..node.client import PairClient
 
     images = []
     for path in (args.reference, args.current):

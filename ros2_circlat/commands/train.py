@@ -24,7 +24,7 @@ import os
 
 
 def _train(a):
-    from ..train import TrainConfig, train
+    from ..training.train import TrainConfig, train
 
     cfg = TrainConfig.from_yaml(a.config)
     cfg.apply_overrides(a.set or [])
@@ -36,7 +36,7 @@ def _train(a):
 
 
 def _evaluate(a):
-    from ..evaluate import run_evaluate
+    from ..training.evaluate import run_evaluate
 
     objects = a.objects if a.objects in ("test", "all") else a.objects.split(",")
     run_evaluate(a.checkpoint, a.data, objects, a.every_rot, a.n_forward, a.plots, a.json)
@@ -44,7 +44,7 @@ def _evaluate(a):
 
 def register(sub) -> None:
     t = sub.add_parser("train", help="train the forward network from a YAML config")
-    t.add_argument("--config", required=True, help="training config (see configs/)")
+    t.add_argument("--config", required=True, help="training config (see train_configs/)")
     t.add_argument("--out", help="checkpoint path (overrides the config's `out`)")
     t.add_argument("--resume", action="store_true", help="continue from the checkpoint at `out`")
     t.add_argument(

@@ -196,7 +196,7 @@ def test_bench_robustness_cli_writes_tables_plots_and_json(tiny_checkpoint, proc
     assert "LABEL=CHECKPOINT" in capsys.readouterr().err
 
 
-def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, procedural_set):
+def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, procedural_set, tmp_path):
     """LatentMethod(peer_check=True): the model's sub-bin estimate on each mask crop, then the node's
     peer_check on the same colour crops and the silhouettes of the same masks, built here with the
     imaging functions the node's inputs call."""
@@ -227,3 +227,33 @@ def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, proced
         want = peer_check(float(plain["subbin"][i]), "mask", crops[0], crops[1], aux)
         assert voted["subbin"][i] == pytest.approx(want.yaw, abs=1e-9)
         assert voted["confidence"][i] == pytest.approx(plain["confidence"][i] * want.factor, rel=1e-6, abs=1e-12)
+    # the same pairs as files through circlat estimate (crop mask from the masks given): the bench's rows
+    import csv
+    import json
+    import subprocess
+    import sys
+
+    from ros2_circlat.angles import rep103_to_image, wrap_pi
+
+    rows = []
+    for i in range(len(alpha)):
+        row = {}
+        for side, imgs, masks in (("ref", pairs.ref, pairs.ref_mask), ("cur", pairs.cur, pairs.cur_mask)):
+            cv2.imwrite(str(tmp_path / f"{i}{side}.png"), cv2.cvtColor(imgs[i], cv2.COLOR_RGB2BGR))
+            cv2.imwrite(str(tmp_path / f"{i}{side}_m.png"), masks[i].astype(np.uint8) * 255)
+            row[side], row[f"{side}_mask"] = f"{i}{side}.png", f"{i}{side}_m.png"
+        rows.append(row)
+    with open(tmp_path / "pairs.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    run = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.cli", "estimate", "--pairs", str(tmp_path / "pairs.csv"), "--set",
+         f"model_path={tiny_checkpoint}", "--json", "-"],
+        capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    got = json.loads(run.stdout)
+    yaw = np.array([float(rep103_to_image(r["yaw"])) for r in got])
+    np.testing.assert_allclose(np.asarray(wrap_pi(yaw - voted["subbin"])), 0.0, atol=1e-4)
+    np.testing.assert_allclose([r["confidence"] for r in got], voted["confidence"], rtol=1e-4, atol=1e-6)

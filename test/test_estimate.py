@@ -350,3 +350,22 @@ def test_top_level_stays_small():
 @pytest.fixture(autouse=True)
 def _env(monkeypatch):
     monkeypatch.setenv("PYTHONPATH", str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def test_the_pipeline_settings_are_the_parameter_tables():
+    """Every field of pipeline.Settings (but the inference mapping) is a node parameter with the same
+    default and type, and from_params takes the node's resolved dict as it is."""
+    import dataclasses
+
+    from ros2_circlat.params import BY_NAME
+    from ros2_circlat.pipeline import Settings
+
+    fields = [f for f in dataclasses.fields(Settings) if f.name != "inference"]
+    assert len(fields) >= 15
+    for f in fields:
+        assert f.name in BY_NAME, f.name
+        assert f.default == BY_NAME[f.name].default and type(f.default) is type(BY_NAME[f.name].default), f.name
+    s = Settings.from_params({p: BY_NAME[p].default for p in BY_NAME} | {"crop": "depth", "peer_check": False})
+    assert s.crop == "depth" and not s.peer_check
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.crop = "mask"  # type: ignore[misc]

@@ -293,3 +293,51 @@ def test_the_shipped_tabletop_model_finds_unseen_targets_on_an_unseen_table_fami
             head.append((on & truth).sum() / max(1, (on | truth).sum()))
             cut.append((m & truth).sum() / max(1, (m | truth).sum()))
     assert np.mean(cut) > 0.9 and np.mean(cut) > np.mean(head) + 0.1, (np.mean(cut), np.mean(head))
+
+
+def test_bench_scenes_and_bag_evaluate_report_what_circlat_estimate_answers(scenes, tiny_checkpoint, tmp_path):
+    """The same rendered pairs (crop:=depth, one pass, as published: the peer check) through
+    ``bench scenes``, ``bag evaluate`` (a bag of them) and ``circlat estimate`` (their files): the bench's
+    per-pair estimates and confidences are the CLI's records, and the bag's E_pi is that of the CLI's."""
+    import csv
+    import subprocess
+    import sys
+
+    from ros2_circlat.angles import rep103_to_image
+    from ros2_circlat.bag.evaluate import evaluate_bag
+    from ros2_circlat.bag.write import make_scene_bag
+    from ros2_circlat.bench.scenes import run_scenes
+    from ros2_circlat.metrics import angle_error_summary
+
+    res = run_scenes(scenes, str(tiny_checkpoint), accurate=False, limit=6, progress=False)
+    skipped = {s["scene"] for s in res["skipped"]}
+    listed = [s for s in load_scenes(scenes)["scenes"][:6] if s["scene"] not in skipped]
+    csv_path = tmp_path / "pairs.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["ref", "cur", "ref_depth", "cur_depth"])
+        for s in listed:
+            d = scenes / s["scene"]
+            w.writerow([d / "a_rgb.png", d / "b_rgb.png", d / "a_depth.png", d / "b_depth.png"])
+    run = subprocess.run(
+        [sys.executable, "-m", "ros2_circlat.cli", "estimate", "--pairs", str(csv_path), "--set",
+         f"model_path={tiny_checkpoint}", "--set", "accuracy=fast", "--json", "-"],
+        capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    got = json.loads(run.stdout)
+    assert len(got) == res["pairs"] == len(listed) >= 4 and {r["crop"] for r in got} == {"depth"}
+    bench = res["per_pair"]["estimates"]["model, one pass + peer check | depth"]
+    bench_conf = res["per_pair"]["confidence"]["model, one pass + peer check | depth"]
+    mine = [float(rep103_to_image(r["yaw"])) for r in got]
+    np.testing.assert_allclose(np.asarray(wrap_pi(np.array(mine) - bench)), 0.0, atol=1e-4)
+    np.testing.assert_allclose([r["confidence"] for r in got], bench_conf, rtol=1e-4, atol=1e-6)
+
+    bag = make_scene_bag(scenes, tmp_path / "rgbd", pairs=5, compress="zstd", progress=False)
+    from_bag = evaluate_bag(bag, tiny_checkpoint, crop="depth")
+    first = [i for i, s in enumerate(listed) if s in load_scenes(scenes)["scenes"][:5]]
+    if len(first) == 5 and from_bag["n"] == 5:
+        truth = [listed[i]["yaw"] for i in first]
+        assert from_bag["E_pi"] == pytest.approx(angle_error_summary(truth, [mine[i] for i in first])["E_pi"], abs=1e-6)
+    else:  # a scene without a depth segmentation: the bag skips it as the bench does
+        assert from_bag["n"] + from_bag["pairs_without_object"] == 5

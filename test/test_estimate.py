@@ -34,14 +34,20 @@ ROOT = Path(__file__).resolve().parents[1]
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
 
 
-def circlat(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "ros2_circlat.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=240,
-        cwd=cwd,
-    )
+def circlat(*args, process: bool = False) -> subprocess.CompletedProcess:
+    """``circlat ARGS`` in this process (stdout and stderr captured), or with ``process`` as a program."""
+    if process:
+        cmd = [sys.executable, "-m", "ros2_circlat.cli", *map(str, args)]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    import contextlib
+    import io
+
+    from ros2_circlat.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main([str(a) for a in args])
+    return subprocess.CompletedProcess(list(args), rc, out.getvalue(), err.getvalue())
 
 
 def wide(img, x0, y0, h=96, w=128):
@@ -202,6 +208,7 @@ def test_one_pair_from_the_command_line_is_the_first_row_of_the_csv(tiny_checkpo
     one = circlat(
         "estimate", tmp_path / "0_ref.png", tmp_path / "0_cur.png", "--ref-mask", tmp_path / "0_ref_mask.png",
         "--cur-mask", tmp_path / "0_cur_mask.png", "--set", f"model_path={tiny_checkpoint}", "--json", "-",
+        process=True,
     )  # fmt: skip
     assert one.returncode == 0, one.stderr
     b = json.loads(one.stdout)

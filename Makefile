@@ -6,7 +6,7 @@ PIP := $(VENV)/bin/pip
 TORCH ?= torch==2.13.0
 ROS := ros-jazzy-rclpy ros-jazzy-common-interfaces ros-jazzy-rmw-fastrtps-cpp
 
-.PHONY: install demo test clean
+.PHONY: install demo test test-stress clean
 
 $(VENV)/.installed: setup.py
 	python3 -m venv $(VENV)
@@ -24,6 +24,10 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q --timeout=300 test
+
+# the DDS tests with both cores kept busy and stale Fast DDS files present (RUNS=3 by default)
+test-stress: install
+	PY=$(PY) scripts/stress.sh
 
 clean:
 	rm -rf $(VENV) runs build install log

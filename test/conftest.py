@@ -93,6 +93,15 @@ def pytest_configure(config):
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 
+def pytest_unconfigure(config):
+    """The Fast DDS files that killed test processes left in /dev/shm go with the run (files whose lock
+    no process holds; a live participant's, the user's or a parallel run's, stay). The tests pass with
+    such files present: a run does not clean them first."""
+    from ros2_circlat.node.shm import clean_stale
+
+    clean_stale(min_age_s=0.0)
+
+
 @pytest.fixture(scope="session")
 def procedural_set():
     from ros2_circlat.data.procedural import make_procedural

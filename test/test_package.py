@@ -231,7 +231,10 @@ def test_the_dds_profile_is_what_fast_dds_loads_without_an_error(tmp_path):
         return r.returncode, r.stdout + r.stderr
 
     rc, out = start(path)
-    assert rc == 0 and "up" in out and "Error" not in out, out
+    # the profile's own errors (XML, transports); a port whose lock file a killed process left in /dev/shm
+    # ("open_and_lock_file failed") is the machine's debris, not the profile's (test_shm)
+    errors = [ln for ln in out.splitlines() if "Error" in ln and "open_and_lock_file" not in ln]
+    assert rc == 0 and "up" in out and not errors, out
     bad = tmp_path / "bad.xml"
     bad.write_text(
         Path(path)

@@ -27,6 +27,12 @@ def register(sub) -> None:
         help="print the shipped Fast DDS profile's path: export FASTRTPS_DEFAULT_PROFILES_FILE=$(circlat dds-profile)",
     )
     p.set_defaults(func=print_dds_profile)
+    c = sub.add_parser(
+        "dds-clean",
+        help="remove the stale Fast DDS shared-memory files in /dev/shm (of killed processes; never a live one's)",
+    )
+    c.add_argument("--dry-run", action="store_true", help="list them only")
+    c.set_defaults(func=dds_clean)
     p = sub.add_parser("ask", help="one pair's yaw, grasp and confidence from a running node (pair mode)")
     p.add_argument("reference", help="the reference view (an image file)")
     p.add_argument("current", help="the current view")
@@ -63,6 +69,20 @@ def ask(args) -> int:
         f"yaw {math.degrees(a.yaw):.2f} deg, grasp {math.degrees(a.grasp):.2f} deg (REP 103), "
         f"confidence {a.confidence:.3f}, peak {a.peak:.3f}{flags}"
     )
+    return 0
+
+
+def dds_clean(args) -> int:
+    from ..node.shm import SHM, clean_stale, stale_files
+
+    if args.dry_run:
+        files = stale_files()
+        for f in files:
+            print(f)
+        print(f"{len(files)} stale Fast DDS files in {SHM}")
+        return 0
+    n, freed = clean_stale()
+    print(f"removed {n} stale Fast DDS files from {SHM} ({freed / 2**20:.1f} MiB)")
     return 0
 
 

@@ -41,6 +41,7 @@ from .diagnostics import status_array, twin_warning
 from .inputs import Inputs, subscribe
 from .jobs import Pipeline
 from .outputs import Outputs
+from .shm import low_space_warning
 from .stats import NodeStats
 from .worker import LatestOnlyWorker
 
@@ -107,6 +108,9 @@ class CirclatNode(LifecycleNode):
         except Exception as e:
             self._drop_model()
             return self._failed("configure", e)
+        low = low_space_warning()
+        if low:
+            self.get_logger().warning(low)
         self.lifecycle, self._failure = "inactive", ""
         self.destroy_timer(self.diag_timer)  # diagnostics_period is a start-up parameter, read at configure
         self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))

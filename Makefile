@@ -20,7 +20,7 @@ install: $(VENV)/.installed
 
 demo: install
 	$(VENV)/bin/circlat demo
-	$(VENV)/bin/circlat demo --bag bags/scenes_rgbd --crop depth
+	$(VENV)/bin/circlat demo --bag bags/scenes_rgbd
 
 test: install
 	$(PY) -m pytest -q --timeout=300 test

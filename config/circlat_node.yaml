@@ -21,7 +21,7 @@
     max_pending: 1               # pairs waiting for the model: 1 = newest only (live); more for bag replay
     max_pixels: 16777216         # largest image (w x h); compressed: checked before decoding
     jump_tolerance: 1.0          # seconds back in time that reset pairing (looped bag, restarted driver)
-    crop: none                   # none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp) | grabcut (colour only: in the ROI or, without one, seeded by a mask head)
+    crop: auto                   # auto (what arrives: depth, else mask, else roi, else none) | none | roi (<topic>/roi RegionOfInterest) | mask (<topic>/mask mono8, by stamp) | depth (<topic>/depth 16UC1/32FC1, by stamp) | grabcut (colour only: in the ROI or, without one, seeded by a mask head)
     grabcut_seed: circlat_tabletop.pt  # crop grabcut without an ROI: the checkpoint whose mask head seeds GrabCut; model = model_path's own
     second_opinion: auto         # the model asked where model_path is unsure (confidence < 0.5); auto = circlat_tabletop.pt beside the default; '' = never
     camera_info_topic: ""        # crop depth: CameraInfo placing the object (pose position); '' = beside current_topic

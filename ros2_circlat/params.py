@@ -80,9 +80,10 @@ PARAMS: tuple[Param, ...] = (
     Param("reliable", False, "subscribe reliable instead of SensorData (best effort)", group="inputs"),
     Param(
         "crop",
-        "none",
-        "where the object is: none (the whole frame), roi, mask, depth or grabcut (see below)",
-        choices=("none", "roi", "mask", "depth", "grabcut"),
+        "auto",
+        "where the object is: auto (what arrives: depth, else mask, else roi, else none), none (the whole frame), "
+        "roi, mask, depth or grabcut",
+        choices=("auto", "none", "roi", "mask", "depth", "grabcut"),
         group="inputs",
     ),
     Param(

@@ -197,7 +197,7 @@ class Settings:
     threads: int = 0
     parallel_pair: bool = True
     runtime: str = "torch"
-    crop: str = "none"
+    crop: str = "auto"
     crop_scale: float = 2.0
     depth_min_height: float = 0.01
     grabcut_seed: str = "circlat_tabletop.pt"
@@ -237,6 +237,7 @@ class View:
     image: np.ndarray
     aux: PeerView | None = None
     position: tuple[float, float, float] | None = None
+    crop: str = "none"  # the crop that cut it
 
 
 @dataclass
@@ -318,10 +319,10 @@ def cut(image: np.ndarray, crop: str, seg: Segment | None = None, roi=None, scal
         return View(image)
     if crop == "roi":
         if roi is None:
-            return View(image)
+            return View(image, crop="roi")
         try:
             x, y, w, h = roi
-            return View(crop_roi(image, x, y, w, h, scale=scale))
+            return View(crop_roi(image, x, y, w, h, scale=scale), crop="roi")
         except CirclatError as e:
             raise CropError(str(e)) from None
     if seg is None or seg.mask is None:
@@ -331,7 +332,7 @@ def cut(image: np.ndarray, crop: str, seg: Segment | None = None, roi=None, scal
         second = crop_mask(seg.height, seg.mask, scale) if seg.height is not None else crop_silhouette(seg.mask, scale)
     except CirclatError as e:
         raise CropError(str(e)) from None
-    return View(img, PeerView(second, seg.share), seg.position)
+    return View(img, PeerView(second, seg.share), seg.position, crop)
 
 
 def check_level(view: View, min_level_range: int) -> None:

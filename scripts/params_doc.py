@@ -33,7 +33,12 @@ parameters change with `ros2 param set` and take effect at once; the others are 
 DETAILS = """
 ## In more words
 
-**`crop`** says where the object is. `none`: the model's mask head finds it in the whole frame.
+**`crop`** says where the object is. `auto` (the default) takes what arrives: `depth` while aligned
+depth images arrive on every side that needs one, else `mask` while masks do, else `roi` while ROIs
+do, else `none`; an input counts as arriving while it came within the last 3 images of its side. A
+change of the crop in effect is logged once, restarts pairing (no pair is cut two ways) and shows in
+`/diagnostics` (`crop_in_effect`, `crop_switches`). `none`: the model's mask head finds the object in
+the whole frame.
 `roi`: a `sensor_msgs/RegionOfInterest` on `<image topic>/roi` (the latest per side), cropped to a
 square `crop_scale` times its longer side. `mask`: a mono8 Image on `<image topic>/mask`, paired by
 stamp; it also erases the background. `depth`: an aligned depth Image (16UC1 mm or 32FC1 m) on

@@ -1107,3 +1107,112 @@ def test_pairing_queues_count_every_array_an_item_holds():
     assert item_bytes((None, img, 0.5, None)) == 600
     assert item_bytes((None, img, 0.5, h)) == 800
     assert item_bytes((h, h)) == 400 and item_bytes(h) == 200
+
+
+def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory, tiny_checkpoint, procedural_set):
+    """crop:=auto (the default) over DDS: the whole frame while only images arrive; once aligned depth
+    images arrive on both sides, crop depth (each answer what the pipeline gives the same pair with crop
+    depth); once they stop, the whole frame again, the images that waited for depth included. Each
+    switch is counted and shown in /diagnostics."""
+    from ros2_circlat.pipeline import PairPipeline, Settings, ViewInput
+
+    h = harness_factory(crop_scale=1.0, max_pending=64)
+    assert h.node.p["crop"] == "auto" and h.node.diagnostics()["crop_in_effect"] == "none"
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    pubs = [h.publisher(Image, t) for t in (REF, CUR)]
+    h.wait_matched(pubs)
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    vv, uu = np.mgrid[0:96, 0:128]
+    table = (1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)).astype(np.float32)
+
+    def depth(x0, y0, ns):
+        d = table.copy()
+        d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03  # a 3 cm block under the pasted object
+        m = Image(height=96, width=128, encoding="32FC1", is_bigendian=0, step=128 * 4, data=d.tobytes())
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
+        return m, d
+
+    sent = {}
+
+    def send(i, with_depth):
+        ns = i * 10**9
+        views = []
+        for k, (x0, y0), pose in ((0, (70, 20), 0), (1, (5, 50), i)):
+            pub, dpub = pubs[k], (pubs[k + 2] if with_depth else None)
+            img = wide_frame(ims[pose % 36], x0, y0)
+            msg, d = depth(x0, y0, ns)
+            if dpub is not None:
+                dpub.publish(msg)
+            pub.publish(image_msg(img, ns))
+            views.append(ViewInput(img, depth=d if with_depth else None))
+        sent[ns] = views
+
+    def answered():
+        return {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for m in h.received["/circlat/rotation"]}
+
+    send(1, False)
+    assert h.wait_for(lambda: 10**9 in answered())
+    pubs += [h.publisher(Image, t) for t in (REF + "/depth", CUR + "/depth")]  # an RGB-D camera comes up
+    h.wait_matched(pubs)
+    send(2, True)  # depth starts: the pair at the switch may be answered either way, or dropped if cut two ways
+    assert h.wait_for(lambda: h.node.diagnostics()["crop_in_effect"] == "depth"), h.node.diagnostics()
+    send(3, True)
+    send(4, True)
+    assert h.wait_for(lambda: {3 * 10**9, 4 * 10**9} <= set(answered())), (sorted(answered()), h.node.diagnostics())
+    for i in (5, 6, 7, 8):  # depth stops: after 3 images without one the whole frame, those that waited too
+        send(i, False)
+    want_none = {i * 10**9 for i in (5, 6, 7, 8)}
+    assert h.wait_for(lambda: want_none <= set(answered())), (sorted(answered()), h.node.diagnostics())
+    d = h.node.diagnostics()
+    assert d["crop_in_effect"] == "none" and d["crop_switches"] == 2, d
+    pipe = PairPipeline(Settings(model_path=str(tiny_checkpoint), crop_scale=1.0, second_opinion="", accuracy="fast"))
+    try:
+        got = answered()
+        for ns, crop in (
+            (10**9, "none"),
+            (3 * 10**9, "depth"),
+            (4 * 10**9, "depth"),
+            (5 * 10**9, "none"),
+            (8 * 10**9, "none"),
+        ):
+            want = (
+                pipe.run([tuple(sent[ns])])[0]
+                if crop == "depth"
+                else pipe.run([tuple(ViewInput(v.image) for v in sent[ns])])[0]
+            )
+            assert want.crop == crop
+            assert abs(float(wrap_pi(quat_yaw(got[ns].quaternion) - want.yaw))) < 1e-4, (ns, crop)
+    finally:
+        pipe.close()
+
+
+def test_crop_auto_cuts_an_rgbd_cameras_first_pair_by_depth(harness_factory, tiny_checkpoint, procedural_set):
+    """crop:=auto with the depth topics' publishers up before the first images: the first pair already
+    waits for its depth images and is answered as crop depth answers it (the image may come first)."""
+    from ros2_circlat.pipeline import PairPipeline, Settings, ViewInput
+
+    h = harness_factory(crop_scale=1.0, max_pending=64)
+    h.collect(QuaternionStamped, "/circlat/rotation")
+    pubs = [h.publisher(Image, t) for t in (REF, CUR, REF + "/depth", CUR + "/depth")]
+    h.wait_matched(pubs)
+    ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
+    vv, uu = np.mgrid[0:96, 0:128]
+    views = []
+    for k, (x0, y0), pose in ((0, (70, 20), 0), (1, (5, 50), 7)):
+        d = (1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)).astype(np.float32)
+        d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03
+        img = wide_frame(ims[pose], x0, y0)
+        pubs[k].publish(image_msg(img, 10**9))  # the image before its depth image
+        m = Image(height=96, width=128, encoding="32FC1", is_bigendian=0, step=128 * 4, data=d.tobytes())
+        m.header.stamp.sec = 1
+        pubs[k + 2].publish(m)
+        views.append(ViewInput(img, depth=d))
+    assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) == 1)
+    assert h.node.diagnostics()["crop_in_effect"] == "depth"
+    pipe = PairPipeline(Settings(model_path=str(tiny_checkpoint), crop_scale=1.0, second_opinion="", accuracy="fast"))
+    try:
+        want = pipe.run([tuple(views)])[0]
+    finally:
+        pipe.close()
+    assert want.crop == "depth"
+    assert abs(float(wrap_pi(quat_yaw(h.received["/circlat/rotation"][0].quaternion) - want.yaw))) < 1e-4

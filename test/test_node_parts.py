@@ -212,3 +212,30 @@ def test_worker_spinning_between_jobs_still_serves_and_stops(monkeypatch):
     n = len(yields)
     time.sleep(0.05)
     assert len(yields) == n  # the thread is gone: no more polling
+
+
+def test_stats_status_says_how_many_pairs_were_withheld_and_why():
+    """Pairs under confidence_threshold: the status stays OK and names how many of the window's pairs
+    went without an angle, and why; a window later with none withheld it is plain ok again."""
+    clock = Clock()
+    s = NodeStats(clock)
+    both = ("reference", "current")
+    s.status(s.snapshot(Pairer()), both, 0.0)
+    for k in range(4):
+        s.arrived("reference", clock.t)
+        s.arrived("current", clock.t)
+        s.t_last_pair = clock.t
+        if k % 2:
+            s.count("low_confidence")
+            s.processed()
+        else:
+            s.processed(5.0)
+    level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert level == "OK" and msg.startswith("2 of 4 pairs in the last 5 s withheld: confidence under"), msg
+    for _ in range(6):
+        clock.t += 1.0
+        s.arrived("reference", clock.t)
+        s.arrived("current", clock.t)
+        s.t_last_pair = clock.t
+        level, msg = s.status(s.snapshot(Pairer()), both, 0.0)
+    assert (level, msg) == ("OK", "ok")

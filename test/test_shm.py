@@ -90,8 +90,8 @@ def test_stale_files_by_hand(tmp_path):
         (tmp_path / "fastrtps_young_el").write_bytes(b"")
         assert "fastrtps_young_el" not in {p.name for p in stale_files(tmp_path)}
         assert clean_stale(tmp_path) == (6, 60)
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["fastrtps_held", "fastrtps_held_el",
-                                                               "fastrtps_young_el", "unrelated"]  # fmt: skip
+        kept = ["fastrtps_held", "fastrtps_held_el", "fastrtps_young_el", "unrelated"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == kept
     finally:
         os.close(fd)
     assert low_space_warning(Path(tmp_path) / "absent") is None

@@ -35,8 +35,9 @@ def register(sub) -> None:
     d.add_argument("--timeout", type=float, default=180.0)
     d.add_argument(
         "--crop",
-        choices=("none", "depth", "grabcut"),
-        default="none",
-        help="the node's crop: depth for an RGB-D bag such as bags/scenes_rgbd; grabcut for colour alone",
+        choices=("auto", "none", "depth", "grabcut"),
+        default="auto",
+        help="the node's crop: auto (default: depth where the bag has depth images, as bags/scenes_rgbd); "
+        "grabcut for colour alone",
     )
     d.set_defaults(func=_demo)

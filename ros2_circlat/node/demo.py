@@ -48,7 +48,7 @@ def run_demo(
     plots: str | None = None,
     timeout: float = 120.0,
     log=print,
-    crop: str = "none",
+    crop: str = "auto",
 ) -> dict:
     """Replay ``bag`` into the node (its own process) and score its answers; ``crop`` is the node's crop
     parameter (depth: the bag's ``<image topic>/depth`` topics cut each view out, as on an RGB-D camera)."""
@@ -147,7 +147,7 @@ def run_demo(
 
         def player_thread():
             topics = [T.REFERENCE, T.CURRENT]
-            if crop == "depth":
+            if crop in ("depth", "auto"):  # auto: the bag's depth topics where it has them
                 topics += [T.REFERENCE + "/depth", T.CURRENT + "/depth"]
             play(bag, rate=rate, node=player, wait_subscribers=60.0, topics=topics)  # waits for the node's start-up
             done.set()
@@ -227,7 +227,7 @@ def main_demo(
     rate: float = 1.0,
     plots: str | None = None,
     timeout: float = 120.0,
-    crop: str = "none",
+    crop: str = "auto",
 ) -> None:
     summ = run_demo(model, bag, rate, plots, timeout, crop=crop)
     if summ["pairs_answered"] < summ["pairs_sent"]:

@@ -41,6 +41,8 @@ from .pairing import StampPairer
 from .stats import NodeStats
 
 SIDES = ("reference", "current")
+AUTO_KINDS = ("depth", "mask", "roi")  # crop auto: the inputs it takes, the first arriving one wins
+AUTO_STALE_IMAGES = 3  # crop auto: an input is arriving while it came within this many images of its side
 
 
 def stamp_ns(header) -> int:
@@ -94,6 +96,17 @@ class Inputs:
         self.rois: dict[str, tuple[int, int, int, int] | None] = dict.fromkeys(SIDES)  # crop roi: the latest
         self.intrinsics: tuple[float, float, float, float] | None = None  # crop depth: the current camera's
         self.capture_next = False  # reference mode: the next current image becomes the reference
+        # crop auto: per side, images since the last depth image, mask and ROI (the crop in effect:
+        # the first of depth, mask, roi arriving on every side that needs it, else none)
+        self.auto = p["crop"] == "auto"
+        self.active = "none" if self.auto else p["crop"]
+        self.since = {side: dict.fromkeys(AUTO_KINDS, math.inf) for side in SIDES}
+        # before a side's first mask, depth image or ROI: a matched publisher of it counts as arriving for
+        # that side's first AUTO_STALE_IMAGES images (an RGB-D camera's first pair is cut by depth too)
+        self.images_seen = dict.fromkeys(SIDES, 0)
+        self.received: dict[str, set] = {side: set() for side in SIDES}
+        self.side_subs: dict[tuple[str, str], object] = {}  # (side, kind) -> its subscription (subscribe)
+        stats.crop_in_effect = self.active
         self.reference_pending: View | None = None  # reference mode: a new reference image, for the worker to encode
 
     def set_slop(self, slop: float) -> None:
@@ -105,6 +118,58 @@ class Inputs:
         with self.lock:
             pending, self.reference_pending = self.reference_pending, None
         return pending
+
+    def _auto_sides(self) -> tuple[str, ...]:
+        return SIDES if self.p["mode"] == "pair" else ("current",)
+
+    def _retune(self) -> list:
+        """crop auto: the crop in effect from what arrives (depth, then mask, then roi, else none),
+        logged once at a change. Called with the lock held; returns the images that waited for a mask
+        or depth image that no longer comes, (side, header, image) oldest first, for the caller to cut
+        with the new crop once the lock is released (a pair cut two ways is dropped in :meth:`offer`)."""
+        sides = self._auto_sides()
+        new = next((k for k in AUTO_KINDS if all(self._arriving(s, k) for s in sides)), "none")
+        if new == self.active:
+            return []
+        old, self.active = self.active, new
+        self.stats.crop_in_effect = new
+        self.stats.count("crop_switches")
+        why = f"a {new} input arrives on {' and '.join(sides)}" if new != "none" else "no depth, mask or ROI arrives"
+        self.log.info(f"crop auto: {old} -> {new} ({why})")
+        waiting = []
+        if new not in ("mask", "depth"):
+            for side in SIDES:
+                waiting += [(side, *item) for item in self.mask_pairers[side].take("reference")]
+                self.mask_pairers[side].take("current")
+        return waiting
+
+    def _arriving(self, side: str, kind: str) -> bool:
+        """crop auto: whether ``kind`` arrives on ``side``: it came within the last AUTO_STALE_IMAGES
+        images, or, before any came, a publisher of it is matched and the side's first images wait."""
+        if self.since[side][kind] <= AUTO_STALE_IMAGES:
+            return True
+        if kind in self.received[side] or self.images_seen[side] > AUTO_STALE_IMAGES:
+            return False
+        sub = self.side_subs.get((side, kind))
+        return sub is not None and sub.get_publisher_count() > 0  # type: ignore[attr-defined]
+
+    def _feeds(self, side: str, kind: str) -> bool:
+        """Whether a side input of ``kind`` (mask, depth) on ``side`` goes to its image: with crop auto
+        it also counts as arriving, and depth wins over a mask arriving too."""
+        if not self.auto:
+            return self.active == kind
+        with self.lock:
+            self.since[side][kind] = 0
+            self.received[side].add(kind)
+            waiting = self._retune()
+            feeds = kind == "depth" or not self._arriving(side, "depth")
+        self._recut(waiting)
+        return feeds
+
+    def _recut(self, waiting: list) -> None:
+        for side, header, img in waiting:
+            view = cut(img, self.active, roi=self.rois[side], scale=self.p["crop_scale"])
+            self.offer(side, header, view, time.monotonic())
 
     def count(self, counter: str, problem: str | None = None, *also: str) -> None:
         self.stats.count(counter, problem, *also)
@@ -121,7 +186,14 @@ class Inputs:
             self.log.warning(f"dropping a malformed {side} image: {e}", throttle_duration_sec=5.0)
             return
         self.stats.stage("decode", (time.monotonic() - t_rx) * 1e3)
-        crop = self.p["crop"]
+        if self.auto:
+            with self.lock:
+                self.images_seen[side] += 1
+                for k in AUTO_KINDS:
+                    self.since[side][k] += 1
+                waiting = self._retune()
+            self._recut(waiting)
+        crop = self.active
         if crop in ("mask", "depth"):
             with self.lock:
                 got = self.mask_pairers[side].add("reference", stamp_ns(msg.header), (msg.header, img))
@@ -143,9 +215,17 @@ class Inputs:
 
     def on_roi(self, side: str, msg) -> None:
         self.rois[side] = (int(msg.x_offset), int(msg.y_offset), int(msg.width), int(msg.height))
+        if self.auto:
+            with self.lock:
+                self.since[side]["roi"] = 0
+                self.received[side].add("roi")
+                waiting = self._retune()
+            self._recut(waiting)
 
     def on_mask(self, side: str, msg) -> None:
         t_rx = time.monotonic()
+        if not self._feeds(side, "mask"):  # crop auto with depth arriving too: depth wins
+            return
         try:
             mask = decode_image(msg, self.p["max_pixels"])
         except ImageDecodeError as e:
@@ -159,6 +239,8 @@ class Inputs:
         """crop depth: the object's mask from the aligned depth image (:func:`~.pipeline.segment_depth`),
         with the current camera's intrinsics its place too."""
         t_rx = time.monotonic()
+        if not self._feeds(side, "depth"):
+            return
         k = self.intrinsics if side == "current" else None  # the pose's place: the current view's object
         try:
             seg = segment_depth(depth_metres(msg), self.p["depth_min_height"], k)
@@ -181,7 +263,8 @@ class Inputs:
         """An image and what its mask or depth image gave (crop mask, depth) -> the crop, into pairing."""
         header, img = header_img
         try:
-            view = cut(img, self.p["crop"], seg, scale=self.p["crop_scale"])
+            crop = self.active if self.active in ("mask", "depth") else ("depth" if seg.height is not None else "mask")
+            view = cut(img, crop, seg, scale=self.p["crop_scale"])
         except CropError as e:
             return self.crop_error(f"dropping a {side} image: {e}")
         self.offer(side, header, view, t_rx)
@@ -199,7 +282,6 @@ class Inputs:
             self.count("blank_views", f"{side}: {e}")
             self.log.warning(f"dropping a blank {side} view ({e})", throttle_duration_sec=5.0)
             return
-        crop = self.p["crop"]
         with self.lock:
             mode = self.p["mode"]
             if mode == "pair":
@@ -207,6 +289,10 @@ class Inputs:
                 if pair is None:
                     return
                 (_, ref, t_ref), (cur_header, cur, t_cur) = pair[1], pair[2]
+                if ref.crop != cur.crop:  # crop auto, at a switch: never estimate a pair cut two ways
+                    self.stats.count("crop_switch_dropped")
+                    return
+                crop = cur.crop
                 self.stats.stage("pairing", abs(t_cur - t_ref) * 1e3)  # first image's wait for its partner
                 # outputs carry the current image's header, whichever image completed the pair
                 job = ("pair", cur_header, ref, cur, (t_rx, time.monotonic()), crop)
@@ -218,7 +304,7 @@ class Inputs:
                 self.reference_pending = view
                 return
             else:
-                job = (mode, header, None, view, (t_rx, time.monotonic()), crop)
+                job = (mode, header, None, view, (t_rx, time.monotonic()), view.crop)
             self.stats.t_last_pair = t_rx
             self.submit(job)
 
@@ -238,7 +324,7 @@ def input_qos(p: dict) -> QoSProfile:
 def subscribe(node, p: dict, inputs: Inputs, guarded: Callable) -> list:
     """The subscriptions of an active node, each callback wrapped by ``guarded`` (nothing escapes):
     the images (raw or ``/compressed``), and per side its ``/roi``, ``/mask`` or ``/depth`` as
-    ``crop`` says; with crop depth the current camera's CameraInfo."""
+    ``crop`` says (auto: all three); with crop depth (or auto) the current camera's CameraInfo."""
     qos = input_qos(p)
     transport = p["image_transport"]
     msg_type = Image if transport == "raw" else CompressedImage
@@ -251,16 +337,20 @@ def subscribe(node, p: dict, inputs: Inputs, guarded: Callable) -> list:
     for side, topic in sides.items():
         on_image = guarded(lambda m, s=side: inputs.on_image(s, m))
         subs.append(node.create_subscription(msg_type, topic + suffix, on_image, qos, qos_overriding_options=overrides))
+    auto = p["crop"] == "auto"  # every side input: the crop in effect follows what arrives
     for side, topic in sides.items():
-        if p["crop"] in ("roi", "grabcut"):  # grabcut: its box, where one is published
+        if p["crop"] in ("roi", "grabcut") or auto:  # grabcut: its box, where one is published
             on_roi = guarded(lambda m, s=side: inputs.on_roi(s, m))
             subs.append(node.create_subscription(RegionOfInterest, topic + "/roi", on_roi, qos))
-        elif p["crop"] in ("mask", "depth"):
-            on = inputs.on_mask if p["crop"] == "mask" else inputs.on_depth
-            on_crop = guarded(lambda m, s=side, on=on: on(s, m))
-            subs.append(
-                node.create_subscription(Image, topic + "/" + p["crop"], on_crop, qos, qos_overriding_options=overrides)
-            )
-    if p["crop"] == "depth":  # the pose's position: the current camera's intrinsics
+            inputs.side_subs[(side, "roi")] = subs[-1]
+        for kind in ("mask", "depth"):
+            if p["crop"] == kind or auto:
+                on = inputs.on_mask if kind == "mask" else inputs.on_depth
+                on_crop = guarded(lambda m, s=side, on=on: on(s, m))
+                subs.append(
+                    node.create_subscription(Image, topic + "/" + kind, on_crop, qos, qos_overriding_options=overrides)
+                )
+                inputs.side_subs[(side, kind)] = subs[-1]
+    if p["crop"] in ("depth", "auto"):  # the pose's position: the current camera's intrinsics
         subs.append(node.create_subscription(CameraInfo, camera_info_topic(p), guarded(inputs.on_camera_info), qos))
     return subs

@@ -123,7 +123,7 @@ class Pipeline:
             )
             self.pairs.policy.record(path, time.monotonic() - t_enc)
         elif self.matcher is not None:
-            return self.process_scan(header, cur.image, t_rx, out)
+            return self.process_scan(header, cur.image, t_rx, out, crop)
         else:
             oid = self.p["object_id"]
             if not oid:
@@ -175,7 +175,7 @@ class Pipeline:
             },
         )
 
-    def process_scan(self, header, img, t_rx, out) -> None:
+    def process_scan(self, header, img, t_rx, out, crop: str = "none") -> None:
         """Library mode with a scan library: the view looked up among the object's scanned views
         (:class:`~.library.ScanMatcher`); the angle published is the turntable's from the object's
         pose 0; without ``object_id`` the recognised object goes out on ``object`` as well."""
@@ -185,7 +185,7 @@ class Pipeline:
             p = dict(self.p)
         t0 = time.monotonic()
         # crop mask/depth/grabcut hand over the object on an erased background (exactly 0): all else is it
-        mask = dark_background_mask(img, 0 if p["crop"] in ("mask", "depth", "grabcut") else BLACK_THRESHOLD)
+        mask = dark_background_mask(img, 0 if crop in ("mask", "depth", "grabcut") else BLACK_THRESHOLD)
         try:
             hit = self.matcher.match(img, mask, p["object_id"] or None)
         except CirclatError as e:  # no object in the view

@@ -75,6 +75,14 @@ class StampPairer:
             q.clear()
         self.resets += 1
 
+    def take(self, side: str) -> list:
+        """Remove and return every queued message of ``side``, oldest first (not counted as dropped)."""
+        q = self.queues[side]
+        items = [item for item, _ in q.values()]
+        self.bytes -= sum(n for _, n in q.values())
+        q.clear()
+        return items
+
     def _drop(self, side: str, stamp: int) -> None:
         _, nbytes = self.queues[side].pop(stamp)
         self.bytes -= nbytes

@@ -61,6 +61,8 @@ COUNTERS = (
     "crop_missing",
     "crop_errors",
     "blank_views",  # views whose levels span less than min_level_range: never estimated
+    "crop_switches",  # crop auto: how often the crop in effect changed (crop_in_effect says which it is)
+    "crop_switch_dropped",  # crop auto: pairs whose two views were cut two ways at a switch (never estimated)
 )
 SIDES = ("reference", "current")
 
@@ -84,6 +86,7 @@ class NodeStats:
         self.stage_ms: dict[str, deque] = {s: deque(maxlen=500) for s in STAGES}
         self.history: deque = deque()  # (time, snapshot) at each status() call, the last window
         self.identity: dict[str, Any] = {}  # library mode: the last recognised object, its score and margin
+        self.crop_in_effect = ""  # the crop the pairs get now (crop auto: what arrives; else the parameter)
 
     def count(self, counter: str, problem: str | None = None, *also: str) -> None:
         """One more of ``counter`` (and of each of ``also``); ``problem`` is remembered for the status."""
@@ -127,6 +130,7 @@ class NodeStats:
             c["stamp_resets"] = pairer.resets
             c["queued_mb"] = round(pairer.bytes / 2**20, 3)
             c.update(self.identity)
+            c["crop_in_effect"] = self.crop_in_effect
             lat = np.array(self.latency_ms) if self.latency_ms else None
             for side, q in self.arrivals.items():
                 while q and now - q[0] > self.window:
@@ -187,5 +191,12 @@ class NodeStats:
         if arriving and quiet and up:
             return "WARN", (
                 f"images arrive but none pair in {self.window:g} s: check the stamps of both topics and slop ({slop} s)"
+            )
+        withheld = c["low_confidence"] - (old["low_confidence"] if len(self.history) > 1 else 0)
+        if withheld > 0:  # by design, not a fault: the planner still gets each pair's confidence
+            done = c["pairs_processed"] - (old["pairs_processed"] if len(self.history) > 1 else 0)
+            return "OK", (
+                f"{withheld} of {max(done, withheld)} pairs in the last {self.window:g} s withheld: confidence under "
+                "confidence_threshold (their confidence is published, no angle)"
             )
         return "OK", "ok"

@@ -31,7 +31,7 @@
     crop_scale: 2.0              # crop side / the ROI's or mask's longer side
     accuracy: auto               # auto: the accurate path (mask_rotations 4, verify_candidates 6) when it fits the pairs' period | fast | accurate
     slop: 0.0                    # [runtime] seconds; 0 = exact stamp match
-    confidence_threshold: -1.0   # [runtime] confidence below this: yaw not published
+    confidence_threshold: 0.97   # [runtime] confidence (P(grasp within 10 deg)) below this: no angle; -1 = every angle
     ambiguity_margin: 0.05       # [runtime] 180-degree ambiguity flag margin
     angle_offset: 0.0            # [runtime] radians added to the yaw
     axis_sign: 1                 # [runtime] +1 / -1

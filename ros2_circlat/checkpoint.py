@@ -138,12 +138,18 @@ _BOOLS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no"
 
 
 def export_checkpoint(
-    src, dst, settings: dict[str, str] | None = None, half: bool = False, encoder_only: bool = False
+    src,
+    dst,
+    settings: dict[str, str] | None = None,
+    half: bool = False,
+    encoder_only: bool = False,
+    calibration: dict | None = None,
 ) -> tuple[int, int]:
     """A training checkpoint -> a shippable one: no optimizer state, optionally float16 weights, no
     decoder (``encoder_only``: all the node needs) and inference settings (``INFERENCE_FIELDS``,
     values as text). Returns (bytes written, training step)."""
     model, ck = load_checkpoint(src)
+    as_is = calibration is not None and not settings and not half and not encoder_only
     values: dict = {}
     for k, v in (settings or {}).items():
         if k not in INFERENCE_FIELDS:
@@ -162,5 +168,32 @@ def export_checkpoint(
     model.cfg.inference = model.cfg.with_inference(**values).inference
     encoder_only = encoder_only or not model.has_decoder
     meta = ck.get("meta")
+    if as_is and calibration is not None:
+        # the calibration alone: the file as it is (its format, its config) with the maps in its meta
+        add_calibration(src, dst, calibration)
+        return Path(dst).stat().st_size, int(ck.get("step", 0))
     save_checkpoint(dst, model, ck.get("train_config"), ck.get("step", 0), None, meta, half, encoder_only)
+    if calibration is not None:
+        add_calibration(dst, dst, calibration)
     return Path(dst).stat().st_size, int(ck.get("step", 0))
+
+
+def add_calibration(src, dst, calibration: dict) -> None:
+    """``src`` with ``calibration`` (``circlat bench calibrate``'s calibration.json: its ``maps``, the
+    pipeline's :class:`~.pipeline.Calibration`) in its meta, written atomically to ``dst``; every other
+    byte of meaning (weights, config, format) as it was."""
+    maps = calibration.get("maps")
+    if not isinstance(maps, dict) or not all(
+        isinstance(v, dict) and all(isinstance(v.get(k), float) for k in ("a", "b")) for v in maps.values()
+    ):
+        raise CirclatError("--calibration: not a calibration.json of circlat bench calibrate (maps with a and b).")
+    ckpt = read_checkpoint(src)
+    ckpt["meta"] = {
+        **(ckpt.get("meta") or {}),
+        "calibration": maps,
+        "calibration_source": str(calibration.get("source", "")),
+    }
+    buf = io.BytesIO()
+    torch.save(ckpt, buf)
+    with atomic_file(dst) as f:
+        f.write(buf.getvalue())

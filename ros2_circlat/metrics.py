@@ -114,3 +114,60 @@ def confidence_summary(alpha, yaw, confidence, peak, within_deg: float = 10.0) -
         "keep_90": coverage_errors(alpha, yaw, confidence, 0.9),
         "keep_50": coverage_errors(alpha, yaw, confidence, 0.5),
     }
+
+
+# --------------------------------------------------------------------------- calibration
+def logit(p) -> np.ndarray:
+    p = np.clip(np.asarray(p, np.float64), 1e-4, 1 - 1e-4)
+    return np.log(p / (1 - p))
+
+
+def platt(score, positive, l2: float = 0.1) -> tuple[float, float]:
+    """Platt scaling on the logit of a confidence in [0, 1]: (a, b) of P(positive) = sigmoid(a logit(score)
+    + b), by damped Newton steps on the log-loss with ``l2`` pulling (a, b) toward the identity (1, 0),
+    which keeps a nearly separable set (few failures, all at a raw confidence near 0) finite."""
+    x = logit(score)
+    y = np.asarray(positive, np.float64)
+    X = np.stack([x, np.ones_like(x)], 1)
+    w0 = np.array([1.0, 0.0])
+
+    def loss(w):
+        z = np.clip(X @ w, -30, 30)
+        return float(np.sum(np.logaddexp(0.0, z) - y * z) + 0.5 * l2 * np.sum((w - w0) ** 2))
+
+    w = w0.copy()
+    for _ in range(200):
+        p = 1.0 / (1.0 + np.exp(-np.clip(X @ w, -30, 30)))
+        g = X.T @ (p - y) + l2 * (w - w0)
+        H = (X * (p * (1 - p))[:, None]).T @ X + l2 * np.eye(2)
+        step = np.linalg.solve(H, g)
+        t, now = 1.0, loss(w)
+        while loss(w - t * step) > now and t > 1e-4:  # halve the step until the loss falls
+            t /= 2
+        w = w - t * step
+        if np.abs(t * step).max() < 1e-9:
+            break
+    return float(w[0]), float(w[1])
+
+
+def platt_apply(score, a: float, b: float) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-np.clip(a * logit(score) + b, -30, 30)))
+
+
+def reliability(confidence, positive, bins: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per confidence bin of width 1/bins: (mean confidence, share of positives, count); NaN where empty."""
+    c = np.clip(np.asarray(confidence, np.float64), 0.0, 1.0)
+    ok = np.asarray(positive, np.float64)
+    idx = np.minimum((c * bins).astype(int), bins - 1)
+    n = np.bincount(idx, minlength=bins).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_c = np.bincount(idx, weights=c, minlength=bins) / n
+        share = np.bincount(idx, weights=ok, minlength=bins) / n
+    return mean_c, share, n
+
+
+def expected_calibration_error(confidence, positive, bins: int = 10) -> float:
+    """ECE: the count-weighted mean |share of positives - mean confidence| over :func:`reliability` bins."""
+    mean_c, share, n = reliability(confidence, positive, bins)
+    used = n > 0
+    return float((np.abs(share[used] - mean_c[used]) * n[used]).sum() / max(1.0, n.sum()))

@@ -181,8 +181,8 @@ PARAMS: tuple[Param, ...] = (
     # outputs: what is published
     Param(
         "confidence_threshold",
-        -1.0,
-        "a pair under this confidence is published without its angle",
+        0.97,
+        "a pair under this confidence (P(grasp within 10 deg)) is published without its angle; -1 = every angle",
         range=(-1.0, 1.0),
         runtime=True,
         group="outputs",

@@ -187,6 +187,32 @@ def default_threads() -> int:
     return max(1, (os.cpu_count() or 2) // 2)
 
 
+class Calibration:
+    """The published confidence as P(grasp within 10 degrees): per crop and path (``"<crop>/<path>"``)
+    Platt scaling of the raw confidence (``{"a", "b"}``: sigmoid(a logit(raw) + b),
+    :func:`~.metrics.platt`), fitted on validation pairs by ``circlat bench calibrate`` and carried in the
+    checkpoint (``meta["calibration"]``, written by ``circlat export --calibration``). A crop or path
+    without a map keeps the raw confidence."""
+
+    def __init__(self, maps: Mapping | None = None):
+        self.maps = {k: (float(v["a"]), float(v["b"])) for k, v in (maps or {}).items()}
+
+    @classmethod
+    def of(cls, est) -> Calibration:
+        return cls(((getattr(est, "ckpt", None) or {}).get("meta") or {}).get("calibration"))
+
+    def has(self, crop: str, path: str) -> bool:
+        return f"{crop}/{path}" in self.maps
+
+    def __call__(self, crop: str, path: str, confidence: float) -> float:
+        from .metrics import platt_apply
+
+        m = self.maps.get(f"{crop}/{path}")
+        if m is None or not math.isfinite(confidence):
+            return confidence
+        return float(platt_apply(confidence, *m))
+
+
 @dataclass(frozen=True)
 class Settings:
     """The node's parameters that decide what a pair becomes (names and defaults as
@@ -205,7 +231,7 @@ class Settings:
     accuracy: str = "auto"
     peer_check: bool = True
     min_level_range: int = 12
-    confidence_threshold: float = -1.0
+    confidence_threshold: float = 0.97
     ambiguity_margin: float = 0.05
     axis_sign: int = 1
     angle_offset: float = 0.0
@@ -364,6 +390,7 @@ class Answer:
     unobservable: bool = False
     error: str | None = None
     counter: str | None = None  # the node's error counter, with ``error``
+    raw_confidence: float = float("nan")  # before the checkpoint's calibration (equal where it has none)
     position: tuple[float, float, float] | None = None
 
     @property
@@ -385,6 +412,7 @@ class Answer:
             "crop": self.crop,
             "peak": num(self.peak),
             "second_opinion": bool(self.second),
+            "raw_confidence": num(self.raw_confidence),
         }
         if self.position is not None:
             out["position"] = [float(v) for v in self.position]
@@ -433,6 +461,7 @@ class PairPipeline:
         )
         self.fast = Estimator(s.model_path or None, model=model, inference=s.inference, **common)
         self.accurate: Estimator | None = None
+        self.calibration = Calibration.of(self.fast)
         self._head: Callable[[np.ndarray], np.ndarray] | bool | None = None
         try:
             self.fast.warm_up()  # the first real pair must not pay torch's lazy start-up
@@ -583,6 +612,8 @@ class PairPipeline:
                 pc = check_peers(a.yaw_image, crops[i], ref.image, curs[i].image, aux)
                 a.yaw_image, a.confidence = float(pc.yaw), a.confidence * pc.factor  # folded: either half turn
                 a.peer_replaced, a.peer_turned = pc.replaced, pc.turned
+            a.raw_confidence = a.confidence
+            a.confidence = self.calibration(crops[i], path, a.confidence)
             out.append(self.publish(a))
         return out
 
@@ -611,6 +642,17 @@ class PairPipeline:
         answers.update({v[0]: a for v, a in zip(views, got)})
         return [answers[i] for i in range(len(pairs))]
 
+    def calibration_warning(self) -> str | None:
+        """A line for the start-up where the threshold meets an uncalibrated (raw) confidence."""
+        s = self.settings
+        if self.calibration.maps or s.confidence_threshold <= -1.0:
+            return None
+        return (
+            f"{s.model_path or 'this model'} carries no confidence calibration: confidence_threshold "
+            f"{s.confidence_threshold:g} applies to its raw confidence (calibrate it: circlat bench calibrate, then "
+            "circlat export --calibration; or confidence_threshold:=-1.0 publishes every angle)"
+        )
+
     def set_ambiguity_margin(self, margin: float) -> None:
         for est in (self.fast, self.accurate):
             if est is not None:
@@ -620,6 +662,7 @@ class PairPipeline:
         """The effective settings, for the start-up line: the model, how its encoder runs, the crop,
         the accuracy policy and both paths' settings."""
         est, s, cfg = self.fast, self.settings, self.fast.cfg
+        calibrated = f"calibrated ({', '.join(self.calibration.maps)})" if self.calibration.maps else "raw"
         runtime = "ONNX Runtime" if est.runtime == "onnx" else "eager"
         if est.runtime != "onnx" and est.traced:
             runtime = f"traced ({est.trace_variant.removeprefix('trace').lstrip(', ') or 'plain'})"
@@ -634,6 +677,7 @@ class PairPipeline:
             f"{s.model_path} (R={est.R}, {cfg.image_size} px, {cfg.preset}, encoder {runtime}) on {self.device}; "
             f"mode {mode}; crop {s.crop}{peer}; accuracy {self.policy.mode}{accurate}; "
             f"second opinion {est.second_opinion or 'none'}; "
+            f"confidence {calibrated}, threshold {s.confidence_threshold:g}; "
             f"one pass: {cfg.inference.summary()}"
         )
 

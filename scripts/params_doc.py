@@ -77,8 +77,12 @@ default model, none beside another; `''` = never; a path or a shipped model's ba
 `model_path` empty, `camera_elevation_deg` picks the shipped model for the nearest of 10, 30, 50, 70
 (side and oblique views) and 89 degrees (overhead, the default); -1 = the default model.
 
-**`confidence_threshold`**: the confidence is the probability mass within 10 degrees of the
-estimate; a pair under the threshold keeps its `confidence` message but gets no angle.
+**`confidence_threshold`** (default 0.97): the confidence is P(grasp within 10 degrees): the latent's
+probability mass within 10 degrees of the estimate, calibrated per crop and path by the maps the
+checkpoint carries (`circlat bench calibrate`, `circlat export --calibration`; a checkpoint without
+them publishes the raw mass, and the node warns at start-up). A pair under the threshold keeps its
+`confidence` message but gets no angle (counted as `low_confidence`; `/diagnostics` says how many);
+`-1` publishes every angle.
 
 **`axis_sign`, `axis`**: +1 is REP 103, a right-hand angle about +`axis` of the image's frame
 (clockwise on the display for an optical frame, `axis:=z`); -1: counter-clockwise on the display.

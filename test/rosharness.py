@@ -31,6 +31,8 @@ class Harness:
     def __init__(self, params: dict, namespace: str = "circlat"):
         from ros2_circlat.node.lifecycle import CirclatNode
 
+        # every angle published: the tests compare them (the node's default withholds the unsure ones)
+        params = {"confidence_threshold": -1.0, **params}
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = CirclatNode(

@@ -249,7 +249,7 @@ def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, proced
         w.writerows(rows)
     run = subprocess.run(
         [sys.executable, "-m", "ros2_circlat.cli", "estimate", "--pairs", str(tmp_path / "pairs.csv"), "--set",
-         f"model_path={tiny_checkpoint}", "--json", "-"],
+         f"model_path={tiny_checkpoint}", "--set", "confidence_threshold=-1", "--json", "-"],
         capture_output=True, text=True, timeout=240,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr

@@ -35,12 +35,14 @@ def test_demo_answers_every_pair(tiny_checkpoint, procedural_set, tmp_path, caps
             str(tmp_path / "plots"),
             "--timeout",
             "120",
+            "--confidence-threshold",
+            "-1",
         ]
     )
     assert rc == 0
     captured = capsys.readouterr()
     out = captured.out
-    assert "| 8 | 8 |" in out and "E_2pi" in out and "latency p50 ms" in out
+    assert "| 8 | 8 | 0 |" in out and "E_2pi" in out and "latency p50 ms" in out
     # not a terminal: per-pair lines and the summary, no progress-bar redraws
     assert "\r" not in out + captured.err and out.count("\n") < 60
     assert (tmp_path / "plots" / "true_vs_estimated.png").is_file() and (tmp_path / "plots" / "pairs.png").is_file()

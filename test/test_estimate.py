@@ -159,7 +159,7 @@ def test_node_over_dds_and_circlat_estimate_publish_the_same_numbers(
     out = tmp_path / "answers.json"
     run = circlat(
         "estimate", "--pairs", write_csv(tmp_path, pairs, crop), "--set", f"model_path={tiny_checkpoint}",
-        "--set", "crop_scale=1.0", "--json", out,
+        "--set", "confidence_threshold=-1", "--set", "crop_scale=1.0", "--json", out,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     got = json.loads(out.read_text())
@@ -190,7 +190,17 @@ def test_a_bad_row_is_one_line_and_the_others_are_answered(tiny_checkpoint, proc
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    run = circlat("estimate", "--pairs", path, "--set", f"model_path={tiny_checkpoint}", "--json", "-")
+    run = circlat(
+        "estimate",
+        "--pairs",
+        path,
+        "--set",
+        f"model_path={tiny_checkpoint}",
+        "--set",
+        "confidence_threshold=-1",
+        "--json",
+        "-",
+    )
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
     assert [r["row"] for r in got] == [1, 2, 3, 4, 5]
@@ -204,10 +214,23 @@ def test_a_bad_row_is_one_line_and_the_others_are_answered(tiny_checkpoint, proc
 def test_one_pair_from_the_command_line_is_the_first_row_of_the_csv(tiny_checkpoint, procedural_set, tmp_path):
     pairs = pairs_of(procedural_set, 1)
     path = write_csv(tmp_path, pairs, "mask")
-    a = json.loads(circlat("estimate", "--pairs", path, "--set", f"model_path={tiny_checkpoint}", "--json", "-").stdout)
+    a = json.loads(
+        circlat(
+            "estimate",
+            "--pairs",
+            path,
+            "--set",
+            f"model_path={tiny_checkpoint}",
+            "--set",
+            "confidence_threshold=-1",
+            "--json",
+            "-",
+        ).stdout
+    )
     one = circlat(
         "estimate", tmp_path / "0_ref.png", tmp_path / "0_cur.png", "--ref-mask", tmp_path / "0_ref_mask.png",
-        "--cur-mask", tmp_path / "0_cur_mask.png", "--set", f"model_path={tiny_checkpoint}", "--json", "-",
+        "--cur-mask", tmp_path / "0_cur_mask.png", "--set", f"model_path={tiny_checkpoint}",
+        "--set", "confidence_threshold=-1", "--json", "-",
         process=True,
     )  # fmt: skip
     assert one.returncode == 0, one.stderr
@@ -231,7 +254,17 @@ def test_one_pair_from_the_command_line_is_the_first_row_of_the_csv(tiny_checkpo
 def test_set_is_checked_as_the_node_checks_it(setting, named, tiny_checkpoint, procedural_set, tmp_path):
     pairs = pairs_of(procedural_set, 1)
     path = write_csv(tmp_path, pairs, "none")
-    run = circlat("estimate", "--pairs", path, "--set", f"model_path={tiny_checkpoint}", "--set", setting)
+    run = circlat(
+        "estimate",
+        "--pairs",
+        path,
+        "--set",
+        f"model_path={tiny_checkpoint}",
+        "--set",
+        "confidence_threshold=-1",
+        "--set",
+        setting,
+    )
     assert run.returncode == 2 and named in run.stderr, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "Traceback" not in run.stderr
 
@@ -240,7 +273,9 @@ def test_confidence_threshold_withholds_the_angle_as_the_node_does(tiny_checkpoi
     pairs = pairs_of(procedural_set, 4)
     path = write_csv(tmp_path, pairs, "none")
     ck = f"model_path={tiny_checkpoint}"
-    free = json.loads(circlat("estimate", "--pairs", path, "--set", ck, "--json", "-").stdout)
+    free = json.loads(
+        circlat("estimate", "--pairs", path, "--set", ck, "--set", "confidence_threshold=-1", "--json", "-").stdout
+    )
     cut = float(np.median([r["confidence"] for r in free]))
     run = circlat("estimate", "--pairs", path, "--set", ck, "--set", f"confidence_threshold={cut}", "--json", "-")
     held = json.loads(run.stdout)
@@ -266,7 +301,17 @@ def test_a_truth_column_is_scored_with_the_metrics_of_the_records(tiny_checkpoin
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    run = circlat("estimate", "--pairs", path, "--set", f"model_path={tiny_checkpoint}", "--json", "-")
+    run = circlat(
+        "estimate",
+        "--pairs",
+        path,
+        "--set",
+        f"model_path={tiny_checkpoint}",
+        "--set",
+        "confidence_threshold=-1",
+        "--json",
+        "-",
+    )
     got = json.loads(run.stdout)
     assert [r["truth"] for r in got] == pytest.approx([0.0, 0.1, 0.2, 0.3])
     e = angle_error_summary([r["truth"] for r in got], [r["yaw"] for r in got])

@@ -343,6 +343,8 @@ def test_startup_mistake_is_one_line_naming_it(args, named, tiny_checkpoint, tmp
     args = [a.replace("TINY", str(tiny_checkpoint)) for a in args]
     if not any(a.startswith("model_path") for a in args):
         args = ["-p", f"model_path:={tiny_checkpoint}"] + args
+    # (the uncalibrated tiny model's start-up warning about its raw confidence is not a mistake)
+    args = ["-p", "confidence_threshold:=-1.0"] + args
     proc = subprocess.run(
         [sys.executable, "-m", "ros2_circlat.node", "--ros-args", *args],
         capture_output=True,
@@ -363,7 +365,7 @@ def test_signal_during_inference_shuts_down_cleanly(sig, tiny_checkpoint, proced
     from rosharness import node_process
 
     argv = [sys.executable, "-m", "ros2_circlat.node", "--ros-args", "-r", "__ns:=/circlat"]
-    argv += ["-p", f"model_path:={tiny_checkpoint}", "-p", "reliable:=true"]
+    argv += ["-p", f"model_path:={tiny_checkpoint}", "-p", "reliable:=true", "-p", "confidence_threshold:=-1.0"]
     with node_process(argv, "flood", _env()) as (proc, peer):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         got = []

@@ -34,6 +34,7 @@ from ros2_circlat.angles import rep103_to_image, wrap_pi  # noqa: E402
 from ros2_circlat.checkpoint import load_checkpoint  # noqa: E402
 from ros2_circlat.classical import fuse_peers, peer_agreement  # noqa: E402
 from ros2_circlat.estimator import Estimator  # noqa: E402
+from ros2_circlat.pipeline import Calibration  # noqa: E402
 
 REF, CUR = "/circlat/reference/image_raw", "/circlat/current/image_raw"
 
@@ -142,7 +143,8 @@ def test_placement_search_answers_with_the_estimators_searched_estimate(harness_
     res = est.estimate([ims[0]] * 3, [ims[s] for s in shifts])
     assert res.placement is not None and res.placement.shape == (3, 2)
     np.testing.assert_allclose(np.asarray(wrap_pi(got - res.yaw), float), 0.0, atol=1e-4)
-    np.testing.assert_allclose(conf, res.confidence, atol=1e-5)
+    calibrated = [Calibration.of(est)("none", "fast", float(c)) for c in res.confidence]  # the checkpoint's map
+    np.testing.assert_allclose(conf, calibrated, atol=1e-5)
 
 
 def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, procedural_set):
@@ -172,7 +174,9 @@ def test_accuracy_auto_runs_the_accurate_path_on_a_slow_stream(harness_factory, 
     )  # as the node
     res = [est.estimate([ims[0]], [ims[s]]) for s in shifts]  # one pair at a time, as the node does
     np.testing.assert_allclose(np.asarray(wrap_pi(np.array(got) - [r.yaw[0] for r in res]), float), 0.0, atol=1e-4)
-    np.testing.assert_allclose(conf, [r.confidence[0] for r in res], atol=1e-5)
+    np.testing.assert_allclose(
+        conf, [Calibration.of(est)("none", "accurate", float(r.confidence[0])) for r in res], atol=1e-5
+    )
     d = h.node.diagnostics()
     assert d["accuracy"] == "auto" and d["accurate_pairs"] == 3 and d["fast_pairs"] == 0, d
     assert d["accurate_ms"] > 0 and d["pair_period_ms"] >= 500, d
@@ -1165,7 +1169,15 @@ def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory,
     assert h.wait_for(lambda: want_none <= set(answered())), (sorted(answered()), h.node.diagnostics())
     d = h.node.diagnostics()
     assert d["crop_in_effect"] == "none" and d["crop_switches"] == 2, d
-    pipe = PairPipeline(Settings(model_path=str(tiny_checkpoint), crop_scale=1.0, second_opinion="", accuracy="fast"))
+    pipe = PairPipeline(
+        Settings(
+            model_path=str(tiny_checkpoint),
+            crop_scale=1.0,
+            second_opinion="",
+            accuracy="fast",
+            confidence_threshold=-1.0,
+        )
+    )
     try:
         got = answered()
         for ns, crop in (
@@ -1209,7 +1221,15 @@ def test_crop_auto_cuts_an_rgbd_cameras_first_pair_by_depth(harness_factory, tin
         views.append(ViewInput(img, depth=d))
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) == 1)
     assert h.node.diagnostics()["crop_in_effect"] == "depth"
-    pipe = PairPipeline(Settings(model_path=str(tiny_checkpoint), crop_scale=1.0, second_opinion="", accuracy="fast"))
+    pipe = PairPipeline(
+        Settings(
+            model_path=str(tiny_checkpoint),
+            crop_scale=1.0,
+            second_opinion="",
+            accuracy="fast",
+            confidence_threshold=-1.0,
+        )
+    )
     try:
         want = pipe.run([tuple(views)])[0]
     finally:

@@ -321,7 +321,7 @@ def test_bench_scenes_and_bag_evaluate_report_what_circlat_estimate_answers(scen
             w.writerow([d / "a_rgb.png", d / "b_rgb.png", d / "a_depth.png", d / "b_depth.png"])
     run = subprocess.run(
         [sys.executable, "-m", "ros2_circlat.cli", "estimate", "--pairs", str(csv_path), "--set",
-         f"model_path={tiny_checkpoint}", "--set", "accuracy=fast", "--json", "-"],
+         f"model_path={tiny_checkpoint}", "--set", "confidence_threshold=-1", "--set", "accuracy=fast", "--json", "-"],
         capture_output=True, text=True, timeout=240,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr

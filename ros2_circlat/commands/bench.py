@@ -125,6 +125,14 @@ def _bench_scenes(a):
     main_scenes(a.scenes, ck, a.out, not a.fast_only, a.limit, not a.quiet, a.grabcut_seed, a.second_opinion)
 
 
+def _bench_calibrate(a):
+    from ..bench.calibrate import main_calibrate
+    from ..resources import default_model_path
+
+    ck = a.checkpoint or str(default_model_path())
+    main_calibrate(a.scenes, ck, a.out, a.crops.split(","), a.paths.split(","), a.target, a.floor, a.limit, not a.quiet)
+
+
 def register(sub) -> None:
     b = sub.add_parser("bench", help="benchmarks: accuracy vs peers (Table 3), robustness, speed, soak")
     bs = b.add_subparsers(dest="bench_cmd", required=True)
@@ -229,6 +237,19 @@ def register(sub) -> None:
     c.add_argument("--out", default="runs/scenes_bench", help="folder for scenes.md and scenes.json")
     c.add_argument("--quiet", action="store_true")
     c.set_defaults(func=_bench_scenes)
+    cal = bs.add_parser(
+        "calibrate", help="validation scenes: the confidence made P(grasp within 10 deg), and the threshold"
+    )
+    cal.add_argument("scenes", help="a validation folder `circlat data scenes --split val` wrote")
+    cal.add_argument("--checkpoint", help="default: the shipped model")
+    cal.add_argument("--crops", default="none,depth,mask", help="the crops to calibrate (comma list)")
+    cal.add_argument("--paths", default="fast,accurate", help="the paths to calibrate (comma list)")
+    cal.add_argument("--target", type=float, default=0.99, help="share of all published grasps within 10 degrees")
+    cal.add_argument("--floor", type=float, default=0.97, help="the same share for each crop and path")
+    cal.add_argument("--limit", type=positive_int, help="the first N pairs only")
+    cal.add_argument("--out", default="runs/calibration", help="folder for calibration.json/.md, reliability.png")
+    cal.add_argument("--quiet", action="store_true")
+    cal.set_defaults(func=_bench_calibrate)
     k = bs.add_parser("soak", help="the node under a steady load for minutes: RSS, answered/sent, latency")
     k.add_argument("--checkpoint", help="default: the shipped model")
     k.add_argument("--minutes", type=positive_float, default=10.0)

@@ -23,7 +23,7 @@ from __future__ import annotations
 def _demo(a):
     from ..node.demo import main_demo
 
-    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout, a.crop)
+    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout, a.crop, a.confidence_threshold)
 
 
 def register(sub) -> None:
@@ -39,5 +39,10 @@ def register(sub) -> None:
         default="auto",
         help="the node's crop: auto (default: depth where the bag has depth images, as bags/scenes_rgbd); "
         "grabcut for colour alone",
+    )
+    d.add_argument(
+        "--confidence-threshold",
+        type=float,
+        help="the node's confidence_threshold (default: the node's; -1 publishes every angle)",
     )
     d.set_defaults(func=_demo)

@@ -102,6 +102,8 @@ def read_image(path: str | Path, kind: str = "image") -> np.ndarray:
     they are (8 or 16 bit, one channel), depth in metres (float32, NaN where there is no return)."""
     import cv2
 
+    if not Path(path).is_file():
+        raise CirclatError(f"{path}: no such file.")
     flags = cv2.IMREAD_COLOR if kind == "image" else cv2.IMREAD_UNCHANGED
     img = cv2.imread(str(path), flags)
     if img is None:

@@ -31,7 +31,18 @@ def _export(a):
         if not sep:
             raise CirclatError(f"--set {kv!r}: write KEY=VALUE, e.g. mask_rotations=4.")
         settings[k] = v
-    size, step = export_checkpoint(a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only)
+    calibration = None
+    if a.calibration:
+        import json
+
+        try:
+            with open(a.calibration) as f:
+                calibration = json.load(f)
+        except (OSError, ValueError) as e:
+            raise CirclatError(f"--calibration {a.calibration}: {e}") from None
+    size, step = export_checkpoint(
+        a.checkpoint, a.out, settings, half=a.half, encoder_only=a.encoder_only, calibration=calibration
+    )
     print(f"wrote {a.out} ({size / 1e6:.2f} MB, step {step}, no optimizer state)")
 
 
@@ -47,6 +58,9 @@ def register(sub) -> None:
         "(an unknown key lists them)",
     )
     e.add_argument("--half", action="store_true", help="store float16 weights")
+    e.add_argument(
+        "--calibration", metavar="JSON", help="circlat bench calibrate's calibration.json: the published confidence"
+    )
     e.add_argument(
         "--encoder-only",
         action="store_true",

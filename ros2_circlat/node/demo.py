@@ -49,6 +49,7 @@ def run_demo(
     timeout: float = 120.0,
     log=print,
     crop: str = "auto",
+    confidence_threshold: float | None = None,
 ) -> dict:
     """Replay ``bag`` into the node (its own process) and score its answers; ``crop`` is the node's crop
     parameter (depth: the bag's ``<image topic>/depth`` topics cut each view out, as on an RGB-D camera)."""
@@ -80,7 +81,13 @@ def run_demo(
     # the node runs as its own process, as it would on a robot; this process plays the bag and listens
     proc = subprocess.Popen(
         # a replay: answer every pair
-        node_command(str(model), "diagnostics_period:=0.5", "max_pending:=64", f"crop:={crop}"),
+        node_command(
+            str(model),
+            "diagnostics_period:=0.5",
+            "max_pending:=64",
+            f"crop:={crop}",
+            *([f"confidence_threshold:={confidence_threshold!r}"] if confidence_threshold is not None else []),
+        ),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -181,8 +188,12 @@ def run_demo(
     if proc.returncode not in (0, -15) and not out:
         raise CirclatError(f"the node failed to start: {(err or '').strip().splitlines()[-1:] or proc.returncode}")
     got = [s for s in triples if s in out and "yaw" in out[s]]
+    withheld = [s for s in triples if s in out and "yaw" not in out[s] and "confidence" in out[s]]
     if not got:
-        raise CirclatError("the node published no estimates; check the model and the bag topics.")
+        raise CirclatError(
+            f"the node published no angle ({len(withheld)} pairs withheld under its confidence_threshold); "
+            "check the model and the bag topics, or run with --confidence-threshold -1."
+        )
     truth = np.array([triples[s].yaw for s in got])
     est = np.array([out[s]["yaw"] for s in got])
     summ = angle_error_summary(truth, est, [bool(out[s].get("ambiguous")) for s in got])
@@ -191,6 +202,7 @@ def run_demo(
         fast_pairs=int(diag.get("fast_pairs", 0)),
         pairs_sent=len(triples),
         pairs_answered=len(got),
+        pairs_withheld=len(withheld),
         latency_p50_ms=float(diag.get("latency_p50_ms", "nan")),
         latency_p95_ms=float(diag.get("latency_p95_ms", "nan")),
         pairs_dropped=int(diag.get("pairs_dropped", 0)),
@@ -198,12 +210,13 @@ def run_demo(
         blank_views=int(diag.get("blank_views", 0)),
     )
     log(
-        "\n| pairs | answered | E_2pi | E_pi | median deg | within 5 deg | flip rate | flips not flagged "
+        "\n| pairs | answered | withheld | E_2pi | E_pi | median deg | within 5 deg | flip rate | flips not flagged "
         "| accurate / one pass | latency p50 ms | latency p95 ms |"
     )
-    log("|---|---|---|---|---|---|---|---|---|---|---|")
+    log("|---|---|---|---|---|---|---|---|---|---|---|---|")
     log(
-        f"| {len(triples)} | {len(got)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | {summ['median_deg']:.2f} | "
+        f"| {len(triples)} | {len(got)} | {len(withheld)} | {summ['E_2pi']:.4f} | {summ['E_pi']:.4f} | "
+        f"{summ['median_deg']:.2f} | "
         f"{summ['within_5']:.3f} | {summ['flip_rate']:.3f} | {summ['unflagged_flips']} | "
         f"{summ['accurate_pairs']} / {summ['fast_pairs']} | {summ['latency_p50_ms']:.1f} | "
         f"{summ['latency_p95_ms']:.1f} |"
@@ -228,10 +241,12 @@ def main_demo(
     plots: str | None = None,
     timeout: float = 120.0,
     crop: str = "auto",
+    confidence_threshold: float | None = None,
 ) -> None:
-    summ = run_demo(model, bag, rate, plots, timeout, crop=crop)
+    summ = run_demo(model, bag, rate, plots, timeout, crop=crop, confidence_threshold=confidence_threshold)
     if summ["pairs_answered"] < summ["pairs_sent"]:
         print(
-            f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no answer: {summ['blank_views']} blank "
+            f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no angle: {summ['pairs_withheld']} "
+            f"withheld (confidence under confidence_threshold), {summ['blank_views']} blank "
             f"view(s) (nothing to estimate: min_level_range), {summ['pairs_dropped']} pair(s) dropped."
         )

@@ -108,9 +108,9 @@ class CirclatNode(LifecycleNode):
         except Exception as e:
             self._drop_model()
             return self._failed("configure", e)
-        low = low_space_warning()
-        if low:
-            self.get_logger().warning(low)
+        for line in (low_space_warning(), self.pipeline.pairs.calibration_warning()):
+            if line:
+                self.get_logger().warning(line)
         self.lifecycle, self._failure = "inactive", ""
         self.destroy_timer(self.diag_timer)  # diagnostics_period is a start-up parameter, read at configure
         self.diag_timer = self.create_timer(p["diagnostics_period"], self._guarded(self._publish_diagnostics))

@@ -1236,3 +1236,22 @@ def test_crop_auto_cuts_an_rgbd_cameras_first_pair_by_depth(harness_factory, tin
         pipe.close()
     assert want.crop == "depth"
     assert abs(float(wrap_pi(quat_yaw(h.received["/circlat/rotation"][0].quaternion) - want.yaw))) < 1e-4
+
+
+def test_camera_info_from_a_best_effort_publisher_reaches_a_reliable_node(harness_factory):
+    """Camera drivers publish CameraInfo best effort; the node (here reliable:=true for its images)
+    subscribes it best effort, so the intrinsics arrive from either kind of publisher."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo
+
+    h = harness_factory(crop="depth", reliable=True)
+    pub = h.peer.create_publisher(
+        CameraInfo, "/circlat/current/camera_info", QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+    )
+    info = CameraInfo(width=128, height=96, k=[150.0, 0.0, 63.5, 0.0, 160.0, 47.5, 0.0, 0.0, 1.0])
+
+    def arrived():
+        pub.publish(info)  # best effort: offered again on every poll until it lands
+        return h.node.inputs.intrinsics == (150.0, 160.0, 63.5, 47.5)
+
+    assert h.wait_for(arrived)

@@ -352,5 +352,9 @@ def subscribe(node, p: dict, inputs: Inputs, guarded: Callable) -> list:
                 )
                 inputs.side_subs[(side, kind)] = subs[-1]
     if p["crop"] in ("depth", "auto"):  # the pose's position: the current camera's intrinsics
-        subs.append(node.create_subscription(CameraInfo, camera_info_topic(p), guarded(inputs.on_camera_info), qos))
+        # best effort whatever `reliable` says: it matches a reliable and a best-effort CameraInfo publisher alike
+        info_qos = QoSProfile(depth=p["qos_depth"], reliability=ReliabilityPolicy.BEST_EFFORT)
+        subs.append(
+            node.create_subscription(CameraInfo, camera_info_topic(p), guarded(inputs.on_camera_info), info_qos)
+        )
     return subs

@@ -101,18 +101,32 @@ def coverage_errors(alpha, yaw, conf, keep: float) -> dict:
     return angle_error_summary(alpha[idx], yaw[idx])
 
 
-def confidence_summary(alpha, yaw, confidence, peak, within_deg: float = 10.0) -> dict:
+def confidence_summary(alpha, yaw, confidence, peak, within_deg: float = 10.0, threshold: float | None = None) -> dict:
     """How well a published confidence ranks the estimates ``yaw`` of the true turns ``alpha`` (radians,
     (n,)): its AUROC for the yaw within ``within_deg`` (``auroc_within_10``), the same for the grasp angle
     (pi-folded: an estimate off by 180 degrees is a right grasp; ``auroc_grasp_within_10``), the peak
-    cosine's AUROC for the yaw, and the errors of the most confident 90 % and 50 % of the pairs."""
+    cosine's AUROC for the yaw, the errors of the most confident 90 % and 50 % of the pairs; and risk
+    and coverage at ``threshold`` (the node's default ``confidence_threshold``): the share answered,
+    the share of those whose grasp is within ``within_deg`` (``right_answered``), and the expected
+    calibration error of the confidence for that grasp (``ece_grasp``)."""
+    if threshold is None:  # the node's default
+        from .params import BY_NAME
+
+        threshold = float(BY_NAME["confidence_threshold"].default)  # type: ignore[arg-type]
     deg = np.degrees(np.abs(wrap_pi(np.asarray(yaw) - np.asarray(alpha))))
+    grasp_ok = np.minimum(deg, 180 - deg) <= within_deg
+    conf = np.asarray(confidence, np.float64)
+    kept = conf >= threshold
     return {
         "auroc_within_10": auroc(confidence, deg <= within_deg),
-        "auroc_grasp_within_10": auroc(confidence, np.minimum(deg, 180 - deg) <= within_deg),
+        "auroc_grasp_within_10": auroc(confidence, grasp_ok),
         "auroc_peak_within_10": auroc(peak, deg <= within_deg),
         "keep_90": coverage_errors(alpha, yaw, confidence, 0.9),
         "keep_50": coverage_errors(alpha, yaw, confidence, 0.5),
+        "threshold": threshold,
+        "answered": float(kept.mean()) if len(kept) else float("nan"),
+        "right_answered": float(grasp_ok[kept].mean()) if kept.any() else float("nan"),
+        "ece_grasp": expected_calibration_error(conf, grasp_ok) if len(conf) else float("nan"),
     }
 
 

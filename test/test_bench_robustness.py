@@ -257,3 +257,13 @@ def test_the_peer_check_rows_are_what_the_node_publishes(tiny_checkpoint, proced
     yaw = np.array([float(rep103_to_image(r["yaw"])) for r in got])
     np.testing.assert_allclose(np.asarray(wrap_pi(yaw - voted["subbin"])), 0.0, atol=1e-4)
     np.testing.assert_allclose([r["confidence"] for r in got], voted["confidence"], rtol=1e-4, atol=1e-6)
+
+
+def test_confidence_summary_gives_risk_and_coverage_at_the_threshold():
+    """Known values: four pairs, three at or over the threshold, one of those 20 degrees off (a wrong
+    grasp); a half turn off is a right grasp."""
+    yaw = np.radians([0.0, 180.0, 20.0, 0.0])
+    got = confidence_summary(np.zeros(4), yaw, np.array([0.99, 0.98, 0.99, 0.5]), np.ones(4), threshold=0.97)
+    assert got["answered"] == 0.75 and got["right_answered"] == pytest.approx(2 / 3) and got["threshold"] == 0.97
+    # ECE over the bins: [0.5] one right pair at 0.5 -> 0.5; [0.9, 1) three at 0.9867 mean, 2 right -> 0.32
+    assert got["ece_grasp"] == pytest.approx((0.5 + 3 * abs(2 / 3 - (0.99 + 0.98 + 0.99) / 3)) / 4)

@@ -506,17 +506,19 @@ def markdown(results: dict) -> str:
                 "placement_search columns: posterior "
                 "mass within 10 deg; and the peak cosine), sub-bin readout: AUROC for 'within 10 deg' (nan: "
                 "every pair was within) of the yaw, and of the grasp angle (pi-folded: a 180-degree flip is "
-                "right there), E_pi of the most confident 90 % / 50 % of the pairs",
+                "right there), E_pi of the most confident 90 % / 50 % of the pairs, the confidence's ECE for the "
+                "grasp, and at the node's default confidence_threshold the share answered and of those right",
                 "",
                 "| family | level | model | AUROC confidence | AUROC confidence, grasp | AUROC peak | E_pi keep 90 % "
-                "| E_pi keep 50 % |",
-                "|---|---|---|---|---|---|---|---|",
+                "| E_pi keep 50 % | ECE grasp | answered | of them right |",
+                "|---|---|---|---|---|---|---|---|---|---|---|",
             ]
             for fam, lev, m, c in conf:
                 lines.append(
                     f"| {fam} | {lev} | {m} | {c['auroc_within_10']:.3f} | {c['auroc_grasp_within_10']:.3f} | "
                     f"{c['auroc_peak_within_10']:.3f} | "
-                    f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} |"
+                    f"{c['keep_90']['E_pi']:.4f} | {c['keep_50']['E_pi']:.4f} | {c['ece_grasp']:.3f} | "
+                    f"{c['answered']:.3f} | {c['right_answered']:.3f} |"
                 )
         lines.append("")
     return "\n".join(lines)

@@ -67,6 +67,7 @@ def _summary(truth: np.ndarray, est: np.ndarray, conf: np.ndarray | None = None)
         out["auroc_grasp_within_10"] = c["auroc_grasp_within_10"]
         out["E_pi_keep_90"] = c["keep_90"]["E_pi"]
         out["E_pi_keep_50"] = c["keep_50"]["E_pi"]
+        out.update({k: c[k] for k in ("threshold", "answered", "right_answered", "ece_grasp")})
     return out
 
 
@@ -221,16 +222,19 @@ def table(res: dict) -> str:
         f"{res['grabcut_ms_median']:.1f} ms a view, {res['grabcut_failures']} views without an object; "
         f"second opinion: {res.get('second_opinion') or 'none'}",
         "",
-        "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | E_pi kept 90 % / 50 % |",
-        "|---|---|---|---|---|---|---|---|",
+        "| method | input | E_pi | E_2pi | median deg | flips | AUROC grasp | ECE grasp | E_pi kept 90 % / 50 % "
+        "| answered at the threshold | of them right |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for k, r in res["rows"].items():
         m, crop = k.split(" | ")
         au = f"{r['auroc_grasp_within_10']:.3f}" if "auroc_grasp_within_10" in r else ""
         kept = f"{r['E_pi_keep_90']:.4f} / {r['E_pi_keep_50']:.4f}" if "E_pi_keep_90" in r else ""
+        ece = f"{r['ece_grasp']:.3f}" if "ece_grasp" in r else ""
+        risk = f"{r['answered']:.3f} | {r['right_answered']:.3f}" if "answered" in r else " | "
         lines.append(
             f"| {m} | crop:={crop} | {r['E_pi']:.4f} | {r['E_2pi']:.4f} | {r['median_deg']:.2f} | "
-            f"{r['flips']:.3f} | {au} | {kept} |"
+            f"{r['flips']:.3f} | {au} | {ece} | {kept} | {risk} |"
         )
     fams = sorted({f for v in res["by_family"].values() for f in v})
     lines += ["", "E_pi by the table's texture family", "", "| method | input | " + " | ".join(fams) + " |"]

@@ -539,3 +539,18 @@ def test_a_write_clears_killed_runs_temporaries_of_other_destinations_in_its_fol
     with atomic_file(tmp_path / "result.json", "w") as f:
         f.write("{}")
     assert not other_bag.exists() and live.exists() and stranger.exists()
+
+
+def test_an_image_without_a_frame_id_keeps_the_cameras_hardware_id(harness_factory, procedural_set):
+    """/diagnostics' hardware_id names the camera (the images' frame); one message with an empty
+    frame_id (a misconfigured driver) does not rename it to the node."""
+    h = harness_factory()
+    ref = h.publisher(Image, REF)
+    h.wait_matched([ref])
+    img = procedural_set.images[0, 0]
+    ref.publish(image_msg(img, SEC, frame_id="cam_optical_frame"))
+    assert h.wait_for(lambda: h.node.stats.frame_id == "cam_optical_frame")
+    n = len(h.node.stats.arrivals["reference"])
+    ref.publish(image_msg(img, 2 * SEC, frame_id=""))
+    assert h.wait_for(lambda: len(h.node.stats.arrivals["reference"]) > n)
+    assert h.node.stats.frame_id == "cam_optical_frame"

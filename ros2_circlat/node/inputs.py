@@ -177,7 +177,8 @@ class Inputs:
     def on_image(self, side: str, msg) -> None:
         t_rx = time.monotonic()
         self.stats.arrived(side, t_rx)
-        self.stats.frame_id = str(msg.header.frame_id)  # the camera, for /diagnostics' hardware_id
+        if msg.header.frame_id:  # the camera, for /diagnostics' hardware_id (an empty frame_id names none)
+            self.stats.frame_id = str(msg.header.frame_id)
         try:
             max_px = self.p["max_pixels"]
             img = decode_image(msg, max_px) if isinstance(msg, Image) else decode_compressed(msg, max_px)

@@ -611,3 +611,26 @@ def test_bag_play_refuses_a_remap_to_an_invalid_name(bag, capsys):
     assert main(["bag", "play", str(bag), "--remap", f"{T.CURRENT}:=bad topic"]) == 2
     err = capsys.readouterr().err
     assert "not a valid ROS 2 topic name" in err and "Traceback" not in err
+
+
+def test_check_reads_a_crc_of_0_as_not_computed_and_a_bare_mcap_as_its_folder(small_set, tmp_path, capsys):
+    """The MCAP spec: a chunk CRC of 0 is "not computed" (rosbags' writer leaves it so): a note, the bag
+    still passes; the bag's .mcap file checked alone reads the same messages as its folder."""
+    b = make_bag(small_set, tmp_path / "b", pairs=10, compress=None, progress=False)
+    f = next(b.glob("*.mcap"))
+    raw = bytearray(f.read_bytes())
+    pos = 8
+    while raw[pos] != 0x06:
+        pos += 9 + int.from_bytes(raw[pos + 1 : pos + 9], "little")
+    raw[pos + 9 + 24 : pos + 9 + 28] = bytes(4)  # the first chunk's uncompressed CRC: 0
+    while raw[pos] != 0x0F:  # and the data section's (DataEnd), as a writer that computes none leaves them
+        pos += 9 + int.from_bytes(raw[pos + 1 : pos + 9], "little")
+    raw[pos + 9 : pos + 13] = bytes(4)
+    f.write_bytes(bytes(raw))
+    assert main(["bag", "info", str(b), "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "Check:        ok" in out and "note:" in out and "no CRC written (0: not computed)" in out
+    from ros2_circlat.bag.info import bag_info
+
+    folder, bare = bag_info(b, check=True)["check"], bag_info(f, check=True)["check"]
+    assert folder["ok"] and bare["ok"] and folder["messages_read"] == bare["messages_read"] == 30

@@ -21,32 +21,56 @@ from pathlib import Path
 from .read import custom_data, open_bag
 
 
-def check_bag(path) -> dict:
-    """Every CRC of every MCAP file, then every message read and deserialised: {ok, problems, messages}."""
+def _deserialise_all(messages) -> tuple[int, dict[str, int], list[str]]:
+    """Each (type name, CDR bytes) deserialised as its type: (messages read, {unknown type: count},
+    problems). A type the Jazzy typestore does not know is counted and named, not a failure."""
     from rosbags.typesys import Stores, get_typestore
 
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    n, unknown, problems = 0, dict[str, int](), []
+    for msgtype, raw in messages:
+        if msgtype not in ts.fielddefs:
+            unknown[msgtype] = unknown.get(msgtype, 0) + 1
+            continue
+        try:
+            ts.deserialize_cdr(raw, msgtype)
+        except Exception as e:  # a message that does not deserialise as its type
+            problems.append(f"message {n} does not deserialise: {type(e).__name__}: {e}")
+            break
+        n += 1
+    return n, unknown, problems
+
+
+def _unknown_notes(unknown: dict[str, int]) -> list[str]:
+    return [
+        f"{c} messages of type {t} not deserialised: the Jazzy typestore does not know it" for t, c in unknown.items()
+    ]
+
+
+def check_bag(path) -> dict:
+    """Every CRC of every MCAP file, then every message read and deserialised: {ok, problems, notes,
+    chunks, messages_read}; a CRC of 0 (not computed) and a message type the typestore does not know
+    are notes, not problems."""
     from ..errors import CirclatError
     from .mcap_check import check_mcap
     from .read import bag_folder, iter_messages
 
     path = bag_folder(path)
-    problems, chunks = [], 0
+    problems, notes, chunks = [], [], 0
     for f in sorted(path.glob("*.mcap")):
         rep = check_mcap(f)
         chunks += rep.chunks
         problems += [f"{f.name}: {p}" for p in rep.problems]
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    n = 0
+        notes += [f"{f.name}: {p}" for p in rep.notes]
+    n, unknown = 0, dict[str, int]()
     try:
         with open_bag(path) as r:
-            for conn, _, raw in iter_messages(r):
-                ts.deserialize_cdr(raw, conn.msgtype)
-                n += 1
+            n, unknown, bad = _deserialise_all((conn.msgtype, raw) for conn, _, raw in iter_messages(r))
+            problems += bad
     except CirclatError as e:
         problems.append(str(e))
-    except Exception as e:  # a message that does not deserialise as its type
-        problems.append(f"message {n} does not deserialise: {type(e).__name__}: {e}")
-    return {"ok": not problems, "problems": problems, "chunks": chunks, "messages_read": n}
+    notes += _unknown_notes(unknown)
+    return {"ok": not problems, "problems": problems, "notes": notes, "chunks": chunks, "messages_read": n}
 
 
 def mcap_file_info(path, check: bool = False) -> dict:
@@ -85,9 +109,15 @@ def mcap_file_info(path, check: bool = False) -> dict:
         "files": [path.name],
         "custom_data_keys": sorted(meta.get("custom_data") or {}),
     }
-    if check:
+    if check:  # the same checks as a bag folder's: every CRC, then every message of the intact chunks
+        from .mcap_check import recover_messages
+
         rep = check_mcap(path)
-        info["check"] = {"ok": not rep.problems, "problems": rep.problems, "chunks": rep.chunks, "messages_read": 0}
+        n, unknown, bad = _deserialise_all((ch.schema_name, raw) for ch, _, raw in recover_messages(path))
+        problems = rep.problems + bad
+        notes = rep.notes + _unknown_notes(unknown)
+        info["check"] = {"ok": not problems, "problems": problems, "notes": notes, "chunks": rep.chunks}
+        info["check"]["messages_read"] = n
     return info
 
 
@@ -153,4 +183,5 @@ def format_info(info: dict) -> str:
             f"Check:        {'ok' if c['ok'] else 'FAILED'} ({c['chunks']} chunks, {c['messages_read']} messages read)"
         )
         lines += [f"  {p}" for p in c["problems"]]
+        lines += [f"  note: {p}" for p in c.get("notes", [])]
     return "\n".join(lines)

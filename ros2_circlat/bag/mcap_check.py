@@ -109,6 +109,7 @@ class CheckReport:
     path: str
     chunks: int = 0
     problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # what is not a fault (a CRC of 0: not computed)
     complete: bool = False  # the footer was reached
 
     @property
@@ -117,7 +118,8 @@ class CheckReport:
 
 
 def check_mcap(path) -> CheckReport:
-    """Verify every CRC of an MCAP file (a stored 0 means 'not written' and is reported as such)."""
+    """Verify every CRC of an MCAP file (a stored 0 means 'not computed' by the MCAP specification: a
+    note, not a problem)."""
     buf = _open(path)
     rep = CheckReport(str(path))
     for op, off, b0, _n in _records(buf):
@@ -129,8 +131,8 @@ def check_mcap(path) -> CheckReport:
             except Exception as e:  # the decompressor's own error on garbage
                 rep.problems.append(f"chunk {ch.index} at byte {off}: cannot be decompressed ({type(e).__name__}: {e})")
                 continue
-            if ch.stored_crc == 0:
-                rep.problems.append(f"chunk {ch.index} at byte {off}: no CRC written")
+            if ch.stored_crc == 0:  # the MCAP spec: 0 = not computed (rosbags' writer leaves it so)
+                rep.notes.append(f"chunk {ch.index} at byte {off}: no CRC written (0: not computed); it decompresses")
             elif got != ch.stored_crc:
                 rep.problems.append(
                     f"chunk {ch.index} at byte {off}: CRC mismatch (stored {ch.stored_crc:#010x}, computed {got:#010x})"

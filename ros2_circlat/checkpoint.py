@@ -25,6 +25,7 @@ apart keep the inference settings flat and still load), ``train_config``, ``stat
 from __future__ import annotations
 
 import io
+import pickle
 from pathlib import Path
 
 import torch
@@ -90,10 +91,22 @@ def read_checkpoint(path) -> dict:
         raise CirclatError(f"checkpoint {path} is a directory; pass the .pt file itself.")
     if not path.is_file():
         raise CirclatError(f"checkpoint {path} does not exist.")
+    if path.stat().st_size == 0:
+        raise CirclatError(f"checkpoint {path} is empty (0 bytes): an interrupted copy or write?")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:  # weights_only refused an object: never advise loading it anyway
+        import re
+
+        m = re.search(r"GLOBAL ([\w.]+)", str(e))
+        raise CirclatError(
+            f"checkpoint {path} holds Python objects beyond tensors and plain data"
+            f"{' (' + m.group(1) + ')' if m else ''}; it was not loaded, since unpickling them could run code. "
+            "Only a file you trust should be re-saved as a ros2_circlat checkpoint (circlat export)."
+        ) from None
     except Exception as e:  # torch raises many kinds for a corrupt file
-        raise CirclatError(f"checkpoint {path} cannot be read ({type(e).__name__}: {str(e)[:200]}).") from None
+        what = str(e).strip() or "no detail"
+        raise CirclatError(f"checkpoint {path} cannot be read ({type(e).__name__}: {what[:200]}).") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise CirclatError(f"{path} is not a ros2_circlat checkpoint (missing format {FORMAT!r}).")
     return ckpt

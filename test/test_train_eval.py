@@ -85,6 +85,10 @@ def test_estimator_accepts_any_image_size(tiny_checkpoint):
     assert abs(np.degrees(res.yaw[0]) - 90) < 15
 
 
+class Pickled:
+    """A class of no library: torch.load(weights_only=True) refuses to build it."""
+
+
 def test_bad_checkpoint_is_explained(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
@@ -92,6 +96,17 @@ def test_bad_checkpoint_is_explained(tmp_path):
         load_checkpoint(bad)
     with pytest.raises(CirclatError, match="does not exist"):
         load_checkpoint(tmp_path / "missing.pt")
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    with pytest.raises(CirclatError, match=r"is empty \(0 bytes\)"):
+        load_checkpoint(empty)
+    import torch
+
+    pickled = tmp_path / "pickled.pt"  # a pickle of a class weights_only refuses: never advise loading it
+    torch.save({"format": "ros2_circlat/checkpoint-1", "thing": Pickled()}, pickled)
+    with pytest.raises(CirclatError) as e:
+        load_checkpoint(pickled)
+    assert "Pickled" in str(e.value) and "could run code" in str(e.value) and "weights_only" not in str(e.value)
 
 
 def test_cli_train_then_evaluate(tmp_path, capsys):

@@ -163,6 +163,38 @@ def test_colcon_build_installs_runnable_executables(tmp_path):
     assert r.returncode == 2 and "/nonexistent/m.pt" in r.stderr and "Traceback" not in r.stderr
 
 
+def launch_module():
+    """launch/circlat.launch.py as a module, its `launch`/`launch_ros` imports stubbed (neither is on
+    PyPI): its tables and its pure helpers are what is checked."""
+    import importlib.util
+    import sys
+    import types
+
+    stubs = {}
+    for name in ("launch", "launch.actions", "launch.substitutions", "launch_ros", "launch_ros.actions",
+                 "ament_index_python", "ament_index_python.packages"):  # fmt: skip
+        if name not in sys.modules:
+            mod = types.ModuleType(name)
+            for attr in ("DeclareLaunchArgument", "OpaqueFunction", "SetEnvironmentVariable", "EnvironmentVariable",
+                         "LaunchConfiguration", "LifecycleNode", "get_package_share_directory",
+                         "LaunchDescription"):  # fmt: skip
+                setattr(mod, attr, object)
+            stubs[name] = mod
+    saved = {k: sys.modules.get(k) for k in stubs}
+    sys.modules.update(stubs)
+    try:
+        spec = importlib.util.spec_from_file_location("circlat_launch", ROOT / "launch" / "circlat.launch.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                sys.modules.pop(k, None)
+            else:
+                sys.modules[k] = v
+    return module
+
+
 def test_launch_file_parses_and_its_arguments_are_node_parameters():
     """`launch`/`launch_ros` are not on PyPI: the file is checked as far as this machine allows
     (it parses, declares generate_launch_description, and each node-parameter argument exists)."""
@@ -173,13 +205,8 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     src = (ROOT / "launch" / "circlat.launch.py").read_text()
     tree = ast.parse(src)
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
-    env = {}
-    assigns = [
-        n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id in ("ARGUMENTS", "NODE_PARAMETERS")
-    ]
-    for n in assigns:
-        env[n.targets[0].id] = ast.literal_eval(n.value)
-    args, node_params = env["ARGUMENTS"], env["NODE_PARAMETERS"]
+    m = launch_module()
+    args, node_params = m.ARGUMENTS, m.NODE_PARAMETERS
     assert {
         "namespace",
         "node_name",
@@ -191,17 +218,14 @@ def test_launch_file_parses_and_its_arguments_are_node_parameters():
     } <= set(args)
     assert "LifecycleNode(" in src  # lifecycle events and `ros2 lifecycle` work on what it starts
     for name in node_params:
-        assert name in args
+        assert name in args and args[name][0] == m.UNSET, name  # left out: the parameters file's value
         if name != "use_sim_time":  # rclpy's own parameter
             assert name in BY_NAME, name
-            d = BY_NAME[name].default
-            assert (str(d).lower() if isinstance(d, bool) else str(d)) == args[name][0], name  # launch: "true"
     assert 'glob("launch/*.launch.py")' in (ROOT / "setup.py").read_text()
     # the DDS profile: set for what the launch starts, under the variables the package reads
     from ros2_circlat.resources import DDS_PROFILE_VARIABLES
 
-    variables = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == "DDS_PROFILE_VARIABLES")
-    assert ast.literal_eval(variables.value) == DDS_PROFILE_VARIABLES and "dds_profile" in args
+    assert m.DDS_PROFILE_VARIABLES == DDS_PROFILE_VARIABLES and "dds_profile" in args
     assert 'SetEnvironmentVariable(v, LaunchConfiguration("dds_profile"))' in src
 
 
@@ -299,3 +323,37 @@ def test_a_shipped_models_bare_name_reads_the_shipped_file(tmp_path, monkeypatch
     assert got.keys() == want.keys() and all(torch.equal(got[k], want[k]) for k in want)
     with pytest.raises(CirclatError, match="checkpoint no_such_model.pt does not exist"):
         read_checkpoint("no_such_model.pt")
+
+
+def test_the_launch_file_keeps_the_parameters_files_values_where_no_argument_is_given(tmp_path):
+    """A parameters file that sets each node-parameter argument's parameter: the node's parameter list
+    (the file, then the given overrides, later entries winning as in launch_ros) keeps every file value
+    where the launch line gives nothing, and takes the launch line's, typed, where it does."""
+    import yaml
+
+    m = launch_module()
+    mine = {
+        "use_sim_time": True,
+        "model_path": "/models/mine.pt",
+        "camera_elevation_deg": 30.0,
+        "reference_topic": "/cam_a/image",
+        "current_topic": "/cam_b/image",
+        "image_transport": "compressed",
+        "autostart": False,
+    }
+    assert set(mine) == set(m.NODE_PARAMETERS)
+    path = tmp_path / "mine.yaml"
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": mine}}))
+
+    def node_values(given: dict) -> dict:
+        values = {name: given.get(name, m.UNSET) for name in m.NODE_PARAMETERS}
+        layers = [yaml.safe_load(path.read_text())["/**"]["ros__parameters"], m.given_overrides(values)]
+        out: dict = {}
+        for layer in layers:
+            out.update(layer)
+        return out
+
+    assert node_values({}) == mine
+    got = node_values({"model_path": "/other.pt", "autostart": "true", "camera_elevation_deg": "50"})
+    assert got == {**mine, "model_path": "/other.pt", "autostart": True, "camera_elevation_deg": 50.0}
+    assert node_values({"model_path": ""})["model_path"] == ""  # '' (the shipped default) is a value given

@@ -89,7 +89,11 @@ def test_stale_files_by_hand(tmp_path):
                        "fastrtps_port7001_sl", "sem.fastrtps_port7001_mutex"}  # fmt: skip
         (tmp_path / "fastrtps_young_el").write_bytes(b"")
         assert "fastrtps_young_el" not in {p.name for p in stale_files(tmp_path)}
-        assert clean_stale(tmp_path) == (6, 60)
+        for name in ("fastrtps_port7002", "sem.fastrtps_port7002_mutex"):  # a closed port: its lock file gone
+            (tmp_path / name).write_bytes(b"x" * 10)
+            os.utime(tmp_path / name, (old, old))
+        assert {"fastrtps_port7002", "sem.fastrtps_port7002_mutex"} <= {p.name for p in stale_files(tmp_path)}
+        assert clean_stale(tmp_path) == (8, 80)
         kept = ["fastrtps_held", "fastrtps_held_el", "fastrtps_young_el", "unrelated"]
         assert sorted(p.name for p in tmp_path.iterdir()) == kept
     finally:

@@ -19,8 +19,9 @@ Each Fast DDS participant that uses shared memory (the shipped profile does) kee
 ``fastrtps_<id>`` and port files ``fastrtps_port<N>``, each with a lock file ``<name>_el`` that its
 process holds (``flock``) while it lives. A process killed before it closes leaves them behind; a
 robot that restarts a crashed node, or a test suite that kills nodes, fills ``/dev/shm`` with them.
-A file is stale where nobody holds its lock: :func:`clean_stale` removes those (as ``fastdds shm
-clean`` does where the Fast DDS tools are installed), never a file of a live process.
+A file is stale where nobody holds its lock, or where its lock file is gone (a port whose last
+listener closed leaves the port and its mutex behind): :func:`clean_stale` removes those (as
+``fastdds shm clean`` does where the Fast DDS tools are installed), never a file of a live process.
 """
 
 from __future__ import annotations
@@ -60,9 +61,16 @@ def stale_files(root: Path = SHM, min_age_s: float = MIN_AGE_S) -> list[Path]:
         return []
     now = time.time()
     out: list[Path] = []
+
+    def old(p: Path) -> bool:
+        try:
+            return now - p.stat().st_mtime >= min_age_s
+        except OSError:
+            return False
+
     for lock in sorted(root.glob("fastrtps_*_el")):
         try:
-            if now - lock.stat().st_mtime < min_age_s or _held(lock):
+            if not old(lock) or _held(lock):
                 continue
         except OSError:
             continue
@@ -70,6 +78,12 @@ def stale_files(root: Path = SHM, min_age_s: float = MIN_AGE_S) -> list[Path]:
         for name in (base, lock.name, base + "_sl", f"sem.{base}_mutex"):
             if (root / name).exists():
                 out.append(root / name)
+    # a segment or port whose lock file is gone (its last listener closed it, or a cleaner took it):
+    # nobody can hold it any more
+    for seg in sorted(root.glob("fastrtps_*")):
+        if seg.name.endswith(("_el", "_sl")) or (root / (seg.name + "_el")).exists() or not old(seg):
+            continue
+        out += [p for p in (seg, root / f"sem.{seg.name}_mutex") if p.exists()]
     return out
 
 

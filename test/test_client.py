@@ -63,6 +63,18 @@ def test_asking_where_no_node_runs_is_a_clear_timeout():
         client.estimate(blank, blank, timeout=0.5)
 
 
+def test_a_pair_the_node_cannot_answer_times_out_with_the_nodes_own_cause(harness_factory, procedural_set):
+    """Two blank views: the node drops them (blank_views) and answers nothing; the client's timeout
+    says why, in the node's words from /diagnostics (it said only "no answer")."""
+    h = harness_factory()
+    blank = np.zeros((32, 32, 3), np.uint8)
+    with PairClient("/circlat", context=h.ctx) as client:
+        client.wait_ready()
+        with pytest.raises(TimeoutError) as e:
+            client.estimate(blank, blank, timeout=3.0)
+    assert "no answer from /circlat/circlat_node" in str(e.value) and "blank views" in str(e.value), e.value
+
+
 def test_circlat_ask_prints_the_answer(harness_factory, tiny_checkpoint, procedural_set, tmp_path, capsys):
     from ros2_circlat.cli import main
 

@@ -35,6 +35,7 @@ import itertools
 import threading
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -65,6 +66,7 @@ class PairClient:
 
     def __init__(self, namespace: str = "/circlat", node_name: str = "circlat_node", context=None):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -89,6 +91,8 @@ class PairClient:
             self.node.create_subscription(QuaternionStamped, f"{self.ns}/rotation", self._on_rotation, listen),
             self.node.create_subscription(Vector3Stamped, f"{self.ns}/confidence", self._on_confidence, listen),
         ]
+        self.status: tuple[str, str] | None = None  # the node's last /diagnostics (level, message)
+        self._diag: Any = self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, listen)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -106,11 +110,12 @@ class PairClient:
 
         self.executor.shutdown(timeout_sec=2.0)
         self.thread.join(timeout=5.0)
-        for sub in self.subs:
+        for sub in [*self.subs, self._diag]:
             self.node.destroy_subscription(sub)
         for pub in self.pubs:
             self.node.destroy_publisher(pub)
-        self.subs, self.pubs = [], []  # their callbacks hold this client: no cycle left for a later collection
+        # their callbacks hold this client: no cycle left for a later collection
+        self.subs, self.pubs, self._diag = [], [], None
         self.node.destroy_node()
         if self._own_context:
             rclpy.shutdown(context=self.context)
@@ -119,6 +124,20 @@ class PairClient:
         with self.cond:
             self.rotations[stamp_ns(m.header)] = axis_angle(m.quaternion)  # about the node's axis
             self.cond.notify_all()
+
+    def _on_diagnostics(self, m) -> None:
+        levels = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+        for st in m.status:
+            if st.name.startswith(f"{self.target}:"):
+                level = st.level if isinstance(st.level, int) else int.from_bytes(st.level, "little")
+                self.status = (levels.get(level, str(level)), st.message)
+
+    def why(self) -> str:
+        """The node's own word on the pairs it did not answer: its last /diagnostics status."""
+        if self.status is None:
+            return "no /diagnostics from it yet"
+        level, message = self.status
+        return f"its /diagnostics: {level} {message}"
 
     def _on_confidence(self, m) -> None:
         with self.cond:
@@ -184,7 +203,10 @@ class PairClient:
             msg.header.frame_id = "circlat_pair_client"
             pub.publish(msg)
         what = f"no answer from {self.target} for the pair within {timeout:g} s"
-        confidence, peak, ambiguous = self._take(self.confidences, stamp, deadline, what)
+        try:
+            confidence, peak, ambiguous = self._take(self.confidences, stamp, deadline, what)
+        except TimeoutError:  # the cause, as the node reports it (blank views, malformed images, ...)
+            raise TimeoutError(f"{what}; {self.why()}") from None
         yaw = None
         if confidence >= (self.threshold or 0.0):
             yaw = self._take(self.rotations, stamp, deadline, what + " (its rotation)")

@@ -148,6 +148,8 @@ class NodeStats:
         """(level, message) from what changed in the last ``window`` seconds: the real cause, named.
         ``needs``: the sides that must arrive (both in pair mode); ``slop``: for the pairing hint."""
         now = self.clock()
+        if not self.history:  # what came before the first status counts too (a node just started)
+            self.history.append((self.t_start, dict.fromkeys(c, 0)))
         self.history.append((now, c))
         while len(self.history) > 1 and now - self.history[0][0] > self.window:
             self.history.popleft()

@@ -111,6 +111,19 @@ def write_csv(tmp_path, pairs, crop) -> Path:
     return path
 
 
+def rewrite_csv(path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def estimate_json(path, checkpoint, *sets: str) -> subprocess.CompletedProcess:
+    """``circlat estimate --pairs path`` on ``checkpoint``, every angle published, records on stdout."""
+    args = [x for kv in (f"model_path={checkpoint}", "confidence_threshold=-1", *sets) for x in ("--set", kv)]
+    return circlat("estimate", "--pairs", path, *args, "--json", "-")
+
+
 @pytest.mark.parametrize("crop", ["none", "mask", "depth"])
 def test_node_over_dds_and_circlat_estimate_publish_the_same_numbers(
     crop, harness_factory, tiny_checkpoint, procedural_set, tmp_path
@@ -186,21 +199,8 @@ def test_a_bad_row_is_one_line_and_the_others_are_answered(tiny_checkpoint, proc
         {**rows[0], "cur_mask": "empty.png"},
         {**rows[0], "ref_mask": "small.png"},
     ]
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    run = circlat(
-        "estimate",
-        "--pairs",
-        path,
-        "--set",
-        f"model_path={tiny_checkpoint}",
-        "--set",
-        "confidence_threshold=-1",
-        "--json",
-        "-",
-    )
+    rewrite_csv(path, rows)
+    run = estimate_json(path, tiny_checkpoint)
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
     assert [r["row"] for r in got] == [1, 2, 3, 4, 5]
@@ -214,19 +214,7 @@ def test_a_bad_row_is_one_line_and_the_others_are_answered(tiny_checkpoint, proc
 def test_one_pair_from_the_command_line_is_the_first_row_of_the_csv(tiny_checkpoint, procedural_set, tmp_path):
     pairs = pairs_of(procedural_set, 1)
     path = write_csv(tmp_path, pairs, "mask")
-    a = json.loads(
-        circlat(
-            "estimate",
-            "--pairs",
-            path,
-            "--set",
-            f"model_path={tiny_checkpoint}",
-            "--set",
-            "confidence_threshold=-1",
-            "--json",
-            "-",
-        ).stdout
-    )
+    a = json.loads(estimate_json(path, tiny_checkpoint).stdout)
     one = circlat(
         "estimate", tmp_path / "0_ref.png", tmp_path / "0_cur.png", "--ref-mask", tmp_path / "0_ref_mask.png",
         "--cur-mask", tmp_path / "0_cur_mask.png", "--set", f"model_path={tiny_checkpoint}",
@@ -254,17 +242,7 @@ def test_one_pair_from_the_command_line_is_the_first_row_of_the_csv(tiny_checkpo
 def test_set_is_checked_as_the_node_checks_it(setting, named, tiny_checkpoint, procedural_set, tmp_path):
     pairs = pairs_of(procedural_set, 1)
     path = write_csv(tmp_path, pairs, "none")
-    run = circlat(
-        "estimate",
-        "--pairs",
-        path,
-        "--set",
-        f"model_path={tiny_checkpoint}",
-        "--set",
-        "confidence_threshold=-1",
-        "--set",
-        setting,
-    )
+    run = estimate_json(path, tiny_checkpoint, setting)
     assert run.returncode == 2 and named in run.stderr, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "Traceback" not in run.stderr
 
@@ -272,12 +250,9 @@ def test_set_is_checked_as_the_node_checks_it(setting, named, tiny_checkpoint, p
 def test_confidence_threshold_withholds_the_angle_as_the_node_does(tiny_checkpoint, procedural_set, tmp_path):
     pairs = pairs_of(procedural_set, 4)
     path = write_csv(tmp_path, pairs, "none")
-    ck = f"model_path={tiny_checkpoint}"
-    free = json.loads(
-        circlat("estimate", "--pairs", path, "--set", ck, "--set", "confidence_threshold=-1", "--json", "-").stdout
-    )
+    free = json.loads(estimate_json(path, tiny_checkpoint).stdout)
     cut = float(np.median([r["confidence"] for r in free]))
-    run = circlat("estimate", "--pairs", path, "--set", ck, "--set", f"confidence_threshold={cut}", "--json", "-")
+    run = estimate_json(path, tiny_checkpoint, f"confidence_threshold={cut}")
     held = json.loads(run.stdout)
     for f, g in zip(free, held):
         assert g["confidence"] == pytest.approx(f["confidence"])
@@ -297,21 +272,8 @@ def test_a_truth_column_is_scored_with_the_metrics_of_the_records(tiny_checkpoin
         rows = list(csv.DictReader(f))
     for i, r in enumerate(rows):
         r["truth"] = f"{0.1 * i:.3f}"
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    run = circlat(
-        "estimate",
-        "--pairs",
-        path,
-        "--set",
-        f"model_path={tiny_checkpoint}",
-        "--set",
-        "confidence_threshold=-1",
-        "--json",
-        "-",
-    )
+    rewrite_csv(path, rows)
+    run = estimate_json(path, tiny_checkpoint)
     got = json.loads(run.stdout)
     assert [r["truth"] for r in got] == pytest.approx([0.0, 0.1, 0.2, 0.3])
     e = angle_error_summary([r["truth"] for r in got], [r["yaw"] for r in got])

@@ -1113,12 +1113,37 @@ def test_pairing_queues_count_every_array_an_item_holds():
     assert item_bytes((h, h)) == 400 and item_bytes(h) == 200
 
 
+def block_depth(x0, y0, ns):
+    """A tilted table 0.7 m away with a 3 cm block under the object pasted at (x0, y0): (32FC1 Image
+    stamped ``ns``, the metres)."""
+    vv, uu = np.mgrid[0:96, 0:128]
+    d = (1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)).astype(np.float32)
+    d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03
+    m = Image(height=96, width=128, encoding="32FC1", is_bigendian=0, step=128 * 4, data=d.tobytes())
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
+    return m, d
+
+
+def answers_as_the_node_runs_tiny(tiny_checkpoint, pairs):
+    """The pipeline's answers for (ViewInput, ViewInput) pairs, set up as these tests run the node."""
+    from ros2_circlat.pipeline import PairPipeline, Settings
+
+    settings = Settings(
+        model_path=str(tiny_checkpoint), crop_scale=1.0, second_opinion="", accuracy="fast", confidence_threshold=-1.0
+    )
+    pipe = PairPipeline(settings)
+    try:
+        return [pipe.run([pair])[0] for pair in pairs]
+    finally:
+        pipe.close()
+
+
 def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory, tiny_checkpoint, procedural_set):
     """crop:=auto (the default) over DDS: the whole frame while only images arrive; once aligned depth
     images arrive on both sides, crop depth (each answer what the pipeline gives the same pair with crop
     depth); once they stop, the whole frame again, the images that waited for depth included. Each
     switch is counted and shown in /diagnostics."""
-    from ros2_circlat.pipeline import PairPipeline, Settings, ViewInput
+    from ros2_circlat.pipeline import ViewInput
 
     h = harness_factory(crop_scale=1.0, max_pending=64)
     assert h.node.p["crop"] == "auto" and h.node.diagnostics()["crop_in_effect"] == "none"
@@ -1126,16 +1151,6 @@ def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory,
     pubs = [h.publisher(Image, t) for t in (REF, CUR)]
     h.wait_matched(pubs)
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
-    vv, uu = np.mgrid[0:96, 0:128]
-    table = (1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)).astype(np.float32)
-
-    def depth(x0, y0, ns):
-        d = table.copy()
-        d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03  # a 3 cm block under the pasted object
-        m = Image(height=96, width=128, encoding="32FC1", is_bigendian=0, step=128 * 4, data=d.tobytes())
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
-        return m, d
-
     sent = {}
 
     def send(i, with_depth):
@@ -1144,7 +1159,7 @@ def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory,
         for k, (x0, y0), pose in ((0, (70, 20), 0), (1, (5, 50), i)):
             pub, dpub = pubs[k], (pubs[k + 2] if with_depth else None)
             img = wide_frame(ims[pose % 36], x0, y0)
-            msg, d = depth(x0, y0, ns)
+            msg, d = block_depth(x0, y0, ns)
             if dpub is not None:
                 dpub.publish(msg)
             pub.publish(image_msg(img, ns))
@@ -1169,71 +1184,34 @@ def test_crop_auto_follows_a_depth_topic_as_it_starts_and_stops(harness_factory,
     assert h.wait_for(lambda: want_none <= set(answered())), (sorted(answered()), h.node.diagnostics())
     d = h.node.diagnostics()
     assert d["crop_in_effect"] == "none" and d["crop_switches"] == 2, d
-    pipe = PairPipeline(
-        Settings(
-            model_path=str(tiny_checkpoint),
-            crop_scale=1.0,
-            second_opinion="",
-            accuracy="fast",
-            confidence_threshold=-1.0,
-        )
-    )
-    try:
-        got = answered()
-        for ns, crop in (
-            (10**9, "none"),
-            (3 * 10**9, "depth"),
-            (4 * 10**9, "depth"),
-            (5 * 10**9, "none"),
-            (8 * 10**9, "none"),
-        ):
-            want = (
-                pipe.run([tuple(sent[ns])])[0]
-                if crop == "depth"
-                else pipe.run([tuple(ViewInput(v.image) for v in sent[ns])])[0]
-            )
-            assert want.crop == crop
-            assert abs(float(wrap_pi(quat_yaw(got[ns].quaternion) - want.yaw))) < 1e-4, (ns, crop)
-    finally:
-        pipe.close()
+    got = answered()
+    checks = ((10**9, "none"), (3 * 10**9, "depth"), (4 * 10**9, "depth"), (5 * 10**9, "none"), (8 * 10**9, "none"))
+    pairs = [tuple(v if crop == "depth" else ViewInput(v.image) for v in sent[ns]) for ns, crop in checks]
+    for (ns, crop), want in zip(checks, answers_as_the_node_runs_tiny(tiny_checkpoint, pairs)):
+        assert want.crop == crop
+        assert abs(float(wrap_pi(quat_yaw(got[ns].quaternion) - want.yaw))) < 1e-4, (ns, crop)
 
 
 def test_crop_auto_cuts_an_rgbd_cameras_first_pair_by_depth(harness_factory, tiny_checkpoint, procedural_set):
     """crop:=auto with the depth topics' publishers up before the first images: the first pair already
     waits for its depth images and is answered as crop depth answers it (the image may come first)."""
-    from ros2_circlat.pipeline import PairPipeline, Settings, ViewInput
+    from ros2_circlat.pipeline import ViewInput
 
     h = harness_factory(crop_scale=1.0, max_pending=64)
     h.collect(QuaternionStamped, "/circlat/rotation")
     pubs = [h.publisher(Image, t) for t in (REF, CUR, REF + "/depth", CUR + "/depth")]
     h.wait_matched(pubs)
     ims = procedural_set.images[int(held_out(tiny_checkpoint, procedural_set)[0])]
-    vv, uu = np.mgrid[0:96, 0:128]
     views = []
     for k, (x0, y0), pose in ((0, (70, 20), 0), (1, (5, 50), 7)):
-        d = (1.0 / (1 / 0.7 + 3e-4 * uu - 5e-4 * vv)).astype(np.float32)
-        d[y0 : y0 + 32, x0 : x0 + 32] -= 0.03
         img = wide_frame(ims[pose], x0, y0)
         pubs[k].publish(image_msg(img, 10**9))  # the image before its depth image
-        m = Image(height=96, width=128, encoding="32FC1", is_bigendian=0, step=128 * 4, data=d.tobytes())
-        m.header.stamp.sec = 1
+        m, d = block_depth(x0, y0, 10**9)
         pubs[k + 2].publish(m)
         views.append(ViewInput(img, depth=d))
     assert h.wait_for(lambda: len(h.received["/circlat/rotation"]) == 1)
     assert h.node.diagnostics()["crop_in_effect"] == "depth"
-    pipe = PairPipeline(
-        Settings(
-            model_path=str(tiny_checkpoint),
-            crop_scale=1.0,
-            second_opinion="",
-            accuracy="fast",
-            confidence_threshold=-1.0,
-        )
-    )
-    try:
-        want = pipe.run([tuple(views)])[0]
-    finally:
-        pipe.close()
+    want = answers_as_the_node_runs_tiny(tiny_checkpoint, [tuple(views)])[0]
     assert want.crop == "depth"
     assert abs(float(wrap_pi(quat_yaw(h.received["/circlat/rotation"][0].quaternion) - want.yaw))) < 1e-4
 

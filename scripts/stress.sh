@@ -9,6 +9,8 @@ PY=${PY:-.venv/bin/python}
 RUNS=${RUNS:-3}
 TESTS=${TESTS:-"test/test_node.py test/test_hardening.py test/test_bag.py test/test_client.py test/test_demo.py test/test_estimate.py test/test_library.py test/test_shm.py"}
 mkdir -p runs/stress
+# its own DDS domain on this host only, as the suite's processes have (conftest)
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((100 + $$ % 100))} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # a participant killed before it closes: its files stay in /dev/shm as a crashed node's do
 $PY -c "import os, rclpy; rclpy.init(); rclpy.create_node('stale_maker'); os.kill(os.getpid(), 9)" || true
 busy=()

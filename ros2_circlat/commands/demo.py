@@ -23,7 +23,15 @@ from __future__ import annotations
 def _demo(a):
     from ..node.demo import main_demo
 
-    main_demo(a.model, a.bag, a.rate, a.plots, a.timeout, a.crop, a.confidence_threshold)
+    main_demo(
+        model=a.model,
+        bag=a.bag,
+        rate=a.rate,
+        plots=a.plots,
+        timeout=a.timeout,
+        crop=a.crop,
+        confidence_threshold=a.confidence_threshold,
+    )
 
 
 def register(sub) -> None:

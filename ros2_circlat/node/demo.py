@@ -234,16 +234,9 @@ def run_demo(
     return summ
 
 
-def main_demo(
-    model: str | None = None,
-    bag: str | None = None,
-    rate: float = 1.0,
-    plots: str | None = None,
-    timeout: float = 120.0,
-    crop: str = "auto",
-    confidence_threshold: float | None = None,
-) -> None:
-    summ = run_demo(model, bag, rate, plots, timeout, crop=crop, confidence_threshold=confidence_threshold)
+def main_demo(**kwargs) -> None:
+    """``circlat demo``: :func:`run_demo` (its keyword arguments) and a note on the pairs without an angle."""
+    summ = run_demo(**kwargs)
     if summ["pairs_answered"] < summ["pairs_sent"]:
         print(
             f"note: {summ['pairs_sent'] - summ['pairs_answered']} pair(s) got no angle: {summ['pairs_withheld']} "
